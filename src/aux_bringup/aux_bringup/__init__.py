@@ -1,0 +1,1 @@
+"""Running the whole graph: bag player, recorder, graph runner, report, launch files."""
