@@ -50,6 +50,7 @@ TRACE_FIELDS = (
     'retarder_heat_w',           # [W] >= 0 (all retarder braking power goes into the coolant)
     'charge_air_heat_w',         # [W] >= 0
     'ambient_temp_degc',         # [degC]
+    'electrical_load_w',         # [W] other electrical consumers (v4), from the generator auxiliary's load model
 )
 
 
@@ -76,6 +77,7 @@ class VehicleTrace:
     retarder_heat_w: np.ndarray
     charge_air_heat_w: np.ndarray
     ambient_temp_degc: np.ndarray
+    electrical_load_w: np.ndarray
 
     def __post_init__(self):
         n = len(self.time_s)
@@ -96,3 +98,18 @@ class VehicleTrace:
 
     def as_dict(self) -> dict[str, np.ndarray]:
         return {name: getattr(self, name) for name in TRACE_FIELDS}
+
+
+def external_variables(trace: VehicleTrace) -> tuple[np.ndarray, np.ndarray]:
+    """The control model's external variables from a trace: (v [n, 4] in EXTERNAL_NAMES order, delta [n]).
+
+    v1 = engine heat to coolant + retarder heat, v2 = charge-air-cooler heat, v3 = speed,
+    v4 = other electrical load; delta = fuel injected (0/1).
+    """
+    v = np.column_stack([
+        trace.engine_heat_to_coolant_w + trace.retarder_heat_w,
+        trace.charge_air_heat_w,
+        trace.speed_mps,
+        trace.electrical_load_w,
+    ]).astype(float)
+    return v, np.asarray(trace.fuel_injected, dtype=float)
