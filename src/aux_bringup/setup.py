@@ -7,6 +7,8 @@ PACKAGE = 'aux_bringup'
 
 # One console script per executable; `ros2 run aux_bringup <name>` finds them under lib/aux_bringup.
 CONSOLE_SCRIPTS = [
+    'play = aux_bringup.play_node:main',
+    'record = aux_bringup.record_node:main',
 ]
 
 setup(

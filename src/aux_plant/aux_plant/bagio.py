@@ -138,3 +138,169 @@ def make_header(store, t_ns: int, frame_id: str = ''):
     Time = store.types['builtin_interfaces/msg/Time']
     Header = store.types['std_msgs/msg/Header']
     return Header(stamp=Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000)), frame_id=frame_id)
+
+
+class SegmentedBagWriter:
+    """A rosbag2 MCAP bag written as a series of closed files, so a crash loses little.
+
+    Messages go into the current segment; every ``flush_interval_s`` of wall time (or on
+    ``flush()``) the segment is closed, its ``.mcap`` moved into the bag directory and the bag's
+    ``metadata.yaml`` rewritten to list every closed file (a split bag, as rosbag2 writes with
+    ``--max-bag-duration``). After a clean ``close()`` everything is in the bag; after SIGKILL,
+    every closed segment is readable and at most one flush interval of messages is lost.
+    Raw CDR bytes are written as received (no re-encoding).
+    """
+
+    def __init__(self, path: str | os.PathLike, flush_interval_s: float = 1.0, overwrite: bool = False):
+        import shutil
+        import time
+        self._time = time
+        self.path = pathlib.Path(path)
+        if self.path.exists():
+            if not overwrite:
+                raise BagError(f'{self.path}: output bag already exists (choose another --output or remove it)')
+            shutil.rmtree(self.path)
+        self.path.mkdir(parents=True)
+        if not flush_interval_s > 0:
+            raise BagError(f'flush interval must be > 0 s, got {flush_interval_s}')
+        self.flush_interval_s = float(flush_interval_s)
+        self.store = typestore()
+        self._topics: dict[str, tuple[str, bool]] = {}
+        self._closed: list[dict] = []
+        self._writer = None
+        self._conns: dict[str, object] = {}
+        self._segment_index = 0
+        self._segment_count = 0
+        self._last_flush = time.monotonic()
+        self.counts: dict[str, int] = {}
+        self._write_metadata()
+
+    def add_topic(self, topic: str, msgtype: str, latched: bool = False, msgdef: str | None = None) -> None:
+        if topic not in self._topics:
+            self._topics[topic] = (msgtype, latched, msgdef)
+            self.counts[topic] = 0
+
+    def _open_segment(self):
+        seg_dir = self.path / f'.segment_{self._segment_index:05d}'
+        self._writer = Writer(seg_dir, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        self._conns = {}
+        self._segment_count = 0
+
+    def _conn(self, topic):
+        conn = self._conns.get(topic)
+        if conn is None:
+            msgtype, latched, msgdef = self._topics[topic]
+            qos = [latched_qos()] if latched else ()
+            if msgdef is not None:
+                conn = self._writer.add_connection(topic, msgtype, msgdef=msgdef[0], rihs01=msgdef[1],
+                                                   offered_qos_profiles=qos)
+            else:
+                conn = self._writer.add_connection(topic, msgtype, typestore=self.store, offered_qos_profiles=qos)
+            self._conns[topic] = conn
+        return conn
+
+    def write_raw(self, topic: str, stamp_ns: int, data: bytes) -> None:
+        if self._writer is None:
+            self._open_segment()
+        self._writer.write(self._conn(topic), int(stamp_ns), data)
+        self.counts[topic] += 1
+        self._segment_count += 1
+        if self._time.monotonic() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+
+    def write(self, topic: str, stamp_ns: int, msg) -> None:
+        self.write_raw(topic, stamp_ns, self.store.serialize_cdr(msg, self._topics[topic][0]))
+
+    def flush(self) -> None:
+        """Close the current segment into the bag and rewrite metadata.yaml."""
+        import yaml
+        self._last_flush = self._time.monotonic()
+        if self._writer is None:
+            return
+        self._writer.close()
+        self._writer = None
+        seg_dir = self.path / f'.segment_{self._segment_index:05d}'
+        meta = yaml.safe_load((seg_dir / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+        (src,) = meta['relative_file_paths']
+        name = f'{self.path.name}_{self._segment_index}.mcap'
+        (seg_dir / src).rename(self.path / name)
+        (seg_dir / 'metadata.yaml').unlink()
+        seg_dir.rmdir()
+        meta['relative_file_paths'] = [name]
+        for entry in meta.get('files', []):
+            entry['path'] = name
+        self._closed.append(meta)
+        self._segment_index += 1
+        self._write_metadata()
+
+    def _write_metadata(self) -> None:
+        import yaml
+        if not self._closed:
+            info = {'version': 9, 'storage_identifier': 'mcap', 'duration': {'nanoseconds': 0},
+                    'starting_time': {'nanoseconds_since_epoch': 0}, 'message_count': 0,
+                    'topics_with_message_count': [], 'compression_format': '', 'compression_mode': '',
+                    'relative_file_paths': [], 'files': [], 'custom_data': {}, 'ros_distro': 'jazzy'}
+        else:
+            first = self._closed[0]
+            info = {k: v for k, v in first.items()}
+            start = min(m['starting_time']['nanoseconds_since_epoch'] for m in self._closed)
+            end = max(m['starting_time']['nanoseconds_since_epoch'] + m['duration']['nanoseconds'] for m in self._closed)
+            info['starting_time'] = {'nanoseconds_since_epoch': start}
+            info['duration'] = {'nanoseconds': end - start}
+            info['message_count'] = sum(m['message_count'] for m in self._closed)
+            topics = {}
+            for m in self._closed:
+                for t in m['topics_with_message_count']:
+                    key = t['topic_metadata']['name']
+                    if key in topics:
+                        topics[key]['message_count'] += t['message_count']
+                    else:
+                        topics[key] = {'topic_metadata': t['topic_metadata'], 'message_count': t['message_count']}
+            info['topics_with_message_count'] = list(topics.values())
+            info['relative_file_paths'] = [p for m in self._closed for p in m['relative_file_paths']]
+            info['files'] = [f for m in self._closed for f in m.get('files', [])]
+        tmp = self.path / '.metadata.yaml.tmp'
+        tmp.write_text(yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False))
+        tmp.replace(self.path / 'metadata.yaml')
+
+    def close(self, consolidate: bool = True) -> None:
+        """Close the bag; with ``consolidate`` the segments are merged into one .mcap file
+        (PlotJuggler opens single files), written beside them and swapped in atomically."""
+        self.flush()
+        if consolidate and len(self._closed) > 1:
+            self._consolidate()
+
+    def _consolidate(self) -> None:
+        import shutil
+        from rosbags.rosbag2 import Reader
+        tmp = self.path / '.consolidated'
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        with Reader(self.path) as reader, Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP) as out:
+            conns = {}
+            for conn in reader.connections:
+                if conn.topic not in conns:
+                    conns[conn.topic] = out.add_connection(conn.topic, conn.msgtype, msgdef=conn.msgdef.data,
+                                                           rihs01=conn.digest,
+                                                           offered_qos_profiles=conn.ext.offered_qos_profiles)
+            for conn, timestamp, raw in reader.messages():
+                out.write(conns[conn.topic], timestamp, raw)
+        old = [self.path / p for m in self._closed for p in m['relative_file_paths']]
+        (name,) = [p.name for p in tmp.glob('*.mcap')]
+        final = f'{self.path.name}_0.mcap'
+        text = (tmp / 'metadata.yaml').read_text().replace(name, final)
+        for path in old:
+            path.unlink()
+        (tmp / name).rename(self.path / final)
+        tmp_meta = self.path / '.metadata.yaml.tmp'
+        tmp_meta.write_text(text)
+        tmp_meta.replace(self.path / 'metadata.yaml')
+        (tmp / 'metadata.yaml').unlink()
+        tmp.rmdir()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,205 @@
+"""`ros2 run aux_bringup play BAG [--rate R | --lockstep] [--topics ...]`: play a road bag into the graph.
+
+Publishes the recorded CDR bytes without re-encoding, and /clock before each time step so nodes
+with use_sim_time follow the bag's time. Modes: real time (default), `--rate R` (R times real
+time), or `--lockstep`: as fast as the graph can go, each step waiting until every topic in
+`--answer-topics` (default plant/state) has answered with a stamp at or past the step's time.
+"""
+import argparse
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+
+from aux_plant import bagio
+from aux_plant.node_util import QOS_LATCHED, QOS_STREAM, STAMPED_TYPES, msg_class, stamp_from_cdr
+
+
+class PlayError(Exception):
+    pass
+
+
+def load_steps(path, topics=None):
+    """Read a bag into time steps: list of (t_ns, [(topic, raw), ...]) and the topic -> (type, latched) map."""
+    from rosbags.rosbag2 import Reader
+    import pathlib
+    path = pathlib.Path(path)
+    if not (path / 'metadata.yaml').is_file():
+        raise PlayError(f'{path}: not a rosbag2 bag (no metadata.yaml)')
+    try:
+        with Reader(path) as reader:
+            conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            if topics is not None:
+                missing = sorted(set(topics) - {c.topic for c in conns})
+                if missing:
+                    raise PlayError(f'{path}: topic(s) not in the bag: {", ".join(missing)}')
+            types = {}
+            for c in conns:
+                latched = any(getattr(q, 'durability', None) is not None and q.durability.name == 'TRANSIENT_LOCAL'
+                              for q in (c.ext.offered_qos_profiles or []))
+                types[c.topic] = (c.msgtype, latched)
+            steps = []
+            for conn, timestamp, raw in reader.messages(connections=conns):
+                raw = bytes(raw)
+                if steps and steps[-1][0] == timestamp:
+                    steps[-1][1].append((conn.topic, raw))
+                else:
+                    steps.append((timestamp, [(conn.topic, raw)]))
+    except PlayError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - name the bag, not rosbags' internals
+        raise PlayError(f'{path}: cannot read bag: {exc}') from None
+    if not steps:
+        raise PlayError(f'{path}: the bag holds no messages on the selected topics')
+    return steps, types
+
+
+class Player(Node):
+    def __init__(self, steps, types, rate, lockstep, answer_topics, wait_topics, wait_count, wait_timeout_s,
+                 answer_timeout_s, **kwargs):
+        super().__init__('player', **kwargs)
+        from rosgraph_msgs.msg import Clock
+        self._Clock = Clock
+        self.steps, self.rate, self.lockstep = steps, rate, lockstep
+        self.answer_timeout_s = answer_timeout_s
+        self.clock_pub = self.create_publisher(Clock, '/clock', QOS_STREAM)
+        self.pubs = {}
+        for topic, (msgtype, latched) in types.items():
+            if topic == '/clock':
+                continue
+            self.pubs[topic] = self.create_publisher(msg_class(msgtype), topic, QOS_LATCHED if latched else QOS_STREAM)
+        self.answered = {}
+        self._subs = []
+        if lockstep:
+            for topic in answer_topics:
+                self.answered[topic] = -1
+                cls = msg_class({'plant/state': 'aux_msgs/msg/PlantState',
+                                 'controller/command': 'aux_msgs/msg/AuxCommand',
+                                 'predictor/prediction': 'aux_msgs/msg/Prediction'}.get(topic, 'aux_msgs/msg/PlantState'))
+                self._subs.append(self.create_subscription(cls, topic, self._make_answer(topic), QOS_STREAM, raw=True))
+        self.wait_topics, self.wait_count, self.wait_timeout_s = wait_topics, wait_count, wait_timeout_s
+        self.published = {t: 0 for t in self.pubs}
+        self.late_answers = 0
+
+    def _make_answer(self, topic):
+        def on_raw(raw):
+            t = stamp_from_cdr(raw)
+            if t is not None and t > self.answered[topic]:
+                self.answered[topic] = t
+        return on_raw
+
+    def spin_for(self, executor, seconds):
+        end = time.monotonic() + seconds
+        while True:
+            executor.spin_once(timeout_sec=max(0.0, min(0.01, end - time.monotonic())))
+            if time.monotonic() >= end:
+                return
+
+    def wait_for_graph(self, executor):
+        deadline = time.monotonic() + self.wait_timeout_s
+        pubs = [self.pubs[t] for t in self.wait_topics if t in self.pubs] if self.wait_count > 0 else []
+        while any(p.get_subscription_count() < self.wait_count for p in pubs):
+            if time.monotonic() > deadline:
+                return False
+            executor.spin_once(timeout_sec=0.05)
+        if self.lockstep:
+            for topic in self.answered:
+                while self.count_publishers(topic) < 1:
+                    if time.monotonic() > deadline:
+                        return False
+                    executor.spin_once(timeout_sec=0.05)
+        self.spin_for(executor, 0.2)
+        return True
+
+    def play(self, executor, progress=None):
+        t0 = self.steps[0][0]
+        wall0 = time.monotonic()
+        for i, (t_ns, items) in enumerate(self.steps):
+            if not self.lockstep and self.rate > 0:
+                target = wall0 + (t_ns - t0) / 1e9 / self.rate
+                while time.monotonic() < target:
+                    executor.spin_once(timeout_sec=min(0.05, max(0.0, target - time.monotonic())))
+            self.clock_pub.publish(self._Clock(clock=rclpy.time.Time(nanoseconds=t_ns).to_msg()))
+            for topic, raw in items:
+                if topic in self.pubs:
+                    self.pubs[topic].publish(raw)
+                    self.published[topic] += 1
+            if self.lockstep:
+                deadline = time.monotonic() + self.answer_timeout_s
+                while any(v < t_ns for v in self.answered.values()):
+                    if time.monotonic() > deadline:
+                        self.late_answers += 1
+                        self.get_logger().warning(
+                            f'lockstep: no answer on {[k for k, v in self.answered.items() if v < t_ns]} '
+                            f'for t={t_ns / 1e9:.1f} s within {self.answer_timeout_s} s; going on',
+                            throttle_duration_sec=5.0)
+                        break
+                    executor.spin_once(timeout_sec=0.01)
+            else:
+                executor.spin_once(timeout_sec=0.0)
+            if progress is not None:
+                progress(i + 1, len(self.steps), t_ns - t0)
+        self.spin_for(executor, 0.2)
+
+
+def main(argv=None):
+    argv = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:]
+    parser = argparse.ArgumentParser(prog='ros2 run aux_bringup play', description=__doc__.split('\n\n')[0])
+    parser.add_argument('bag', help='road bag directory')
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument('--rate', type=float, default=1.0, help='playback rate over real time (default 1.0)')
+    mode.add_argument('--lockstep', action='store_true', help='as fast as the graph answers, step by step')
+    parser.add_argument('--topics', nargs='+', help='play only these topics')
+    parser.add_argument('--answer-topics', nargs='+', default=['plant/state'],
+                        help='lockstep: topics that must answer each step (default plant/state)')
+    parser.add_argument('--wait-topics', nargs='+', default=['vehicle/state'],
+                        help='wait for subscribers on these topics first (default vehicle/state)')
+    parser.add_argument('--wait-subscribers', type=int, default=0,
+                        help='subscribers to wait for on each --wait-topics topic before playing (default 0: do not wait)')
+    parser.add_argument('--wait-timeout-s', type=float, default=60.0, help='give up waiting after this long [s]')
+    parser.add_argument('--answer-timeout-s', type=float, default=5.0, help='lockstep: wait this long per step [s]')
+    parser.add_argument('--progress', action='store_true', help='print progress lines')
+    args = parser.parse_args(argv)
+    if not args.lockstep and not args.rate > 0:
+        parser.error(f'--rate must be > 0, got {args.rate}')
+    try:
+        steps, types = load_steps(args.bag, args.topics)
+    except PlayError as exc:
+        print(f'play: {exc}', file=sys.stderr)
+        return 2
+    rclpy.init()
+    node = None
+    rc = 0
+    try:
+        from rclpy.executors import SingleThreadedExecutor
+        node = Player(steps, types, args.rate, args.lockstep, args.answer_topics, args.wait_topics,
+                      args.wait_subscribers, args.wait_timeout_s, args.answer_timeout_s)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        if not node.wait_for_graph(executor):
+            print(f'play: no {args.wait_subscribers} subscriber(s) on {" ".join(args.wait_topics)} within '
+                  f'{args.wait_timeout_s} s', file=sys.stderr)
+            return 3
+        last = [0.0]
+
+        def progress(i, n, dt_ns):
+            if args.progress and (time.monotonic() - last[0] > 1.0 or i == n):
+                last[0] = time.monotonic()
+                print(f'[play] {i}/{n} steps, t={dt_ns / 1e9:.0f} s', flush=True)
+
+        node.play(executor, progress)
+        total = sum(node.published.values())
+        print(f'[play] published {total} messages in {len(steps)} steps'
+              + (f', {node.late_answers} late answers' if args.lockstep else ''), flush=True)
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        rc = 130
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,84 @@
+"""`ros2 run aux_bringup record --output DIR [--topics ...]`: record graph topics to a rosbag2 MCAP bag.
+
+Raw CDR bytes are written as received, with the message definitions. The bag is written in closed
+segments every flush interval (default 1 s wall time; see aux_plant.bagio.SegmentedBagWriter), so
+Ctrl-C or SIGTERM leaves a complete bag and SIGKILL loses at most one flush interval. Log time is
+the message's header stamp (sim time), so the bag is ordered like the graph's time.
+"""
+import argparse
+import sys
+
+import rclpy
+from rclpy.node import Node
+
+from aux_plant import bagio
+from aux_plant.node_util import GRAPH_TOPICS, QOS_LATCHED, QOS_STREAM, STAMPED_TYPES, msg_class, run, stamp_from_cdr
+
+DEFAULT_TOPICS = [t for t in GRAPH_TOPICS if t != '/clock']
+
+
+class Recorder(Node):
+    def __init__(self, output: str, topics: list[str], flush_interval_s: float, overwrite: bool, **kwargs):
+        super().__init__('recorder', **kwargs)
+        self.writer = bagio.SegmentedBagWriter(output, flush_interval_s=flush_interval_s, overwrite=overwrite)
+        self._subs = []
+        self._pending = []
+        for topic in topics:
+            if topic in GRAPH_TOPICS:
+                self._subscribe(topic, GRAPH_TOPICS[topic][0], GRAPH_TOPICS[topic][1])
+            else:
+                self._pending.append(topic)
+        if self._pending:
+            self._discovery = self.create_timer(0.5, self._discover)
+        self._flusher = self.create_timer(flush_interval_s, self.writer.flush)
+        self.get_logger().info(f'recording {len(topics)} topics into {output}')
+
+    def _subscribe(self, topic, msgtype, latched):
+        resolved = self.resolve_topic_name(topic)
+        self.writer.add_topic(resolved, msgtype, latched=latched)
+        stamped = msgtype in STAMPED_TYPES
+
+        def on_raw(raw, _topic=resolved, _stamped=stamped):
+            t_ns = stamp_from_cdr(raw) if _stamped else None
+            if t_ns is None:
+                t_ns = self.get_clock().now().nanoseconds
+            self.writer.write_raw(_topic, t_ns, raw)
+
+        self._subs.append(self.create_subscription(msg_class(msgtype), topic, on_raw,
+                                                   QOS_LATCHED if latched else QOS_STREAM, raw=True))
+
+    def _discover(self):
+        known = dict(self.get_topic_names_and_types())
+        for topic in list(self._pending):
+            resolved = self.resolve_topic_name(topic)
+            if resolved in known:
+                self._subscribe(topic, known[resolved][0], False)
+                self._pending.remove(topic)
+
+    def close(self):
+        self.writer.close()
+        total = sum(self.writer.counts.values())
+        counts = ', '.join(f'{t}={n}' for t, n in self.writer.counts.items())
+        print(f'[record] {total} messages in {self.writer.path}: {counts}', flush=True)
+
+
+def main(argv=None):
+    argv = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:]
+    parser = argparse.ArgumentParser(prog='ros2 run aux_bringup record', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--output', required=True, help='bag directory to create')
+    parser.add_argument('--topics', nargs='+', default=DEFAULT_TOPICS, help='topics to record (default: the graph topics)')
+    parser.add_argument('--flush-interval-s', type=float, default=1.0,
+                        help='wall time between flushes; the most a SIGKILL can lose [s] (default 1.0)')
+    parser.add_argument('--overwrite', action='store_true', help='replace an existing output bag')
+    args = parser.parse_args(argv)
+    if not args.flush_interval_s > 0:
+        parser.error(f'--flush-interval-s must be > 0, got {args.flush_interval_s}')
+    try:
+        return run(lambda: Recorder(args.output, args.topics, args.flush_interval_s, args.overwrite))
+    except bagio.BagError as exc:
+        print(f'record: {exc}', file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,117 @@
+"""Shared plumbing of the nodes (rclpy): QoS by purpose, topic table, diagnostics, main().
+
+Not pure computation: only node modules import this.
+"""
+from __future__ import annotations
+
+import importlib
+import math
+import struct
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Latest value, late joiners get it (the route map).
+QOS_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# State and commands of a simulation that must be deterministic: reliable with a deep queue.
+QOS_STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                        durability=DurabilityPolicy.VOLATILE)
+QOS_STATUS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                        durability=DurabilityPolicy.VOLATILE)
+
+# topic -> (type, latched); see TOPICS.md
+GRAPH_TOPICS = {
+    '/clock': ('rosgraph_msgs/msg/Clock', False),
+    'vehicle/state': ('aux_msgs/msg/VehicleState', False),
+    'vehicle/external_variables': ('aux_msgs/msg/ExternalVariables', False),
+    'gps/fix': ('sensor_msgs/msg/NavSatFix', False),
+    'route/profile': ('aux_msgs/msg/RouteProfile', True),
+    'plant/state': ('aux_msgs/msg/PlantState', False),
+    'plant/external_variables': ('aux_msgs/msg/ExternalVariables', False),
+    'controller/command': ('aux_msgs/msg/AuxCommand', False),
+    'controller/status': ('aux_msgs/msg/ControllerStatus', False),
+    'predictor/prediction': ('aux_msgs/msg/Prediction', False),
+    '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', False),
+}
+
+# Types whose CDR payload starts with std_msgs/Header (stamp = int32 sec, uint32 nanosec after the
+# 4-byte encapsulation header), and rosgraph_msgs/Clock, which starts with its time.
+STAMPED_TYPES = {t for t, _ in GRAPH_TOPICS.values()} | {'sensor_msgs/msg/NavSatFix'}
+
+
+def msg_class(msgtype: str):
+    """The rclpy message class for 'pkg/msg/Type'."""
+    pkg, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def stamp_from_cdr(raw: bytes) -> int | None:
+    """Header stamp [ns] read from serialized bytes (little-endian CDR), or None."""
+    if len(raw) < 12 or raw[1] not in (0x01, 0x03):
+        return None
+    sec, nsec = struct.unpack_from('<iI', raw, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def ns_to_time(t_ns: int):
+    from builtin_interfaces.msg import Time
+    return Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000))
+
+
+def time_to_ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def finite_fields(msg, names) -> list[str]:
+    """Names of the given float fields of msg that are NaN or infinite."""
+    bad = []
+    for name in names:
+        value = getattr(msg, name)
+        try:
+            values = list(value) if hasattr(value, '__len__') else [value]
+        except TypeError:
+            values = [value]
+        if any(isinstance(v, float) and not math.isfinite(v) for v in values):
+            bad.append(name)
+    return bad
+
+
+def float_fields(msg) -> list[str]:
+    return [f for f, t in msg.get_fields_and_field_types().items() if t in ('double', 'float', 'sequence<double>')]
+
+
+def diagnostic_array(node, name: str, level: int, message: str, values: dict | None = None):
+    """A DiagnosticArray with one status (level: 0 OK, 1 WARN, 2 ERROR, 3 STALE)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    arr = DiagnosticArray()
+    arr.header.stamp = node.get_clock().now().to_msg()
+    status = DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id=node.get_name())
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in (values or {}).items()]
+    arr.status = [status]
+    return arr
+
+
+def run(node_factory, args=None) -> int:
+    """The Jazzy form of main(): init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown."""
+    rclpy.init(args=args)
+    node = None
+    rc = 0
+    try:
+        node = node_factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:
+        rc = int(exc.code or 0)
+    finally:
+        if node is not None:
+            closer = getattr(node, 'close', None)
+            if closer is not None:
+                closer()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc

@@ -1,0 +1,102 @@
+"""play and record as separate processes started through `ros2 run`, over real DDS."""
+import signal
+import subprocess
+import time
+
+from rosbags.rosbag2 import Reader
+
+from synth_bag import write_synthetic_road_bag
+
+TOPICS = ['route/profile', 'vehicle/state', 'vehicle/external_variables', 'gps/fix']
+
+
+def raw_messages(path):
+    out = {}
+    with Reader(path) as reader:
+        for conn, t, raw in reader.messages():
+            out.setdefault(conn.topic.lstrip('/'), []).append((t, bytes(raw)))
+    return out
+
+
+def same_payload(got, want):
+    """Equal CDR payloads; DDS may pad a payload to a multiple of 4 bytes with zeros."""
+    return len(got) == len(want) and all(g[:len(w)] == w and not any(g[len(w):]) and len(g) - len(w) < 4
+                                         for g, w in zip(got, want))
+
+
+def start_recorder(out, *extra):
+    proc = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'record', '--output', str(out), '--topics', *TOPICS, *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return proc
+
+
+def test_recorder_gets_every_played_message_byte_for_byte(tmp_path):
+    src = tmp_path / 'road'
+    counts = write_synthetic_road_bag(src, n_steps=80)
+    rec = start_recorder(tmp_path / 'rec')
+    try:
+        play = subprocess.run(['ros2', 'run', 'aux_bringup', 'play', str(src), '--rate', '200',
+                               '--wait-topics', *TOPICS, '--wait-subscribers', '1'],
+                              capture_output=True, text=True, timeout=60)
+        assert play.returncode == 0, play.stderr
+        assert f'published {sum(counts.values())} messages' in play.stdout
+        time.sleep(0.5)
+    finally:
+        rec.send_signal(signal.SIGINT)
+        out, _ = rec.communicate(timeout=20)
+    assert rec.returncode == 0, out
+    assert f'{sum(counts.values())} messages' in out, out
+    got, want = raw_messages(tmp_path / 'rec'), raw_messages(src)
+    for topic in TOPICS:
+        assert same_payload([r for _, r in got[topic]], [r for _, r in want[topic]]), topic
+        assert [t for t, _ in got[topic]] == [t for t, _ in want[topic]], topic  # stamps as log time
+
+
+def test_ctrl_c_mid_run_leaves_a_readable_bag(tmp_path):
+    src = tmp_path / 'road'
+    write_synthetic_road_bag(src, n_steps=200)
+    rec = start_recorder(tmp_path / 'rec', '--flush-interval-s', '0.2')
+    play = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'play', str(src), '--rate', '40',
+                             '--wait-topics', *TOPICS, '--wait-subscribers', '1'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        time.sleep(4.0)
+        rec.send_signal(signal.SIGINT)
+        out, _ = rec.communicate(timeout=20)
+    finally:
+        play.send_signal(signal.SIGINT)
+        play.communicate(timeout=20)
+    assert rec.returncode == 0, out
+    got, want = raw_messages(tmp_path / 'rec'), raw_messages(src)
+    n = len(got['vehicle/state'])
+    assert 10 < n < 200, f'{n} vehicle states recorded'
+    assert same_payload([r for _, r in got['vehicle/state']], [r for _, r in want['vehicle/state']][:n])
+
+
+def test_sigkill_loses_at_most_the_flush_interval(tmp_path):
+    src = tmp_path / 'road'
+    write_synthetic_road_bag(src, n_steps=300)
+    rec = start_recorder(tmp_path / 'rec', '--flush-interval-s', '0.5')
+    play = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'play', str(src), '--rate', '50',
+                             '--wait-topics', *TOPICS, '--wait-subscribers', '1'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        time.sleep(4.0)
+        # SIGKILL the recorder itself (the child of the ros2 shim, in its own process group)
+        child = subprocess.run(['pgrep', '-f', f'record --output {tmp_path / "rec"}'], capture_output=True, text=True)
+        pids = [int(p) for p in child.stdout.split()]
+        for pid in pids:
+            try:
+                import os
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        t_kill = time.monotonic()
+        rec.wait(timeout=10)
+    finally:
+        play.send_signal(signal.SIGINT)
+        play.communicate(timeout=20)
+    got = raw_messages(tmp_path / 'rec')
+    n = len(got['vehicle/state'])
+    # played about 4 s * 50 steps/s = 200 steps before the kill; at most 0.5 s (25 steps) + one timer tick lost
+    assert n >= 100, f'only {n} vehicle states survived the SIGKILL'
