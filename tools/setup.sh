@@ -31,7 +31,8 @@ fi
 req_hash=$(cat requirements.txt constraints.txt | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$VENV/.aux-req-hash" 2>/dev/null)" != "$req_hash" ]; then
   say "installing the pinned packages (requirements.txt, constraints.txt); about a minute"
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt
+  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt \
+    2> >(grep -v "is ignored: it is neither a file nor a directory" >&2)
   echo "$req_hash" > "$VENV/.aux-req-hash"
   rm -f "$VENV/.aux-cmake-fixed"
 fi

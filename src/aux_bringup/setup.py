@@ -9,6 +9,7 @@ PACKAGE = 'aux_bringup'
 CONSOLE_SCRIPTS = [
     'play = aux_bringup.play_node:main',
     'record = aux_bringup.record_node:main',
+    'run_graph = aux_bringup.graph:main',
 ]
 
 setup(

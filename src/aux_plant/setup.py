@@ -7,6 +7,7 @@ PACKAGE = 'aux_plant'
 
 # One console script per executable; `ros2 run aux_plant <name>` finds them under lib/aux_plant.
 CONSOLE_SCRIPTS = [
+    'plant = aux_plant.plant_node:main',
 ]
 
 setup(

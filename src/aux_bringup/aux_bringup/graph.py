@@ -1,0 +1,169 @@
+"""`ros2 run aux_bringup run_graph`: the whole graph as separate processes over DDS, one route.
+
+Starts the recorder, plant, predictor and controller through `ros2 run` in a private ROS domain,
+then the player in lockstep; shows progress; when the bag has played, stops every process with
+SIGINT (recorder last, so it gets everything) and writes the results bag and a JSON summary with
+the same fields as the controller's in-process `run_route`.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import re
+import signal
+import subprocess
+import sys
+import time
+
+RESULT_TOPICS = ['vehicle/state', 'plant/state', 'plant/external_variables', 'controller/command',
+                 'controller/status', 'predictor/prediction', '/diagnostics']
+
+
+class GraphError(Exception):
+    pass
+
+
+def _progress_bar(done, total, t_s, wall_s, stream):
+    width = 30
+    frac = done / total if total else 1.0
+    bar = '#' * int(width * frac) + '-' * (width - int(width * frac))
+    speed = t_s / wall_s if wall_s > 0 else 0.0
+    end = '\r' if stream.isatty() else '\n'
+    stream.write(f'[run_graph] [{bar}] {100 * frac:5.1f} %  t={t_s:7.0f} s  {speed:6.0f}x real time{end}')
+    stream.flush()
+
+
+def node_commands(args, bag, out_bag):
+    ros = ['--ros-args', '-p', 'use_sim_time:=true']
+    variant = 'mechanical' if args.controller == 'traditional' else 'electric'
+    plant = ['ros2', 'run', 'aux_plant', 'plant', *ros, '-p', f'drive_variant:={variant}']
+    predictor = ['ros2', 'run', 'aux_predictor', 'predictor', *ros, '-p', f'mode:={args.predictor}',
+                 '-p', f'road_bag:={bag}', '-p', f'horizon_s:={float(args.horizon_s)}']
+    controller = ['ros2', 'run', 'aux_controller', 'controller', *ros, '-p', f'controller:={args.controller}',
+                  '-p', f'solver:={args.solver}', '-p', f'horizon_s:={float(args.horizon_s)}',
+                  '-p', f'control_horizon_s:={float(args.control_horizon_s)}', '-p', 'lockstep:=true']
+    recorder = ['ros2', 'run', 'aux_bringup', 'record', '--output', str(out_bag), '--topics', *RESULT_TOPICS,
+                *ros]
+    player = ['ros2', 'run', 'aux_bringup', 'play', str(bag), '--lockstep', '--progress',
+              '--answer-topics', 'plant/state', 'controller/command',
+              '--wait-topics', 'vehicle/state', '--wait-subscribers', '2', '--wait-timeout-s', '120']
+    return {'recorder': recorder, 'plant': plant, 'predictor': predictor, 'controller': controller, 'player': player}
+
+
+def stop(procs, names, timeout_s=30.0):
+    for name in names:
+        proc = procs.get(name)
+        if proc is None or proc.poll() is not None:
+            continue
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def run_graph(args) -> dict:
+    from domain_coordinator import domain_id
+    from aux_plant.run_summary import summarize_run
+    from aux_bringup.results import load_results
+
+    bag = pathlib.Path(args.bag).resolve()
+    if not (bag / 'metadata.yaml').is_file():
+        raise GraphError(f'{bag}: not a rosbag2 bag (no metadata.yaml)')
+    out_dir = pathlib.Path(args.output).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    out_bag = out_dir / f'{args.controller}_{args.predictor}'
+    if out_bag.exists():
+        import shutil
+        shutil.rmtree(out_bag)
+    logs = out_dir / 'logs'
+    logs.mkdir(exist_ok=True)
+    cmds = node_commands(args, bag, out_bag)
+    procs = {}
+    t_start = time.monotonic()
+    with domain_id() as dom:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        try:
+            for name in ('recorder', 'plant', 'predictor', 'controller'):
+                procs[name] = subprocess.Popen(cmds[name], env=env, stdout=open(logs / f'{name}.log', 'w'),
+                                               stderr=subprocess.STDOUT)
+            procs['player'] = subprocess.Popen(cmds['player'], env=env, stdout=subprocess.PIPE,
+                                               stderr=subprocess.STDOUT, text=True)
+            pattern = re.compile(r'\[play\] (\d+)/(\d+) steps, t=(\d+)')
+            player_log = open(logs / 'player.log', 'w')
+            for line in procs['player'].stdout:
+                player_log.write(line)
+                m = pattern.search(line)
+                if m and not args.quiet:
+                    _progress_bar(int(m.group(1)), int(m.group(2)), float(m.group(3)), time.monotonic() - t_start,
+                                  sys.stderr)
+                for name in ('plant', 'predictor', 'controller', 'recorder'):
+                    if procs[name].poll() is not None:
+                        raise GraphError(f'{name} exited early with code {procs[name].returncode} '
+                                         f'(log: {logs / (name + ".log")})')
+            procs['player'].wait()
+            player_log.close()
+            if not args.quiet:
+                sys.stderr.write('\n')
+            if procs['player'].returncode != 0:
+                raise GraphError(f'player failed with code {procs["player"].returncode} (log: {logs / "player.log"})')
+            time.sleep(0.5)
+        finally:
+            stop(procs, ['player', 'controller', 'predictor', 'plant'])
+            stop(procs, ['recorder'])
+    wall_s = time.monotonic() - t_start
+    res = load_results(out_bag)
+    plant = res['plant']
+    if len(plant['t_s']) < 2:
+        raise GraphError(f'{out_bag}: the results bag holds {len(plant["t_s"])} plant states')
+    veh = res['vehicle']
+    dist = np.interp(plant['t_s'], veh['t_s'], veh['distance_m']) if len(veh['t_s']) else np.zeros(len(plant['t_s']))
+    solves = [s for s, ok in zip(res['status']['solve_time_s'], res['status']['success']) if s > 0]
+    summary = summarize_run(plant['t_s'], dist, plant['coolant_temp_degc'], plant['soc'], plant['energy_from_engine_j'],
+                            plant['fallback_active'], solves,
+                            inputs={'bag': str(bag), 'controller': args.controller, 'solver': args.solver,
+                                    'predictor': args.predictor, 'horizon_s': args.horizon_s,
+                                    'control_horizon_s': args.control_horizon_s, 'mode': 'graph'})
+    summary['wall_s'] = wall_s
+    summary['results_bag'] = str(out_bag)
+    return summary
+
+
+import numpy as np  # noqa: E402  (after the docstring-level imports on purpose: light CLI start)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog='ros2 run aux_bringup run_graph', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--bag', required=True, help='road bag directory (e.g. bags/koblenz_trier)')
+    parser.add_argument('--controller', choices=['optimal', 'rule_based', 'traditional'], default='optimal')
+    parser.add_argument('--solver', choices=['pmp', 'nlp'], default='nlp')
+    parser.add_argument('--predictor', choices=['map', 'oracle'], default='oracle')
+    parser.add_argument('--horizon-s', type=float, default=600.0, help='prediction horizon tp [s]')
+    parser.add_argument('--control-horizon-s', type=float, default=100.0, help='control horizon tc [s]')
+    parser.add_argument('--output', default='results/graph', help='directory for the results bag and logs')
+    parser.add_argument('--json', help='write the summary as JSON to this file')
+    parser.add_argument('--quiet', action='store_true', help='no progress bar')
+    args = parser.parse_args(argv)
+    if not args.horizon_s > args.control_horizon_s > 0:
+        parser.error(f'need horizon > control horizon > 0, got {args.horizon_s} and {args.control_horizon_s}')
+    try:
+        summary = run_graph(args)
+    except GraphError as exc:
+        print(f'run_graph: {exc}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print('run_graph: interrupted; processes stopped', file=sys.stderr)
+        return 130
+    text = json.dumps(summary, indent=2)
+    if args.json:
+        pathlib.Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        pathlib.Path(args.json).write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,182 @@
+"""`ros2 run aux_plant plant`: the cooling and electrical plant as a node (thin shell over aux_plant.plant).
+
+Subscribes to `vehicle/state` (from a road bag being played) and `controller/command`; on every
+vehicle state it integrates the plant from the previous stamp to this one with the latest command,
+and publishes `plant/state`, `plant/external_variables` (as measured) and `/diagnostics`. Time is
+taken from the message stamps (sim time), never the wall clock. A command older than
+`command_timeout_s` makes the plant fall back to the mechanical reference behaviour (thermostat and
+clutch, voltage regulator) and say so, instead of holding the last command forever.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.node import Node
+
+from aux_msgs.msg import AuxCommand, ExternalVariables, PlantState, VehicleState
+from diagnostic_msgs.msg import DiagnosticArray
+
+from aux_plant.node_util import QOS_STATUS, QOS_STREAM, diagnostic_array, float_fields, finite_fields, run, time_to_ns
+
+PLANT_STATE_FIELDS = [f for f in PlantState.get_fields_and_field_types() if f != 'header']
+
+
+class PlantNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('plant', **kwargs)
+        from aux_plant.plant import Plant, PlantInputError, VehicleSample, check_command
+        from aux_plant.plant_params import load_plant_params
+        self._VehicleSample, self._check_command, self._InputError = VehicleSample, check_command, PlantInputError
+        ro = dict(read_only=True)
+        self.declare_parameter('drive_variant', 'electric', ParameterDescriptor(
+            description='"electric" (pump and fan commanded) or "mechanical" (the reference truck)', **ro))
+        self.declare_parameter('params_file', '', ParameterDescriptor(
+            description='plant parameter YAML (empty: the variant\'s bundled defaults)', **ro))
+        self.declare_parameter('command_timeout_s', 1.5, ParameterDescriptor(
+            description='[s] sim time after which a command is stale and the mechanical fallback takes over',
+            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=600.0)]))
+        self.declare_parameter('initial_coolant_temp_degc', math.nan, ParameterDescriptor(
+            description='[degC] coolant temperature at the start (NaN: the parameter file\'s)', **ro))
+        self.declare_parameter('initial_soc', math.nan, ParameterDescriptor(
+            description='[-] buffer state of charge at the start, 0..1 (NaN: the parameter file\'s)', **ro))
+        variant = self.get_parameter('drive_variant').value
+        params_file = self.get_parameter('params_file').value
+        if variant not in ('electric', 'mechanical'):
+            raise SystemExit(self._fatal(f'drive_variant must be "electric" or "mechanical", got {variant!r}'))
+        try:
+            params = load_plant_params(params_file or variant)
+        except ValueError as exc:
+            raise SystemExit(self._fatal(str(exc)))
+        if params.variant != variant:
+            raise SystemExit(self._fatal(f'{params_file}: variant {params.variant!r} differs from drive_variant {variant!r}'))
+        self.plant = Plant(params)
+        self._initial = (self.get_parameter('initial_coolant_temp_degc').value, self.get_parameter('initial_soc').value)
+        self.variant = variant
+        self.last_stamp_ns = None
+        self.command = None            # (u1, u2, u3) or None
+        self.command_stamp_ns = None
+        self.command_mode = ''
+        self.rejected = 0
+        self.last_error = ''
+        self.state_pub = self.create_publisher(PlantState, 'plant/state', QOS_STREAM)
+        self.ext_pub = self.create_publisher(ExternalVariables, 'plant/external_variables', QOS_STREAM)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', QOS_STATUS)
+        self.create_subscription(VehicleState, 'vehicle/state', self.on_vehicle, QOS_STREAM)
+        self.create_subscription(AuxCommand, 'controller/command', self.on_command, QOS_STREAM)
+        self._last_diag_ns = None
+        self._last_fallback = None
+        self.get_logger().info(f'plant ready: {variant} drive, command timeout '
+                               f'{self.get_parameter("command_timeout_s").value} s')
+
+    def _fatal(self, text):
+        self.get_logger().fatal(text)
+        return 2
+
+    def reject(self, what, why):
+        self.rejected += 1
+        self.last_error = f'{what} rejected: {why}'
+        self.get_logger().error(self.last_error, throttle_duration_sec=2.0)
+        self.diag_pub.publish(diagnostic_array(self, 'aux_plant: plant', 2, self.last_error,
+                                               {'rejected_inputs': self.rejected}))
+
+    def on_command(self, msg: AuxCommand):
+        stamp = time_to_ns(msg.header.stamp)
+        if msg.mode == 'traditional':
+            self.command, self.command_stamp_ns, self.command_mode = None, stamp, msg.mode
+            return
+        try:
+            command = self._check_command((msg.pump_speed, msg.fan_speed, msg.generator_power))
+        except self._InputError as exc:
+            self.reject('command', str(exc))
+            return
+        if self.last_stamp_ns is not None and stamp > self.last_stamp_ns + 5_000_000_000:
+            self.reject('command', f'stamp {stamp / 1e9:.3f} s lies in the future of the plant '
+                                   f'({self.last_stamp_ns / 1e9:.3f} s)')
+            return
+        self.command, self.command_stamp_ns, self.command_mode = command, stamp, msg.mode
+
+    def current_command(self, now_ns):
+        """The command to hold over the coming step, or (None, reason) for the fallback."""
+        if self.command_stamp_ns is None:
+            return None, 'no command received yet'
+        age_s = (now_ns - self.command_stamp_ns) / 1e9
+        timeout = self.get_parameter('command_timeout_s').value
+        if age_s > timeout:
+            return None, f'command stale: age {age_s:.1f} s > timeout {timeout:.1f} s'
+        return self.command, ''
+
+    def on_vehicle(self, msg: VehicleState):
+        stamp = time_to_ns(msg.header.stamp)
+        bad = finite_fields(msg, [f for f in float_fields(msg)
+                                  if f not in ('altitude_m', 'grade', 'acceleration_mps2', 'engine_torque_nm')])
+        if bad:
+            self.reject('vehicle state', f'non-finite field(s) {", ".join(bad)}')
+            return
+        values = {f: getattr(msg, f) for f in VehicleState.get_fields_and_field_types() if f != 'header'}
+        try:
+            sample = self._VehicleSample.from_mapping(values)
+        except self._InputError as exc:
+            self.reject('vehicle state', str(exc))
+            return
+        if self.last_stamp_ns is None:
+            t0, soc0 = self._initial
+            self.plant.reset(coolant_temp_degc=None if math.isnan(t0) else t0, soc=None if math.isnan(soc0) else soc0,
+                             ambient_temp_degc=sample.ambient_temp_degc)
+            self.last_stamp_ns = stamp
+            self.publish(self.plant_output_at_rest(sample), sample, msg.header)
+            return
+        if stamp <= self.last_stamp_ns:
+            self.reject('vehicle state', f'stamp {stamp / 1e9:.3f} s not after the previous {self.last_stamp_ns / 1e9:.3f} s')
+            return
+        dt_s = (stamp - self.last_stamp_ns) / 1e9
+        if self.variant == 'mechanical':
+            command, reason = None, ''
+        else:
+            command, reason = self.current_command(self.last_stamp_ns)
+        out = self.plant.step(dt_s, sample, command, fallback_reason=reason)
+        self.last_stamp_ns = stamp
+        self.publish(out, sample, msg.header)
+
+    def plant_output_at_rest(self, sample):
+        """The state at the first sample, before any step (a zero-length step is not allowed)."""
+        return self.plant.peek(sample) if hasattr(self.plant, 'peek') else self.plant.step(1e-3, sample, None)
+
+    def publish(self, out, sample, header):
+        state = PlantState(header=header)
+        for field in PLANT_STATE_FIELDS:
+            value = getattr(out, field)
+            setattr(state, field, value if isinstance(value, (str, bool)) else float(value))
+        self.state_pub.publish(state)
+        self.ext_pub.publish(ExternalVariables(
+            header=header, v1_heat_to_coolant_w=float(sample.engine_heat_to_coolant_w + sample.retarder_heat_w),
+            v2_charge_air_heat_w=float(sample.charge_air_heat_w), v3_vehicle_speed_mps=float(sample.speed_mps),
+            v4_electrical_load_w=float(out.electrical_load_w), fuel_injected=bool(sample.fuel_injected),
+            ambient_temp_degc=float(sample.ambient_temp_degc)))
+        stamp = time_to_ns(header.stamp)
+        changed = out.fallback_active != self._last_fallback
+        if changed or self._last_diag_ns is None or stamp - self._last_diag_ns >= 10_000_000_000:
+            self._last_diag_ns, self._last_fallback = stamp, out.fallback_active
+            level, text = (1, f'fallback: {out.fallback_reason}') if out.fallback_active else (0, 'ok')
+            if changed and out.fallback_active:
+                self.get_logger().warning(f'mechanical fallback at t={stamp / 1e9:.1f} s: {out.fallback_reason}')
+            self.diag_pub.publish(diagnostic_array(self, 'aux_plant: plant', level, text, {
+                'coolant_temp_degc': f'{out.coolant_temp_degc:.2f}', 'soc': f'{out.soc:.3f}',
+                'fallback_active': out.fallback_active, 'rejected_inputs': self.rejected,
+                'command_mode': self.command_mode}))
+
+
+def main(argv=None):
+    import argparse
+    import rclpy
+    argv = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:]
+    parser = argparse.ArgumentParser(prog='ros2 run aux_plant plant', description=__doc__.split('\n\n')[0],
+                                     epilog='Parameters (--ros-args -p NAME:=VALUE): drive_variant, params_file, '
+                                            'command_timeout_s, initial_coolant_temp_degc, initial_soc, use_sim_time.')
+    parser.parse_args(argv)
+    return run(PlantNode)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

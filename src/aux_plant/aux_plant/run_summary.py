@@ -1,0 +1,54 @@
+"""One summary of a closed-loop run, shared by the in-process `run_route` and the graph's `run_graph`,
+so both report the same figures computed the same way.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+LHV_J_PER_KG = 42.7e6          # diesel lower heating value (physics.md: about 42.7-43 MJ/kg)
+DIESEL_DENSITY_KG_PER_L = 0.833  # physics.md: 832-835 g/l
+# Marginal (Willans-line) efficiency of the engine: slope of the VECTO generic 40 t truck's fuel map
+# (40t_Long_Haul_Truck.vmap) over torque at 1000-1200 rpm, 300-2000 N m, gives 0.474-0.478.
+ENGINE_MARGINAL_EFFICIENCY = 0.475
+
+SUMMARY_FIELDS = ('duration_s', 'distance_km', 'energy_from_engine_kwh', 'fuel_l', 'coolant_temp_c', 'soc',
+                  'constraint_violation_s', 'fallback_s', 'solve_time_ms')
+
+
+def fuel_l_for_engine_energy(energy_j: float) -> float:
+    """Fuel [l] the engine burns to deliver energy_j more at the crankshaft (marginal efficiency)."""
+    return float(energy_j) / (ENGINE_MARGINAL_EFFICIENCY * LHV_J_PER_KG) / DIESEL_DENSITY_KG_PER_L
+
+
+def summarize_run(time_s, distance_m, coolant_temp_degc, soc, energy_from_engine_j, fallback_active,
+                  solve_times_s=(), temp_limits_degc=(70.0, 95.0), soc_limits=(0.2, 0.9), inputs=None) -> dict:
+    """Summary figures of one run from its time series (one row per plant step).
+
+    energy_from_engine_j is the plant's accumulated pump + fan + generator energy taken from the
+    engine while fuel is injected (delta = 1), counted alike for every controller.
+    constraint_violation_s counts the time the coolant temperature or the state of charge is outside
+    its limits; fallback_s the time the fallback drove the auxiliaries.
+    """
+    t = np.asarray(time_s, dtype=float)
+    if t.size < 2:
+        raise ValueError('a run summary needs at least two time steps')
+    dt = np.diff(t, append=t[-1] + (t[-1] - t[-2]))
+    temp = np.asarray(coolant_temp_degc, dtype=float)
+    x2 = np.asarray(soc, dtype=float)
+    outside = (temp < temp_limits_degc[0] - 1e-9) | (temp > temp_limits_degc[1] + 1e-9) \
+        | (x2 < soc_limits[0] - 1e-9) | (x2 > soc_limits[1] + 1e-9)
+    energy_j = float(np.asarray(energy_from_engine_j, dtype=float)[-1])
+    solve_ms = np.asarray(list(solve_times_s), dtype=float) * 1e3
+    return {
+        'duration_s': float(t[-1] - t[0] + dt[-1]),
+        'distance_km': float((np.asarray(distance_m, dtype=float)[-1] - np.asarray(distance_m, dtype=float)[0]) / 1e3),
+        'energy_from_engine_kwh': energy_j / 3.6e6,
+        'fuel_l': fuel_l_for_engine_energy(energy_j),
+        'coolant_temp_c': {'min': float(temp.min()), 'max': float(temp.max())},
+        'soc': {'min': float(x2.min()), 'max': float(x2.max())},
+        'constraint_violation_s': float(dt[outside].sum()),
+        'fallback_s': float(dt[np.asarray(fallback_active, dtype=bool)].sum()),
+        'solve_time_ms': ({'median': float(np.median(solve_ms)), 'p99': float(np.percentile(solve_ms, 99)),
+                           'max': float(solve_ms.max())} if solve_ms.size else {'median': None, 'p99': None, 'max': None}),
+        'inputs': dict(inputs or {}),
+    }
