@@ -304,3 +304,41 @@ class SegmentedBagWriter:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def read_vehicle_trace(path: str | os.PathLike):
+    """(VehicleTrace, header stamps [ns]) recorded in a road bag (`vehicle/state`, with v4 from
+    `vehicle/external_variables`).
+
+    Fields the message does not carry (brake_power_w) are NaN. Raises BagError naming the bag when
+    the vehicle-state topic is missing or its stamps do not increase.
+    """
+    import numpy as np
+    from .trace import TRACE_FIELDS, VehicleTrace
+    states, loads = [], {}
+    name = pathlib.Path(path).name
+    for topic, _, msg in read_messages(path, topics=None):
+        topic = topic.lstrip('/')
+        if topic == 'vehicle/state':
+            states.append(msg)
+        elif topic == 'vehicle/external_variables':
+            loads[stamp_ns(msg)] = msg.v4_electrical_load_w
+        elif topic == 'route/profile' and getattr(msg, 'name', ''):
+            name = msg.name
+    if not states:
+        raise BagError(f'{path}: no messages on vehicle/state (is this a road bag?)')
+    stamps = np.array([stamp_ns(m) for m in states], dtype=np.int64)
+    if np.any(np.diff(stamps) <= 0):
+        k = int(np.argmax(np.diff(stamps) <= 0)) + 1
+        raise BagError(f'{path}: vehicle/state stamps do not increase (message {k})')
+    cols = {}
+    for field in TRACE_FIELDS:
+        if field == 'electrical_load_w':
+            cols[field] = np.array([loads.get(int(s), np.nan) for s in stamps], dtype=float)
+        elif field == 'brake_power_w':
+            cols[field] = np.full(len(states), np.nan)
+        elif field == 'fuel_injected':
+            cols[field] = np.array([bool(m.fuel_injected) for m in states], dtype=float)
+        else:
+            cols[field] = np.array([getattr(m, field) for m in states], dtype=float)
+    return VehicleTrace(route_name=name, **cols), stamps
