@@ -10,6 +10,7 @@ CONSOLE_SCRIPTS = [
     'play = aux_bringup.play_node:main',
     'record = aux_bringup.record_node:main',
     'run_graph = aux_bringup.graph:main',
+    'report = aux_bringup.report:main',
 ]
 
 setup(

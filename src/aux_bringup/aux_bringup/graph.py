@@ -67,8 +67,7 @@ def stop(procs, names, timeout_s=30.0):
 
 def run_graph(args) -> dict:
     from domain_coordinator import domain_id
-    from aux_plant.run_summary import summarize_run
-    from aux_bringup.results import load_results
+    from aux_bringup.results import summary_from_results
 
     bag = pathlib.Path(args.bag).resolve()
     if not (bag / 'metadata.yaml').is_file():
@@ -115,24 +114,12 @@ def run_graph(args) -> dict:
             stop(procs, ['player', 'controller', 'predictor', 'plant'])
             stop(procs, ['recorder'])
     wall_s = time.monotonic() - t_start
-    res = load_results(out_bag)
-    plant = res['plant']
-    if len(plant['t_s']) < 2:
-        raise GraphError(f'{out_bag}: the results bag holds {len(plant["t_s"])} plant states')
-    veh = res['vehicle']
-    dist = np.interp(plant['t_s'], veh['t_s'], veh['distance_m']) if len(veh['t_s']) else np.zeros(len(plant['t_s']))
-    solves = [s for s, ok in zip(res['status']['solve_time_s'], res['status']['success']) if s > 0]
-    summary = summarize_run(plant['t_s'], dist, plant['coolant_temp_degc'], plant['soc'], plant['energy_from_engine_j'],
-                            plant['fallback_active'], solves,
-                            inputs={'bag': str(bag), 'controller': args.controller, 'solver': args.solver,
-                                    'predictor': args.predictor, 'horizon_s': args.horizon_s,
-                                    'control_horizon_s': args.control_horizon_s, 'mode': 'graph'})
+    summary = summary_from_results(out_bag, inputs={
+        'bag': str(bag), 'controller': args.controller, 'solver': args.solver, 'predictor': args.predictor,
+        'horizon_s': args.horizon_s, 'control_horizon_s': args.control_horizon_s, 'mode': 'graph'})
     summary['wall_s'] = wall_s
     summary['results_bag'] = str(out_bag)
     return summary
-
-
-import numpy as np  # noqa: E402  (after the docstring-level imports on purpose: light CLI start)
 
 
 def main(argv=None):
@@ -151,7 +138,7 @@ def main(argv=None):
         parser.error(f'need horizon > control horizon > 0, got {args.horizon_s} and {args.control_horizon_s}')
     try:
         summary = run_graph(args)
-    except GraphError as exc:
+    except (GraphError, ValueError) as exc:
         print(f'run_graph: {exc}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -41,3 +41,24 @@ def load_results(path) -> dict:
             if values and not isinstance(values[0], str):
                 group[key] = np.asarray(values)
     return out
+
+
+def controller_name(res: dict, path) -> str:
+    names = [n for n in res['status']['controller'] if n] if res['status']['controller'] is not None else []
+    if len(names):
+        return str(names[-1])
+    import pathlib
+    return pathlib.Path(path).name.split('_')[0]
+
+
+def summary_from_results(path, inputs=None, res=None) -> dict:
+    """The run summary (aux_plant.run_summary fields) computed from a results bag."""
+    from aux_plant.run_summary import summarize_run
+    res = load_results(path) if res is None else res
+    plant, veh = res['plant'], res['vehicle']
+    if len(plant['t_s']) < 2:
+        raise ValueError(f'{path}: the results bag holds {len(plant["t_s"])} plant states; need at least 2')
+    dist = np.interp(plant['t_s'], veh['t_s'], veh['distance_m']) if len(veh['t_s']) else np.zeros(len(plant['t_s']))
+    solves = [s for s, ok in zip(res['status']['solve_time_s'], res['status']['success']) if s > 0]
+    return summarize_run(plant['t_s'], dist, plant['coolant_temp_degc'], plant['soc'], plant['energy_from_engine_j'],
+                         plant['fallback_active'], solves, inputs=inputs)
