@@ -1,19 +1,21 @@
 #!/usr/bin/env bash
-# The main job (interim, until the plant, predictor and controller land): play a road bag through
-# the real graph (player and recorder as separate ros2 processes over Fast DDS) and record it.
+# The main job: the bundled koblenz_trier road bag through the real graph (plant, predictor,
+# controller, player and recorder as separate ros2 processes over Fast DDS, lockstep), once with
+# the energy-optimal controller and once with the traditional truck, then the report.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
-OUT="$ROOT/results/demo"
+BAG=${DEMO_BAG:-$ROOT/bags/koblenz_trier}
+OUT=${DEMO_OUT:-$ROOT/results/demo}
+PREDICTOR=${DEMO_PREDICTOR:-map}
 rm -rf "$OUT" && mkdir -p "$OUT"
-export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-$(python -c 'import random; print(random.randint(100, 200))')}
-python - "$OUT/road" <<'PY'
-import sys; sys.path.insert(0, 'tests')
-from synth_bag import write_synthetic_road_bag
-print(write_synthetic_road_bag(sys.argv[1], n_steps=120))
-PY
-ros2 run aux_bringup record --output "$OUT/recorded" --topics route/profile vehicle/state vehicle/external_variables gps/fix &
-REC=$!
-ros2 run aux_bringup play "$OUT/road" --rate 20 --wait-topics vehicle/state --wait-subscribers 1 --progress
-sleep 0.5
-kill -INT $REC; wait $REC
-echo "recorded bag: $OUT/recorded"
+echo "[demo] road bag: $BAG"
+for controller in optimal traditional; do
+  echo "[demo] running the graph with the $controller controller ($PREDICTOR prediction)"
+  ros2 run aux_bringup run_graph --bag "$BAG" --controller "$controller" --predictor "$PREDICTOR" \
+    --output "$OUT" --json "$OUT/${controller}.json" > /dev/null
+done
+ros2 run aux_bringup report --results "$OUT" --output "$OUT/report"
+echo
+echo "[demo] results bags: $OUT/optimal_$PREDICTOR $OUT/traditional_$PREDICTOR"
+echo "[demo] summaries:    $OUT/optimal.json $OUT/traditional.json $OUT/report/summary.md"
+echo "[demo] plots:        $OUT/report/*.png"

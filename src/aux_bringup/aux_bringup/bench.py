@@ -1,0 +1,31 @@
+"""Benchmarks of the whole graph (wired into `make bench` by bench/run.py)."""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import tempfile
+import time
+
+
+def _bag(name):
+    root = pathlib.Path(__file__).resolve()
+    for parent in root.parents:
+        if (parent / 'bags' / name / 'metadata.yaml').is_file():
+            return parent / 'bags' / name
+    raise FileNotFoundError(f'bags/{name} not found above {root}')
+
+
+def bench_graph(route: str = 'koblenz_trier') -> dict:
+    """Wall time of the whole graph in lockstep over a bundled road bag, and its ratio to sim time."""
+    from aux_bringup.graph import run_graph
+    bag = _bag(route)
+    with tempfile.TemporaryDirectory() as tmp:
+        args = argparse.Namespace(bag=str(bag), controller='optimal', solver='nlp', predictor='oracle',
+                                  horizon_s=600.0, control_horizon_s=100.0, output=tmp, quiet=True)
+        t0 = time.perf_counter()
+        summary = run_graph(args)
+        wall = time.perf_counter() - t0
+    ratio = summary['duration_s'] / wall
+    return {'route': route, 'sim_time_s': summary['duration_s'], 'graph_wall_s': wall,
+            'graph_speedup_over_real_time': ratio, 'graph_speedup_target': 200.0,
+            'graph_speedup_met': ratio >= 200.0}
