@@ -7,6 +7,8 @@ PACKAGE = 'aux_plant'
 
 # One console script per executable; `ros2 run aux_plant <name>` finds them under lib/aux_plant.
 CONSOLE_SCRIPTS = [
+    'audit = aux_plant.audit_cli:main',
+    'make_road_bag = aux_plant.road_bag:main',
 ]
 
 setup(

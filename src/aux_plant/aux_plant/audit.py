@@ -32,11 +32,24 @@ class AuditError(ValueError):
 
 
 def engine_fuel_kg_per_s(vehicle: VehicleParams, trace: VehicleTrace, aux_power_w=None) -> np.ndarray:
-    """Backward engine model: fuel rate for the trace's traction torque plus an auxiliary load [kg/s]."""
-    if aux_power_w is None:
-        return trace.fuel_rate_kg_per_s
-    torque = trace.engine_torque_nm + np.asarray(aux_power_w) / trace.engine_speed_rad_per_s
-    fuel = vehicle.fuel_rate_kg_per_s(trace.engine_speed_rad_per_s, torque)
+    """Backward engine model: fuel rate for the trace's traction torque plus an auxiliary load [kg/s].
+
+    Fuel from the map where fuel is injected, 0 where the trace has it cut (the auxiliaries are then
+    driven from the braking). Beyond the full-load curve (full-throttle climbs, where the map ends)
+    the map is extended linearly in torque with its slope over the last 100 N m, so an auxiliary
+    never looks free at full load; the reference engine (``aux_power_w=None``) uses the same
+    extension, so the difference is the auxiliary's alone.
+    """
+    w = trace.engine_speed_rad_per_s
+    torque = np.asarray(trace.engine_torque_nm, dtype=float)
+    if aux_power_w is not None:
+        torque = torque + np.asarray(aux_power_w, dtype=float) / w
+    fuel = vehicle.fuel_rate_kg_per_s(w, torque)
+    t_full = vehicle.full_load_torque(w)
+    over = np.maximum(torque - t_full, 0.0)
+    if np.any(over > 0.0):
+        slope = (vehicle.fuel_rate_kg_per_s(w, t_full) - vehicle.fuel_rate_kg_per_s(w, t_full - 100.0)) / 100.0
+        fuel = fuel + over * slope
     return np.where(trace.fuel_injected > 0, fuel, 0.0)
 
 
@@ -91,7 +104,7 @@ def audit_trace(trace: VehicleTrace, aux_set: str, vehicle: VehicleParams | None
     if distance_m <= 0.0:
         raise AuditError(f'trace {trace.route_name}: no distance travelled')
     powers = auxiliary_powers_w(trace, aux_set)
-    f0 = float(np.sum(trace.fuel_rate_kg_per_s) * dt)
+    f0 = float(np.sum(engine_fuel_kg_per_s(veh, trace)) * dt)
     l_per_100km = 1e5 / distance_m / veh.fuel_density_kg_per_l
 
     def measures(p):

@@ -53,7 +53,7 @@ KOBLENZ_TRIER_OUT = [
     (112.0, 135, 49.7900, 6.6900, 100, 0, 'A602 along the Moselle, Trier-Ehrang'),
     (118.0, 132, 49.7650, 6.6550, 70, 0, 'end of the A602, Trier-Verteilerkreis'),
     (119.5, 130, 49.7580, 6.6420, 50, 0, 'Trier city'),
-    (121.0, 130, 49.7520, 6.6270, 50, 300, 'Trier, Roemerbruecke ~130 m: turn round (5 min stop)'),
+    (121.0, 130, 49.7520, 6.6270, 50, 30, 'Trier, Roemerbruecke ~130 m: turn round (30 s stop)'),
 ]
 
 SODERTALJE_GOTHENBURG = [
@@ -148,13 +148,13 @@ def build_routes() -> dict[str, Route]:
                   'from the Foehren heights into the Moselle valley at Schweich (~6-7.5 %), the Schweich one signed 60 km/h '
                   'for trucks here; climbs Koblenz - Eifel (65 -> 500 m).\nControl points (km, m, place): '
                   + '; '.join(f'{p[0]:g} {p[1]} {p[6]}' for p in KOBLENZ_TRIER_OUT))
-    sg = _profile(SODERTALJE_GOTHENBURG, 'sodertalje_gothenburg', 0.6,
+    sg = _profile(SODERTALJE_GOTHENBURG, 'sodertalje_gothenburg', 0.3,
                   'sodertalje_gothenburg: Soedertaelje - Joenkoeping - Gothenburg (the paper, section 2.1), '
                   'E4 then Rv40, 430 km.\n' + COMMON_NOTE + '\nMostly flat with moderate climbs (at most ~3.5 %: '
                   'Kolmaarden, Huskvarna, out of Joenkoeping onto the highlands).\nControl points (km, m, place): '
                   + '; '.join(f'{p[0]:g} {p[1]} {p[6]}' for p in SODERTALJE_GOTHENBURG))
     norr = [p for p in SODERTALJE_GOTHENBURG if p[0] <= 131.0]
-    sn = _profile(norr, 'sodertalje_norrkoping', 0.6,
+    sn = _profile(norr, 'sodertalje_norrkoping', 0.3,
                   'sodertalje_norrkoping: Soedertaelje - Norrkoeping on the E4, 131 km (the paper, section 4.3, '
                   'control case study); the first part of sodertalje_gothenburg.\n' + COMMON_NOTE)
     return {'koblenz_trier': kt, 'sodertalje_gothenburg': sg, 'sodertalje_norrkoping': sn}

@@ -112,11 +112,11 @@ def _parse_table(path: pathlib.Path, required: tuple[str, ...], optional: tuple[
             header, header_line = fields, number
             missing = [c for c in required if c not in header]
             if missing:
-                raise RouteError(f'{path}:{number}: missing column(s) {", ".join(missing)} '
+                raise RouteError(f'{path}, line {number}: missing column(s) {", ".join(missing)} '
                                  f'(header has {", ".join(header)})')
             continue
         if len(fields) != len(header):
-            raise RouteError(f'{path}:{number}: {len(fields)} fields, the header (line {header_line}) has {len(header)}')
+            raise RouteError(f'{path}, line {number}: {len(fields)} fields, the header (line {header_line}) has {len(header)}')
         values = []
         for name, field in zip(header, fields):
             if name not in required and name not in optional:
@@ -125,9 +125,9 @@ def _parse_table(path: pathlib.Path, required: tuple[str, ...], optional: tuple[
             try:
                 value = float(field)
             except ValueError:
-                raise RouteError(f'{path}:{number}: {name} is not a number: {field!r}') from None
+                raise RouteError(f'{path}, line {number}: {name} is not a number: {field!r}') from None
             if not math.isfinite(value):
-                raise RouteError(f'{path}:{number}: {name} is {field} (NaN or infinite)')
+                raise RouteError(f'{path}, line {number}: {name} is {field} (NaN or infinite)')
             values.append(value)
         rows.append(values)
         line_numbers.append(number)
@@ -142,12 +142,12 @@ def _parse_table(path: pathlib.Path, required: tuple[str, ...], optional: tuple[
 
 def _check_distance(path, distance, lines):
     if distance[0] != 0.0:
-        raise RouteError(f'{path}:{lines[0]}: distance must start at 0 m, starts at {distance[0]:g}')
+        raise RouteError(f'{path}, line {lines[0]}: distance must start at 0 m, starts at {distance[0]:g}')
     steps = np.diff(distance)
     bad = np.flatnonzero(steps <= 0.0)
     if bad.size:
         k = bad[0] + 1
-        raise RouteError(f'{path}:{lines[k]}: distance {distance[k]:g} m does not increase '
+        raise RouteError(f'{path}, line {lines[k]}: distance {distance[k]:g} m does not increase '
                          f'(previous row {distance[k - 1]:g} m): non-monotonic distance')
 
 
@@ -155,14 +155,14 @@ def _check_grade(path, grade, lines, unit_scale=1.0, unit=''):
     bad = np.flatnonzero(np.abs(grade) > MAX_ABS_GRADE)
     if bad.size:
         k = bad[0]
-        raise RouteError(f'{path}:{lines[k]}: grade {grade[k] * unit_scale:g}{unit} beyond +/-25 %')
+        raise RouteError(f'{path}, line {lines[k]}: grade {grade[k] * unit_scale:g}{unit} beyond +/-25 %')
 
 
 def _check_nonnegative(path, values, lines, name):
     bad = np.flatnonzero(values < 0.0)
     if bad.size:
         k = bad[0]
-        raise RouteError(f'{path}:{lines[k]}: {name} {values[k]:g} is negative')
+        raise RouteError(f'{path}, line {lines[k]}: {name} {values[k]:g} is negative')
 
 
 def load_vdri(path) -> Route:
@@ -183,7 +183,7 @@ def load_vdri(path) -> Route:
             speed_kmh[k] = speed_kmh[k + 1]
     if np.any(speed_kmh[:-1] <= 0.0):
         k = int(np.flatnonzero(speed_kmh[:-1] <= 0.0)[0])
-        raise RouteError(f'{path}:{lines[k]}: target speed 0 km/h that is not a stop')
+        raise RouteError(f'{path}, line {lines[k]}: target speed 0 km/h that is not a stop')
     speed_kmh[-1] = speed_kmh[-2]
     altitude = np.concatenate([[0.0], np.cumsum(grade[:-1] * np.diff(distance))])
     provenance = (f'VECTO distance-based driving cycle {path.name} '
@@ -210,16 +210,16 @@ def load_route_csv(path) -> Route:
     _check_nonnegative(path, limit, lines, 'speed_limit_kmh')
     bad = np.flatnonzero(limit[:-1] == 0.0)
     if bad.size:
-        raise RouteError(f'{path}:{lines[bad[0]]}: speed_limit_kmh is 0 on a segment (use stop_s for a stop)')
+        raise RouteError(f'{path}, line {lines[bad[0]]}: speed_limit_kmh is 0 on a segment (use stop_s for a stop)')
     stop = cols.get('stop_s', np.zeros_like(distance))
     _check_nonnegative(path, stop, lines, 'stop_s')
     lat, lon = cols.get('latitude_deg'), cols.get('longitude_deg')
     if (lat is None) != (lon is None):
-        raise RouteError(f'{path}:{lines[0] - 1}: latitude_deg and longitude_deg must come together')
+        raise RouteError(f'{path}, line {lines[0] - 1}: latitude_deg and longitude_deg must come together')
     if lat is not None:
         bad = np.flatnonzero((np.abs(lat) > 90.0) | (np.abs(lon) > 180.0))
         if bad.size:
-            raise RouteError(f'{path}:{lines[bad[0]]}: latitude/longitude out of range')
+            raise RouteError(f'{path}, line {lines[bad[0]]}: latitude/longitude out of range')
     return Route(name=path.stem, distance_m=distance, altitude_m=altitude, grade=grade,
                  speed_limit_mps=limit / 3.6, stop_duration_s=stop, latitude_deg=lat, longitude_deg=lon,
                  provenance='\n'.join(comments))

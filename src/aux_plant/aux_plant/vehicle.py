@@ -42,7 +42,7 @@ import math
 import pathlib
 
 import numpy as np
-from scipy.interpolate import LinearNDInterpolator
+from scipy.interpolate import RegularGridInterpolator
 
 from aux_plant.routes import route_at
 from aux_plant.trace import TRACE_FIELDS, Route, VehicleTrace
@@ -118,25 +118,48 @@ class VehicleParams:
                 + 0.5 * self.air_density_kg_per_m3 * self.cda_m2 * np.asarray(speed_mps) ** 2)
 
     def fuel_rate_kg_per_s(self, speed_rad_per_s, torque_nm):
-        """Fuel mass flow [kg/s] from the map (linear on the Delaunay triangulation of the map points).
+        """Fuel mass flow [kg/s] from the map (bilinear between the map's speed lines, see _fuel_interpolator).
 
         Torque is clipped to [drag, full load]; at or below the drag torque the fuel is cut (0).
         """
         n = np.clip(np.asarray(speed_rad_per_s, dtype=float), self.fuel_map[:, 0].min(), self.fuel_map[:, 0].max())
         drag = self.drag_torque(n)
         t = np.clip(np.asarray(torque_nm, dtype=float), drag, self.full_load_torque(n))
-        fuel = _fuel_interpolator(self)(n, t)
+        n, t = np.broadcast_arrays(n, t)
+        fuel = _fuel_interpolator(self)(np.stack([n, t], axis=-1))
         fuel = np.where(np.isfinite(fuel), fuel, 0.0)
         return np.where(np.asarray(torque_nm) <= drag + 1e-6, 0.0, np.maximum(fuel, 0.0))
 
 
-_INTERPOLATORS: dict[int, LinearNDInterpolator] = {}
+_INTERPOLATORS: dict[int, RegularGridInterpolator] = {}
 
 
-def _fuel_interpolator(vehicle: VehicleParams) -> LinearNDInterpolator:
+def _fuel_interpolator(vehicle: VehicleParams) -> RegularGridInterpolator:
+    """Bilinear interpolator of the fuel map on a regular (speed line x torque) grid.
+
+    The .vmap holds torque points on a few engine-speed lines, each line up to its full-load
+    torque. Each line is resampled onto the union of the map's torques (linear, continued with the
+    line's last slope above its full load, 0 below its drag torque), and scipy's
+    RegularGridInterpolator interpolates bilinearly between lines. Unlike a Delaunay triangulation of
+    the scattered points, this keeps the fuel strictly increasing with torque at every speed.
+    """
     key = id(vehicle.fuel_map)
     if key not in _INTERPOLATORS:
-        _INTERPOLATORS[key] = LinearNDInterpolator(vehicle.fuel_map[:, :2], vehicle.fuel_map[:, 2])
+        fmap = vehicle.fuel_map
+        speeds = np.unique(fmap[:, 0])
+        torques = np.unique(fmap[:, 1])
+        grid = np.empty((len(speeds), len(torques)))
+        for i, w in enumerate(speeds):
+            line = fmap[np.isclose(fmap[:, 0], w)]
+            line = line[np.argsort(line[:, 1])]
+            t_line, f_line = line[:, 1], line[:, 2]
+            values = np.interp(torques, t_line, f_line)
+            slope = (f_line[-1] - f_line[-2]) / (t_line[-1] - t_line[-2])
+            above = torques > t_line[-1]
+            values[above] = f_line[-1] + slope * (torques[above] - t_line[-1])
+            values[torques < t_line[0]] = 0.0
+            grid[i] = values
+        _INTERPOLATORS[key] = RegularGridInterpolator((speeds, torques), grid, bounds_error=False, fill_value=None)
     return _INTERPOLATORS[key]
 
 

@@ -3,7 +3,7 @@
 # The water pump, fan and clutch entries are read by the cooling plant too (aux_plant.auxiliaries.water_pump,
 # cooling_fan, fan_clutch): keep the keys equal to the Turbomachine / ViscousClutch field names.
 name: old
-description: older auxiliaries (belt-driven fan with bimetal visco clutch, compressor without energy saving, fixed-displacement steering pump, less efficient alternator and pumps)
+description: older auxiliaries (crankshaft fan with bimetal visco clutch, compressor without energy saving, fixed-displacement steering pump, less efficient alternator and pumps)
 
 generator:
   base_load_w: {value: 1800.0, source: "estimate: VECTO standard electric system 1200 W (ES-Tech, current regulation table) plus ~600 W of long-haul sleeper-cab and chassis consumers (cab blower, fridge electronics, infotainment, heated mirrors, EBS and retarder control)"}
@@ -31,7 +31,7 @@ cooling_fan:
     design_pressure_rise_pa: {value: 2000.0, source: "estimate: static pressure rise across radiator pack at that flow"}
     design_power_w: {value: 36000.0, source: "derived: dp Q / 0.5 fan efficiency = 36 kW, below physics.md's 41-67 kW peak at full speed"}
     max_speed_rad_per_s: {value: 219.911, source: "as design speed"}
-    drive_ratio: {value: 1.1, source: "estimate: belt-driven fan, ratio crank to clutch input"}
+    drive_ratio: {value: 1.0, source: "crankshaft mounted fan (VECTO Fan-Tech: crankshaft mounted, bimetallic controlled visco clutch)"}
     shutoff_flow_factor: {value: 2.0, source: "estimate"}
   clutch:
     disengaged_speed_ratio: {value: 0.33, source: "physics.md: fan-clutch supplier notes, disengaged about 33 % of input speed"}
@@ -42,10 +42,10 @@ cooling_fan:
   proxy:
     note: {value: "audit-only stand-in for the cooling plant's coolant temperature", source: "aux_plant.auxiliaries.coolant_temperature_proxy_degc"}
     regulating_temp_degc: {value: 85.0, source: "physics.md: thermostat opens 82-90 C"}
-    heat_lag_s: {value: 600.0, source: "estimate: coolant (~40 kg) and engine block (~1 t) thermal mass over the radiator conductance: minutes"}
-    ram_ua_w_per_k: {value: 3000.0, source: "fitted: the vecto set's fan mean ~ VECTO's 618 W (Fan-Tech, crankshaft e-visco) on vecto_long_haul; the radiator then rejects ~195 kW with ram air only at 89 km/h and 65 K"}
+    heat_lag_s: {value: 240.0, source: "estimate: coolant and block thermal mass over the radiator conductance, a few minutes"}
+    ram_ua_w_per_k: {value: 3800.0, source: "fitted: the vecto set's fan mean ~ VECTO's 618 W (Fan-Tech, crankshaft e-visco) on vecto_long_haul; the radiator then rejects ~250 kW with ram air only at 89 km/h and 65 K"}
     ram_ref_speed_mps: {value: 24.72, source: "89 km/h"}
-    excess_w_per_k: {value: 5000.0, source: "estimate: 5 kW of unrejected heat per K of coolant rise"}
+    excess_w_per_k: {value: 7000.0, source: "fitted together with ram_ua_w_per_k: 7 kW of unrejected heat per K of coolant rise"}
 
 air_compressor:
   delivery_nl_per_s_at_1400rpm: {value: 6.0, source: "estimate: medium 1-stage compressor ~360 l/min free air at 1400 rpm"}

@@ -44,10 +44,10 @@ cooling_fan:
   proxy:
     note: {value: "audit-only stand-in for the cooling plant's coolant temperature", source: "aux_plant.auxiliaries.coolant_temperature_proxy_degc"}
     regulating_temp_degc: {value: 85.0, source: "physics.md: thermostat opens 82-90 C"}
-    heat_lag_s: {value: 600.0, source: "estimate: coolant (~40 kg) and engine block (~1 t) thermal mass over the radiator conductance: minutes"}
-    ram_ua_w_per_k: {value: 3000.0, source: "fitted: the vecto set's fan mean ~ VECTO's 618 W (Fan-Tech, crankshaft e-visco) on vecto_long_haul; the radiator then rejects ~195 kW with ram air only at 89 km/h and 65 K"}
+    heat_lag_s: {value: 240.0, source: "estimate: coolant and block thermal mass over the radiator conductance, a few minutes"}
+    ram_ua_w_per_k: {value: 3800.0, source: "fitted: the vecto set's fan mean ~ VECTO's 618 W (Fan-Tech, crankshaft e-visco) on vecto_long_haul; the radiator then rejects ~250 kW with ram air only at 89 km/h and 65 K"}
     ram_ref_speed_mps: {value: 24.72, source: "89 km/h"}
-    excess_w_per_k: {value: 5000.0, source: "estimate: 5 kW of unrejected heat per K of coolant rise"}
+    excess_w_per_k: {value: 7000.0, source: "fitted together with ram_ua_w_per_k: 7 kW of unrejected heat per K of coolant rise"}
 
 air_compressor:
   delivery_nl_per_s_at_1400rpm: {value: 6.0, source: "estimate: medium 1-stage compressor ~360 l/min free air at 1400 rpm"}
