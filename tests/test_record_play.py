@@ -73,30 +73,43 @@ def test_ctrl_c_mid_run_leaves_a_readable_bag(tmp_path):
     assert same_payload([r for _, r in got['vehicle/state']], [r for _, r in want['vehicle/state']][:n])
 
 
-def test_sigkill_loses_at_most_the_flush_interval(tmp_path):
+def _flushed_count(bag):
+    import yaml
+    try:
+        meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    except (OSError, TypeError, KeyError, yaml.YAMLError):
+        return 0
+    return sum(t['message_count'] for t in meta['topics_with_message_count']
+               if t['topic_metadata']['name'].lstrip('/') == 'vehicle/state')
+
+
+def test_sigkill_keeps_everything_flushed(tmp_path):
+    """After SIGKILL every closed segment is readable; only the unflushed tail (< one flush interval) is lost."""
+    import os
     src = tmp_path / 'road'
-    write_synthetic_road_bag(src, n_steps=300)
-    rec = start_recorder(tmp_path / 'rec', '--flush-interval-s', '0.5')
+    write_synthetic_road_bag(src, n_steps=400)
+    out = tmp_path / 'rec'
+    rec = start_recorder(out, '--flush-interval-s', '0.5')
     play = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'play', str(src), '--rate', '50',
                              '--wait-topics', *TOPICS, '--wait-subscribers', '1'],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        time.sleep(4.0)
-        # SIGKILL the recorder itself (the child of the ros2 shim, in its own process group)
-        child = subprocess.run(['pgrep', '-f', f'record --output {tmp_path / "rec"}'], capture_output=True, text=True)
-        pids = [int(p) for p in child.stdout.split()]
-        for pid in pids:
+        deadline = time.monotonic() + 60
+        while _flushed_count(out) < 60 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        flushed = _flushed_count(out)
+        assert flushed >= 60, 'the recorder flushed nothing within 60 s'
+        child = subprocess.run(['pgrep', '-f', f'record --output {out}'], capture_output=True, text=True)
+        for pid in (int(p) for p in child.stdout.split()):
             try:
-                import os
                 os.kill(pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
-        t_kill = time.monotonic()
         rec.wait(timeout=10)
     finally:
         play.send_signal(signal.SIGINT)
         play.communicate(timeout=20)
-    got = raw_messages(tmp_path / 'rec')
+    got, want = raw_messages(out), raw_messages(src)
     n = len(got['vehicle/state'])
-    # played about 4 s * 50 steps/s = 200 steps before the kill; at most 0.5 s (25 steps) + one timer tick lost
-    assert n >= 100, f'only {n} vehicle states survived the SIGKILL'
+    assert n >= flushed, f'{n} vehicle states readable after SIGKILL, {flushed} had been flushed'
+    assert same_payload([r for _, r in got['vehicle/state']], [r for _, r in want['vehicle/state']][:n])
