@@ -16,6 +16,9 @@ Models:
   notes in physics.md: engaged about 75 %, disengaged about 33 % of input speed). Torque in equals
   torque out, so the power taken from the engine is P_fan * n_in / n_fan: the slip loss is
   P_fan (n_in - n_fan) / n_fan, dissipated as heat in the clutch.
+
+The methods take floats, NumPy arrays or CasADi values (the cooling plant builds its right-hand side
+symbolically from them), so there is one implementation for every caller.
 """
 from __future__ import annotations
 
@@ -25,6 +28,37 @@ import math
 import numpy as np
 
 RPM = 2.0 * math.pi / 60.0  # [rad/s per rpm]
+
+
+def _is_symbolic(x) -> bool:
+    """True for CasADi values (SX, MX, DM): the cooling plant builds its right-hand side from them."""
+    return type(x).__module__.startswith('casadi')
+
+
+def _num(x):
+    """A float array for numeric input; CasADi values pass through unchanged."""
+    return x if _is_symbolic(x) else np.asarray(x, dtype=float)
+
+
+def _fmax(x, y):
+    if _is_symbolic(x) or _is_symbolic(y):
+        import casadi
+        return casadi.fmax(x, y)
+    return np.maximum(x, y)
+
+
+def _sqrt(x):
+    if _is_symbolic(x):
+        import casadi
+        return casadi.sqrt(x)
+    return np.sqrt(x)
+
+
+def _clip(x, lo, hi):
+    if _is_symbolic(x):
+        import casadi
+        return casadi.fmin(casadi.fmax(x, lo), hi)
+    return np.clip(x, lo, hi)
 
 
 def _check_positive(obj, names):
@@ -60,22 +94,22 @@ class Turbomachine:
 
     def pressure_rise_pa(self, speed_rad_per_s, flow_m3_per_s):
         """Pressure rise [Pa] at a shaft speed and volume flow (quadratic head curve, affinity scaled)."""
-        n = np.maximum(np.asarray(speed_rad_per_s, dtype=float), 0.0) / self.design_speed_rad_per_s
+        n = _fmax(_num(speed_rad_per_s), 0.0) / self.design_speed_rad_per_s
         # Head curve through the design point with zero pressure at the shut-off flow (both ~ n).
         k = self.shutoff_flow_factor
         dp0 = self.design_pressure_rise_pa * k ** 2 / (k ** 2 - 1.0)  # shut-in pressure at design speed
         q_shutoff = k * self.design_flow_m3_per_s
-        q = np.asarray(flow_m3_per_s, dtype=float)
+        q = _num(flow_m3_per_s)
         return dp0 * (n ** 2 - (q / q_shutoff) ** 2)
 
     def operating_flow_m3_per_s(self, speed_rad_per_s, resistance_pa_per_m6s2):
         """Flow where the head curve meets a quadratic system curve dp = R Q^2 [m^3/s]."""
-        n = np.maximum(np.asarray(speed_rad_per_s, dtype=float), 0.0) / self.design_speed_rad_per_s
+        n = _fmax(_num(speed_rad_per_s), 0.0) / self.design_speed_rad_per_s
         k = self.shutoff_flow_factor
         dp0 = self.design_pressure_rise_pa * k ** 2 / (k ** 2 - 1.0)
         q_shutoff = k * self.design_flow_m3_per_s
         # dp0 (n^2 - q^2/qs^2) = R q^2  ->  q = n sqrt(dp0 / (R + dp0/qs^2))
-        return n * np.sqrt(dp0 / (np.asarray(resistance_pa_per_m6s2, dtype=float) + dp0 / q_shutoff ** 2))
+        return n * _sqrt(dp0 / (_num(resistance_pa_per_m6s2) + dp0 / q_shutoff ** 2))
 
     def design_resistance_pa_per_m6s2(self) -> float:
         """System resistance R that puts the operating point at the design point."""
@@ -83,20 +117,20 @@ class Turbomachine:
 
     def shaft_power_w(self, speed_rad_per_s):
         """Shaft power [W] on the design operating line (system curve through the design point): ~ n^3."""
-        n = np.maximum(np.asarray(speed_rad_per_s, dtype=float), 0.0) / self.design_speed_rad_per_s
+        n = _fmax(_num(speed_rad_per_s), 0.0) / self.design_speed_rad_per_s
         return self.design_power_w * n ** 3
 
     def shaft_power_at_flow_w(self, speed_rad_per_s, flow_m3_per_s):
         """Shaft power [W] at a given speed and flow: hydraulic power over the design efficiency."""
-        dp = np.maximum(self.pressure_rise_pa(speed_rad_per_s, flow_m3_per_s), 0.0)
-        return dp * np.maximum(np.asarray(flow_m3_per_s, dtype=float), 0.0) / self.design_efficiency
+        dp = _fmax(self.pressure_rise_pa(speed_rad_per_s, flow_m3_per_s), 0.0)
+        return dp * _fmax(_num(flow_m3_per_s), 0.0) / self.design_efficiency
 
     def normalised_speed(self, speed_rad_per_s):
-        return np.asarray(speed_rad_per_s, dtype=float) / self.max_speed_rad_per_s
+        return _num(speed_rad_per_s) / self.max_speed_rad_per_s
 
     def power_at_normalised_speed_w(self, u):
         """Shaft power [W] at normalised speed u (0..1) on the design operating line."""
-        return self.shaft_power_w(np.asarray(u, dtype=float) * self.max_speed_rad_per_s)
+        return self.shaft_power_w(_num(u) * self.max_speed_rad_per_s)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,7 +153,7 @@ class ViscousClutch:
     def target_engagement(self, sensed_temp_degc):
         """Steady-state engagement 0..1 for a sensed temperature (linear between start and full)."""
         span = self.engage_full_temp_degc - self.engage_start_temp_degc
-        return np.clip((np.asarray(sensed_temp_degc, dtype=float) - self.engage_start_temp_degc) / span, 0.0, 1.0)
+        return _clip((_num(sensed_temp_degc) - self.engage_start_temp_degc) / span, 0.0, 1.0)
 
     def engagement_rate(self, engagement, sensed_temp_degc):
         """d(engagement)/dt [1/s]: first-order approach to the target."""
@@ -132,16 +166,16 @@ class ViscousClutch:
 
     def speed_ratio(self, engagement):
         """Fan speed over clutch input speed [-]."""
-        e = np.clip(np.asarray(engagement, dtype=float), 0.0, 1.0)
+        e = _clip(_num(engagement), 0.0, 1.0)
         return self.disengaged_speed_ratio + (self.engaged_speed_ratio - self.disengaged_speed_ratio) * e
 
     def input_power_w(self, fan_power_w, engagement):
         """Power taken at the clutch input [W]: equal torques, so P_in = P_fan / speed ratio."""
-        return np.asarray(fan_power_w, dtype=float) / self.speed_ratio(engagement)
+        return _num(fan_power_w) / self.speed_ratio(engagement)
 
 
 def fan_drive_power_w(fan: Turbomachine, clutch: ViscousClutch, engine_speed_rad_per_s, engagement):
     """Engine power [W] taken by a fan driven through the viscous clutch, slip included."""
-    input_speed = np.asarray(engine_speed_rad_per_s, dtype=float) * fan.drive_ratio
+    input_speed = _num(engine_speed_rad_per_s) * fan.drive_ratio
     fan_speed = input_speed * clutch.speed_ratio(engagement)
     return clutch.input_power_w(fan.shaft_power_w(fan_speed), engagement)

@@ -1,0 +1,263 @@
+"""Cooling-system truth model (the paper's section 3, Figure 7 and Table 2), built with CasADi.
+
+Components and how they are modelled (parameters in ``config/plant_<variant>.yaml``):
+
+* water pump: :class:`aux_plant.components.Turbomachine`; speed from the crankshaft (mechanical,
+  ``pump.drive_ratio``) or commanded u1 (electric); operating flow where its head curve meets
+  the circuit's quadratic resistance; power on the affinity line ~ n^3.
+* coolant circuit: pump -> engine jacket -> retarder exchanger -> thermostat, which splits the
+  flow between the radiator path and the bypass (double-acting valve: the bypass closes as the
+  radiator path opens; a small leak keeps both ends from closing fully). Branch flows from the
+  parallel quadratic resistances. The thermostat opening follows a linear opening-vs-temperature
+  curve with a first-order lag; in the electric variant it is locked open (the pump speed does
+  its job, as in the paper's model (1)); its opening state is still integrated there and, in the
+  fallback without a command, throttles the crankshaft-equivalent pump speed (virtual thermostat).
+* engine: heat emission to the metal (input, from the vehicle simulation), metal heat capacity,
+  metal-to-coolant conductance.
+* retarder: heat emission (input: all braking power goes to the coolant), heat capacity of the
+  oil and exchanger, conductance to the coolant.
+* radiator: a control volume (coolant in the core + core metal) at the outlet temperature;
+  heat to the air by effectiveness-NTU for cross-flow with both fluids unmixed,
+  eps = 1 - exp[(NTU^0.22/Cr)(exp(-Cr NTU^0.78) - 1)], with the inlet temperature difference
+  between the coolant from the engine and the air leaving the charge-air cooler; UA from an
+  air-side and a coolant-side conductance in series, each scaling with its flow to a power.
+* air path: ram pressure (``ram_pressure_recovery`` x dynamic pressure of the vehicle speed) plus
+  the fan's pressure rise (:class:`Turbomachine` head curve) against the air path's resistance
+  (charge-air cooler, radiator, engine compartment, outlet); a minimum natural-draught flow.
+* charge-air cooler upstream of the radiator: heats the cooling air by Q_cac / (m_air cp_air).
+* cooling fan: :class:`Turbomachine`; mechanical drive through the
+  :class:`aux_plant.components.ViscousClutch` (speed ratio by engagement, engagement follows the
+  coolant temperature with a lag; the engine pays P_fan / speed ratio), or commanded u2 (electric).
+
+State (``STATE_NAMES``): coolant temperature at the engine outlet [degC] (the "coolant
+temperature": the paper's x1 is this minus ambient), engine metal, retarder exchanger and
+radiator-outlet temperatures [degC], thermostat opening and clutch engagement [-], followed by
+four accumulated energies [J] (heat in, heat rejected by the radiator, pump drive, fan drive)
+integrated by the same integrator, so the energy balance is bookkept consistently.
+
+The inputs are piecewise constant over a step; CasADi's fixed-step Runge-Kutta integrator ('rk')
+integrates the state, and the whole route is evaluated in one call with ``mapaccum``.
+"""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from .plant_params import PlantParams
+
+STATE_NAMES = ('coolant_temp_degc', 'engine_metal_temp_degc', 'retarder_temp_degc', 'radiator_temp_degc',
+               'thermostat_opening', 'clutch_engagement')
+ENERGY_NAMES = ('heat_in_j', 'heat_rejected_j', 'pump_drive_energy_j', 'fan_drive_energy_j')
+INPUT_NAMES = ('speed_mps', 'engine_speed_rad_per_s', 'engine_heat_w', 'retarder_heat_w', 'charge_air_heat_w',
+               'ambient_temp_degc', 'pump_command', 'fan_command', 'commanded')
+OUTPUT_NAMES = ('coolant_flow_kg_per_s', 'radiator_coolant_flow_kg_per_s', 'air_flow_kg_per_s',
+                'radiator_heat_w', 'heat_to_coolant_w', 'pump_speed', 'fan_speed', 'pump_power_w',
+                'fan_power_w', 'radiator_air_in_temp_degc', 'radiator_ua_w_per_k', 'radiator_effectiveness')
+N_STATE, N_ENERGY, N_INPUT = len(STATE_NAMES), len(ENERGY_NAMES), len(INPUT_NAMES)
+FALLBACK_MIN_PUMP_FRACTION = 0.15  # [-] least pump speed share in the electric fallback (estimate)
+IDX = {name: i for i, name in enumerate(STATE_NAMES + ENERGY_NAMES)}
+IN = {name: i for i, name in enumerate(INPUT_NAMES)}
+OUT = {name: i for i, name in enumerate(OUTPUT_NAMES)}
+
+
+def crossflow_unmixed_effectiveness(ntu, cr):
+    """eps-NTU, cross-flow, both fluids unmixed (the correlation in physics.md); floats, arrays or CasADi."""
+    if isinstance(ntu, (ca.SX, ca.MX, ca.DM)) or isinstance(cr, (ca.SX, ca.MX, ca.DM)):
+        return 1.0 - ca.exp(ntu ** 0.22 / cr * ca.expm1(-cr * ntu ** 0.78))
+    ntu = np.asarray(ntu, dtype=float)
+    cr = np.asarray(cr, dtype=float)
+    return 1.0 - np.exp(ntu ** 0.22 / cr * np.expm1(-cr * ntu ** 0.78))
+
+
+def heat_capacities_j_per_k(params: PlantParams) -> np.ndarray:
+    """Heat capacities [J/K] of the four thermal control volumes in STATE_NAMES order."""
+    v = params.values
+    cp = v['coolant.specific_heat_j_per_kg_k']
+    return np.array([v['engine.coolant_mass_kg'] * cp,
+                     v['engine.metal_heat_capacity_j_per_k'],
+                     v['retarder.heat_capacity_j_per_k'],
+                     v['radiator.coolant_mass_kg'] * cp + v['radiator.metal_heat_capacity_j_per_k']])
+
+
+class CoolingModel:
+    """The cooling-system equations of one parameter set, compiled into CasADi functions.
+
+    ``rhs(x, u)`` and ``outputs(x, u)`` take the state (STATE_NAMES + ENERGY_NAMES) and the input
+    vector (INPUT_NAMES); ``step(x, u, dt_s)`` integrates over one step with the input held.
+    """
+
+    def __init__(self, params: PlantParams):
+        self.params = params
+        self.variant = params.variant
+        self.pump = params.pump()
+        self.fan = params.fan()
+        self.clutch = params.clutch()
+        self.capacities_j_per_k = heat_capacities_j_per_k(params)
+        self.max_substep_s = params['integration.max_substep_s']
+        x = ca.SX.sym('x', N_STATE + N_ENERGY)
+        u = ca.SX.sym('u', N_INPUT)
+        dxdt, outputs = self._equations(x, u)
+        self._x, self._u, self._dxdt = x, u, dxdt
+        self.rhs = ca.Function('cooling_rhs', [x, u], [dxdt])
+        self.outputs = ca.Function('cooling_outputs', [x, u], [outputs])
+        self._integrators: dict[int, ca.Function] = {}
+        self._accumulators: dict[tuple[int, int], tuple[ca.Function, ca.Function]] = {}
+
+    # ----------------------------------------------------------------------------------------
+    def _equations(self, x, u):
+        v = self.params.values
+        pump, fan, clutch = self.pump, self.fan, self.clutch
+        cp_c = v['coolant.specific_heat_j_per_kg_k']
+        rho_c = v['coolant.density_kg_per_m3']
+        cp_a = v['air.specific_heat_j_per_kg_k']
+        rho_a = v['air.density_kg_per_m3']
+        t_c, t_m, t_r, t_rad, s, e = (x[i] for i in range(N_STATE))
+        speed, n_eng, q_eng, q_ret, q_cac, t_amb, u1, u2, commanded = (u[i] for i in range(N_INPUT))
+        n_eng = ca.fmax(n_eng, 0.0)
+
+        # Machine speeds: crankshaft-driven reference, or the commanded normalised speeds.
+        pump_speed_mech = ca.fmin(n_eng * pump.drive_ratio, pump.max_speed_rad_per_s)
+        fan_speed_mech = ca.fmin(n_eng * fan.drive_ratio * clutch.speed_ratio(e), fan.max_speed_rad_per_s)
+        if self.variant == 'electric':
+            # Fallback without a command: crankshaft-equivalent pump speed throttled by a virtual
+            # thermostat (the opening state s follows the thermostat curve even when the valve is
+            # locked open), fan as the viscous clutch would run it.
+            throttle = ca.fmin(ca.fmax(s, FALLBACK_MIN_PUMP_FRACTION), 1.0)
+            pump_speed = ca.if_else(commanded > 0.5, u1 * pump.max_speed_rad_per_s, pump_speed_mech * throttle)
+            fan_speed = ca.if_else(commanded > 0.5, u2 * fan.max_speed_rad_per_s, fan_speed_mech)
+        else:
+            pump_speed, fan_speed = pump_speed_mech, fan_speed_mech
+
+        # Coolant circuit: thermostat splits radiator path and bypass (parallel quadratic resistances).
+        leak = v['thermostat.leak_opening']
+        if v['thermostat.locked_open']:
+            s_eff = 1.0
+        else:
+            s_eff = ca.fmin(ca.fmax(s, 0.0), 1.0)
+        open_rad = leak + (1.0 - leak) * s_eff
+        open_bp = leak + (1.0 - leak) * (1.0 - s_eff)
+        r_rad = v['radiator.coolant_flow_resistance_pa_s2_per_m6'] + \
+            v['thermostat.open_flow_resistance_pa_s2_per_m6'] / open_rad ** 2
+        r_bp = v['thermostat.bypass_flow_resistance_pa_s2_per_m6'] / open_bp ** 2
+        g_rad, g_bp = 1.0 / ca.sqrt(r_rad), 1.0 / ca.sqrt(r_bp)
+        r_total = (v['engine.flow_resistance_pa_s2_per_m6'] + v['retarder.flow_resistance_pa_s2_per_m6']
+                   + 1.0 / (g_rad + g_bp) ** 2)
+        m_cool = rho_c * pump.operating_flow_m3_per_s(pump_speed, r_total)
+        m_rad = m_cool * g_rad / (g_rad + g_bp)
+
+        # Air path: ram pressure + fan head curve against the path resistance.
+        dp_ram = v['air_path.ram_pressure_recovery'] * 0.5 * rho_a * speed ** 2
+        q_d = fan.design_flow_m3_per_s
+        fan_droop = float(fan.pressure_rise_pa(fan.design_speed_rad_per_s, 0.0)
+                          - fan.pressure_rise_pa(fan.design_speed_rad_per_s, q_d)) / q_d ** 2
+        dp_fan0 = fan.pressure_rise_pa(fan_speed, 0.0)
+        q_air = ca.sqrt(ca.fmax(dp_ram + dp_fan0, 0.0) / (v['air_path.flow_resistance_pa_s2_per_m6'] + fan_droop))
+        m_air = ca.fmax(rho_a * q_air, v['air_path.min_air_flow_kg_per_s'])
+        t_air_in = t_amb + q_cac / (m_air * cp_a)
+
+        # Radiator: effectiveness-NTU, cross-flow, both unmixed.
+        ua_air = v['radiator.air_side_ua_design_w_per_k'] * (m_air / v['radiator.air_flow_design_kg_per_s']) ** \
+            v['radiator.air_side_flow_exponent']
+        m_rad_pos = ca.fmax(m_rad, 1e-6)
+        ua_cool = v['radiator.coolant_side_ua_design_w_per_k'] * \
+            (m_rad_pos / v['radiator.coolant_flow_design_kg_per_s']) ** v['radiator.coolant_side_flow_exponent']
+        ua = 1.0 / (1.0 / ua_air + 1.0 / ua_cool)
+        c_air, c_cool = m_air * cp_a, m_rad_pos * cp_c
+        c_min, c_max = ca.fmin(c_air, c_cool), ca.fmax(c_air, c_cool)
+        ntu = ua / c_min
+        eps = crossflow_unmixed_effectiveness(ntu, c_min / c_max)
+        q_rad = eps * c_min * (t_c - t_air_in)
+
+        # Control-volume energy balances.
+        cap = self.capacities_j_per_k
+        q_metal = v['engine.metal_to_coolant_ua_w_per_k'] * (t_m - t_c)
+        q_retarder = v['retarder.to_coolant_ua_w_per_k'] * (t_r - t_c)
+        q_return = m_rad * cp_c * (t_rad - t_c)   # radiator return mixed with the bypass flow
+        d_tc = (q_metal + q_retarder + q_return) / cap[0]
+        d_tm = (q_eng - q_metal) / cap[1]
+        d_tr = (q_ret - q_retarder) / cap[2]
+        d_trad = (m_rad * cp_c * (t_c - t_rad) - q_rad) / cap[3]
+        span = v['thermostat.full_open_degc'] - v['thermostat.opening_start_degc']
+        target = ca.fmin(ca.fmax((t_c - v['thermostat.opening_start_degc']) / span, 0.0), 1.0)
+        d_s = (target - s) / v['thermostat.time_constant_s']
+        d_e = clutch.engagement_rate(e, t_c)
+
+        # Drive powers: mechanical from the engine (fan through the clutch), electric from the bus.
+        pump_shaft = pump.shaft_power_w(pump_speed)
+        fan_shaft = fan.shaft_power_w(fan_speed)
+        if self.variant == 'electric':
+            eta = v['electric_drive.motor_efficiency']
+            pump_drive, fan_drive = pump_shaft / eta, fan_shaft / eta
+        else:
+            pump_drive = pump_shaft
+            fan_drive = clutch.input_power_w(fan_shaft, e)
+
+        dxdt = ca.vertcat(d_tc, d_tm, d_tr, d_trad, d_s, d_e, q_eng + q_ret, q_rad, pump_drive, fan_drive)
+        outputs = ca.vertcat(m_cool, m_rad, m_air, q_rad, q_metal + q_retarder, pump_speed / pump.max_speed_rad_per_s,
+                             fan_speed / fan.max_speed_rad_per_s, pump_drive, fan_drive, t_air_in, ua, eps)
+        return dxdt, outputs
+
+    # ----------------------------------------------------------------------------------------
+    def integrator(self, n_substeps: int) -> ca.Function:
+        """F(x, u, dt) -> x after dt with u held: CasADi's 'rk' with n_substeps finite elements."""
+        if n_substeps not in self._integrators:
+            dt = ca.SX.sym('dt')
+            dae = {'x': self._x, 'p': ca.vertcat(self._u, dt), 'ode': dt * self._dxdt}
+            raw = ca.integrator('cooling_rk', 'rk', dae, 0.0, 1.0, {'number_of_finite_elements': int(n_substeps)})
+            xs, us, dts = ca.MX.sym('x', N_STATE + N_ENERGY), ca.MX.sym('u', N_INPUT), ca.MX.sym('dt')
+            xf = raw(x0=xs, p=ca.vertcat(us, dts))['xf']
+            self._integrators[n_substeps] = ca.Function('cooling_step', [xs, us, dts], [xf])
+        return self._integrators[n_substeps]
+
+    def substeps(self, dt_s: float) -> int:
+        return max(1, int(math.ceil(dt_s / self.max_substep_s - 1e-9)))
+
+    def step(self, x: np.ndarray, u: np.ndarray, dt_s: float) -> np.ndarray:
+        """Integrate one step of dt_s [s] with the inputs held."""
+        n = self.substeps(dt_s)
+        # A long step is split into chunks of at most 8 sub-steps to keep the compiled set small.
+        chunks = max(1, int(math.ceil(n / 8)))
+        f = self.integrator(int(math.ceil(n / chunks)))
+        xk = x
+        for _ in range(chunks):
+            xk = f(xk, u, dt_s / chunks)
+        return np.asarray(xk, dtype=float).ravel()
+
+    def simulate(self, x0: np.ndarray, inputs: np.ndarray, dt_s: float):
+        """Whole-route run with piecewise-constant inputs [n, N_INPUT] on a uniform step.
+
+        Returns (states [n+1, N_STATE+N_ENERGY] at the step boundaries, outputs [n, ...] at the
+        start of each step, outputs_end [n, ...] at the end of each step).
+        """
+        inputs = np.asarray(inputs, dtype=float)
+        n = inputs.shape[0]
+        key = (self.substeps(dt_s), n)
+        if key not in self._accumulators:
+            f = self.integrator(key[0])
+            xs, us = ca.MX.sym('x', N_STATE + N_ENERGY), ca.MX.sym('u', N_INPUT + 1)
+            step = ca.Function('s', [xs, us], [f(xs, us[:N_INPUT], us[N_INPUT])])
+            self._accumulators[key] = (step.mapaccum('cooling_route', n), self.outputs.map(n))
+        acc, out_map = self._accumulators[key]
+        u_aug = np.hstack([inputs, np.full((n, 1), float(dt_s))])
+        xs = np.asarray(acc(np.asarray(x0, dtype=float), u_aug.T), dtype=float).T
+        states = np.vstack([np.asarray(x0, dtype=float)[None, :], xs])
+        outputs = np.asarray(out_map(states[:-1].T, inputs.T), dtype=float).T
+        outputs_end = np.asarray(out_map(states[1:].T, inputs.T), dtype=float).T
+        return states, outputs, outputs_end
+
+    def initial_state(self, coolant_temp_degc: float, ambient_temp_degc: float) -> np.ndarray:
+        """A consistent start: metal, retarder and radiator at the coolant temperature; thermostat
+        and clutch at their steady positions for it; accumulated energies zero."""
+        v = self.params.values
+        span = v['thermostat.full_open_degc'] - v['thermostat.opening_start_degc']
+        s = min(max((coolant_temp_degc - v['thermostat.opening_start_degc']) / span, 0.0), 1.0)
+        e = float(self.clutch.target_engagement(coolant_temp_degc))
+        t = coolant_temp_degc
+        return np.array([t, t, t, t, s, e, 0.0, 0.0, 0.0, 0.0])
+
+    def stored_heat_j(self, states: np.ndarray) -> np.ndarray:
+        """Sensible heat [J] of the four control volumes relative to 0 degC, per state row."""
+        states = np.atleast_2d(states)
+        return states[:, :4] @ self.capacities_j_per_k

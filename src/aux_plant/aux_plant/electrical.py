@@ -1,0 +1,155 @@
+"""Electrical system of the plant: generator, energy buffer and the bus between them.
+
+* Generator: electrical output up to ``generator.max_power_w`` (nothing below
+  ``generator.min_engine_speed_rpm``), commanded as u3 = output / max; the mechanical power it takes
+  from the engine is output / efficiency, the efficiency from a map over engine speed and output
+  fraction (``scipy.interpolate.RegularGridInterpolator``, clamped to the grid).
+* Buffer: usable energy ``buffer.capacity_j``, state of charge soc = stored / capacity within
+  [soc_min, soc_max]. Terminal power P (positive = charging) changes the stored energy at
+  dE/dt = P - k P^2 (k = ``buffer.loss_coefficient_per_w``, an I^2 R loss with I ~ P/U): the
+  paper's x2' = psi - c7 psi^2 with psi = P / capacity and c7 = k capacity. The loss k P^2 is
+  positive for both signs, so charging stores less than P and discharging draws more than |P|.
+* Bus: generator output = buffer terminal power + other consumers (v4) + electric pump and fan.
+  At the buffer's limits the generator is re-dispatched: curtailed when the buffer is full,
+  raised (up to its maximum) when the buffer is empty; load it still cannot serve is reported as
+  ``unserved_power_w``.
+* Reference behaviour (no command): a voltage regulator supplies the loads and charges the buffer
+  with ``regulator.charge_power_w`` while soc is below ``regulator.soc_target`` (linear over the
+  last 2 % below target), whether or not fuel is injected.
+
+The powers are constant over a step, so the buffer update is the exact solution of the constant
+rate (no numerical integration involved).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy.interpolate import RegularGridInterpolator
+
+from .plant_params import PlantParams
+
+RPM = 2.0 * math.pi / 60.0
+REGULATOR_BAND = 0.02  # [-] soc below target over which the regulator ramps its charging power
+
+
+@dataclasses.dataclass(frozen=True)
+class BusStep:
+    """Result of one electrical step; powers constant over the step."""
+
+    soc: float                    # [-] state of charge at the end of the step
+    generator_power_w: float      # [W] electrical output of the generator
+    generator_input_power_w: float  # [W] mechanical power taken from the engine
+    buffer_power_w: float         # [W] terminal power into the buffer (positive = charging)
+    buffer_loss_w: float          # [W] k P^2 lost in the buffer
+    unserved_power_w: float       # [W] load that neither generator nor buffer could serve
+    generator_overridden: bool    # the bus re-dispatched the generator at a buffer limit
+
+
+class Generator:
+    """Generator with a maximum power and an efficiency map over engine speed and output fraction."""
+
+    def __init__(self, params: PlantParams):
+        v = params.values
+        self.max_power_w = v['generator.max_power_w']
+        self.min_engine_speed_rad_per_s = v['generator.min_engine_speed_rpm'] * RPM
+        self._speeds_rpm = np.asarray(v['generator.efficiency_speed_rpm'])
+        self._fractions = np.asarray(v['generator.efficiency_power_fraction'])
+        self._map = RegularGridInterpolator((self._speeds_rpm, self._fractions),
+                                            np.asarray(v['generator.efficiency'], dtype=float))
+
+    def available_power_w(self, engine_speed_rad_per_s):
+        n = np.asarray(engine_speed_rad_per_s, dtype=float)
+        return np.where(n >= self.min_engine_speed_rad_per_s, self.max_power_w, 0.0)
+
+    def efficiency(self, power_w, engine_speed_rad_per_s):
+        """Efficiency [-] at electrical output power_w and engine speed (clamped to the map's grid)."""
+        rpm = np.clip(np.asarray(engine_speed_rad_per_s, dtype=float) / RPM, self._speeds_rpm[0], self._speeds_rpm[-1])
+        frac = np.clip(np.asarray(power_w, dtype=float) / self.max_power_w, self._fractions[0], self._fractions[-1])
+        rpm, frac = np.broadcast_arrays(rpm, frac)
+        return self._map(np.column_stack([rpm.ravel(), frac.ravel()])).reshape(rpm.shape)
+
+    def input_power_w(self, power_w, engine_speed_rad_per_s):
+        """Mechanical power [W] taken from the engine for an electrical output."""
+        p = np.asarray(power_w, dtype=float)
+        return np.where(p > 0.0, p / self.efficiency(p, engine_speed_rad_per_s), 0.0)
+
+
+class EnergyBuffer:
+    """Battery or supercapacitor with dE/dt = P - k P^2 within soc limits."""
+
+    def __init__(self, params: PlantParams):
+        v = params.values
+        self.capacity_j = v['buffer.capacity_j']
+        self.soc_min = v['buffer.soc_min']
+        self.soc_max = v['buffer.soc_max']
+        self.k_per_w = v['buffer.loss_coefficient_per_w']
+
+    def stored_rate_w(self, terminal_power_w):
+        """dE/dt [W] for a terminal power (positive = charging)."""
+        p = np.asarray(terminal_power_w, dtype=float)
+        return p - self.k_per_w * p ** 2
+
+    def terminal_power_for_rate_w(self, rate_w: float) -> float:
+        """Terminal power P with P - k P^2 = rate (the root of smaller magnitude)."""
+        if self.k_per_w == 0.0:
+            return rate_w
+        disc = 1.0 - 4.0 * self.k_per_w * rate_w
+        if disc <= 0.0:  # more than the loss model can store: the apex of the parabola
+            return 1.0 / (2.0 * self.k_per_w)
+        return 2.0 * rate_w / (1.0 + math.sqrt(disc))
+
+    def power_limits_w(self, soc: float, dt_s: float) -> tuple[float, float]:
+        """(most negative, most positive) terminal power that keeps soc within limits over dt_s."""
+        room_up = max(self.soc_max - soc, 0.0) * self.capacity_j / dt_s
+        room_down = max(soc - self.soc_min, 0.0) * self.capacity_j / dt_s
+        return self.terminal_power_for_rate_w(-room_down), self.terminal_power_for_rate_w(room_up)
+
+
+class ElectricalSystem:
+    """Generator + buffer + bus of one parameter set; ``step`` advances one constant-power step."""
+
+    def __init__(self, params: PlantParams):
+        self.params = params
+        self.generator = Generator(params)
+        self.buffer = EnergyBuffer(params)
+        self.soc_target = params['regulator.soc_target']
+        self.charge_power_w = params['regulator.charge_power_w']
+
+    def regulator_power_w(self, soc: float, load_w: float) -> float:
+        """Reference voltage regulator: serve the loads, charge towards the target."""
+        ramp = min(max((self.soc_target - soc) / REGULATOR_BAND, 0.0), 1.0)
+        return load_w + self.charge_power_w * ramp
+
+    def step(self, soc: float, dt_s: float, load_w: float, engine_speed_rad_per_s: float,
+             generator_command: float | None, with_efficiency: bool = True) -> BusStep:
+        """One step: load_w is everything on the bus (v4 + electric pump and fan) [W]."""
+        available = float(self.generator.available_power_w(engine_speed_rad_per_s))
+        if generator_command is None:
+            requested = self.regulator_power_w(soc, load_w)
+        else:
+            requested = generator_command * self.generator.max_power_w
+        gen = min(max(requested, 0.0), available)
+        p_min, p_max = self.buffer.power_limits_w(soc, dt_s)
+        terminal = gen - load_w
+        overridden = False
+        unserved = 0.0
+        if terminal > p_max:
+            gen = max(load_w + p_max, 0.0)
+            terminal = gen - load_w
+            overridden = True
+        elif terminal < p_min:
+            gen = min(load_w + p_min, available)
+            terminal = gen - load_w
+            overridden = True
+            if terminal < p_min:
+                unserved = p_min - terminal
+                terminal = p_min
+        rate = float(self.buffer.stored_rate_w(terminal))
+        new_soc = soc + rate * dt_s / self.buffer.capacity_j
+        new_soc = min(max(new_soc, self.buffer.soc_min), self.buffer.soc_max)  # round-off only
+        gen_in = float(self.generator.input_power_w(gen, engine_speed_rad_per_s)) if with_efficiency else math.nan
+        return BusStep(soc=new_soc, generator_power_w=gen, generator_input_power_w=gen_in,
+                       buffer_power_w=terminal, buffer_loss_w=terminal - rate,
+                       unserved_power_w=unserved, generator_overridden=overridden)

@@ -1,0 +1,390 @@
+"""The plant API: cooling system + electrical system, stepped per sample or run over a route.
+
+* :class:`Plant` is what the ROS plant node wraps: ``reset(...)``, then ``step(dt_s, sample,
+  command)`` per vehicle sample, returning a :class:`PlantOutput` that carries every field of
+  ``aux_msgs/msg/PlantState``.
+* :func:`simulate_plant` runs a whole :class:`~aux_plant.trace.VehicleTrace` (reference behaviour,
+  an open-loop command array, or a closed loop through ``command_fn``) and returns a dict of arrays.
+* :func:`energy_balance` closes the cooling system's books over a run.
+
+The "coolant temperature" (``coolant_temp_degc``) is the coolant at the engine outlet, the
+thermostat's and clutch's sensed temperature; the paper's x1 is it minus ambient.
+
+Commands are the paper's normalised (u1 pump speed, u2 fan speed, u3 generator power), each 0..1.
+``command=None`` means the mechanical reference behaviour: in the mechanical variant that is normal
+operation (pump on the crankshaft, fan through the viscous clutch, voltage regulator); in the
+electric variant it is the fallback (pump and fan run at the speeds the crankshaft and clutch would
+give them, the generator on the voltage regulator) and is reported as ``fallback_active``. In the
+mechanical variant only u3 of a command is used (pump and fan cannot be commanded).
+
+``energy_from_engine_j`` accumulates the power the auxiliaries take from the engine -- pump and fan
+(mechanical variant, fan clutch slip included) and the generator's mechanical input -- over the
+steps with fuel injected (the paper's delta = 1), as the paper's Figures 14/15 count it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from . import cooling
+from .cooling import IDX, IN, OUT, CoolingModel
+from .electrical import ElectricalSystem
+from .plant_params import PlantParams, load_plant_params
+from .trace import VehicleTrace
+
+
+class PlantInputError(ValueError):
+    """A vehicle sample or command the plant cannot use; the message names the field."""
+
+
+SAMPLE_FIELDS = ('speed_mps', 'engine_speed_rad_per_s', 'engine_heat_to_coolant_w', 'retarder_heat_w',
+                 'charge_air_heat_w', 'fuel_injected', 'ambient_temp_degc', 'electrical_load_w')
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleSample:
+    """The VehicleTrace / VehicleState fields the plant needs at one instant (held over the step)."""
+
+    speed_mps: float = 0.0
+    engine_speed_rad_per_s: float = 0.0
+    engine_heat_to_coolant_w: float = 0.0
+    retarder_heat_w: float = 0.0
+    charge_air_heat_w: float = 0.0
+    fuel_injected: bool = False
+    ambient_temp_degc: float = 20.0
+    electrical_load_w: float = math.nan   # NaN: use electrical.default_load_w
+
+    def __post_init__(self):
+        for name in SAMPLE_FIELDS:
+            if name in ('fuel_injected', 'electrical_load_w'):
+                continue
+            value = getattr(self, name)
+            if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value):
+                raise PlantInputError(f'vehicle sample {name} must be a finite number, got {value!r}')
+        for name in ('engine_heat_to_coolant_w', 'retarder_heat_w', 'charge_air_heat_w', 'engine_speed_rad_per_s',
+                     'speed_mps'):
+            if getattr(self, name) < 0:
+                raise PlantInputError(f'vehicle sample {name} must be >= 0, got {getattr(self, name)!r}')
+
+    @classmethod
+    def from_trace(cls, trace: VehicleTrace, k: int) -> 'VehicleSample':
+        return cls(**{name: (bool(getattr(trace, name)[k]) if name == 'fuel_injected'
+                             else float(getattr(trace, name)[k])) for name in SAMPLE_FIELDS})
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, object]) -> 'VehicleSample':
+        """From a dict or any message-like mapping of the VehicleState fields (extra keys ignored)."""
+        return cls(**{name: values[name] for name in SAMPLE_FIELDS if name in values})
+
+
+def check_command(command) -> tuple[float, float, float] | None:
+    """Validate a (u1, u2, u3) command; None passes through (reference behaviour)."""
+    if command is None:
+        return None
+    try:
+        u = tuple(float(c) for c in command)
+    except (TypeError, ValueError):
+        raise PlantInputError(f'command must be (u1, u2, u3) numbers or None, got {command!r}') from None
+    if len(u) != 3:
+        raise PlantInputError(f'command must have 3 values (u1 pump, u2 fan, u3 generator), got {len(u)}')
+    for name, c in zip(('u1 pump', 'u2 fan', 'u3 generator'), u):
+        if not math.isfinite(c) or c < -1e-9 or c > 1.0 + 1e-9:
+            raise PlantInputError(f'command {name} must lie in [0, 1], got {c!r}')
+    return tuple(min(max(c, 0.0), 1.0) for c in u)
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantOutput:
+    """Plant state after a step: the PlantState message fields plus bookkeeping extras."""
+
+    time_s: float
+    drive_variant: str
+    coolant_temp_degc: float          # engine-outlet coolant (x1 + ambient)
+    soc: float
+    engine_block_temp_degc: float
+    retarder_temp_degc: float
+    radiator_temp_degc: float         # coolant leaving the radiator
+    thermostat_opening: float
+    coolant_flow_kg_per_s: float
+    radiator_coolant_flow_kg_per_s: float
+    air_flow_kg_per_s: float
+    heat_to_coolant_w: float          # conducted into the coolant from engine metal and retarder (end of step)
+    radiator_heat_w: float            # mean over the step
+    pump_speed: float
+    fan_speed: float
+    fan_clutch_engagement: float      # NaN in the electric variant
+    pump_power_w: float               # mean over the step: shaft (mechanical) or electrical (electric)
+    fan_power_w: float                # mean over the step: clutch input (mechanical) or electrical (electric)
+    generator_power_w: float
+    generator_input_power_w: float
+    electrical_load_w: float          # other consumers (v4)
+    buffer_power_w: float             # positive = charging
+    aux_power_from_engine_w: float    # mean over the step
+    energy_from_engine_j: float       # accumulated while fuel is injected
+    fallback_active: bool
+    fallback_reason: str
+    # extras (not in the message)
+    ambient_temp_degc: float = math.nan
+    x1_k: float = math.nan            # coolant minus ambient [K]
+    heat_input_w: float = math.nan    # engine + retarder heat emission (v1)
+    unserved_power_w: float = 0.0
+    buffer_loss_w: float = 0.0
+    heat_in_j: float = 0.0            # accumulated engine + retarder heat
+    heat_rejected_j: float = 0.0      # accumulated radiator heat
+    stored_heat_change_j: float = 0.0  # change of the control volumes' sensible heat since reset
+    generator_overridden: bool = False
+
+
+ARRAY_FIELDS = tuple(f.name for f in dataclasses.fields(PlantOutput) if f.name not in
+                     ('drive_variant', 'fallback_reason'))
+
+
+class Plant:
+    """The cooling + electrical truth model of one parameter set, stepped in time."""
+
+    def __init__(self, params: PlantParams | str = 'mechanical'):
+        if isinstance(params, str):
+            params = load_plant_params(params)
+        self.params = params
+        self.variant = params.variant
+        self.cooling = CoolingModel(params)
+        self.electrical = ElectricalSystem(params)
+        self.reset()
+
+    def reset(self, coolant_temp_degc: float | None = None, soc: float | None = None,
+              ambient_temp_degc: float = 20.0, time_s: float = 0.0) -> None:
+        """Start again: all thermal masses at the coolant temperature, thermostat/clutch settled."""
+        t = self.params['initial.coolant_temp_degc'] if coolant_temp_degc is None else float(coolant_temp_degc)
+        s = self.params['buffer.initial_soc'] if soc is None else float(soc)
+        b = self.electrical.buffer
+        if not b.soc_min <= s <= b.soc_max:
+            raise PlantInputError(f'initial soc {s!r} outside [{b.soc_min}, {b.soc_max}]')
+        self.x = self.cooling.initial_state(t, ambient_temp_degc)
+        self.soc = s
+        self.time_s = float(time_s)
+        self.energy_from_engine_j = 0.0
+        self._stored0 = float(self.cooling.stored_heat_j(self.x)[0])
+
+    def cooling_inputs(self, sample: VehicleSample, command) -> np.ndarray:
+        u = np.zeros(cooling.N_INPUT)
+        u[IN['speed_mps']] = sample.speed_mps
+        u[IN['engine_speed_rad_per_s']] = sample.engine_speed_rad_per_s
+        u[IN['engine_heat_w']] = sample.engine_heat_to_coolant_w
+        u[IN['retarder_heat_w']] = sample.retarder_heat_w
+        u[IN['charge_air_heat_w']] = sample.charge_air_heat_w
+        u[IN['ambient_temp_degc']] = sample.ambient_temp_degc
+        if command is not None and self.variant == 'electric':
+            u[IN['pump_command']], u[IN['fan_command']] = command[0], command[1]
+            u[IN['commanded']] = 1.0
+        return u
+
+    def other_load_w(self, sample: VehicleSample) -> float:
+        load = sample.electrical_load_w
+        return self.params['electrical.default_load_w'] if not math.isfinite(load) else float(load)
+
+    def step(self, dt_s: float, sample: VehicleSample, command=None, fallback_reason: str = '') -> PlantOutput:
+        """Advance dt_s [s] with the sample and command held; returns the state at the end."""
+        if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0):
+            raise PlantInputError(f'dt_s must be a finite number > 0, got {dt_s!r}')
+        if not isinstance(sample, VehicleSample):
+            sample = VehicleSample.from_mapping(sample)
+        command = check_command(command)
+        u = self.cooling_inputs(sample, command)
+        x_new = self.cooling.step(self.x, u, float(dt_s))
+        out = np.asarray(self.cooling.outputs(x_new, u), dtype=float).ravel()
+        d_energy = x_new[6:] - self.x[6:]
+        pump_w = d_energy[2] / dt_s
+        fan_w = d_energy[3] / dt_s
+        v4 = self.other_load_w(sample)
+        bus_load = v4 + (pump_w + fan_w if self.variant == 'electric' else 0.0)
+        gen_cmd = None if command is None else command[2]
+        bus = self.electrical.step(self.soc, float(dt_s), bus_load, sample.engine_speed_rad_per_s, gen_cmd)
+        aux_w = bus.generator_input_power_w + (pump_w + fan_w if self.variant == 'mechanical' else 0.0)
+        if sample.fuel_injected:
+            self.energy_from_engine_j += aux_w * dt_s
+        self.x = x_new
+        self.soc = bus.soc
+        self.time_s += float(dt_s)
+        fallback = self.variant == 'electric' and command is None
+        return self._output(self.x, out, sample, pump_w, fan_w, d_energy[1] / dt_s, v4, bus, aux_w,
+                            fallback, (fallback_reason or 'no command: mechanical reference behaviour')
+                            if fallback else '')
+
+    def _output(self, x, out, sample, pump_w, fan_w, rad_w, v4, bus, aux_w, fallback, reason) -> PlantOutput:
+        return PlantOutput(
+            time_s=self.time_s, drive_variant=self.variant,
+            coolant_temp_degc=float(x[0]), soc=self.soc, engine_block_temp_degc=float(x[1]),
+            retarder_temp_degc=float(x[2]), radiator_temp_degc=float(x[3]),
+            thermostat_opening=float(x[4]) if not self.params['thermostat.locked_open'] else 1.0,
+            coolant_flow_kg_per_s=float(out[OUT['coolant_flow_kg_per_s']]),
+            radiator_coolant_flow_kg_per_s=float(out[OUT['radiator_coolant_flow_kg_per_s']]),
+            air_flow_kg_per_s=float(out[OUT['air_flow_kg_per_s']]),
+            heat_to_coolant_w=float(out[OUT['heat_to_coolant_w']]), radiator_heat_w=float(rad_w),
+            pump_speed=float(out[OUT['pump_speed']]), fan_speed=float(out[OUT['fan_speed']]),
+            fan_clutch_engagement=float(x[5]) if self.variant == 'mechanical' else math.nan,
+            pump_power_w=float(pump_w), fan_power_w=float(fan_w),
+            generator_power_w=bus.generator_power_w, generator_input_power_w=bus.generator_input_power_w,
+            electrical_load_w=v4, buffer_power_w=bus.buffer_power_w, aux_power_from_engine_w=float(aux_w),
+            energy_from_engine_j=self.energy_from_engine_j, fallback_active=fallback, fallback_reason=reason,
+            ambient_temp_degc=sample.ambient_temp_degc, x1_k=float(x[0]) - sample.ambient_temp_degc,
+            heat_input_w=sample.engine_heat_to_coolant_w + sample.retarder_heat_w,
+            unserved_power_w=bus.unserved_power_w, buffer_loss_w=bus.buffer_loss_w,
+            heat_in_j=float(x[IDX['heat_in_j']]), heat_rejected_j=float(x[IDX['heat_rejected_j']]),
+            stored_heat_change_j=float(self.cooling.stored_heat_j(x)[0]) - self._stored0,
+            generator_overridden=bus.generator_overridden)
+
+
+# ------------------------------------------------------------------------------------------------
+def trace_inputs(trace: VehicleTrace, ambient_temp_degc: float | None = None) -> dict[str, np.ndarray]:
+    """The trace's plant inputs as arrays (ambient optionally overridden by a constant)."""
+    amb = (np.full(len(trace), float(ambient_temp_degc)) if ambient_temp_degc is not None
+           else np.asarray(trace.ambient_temp_degc, dtype=float))
+    return {'speed_mps': np.asarray(trace.speed_mps, float),
+            'engine_speed_rad_per_s': np.asarray(trace.engine_speed_rad_per_s, float),
+            'engine_heat_to_coolant_w': np.asarray(trace.engine_heat_to_coolant_w, float),
+            'retarder_heat_w': np.asarray(trace.retarder_heat_w, float),
+            'charge_air_heat_w': np.asarray(trace.charge_air_heat_w, float),
+            'fuel_injected': np.asarray(trace.fuel_injected, float) > 0.5,
+            'ambient_temp_degc': amb,
+            'electrical_load_w': np.asarray(trace.electrical_load_w, float)}
+
+
+def simulate_plant(trace: VehicleTrace, params: PlantParams | str = 'mechanical',
+                   command_fn: Callable[[float, PlantOutput | None, VehicleSample], Sequence[float] | None] | None = None,
+                   commands: np.ndarray | None = None, coolant_temp_degc: float | None = None,
+                   soc: float | None = None, ambient_temp_degc: float | None = None,
+                   plant: Plant | None = None) -> dict[str, np.ndarray]:
+    """Run the plant over a whole trace; row k of every array is the state at the end of sample k.
+
+    * neither command_fn nor commands: the reference behaviour (thermostat, clutch, regulator);
+    * ``commands``: an [n, 3] array of (u1, u2, u3), held over each sample (open loop);
+    * ``command_fn(t_s, last_output, sample) -> (u1, u2, u3) or None``: closed loop, called before
+      each step with the previous output (None at the start).
+
+    Returns a dict with 'time_s' (end of each step) and every numeric PlantOutput field.
+    """
+    if plant is None:
+        plant = Plant(params)
+    n = len(trace)
+    if n < 1:
+        raise PlantInputError(f'trace {trace.route_name!r} has no samples')
+    dt = trace.dt_s
+    if n > 1 and not np.allclose(np.diff(trace.time_s), dt, rtol=1e-6, atol=1e-9):
+        raise PlantInputError(f'trace {trace.route_name!r} must have a uniform time step')
+    amb0 = float(trace.ambient_temp_degc[0]) if ambient_temp_degc is None else float(ambient_temp_degc)
+    plant.reset(coolant_temp_degc, soc, amb0, time_s=float(trace.time_s[0]))
+    if command_fn is not None:
+        return _simulate_closed_loop(plant, trace, command_fn, ambient_temp_degc)
+    if commands is not None:
+        commands = np.asarray(commands, dtype=float)
+        if commands.shape != (n, 3):
+            raise PlantInputError(f'commands must have shape ({n}, 3), got {commands.shape}')
+        if not np.all(np.isfinite(commands)) or commands.min() < -1e-9 or commands.max() > 1 + 1e-9:
+            raise PlantInputError('commands must be finite and within [0, 1]')
+        commands = np.clip(commands, 0.0, 1.0)
+    return _simulate_open_loop(plant, trace, commands, ambient_temp_degc)
+
+
+def _simulate_open_loop(plant: Plant, trace: VehicleTrace, commands, ambient_temp_degc) -> dict[str, np.ndarray]:
+    p = plant.params
+    n, dt = len(trace), trace.dt_s
+    ins = trace_inputs(trace, ambient_temp_degc)
+    u = np.zeros((n, cooling.N_INPUT))
+    u[:, IN['speed_mps']] = ins['speed_mps']
+    u[:, IN['engine_speed_rad_per_s']] = ins['engine_speed_rad_per_s']
+    u[:, IN['engine_heat_w']] = ins['engine_heat_to_coolant_w']
+    u[:, IN['retarder_heat_w']] = ins['retarder_heat_w']
+    u[:, IN['charge_air_heat_w']] = ins['charge_air_heat_w']
+    u[:, IN['ambient_temp_degc']] = ins['ambient_temp_degc']
+    if commands is not None and plant.variant == 'electric':
+        u[:, IN['pump_command']] = commands[:, 0]
+        u[:, IN['fan_command']] = commands[:, 1]
+        u[:, IN['commanded']] = 1.0
+    for name in ('speed_mps', 'engine_speed_rad_per_s', 'engine_heat_to_coolant_w', 'retarder_heat_w',
+                 'charge_air_heat_w'):
+        if not np.all(np.isfinite(ins[name])) or ins[name].min() < 0:
+            raise PlantInputError(f'trace {trace.route_name!r}: {name} must be finite and >= 0')
+    states, _, out_end = plant.cooling.simulate(plant.x, u, dt)
+    x = states[1:]
+    d_energy = np.diff(states[:, 6:], axis=0)
+    pump_w, fan_w, rad_w = d_energy[:, 2] / dt, d_energy[:, 3] / dt, d_energy[:, 1] / dt
+    v4 = np.where(np.isfinite(ins['electrical_load_w']), ins['electrical_load_w'], p['electrical.default_load_w'])
+    bus_load = v4 + (pump_w + fan_w if plant.variant == 'electric' else 0.0)
+
+    # Electrical system: sequential (buffer limits), efficiency evaluated afterwards in one call.
+    elec = plant.electrical
+    soc_arr = np.empty(n)
+    gen = np.empty(n)
+    term = np.empty(n)
+    loss = np.empty(n)
+    unserved = np.empty(n)
+    over = np.zeros(n, dtype=bool)
+    soc = plant.soc
+    n_eng = ins['engine_speed_rad_per_s']
+    for k in range(n):
+        cmd = None if commands is None else float(commands[k, 2])
+        b = elec.step(soc, dt, float(bus_load[k]), float(n_eng[k]), cmd, with_efficiency=False)
+        soc = b.soc
+        soc_arr[k], gen[k], term[k], loss[k] = soc, b.generator_power_w, b.buffer_power_w, b.buffer_loss_w
+        unserved[k], over[k] = b.unserved_power_w, b.generator_overridden
+    gen_in = elec.generator.input_power_w(gen, n_eng)
+    aux_w = gen_in + (pump_w + fan_w if plant.variant == 'mechanical' else 0.0)
+    e_engine = np.cumsum(np.where(ins['fuel_injected'], aux_w * dt, 0.0))
+    stored = plant.cooling.stored_heat_j(states)
+    fallback = plant.variant == 'electric' and commands is None
+    result = {
+        'time_s': np.asarray(trace.time_s, float) + dt,
+        'coolant_temp_degc': x[:, 0], 'soc': soc_arr, 'engine_block_temp_degc': x[:, 1],
+        'retarder_temp_degc': x[:, 2], 'radiator_temp_degc': x[:, 3],
+        'thermostat_opening': np.ones(n) if p['thermostat.locked_open'] else x[:, 4],
+        'coolant_flow_kg_per_s': out_end[:, OUT['coolant_flow_kg_per_s']],
+        'radiator_coolant_flow_kg_per_s': out_end[:, OUT['radiator_coolant_flow_kg_per_s']],
+        'air_flow_kg_per_s': out_end[:, OUT['air_flow_kg_per_s']],
+        'heat_to_coolant_w': out_end[:, OUT['heat_to_coolant_w']], 'radiator_heat_w': rad_w,
+        'pump_speed': out_end[:, OUT['pump_speed']], 'fan_speed': out_end[:, OUT['fan_speed']],
+        'fan_clutch_engagement': x[:, 5] if plant.variant == 'mechanical' else np.full(n, np.nan),
+        'pump_power_w': pump_w, 'fan_power_w': fan_w, 'generator_power_w': gen, 'generator_input_power_w': gen_in,
+        'electrical_load_w': v4, 'buffer_power_w': term, 'aux_power_from_engine_w': aux_w,
+        'energy_from_engine_j': e_engine, 'fallback_active': np.full(n, fallback),
+        'ambient_temp_degc': ins['ambient_temp_degc'], 'x1_k': x[:, 0] - ins['ambient_temp_degc'],
+        'heat_input_w': ins['engine_heat_to_coolant_w'] + ins['retarder_heat_w'],
+        'unserved_power_w': unserved, 'buffer_loss_w': loss,
+        'heat_in_j': x[:, IDX['heat_in_j']], 'heat_rejected_j': x[:, IDX['heat_rejected_j']],
+        'stored_heat_change_j': stored[1:] - stored[0], 'generator_overridden': over,
+    }
+    # leave the plant at the end of the run
+    plant.x, plant.soc = states[-1].copy(), float(soc_arr[-1])
+    plant.time_s = float(result['time_s'][-1])
+    plant.energy_from_engine_j = float(e_engine[-1])
+    return result
+
+
+def _simulate_closed_loop(plant: Plant, trace: VehicleTrace, command_fn, ambient_temp_degc) -> dict[str, np.ndarray]:
+    n, dt = len(trace), trace.dt_s
+    rows = []
+    last = None
+    for k in range(n):
+        sample = VehicleSample.from_trace(trace, k)
+        if ambient_temp_degc is not None:
+            sample = dataclasses.replace(sample, ambient_temp_degc=float(ambient_temp_degc))
+        command = command_fn(float(trace.time_s[k]), last, sample)
+        last = plant.step(dt, sample, command)
+        rows.append(last)
+    return {name: np.array([getattr(r, name) for r in rows]) for name in ARRAY_FIELDS}
+
+
+def energy_balance(result: Mapping[str, np.ndarray]) -> dict[str, float]:
+    """Cooling-system books over a run: heat in = heat stored + heat rejected.
+
+    Returns heat_in_j, heat_stored_j, heat_rejected_j, residual_j and relative_error
+    (|residual| / heat_in).
+    """
+    heat_in = float(result['heat_in_j'][-1])
+    stored = float(result['stored_heat_change_j'][-1])
+    rejected = float(result['heat_rejected_j'][-1])
+    residual = heat_in - stored - rejected
+    return {'heat_in_j': heat_in, 'heat_stored_j': stored, 'heat_rejected_j': rejected,
+            'residual_j': residual, 'relative_error': abs(residual) / max(abs(heat_in), 1e-9)}

@@ -1,0 +1,89 @@
+# Cooling and electrical plant of the paper's reference truck (section 3): water pump on the
+# crankshaft, fan through a temperature-controlled viscous clutch, alternator with a voltage
+# regulator. 40 t long-haul tractor, 13 l engine. The paper publishes no values; each one names
+# where it comes from (physics.md = /work/shared/docs/physics.md rows; "estimate" = engineering
+# estimate, chosen so the defaults behave as physics.md describes; "slack" = a value the paper's
+# Table 2 also leaves to tuning). Flow resistances are quadratic: dp = R Q^2 [Pa s^2/m^6].
+variant: mechanical
+integration:
+  max_substep_s: {value: 0.5, source: "numerics: RK4 sub-step, well below the fastest time constant (~2.5 s, retarder)"}
+coolant:
+  specific_heat_j_per_kg_k: {value: 3600.0, source: "50 % ethylene glycol / water at 80 C, about 3.5-3.7 kJ/(kg K) (standard property tables)"}
+  density_kg_per_m3: {value: 1040.0, source: "50 % ethylene glycol / water at 80 C (standard property tables)"}
+air:
+  specific_heat_j_per_kg_k: {value: 1006.0, source: "dry air at 20-40 C (standard property tables)"}
+  density_kg_per_m3: {value: 1.2, source: "air at 20 C, 1 atm"}
+engine:
+  coolant_mass_kg: {value: 24.0, source: "estimate: engine jacket, hoses and expansion tank of a 13 l engine (system ~35-40 l)"}
+  metal_heat_capacity_j_per_k: {value: 2.8e+5, source: "estimate (slack, Table 2): ~600 kg of block/head iron at 460 J/(kg K) in thermal contact"}
+  metal_to_coolant_ua_w_per_k: {value: 7500.0, source: "estimate: 150 kW heat to coolant at a 20 K metal-coolant difference"}
+  flow_resistance_pa_s2_per_m6: {value: 1.67e+9, source: "estimate: 60 kPa across the jacket at 6 l/s"}
+retarder:
+  heat_capacity_j_per_k: {value: 4.0e+4, source: "estimate (slack, Table 2): ~10 kg oil at 2 kJ/(kg K) + 40 kg steel/aluminium exchanger"}
+  to_coolant_ua_w_per_k: {value: 1.5e+4, source: "estimate: 400 kW braking (physics.md retarder) through the oil-water exchanger at 27 K"}
+  flow_resistance_pa_s2_per_m6: {value: 5.6e+8, source: "estimate: 20 kPa at 6 l/s"}
+thermostat:
+  locked_open: {value: false, source: "reference truck: wax thermostat active"}
+  opening_start_degc: {value: 84.0, source: "physics.md thermostat: starts to open at 82-90 C"}
+  full_open_degc: {value: 95.0, source: "physics.md thermostat: fully open about 10-12 K higher"}
+  time_constant_s: {value: 20.0, source: "estimate: wax-element response, first order"}
+  leak_opening: {value: 0.02, source: "estimate: jiggle-valve leakage to the radiator when closed"}
+  open_flow_resistance_pa_s2_per_m6: {value: 8.3e+8, source: "estimate: 30 kPa across the open valve at 6 l/s"}
+  bypass_flow_resistance_pa_s2_per_m6: {value: 1.94e+9, source: "estimate: bypass equal in resistance to the open radiator path (70 kPa at 6 l/s)"}
+radiator:
+  coolant_mass_kg: {value: 10.0, source: "estimate: coolant held in a ~1 m2 truck radiator core and tanks"}
+  metal_heat_capacity_j_per_k: {value: 2.2e+4, source: "estimate: 25 kg aluminium core at 900 J/(kg K)"}
+  coolant_flow_resistance_pa_s2_per_m6: {value: 1.11e+9, source: "estimate: 40 kPa at 6 l/s"}
+  air_side_ua_design_w_per_k: {value: 9000.0, source: "estimate (slack): air-side conductance hA at the design air flow"}
+  coolant_side_ua_design_w_per_k: {value: 25000.0, source: "estimate: coolant-side conductance hA at the design coolant flow"}
+  air_flow_design_kg_per_s: {value: 8.0, source: "estimate: reference air flow of the air-side conductance"}
+  coolant_flow_design_kg_per_s: {value: 3.5, source: "estimate: reference coolant flow of the coolant-side conductance"}
+  air_side_flow_exponent: {value: 0.6, source: "fin-and-tube air-side correlations, h ~ Re^0.5-0.7"}
+  coolant_side_flow_exponent: {value: 0.8, source: "turbulent tube flow, Dittus-Boelter h ~ Re^0.8"}
+air_path:
+  flow_resistance_pa_s2_per_m6: {value: 7.4, source: "estimate: charge-air cooler + radiator + engine compartment + outlet, 600 Pa at 9 m3/s"}
+  ram_pressure_recovery: {value: 0.45, source: "estimate (slack, Table 2 'air intake pressure build-up'): share of the dynamic pressure recovered"}
+  min_air_flow_kg_per_s: {value: 0.3, source: "estimate: natural draught through the core at standstill"}
+pump:
+  design_speed_rpm: {value: 3000.0, source: "estimate: design point at the pump's maximum speed"}
+  design_flow_m3_per_s: {value: 0.006, source: "estimate: 360 l/min for a 13 l engine"}
+  design_pressure_rise_pa: {value: 1.5e+5, source: "estimate: 1.5 bar, the circuit's pressure drop at 6 l/s"}
+  design_power_w: {value: 2000.0, source: "physics.md coolant pump: about 1-3 kW at rated speed"}
+  max_speed_rpm: {value: 3000.0, source: "estimate: engine 2000 rpm x drive ratio 1.5"}
+  drive_ratio: {value: 1.5, source: "estimate: crankshaft gear ratio"}
+  shutoff_flow_factor: {value: 2.0, source: "estimate: zero-head flow twice the design flow"}
+fan:
+  design_speed_rpm: {value: 2000.0, source: "estimate: design point at the fan's maximum speed"}
+  design_flow_m3_per_s: {value: 9.0, source: "estimate: ~750 mm truck fan"}
+  design_pressure_rise_pa: {value: 600.0, source: "estimate: air-path pressure drop at 9 m3/s"}
+  design_power_w: {value: 12000.0, source: "estimate: 12 kW at full speed (control_model c11 default; physics.md: up to 41-67 kW for the largest fans)"}
+  max_speed_rpm: {value: 2000.0, source: "estimate"}
+  drive_ratio: {value: 1.25, source: "estimate: crankshaft to clutch input"}
+  shutoff_flow_factor: {value: 2.0, source: "estimate"}
+fan_clutch:
+  disengaged_speed_ratio: {value: 0.33, source: "physics.md viscous fan clutch: disengaged about 33 %"}
+  engaged_speed_ratio: {value: 0.75, source: "physics.md viscous fan clutch: engaged about 75 %"}
+  engage_start_temp_degc: {value: 92.0, source: "estimate: engage once the thermostat is nearly open"}
+  engage_full_temp_degc: {value: 98.0, source: "estimate: fully engaged below the 99-100 C limit (physics.md coolant limits)"}
+  time_constant_s: {value: 15.0, source: "estimate: silicone fluid filling the working chamber"}
+electric_drive:
+  motor_efficiency: {value: 0.9, source: "estimate: motor + inverter of an electric pump or fan (unused in the mechanical variant)"}
+generator:
+  max_power_w: {value: 5000.0, source: "estimate: 28 V x 180 A Lundell alternator"}
+  min_engine_speed_rpm: {value: 400.0, source: "estimate: no output below this engine speed (engine stopped)"}
+  efficiency_speed_rpm: {value: [500.0, 1000.0, 1500.0, 2000.0, 2500.0], source: "grid of the efficiency map (engine speed)"}
+  efficiency_power_fraction: {value: [0.0, 0.25, 0.5, 0.75, 1.0], source: "grid of the efficiency map (electrical power over maximum)"}
+  efficiency: {value: [[0.50, 0.60, 0.58, 0.55, 0.52], [0.55, 0.68, 0.66, 0.62, 0.58], [0.55, 0.70, 0.68, 0.64, 0.60], [0.52, 0.66, 0.65, 0.62, 0.58], [0.48, 0.60, 0.60, 0.57, 0.54]], source: "estimate shaped as a Lundell map: 50-55 % typical (physics.md, Remy), peak 0.7 (VECTO ALT-Tech)"}
+regulator:
+  soc_target: {value: 0.8, source: "estimate: voltage regulator keeps the buffer near this charge"}
+  charge_power_w: {value: 1500.0, source: "estimate: charging power of the regulator when below target"}
+buffer:
+  capacity_j: {value: 3.6e+6, source: "estimate: 1 kWh usable (control_model c8..c11 defaults)"}
+  soc_min: {value: 0.0, source: "usable window, 0 = lowest allowed charge (paper's x2)"}
+  soc_max: {value: 1.0, source: "usable window, 1 = highest allowed charge"}
+  initial_soc: {value: 0.5, source: "estimate"}
+  loss_coefficient_per_w: {value: 5.0e-6, source: "estimate: 5 % loss at 10 kW (I^2 R form, gives c7 = 18 s for 1 kWh)"}
+electrical:
+  default_load_w: {value: 1200.0, source: "physics.md VECTO electric system, standard technology, 1200 W electrical"}
+initial:
+  coolant_temp_degc: {value: 85.0, source: "estimate: warm engine at the start of a route"}
