@@ -1,0 +1,193 @@
+"""Cooling-system truth model: conservation, radiator hand check, thermostat, fan, retarder."""
+import math
+
+import numpy as np
+import pytest
+
+from aux_plant.cooling import crossflow_unmixed_effectiveness
+from aux_plant.plant import Plant, PlantInputError, VehicleSample, energy_balance, simulate_plant
+from aux_plant.plant_params import load_plant_params
+from aux_plant.synthetic import hilly_profile, synthetic_trace
+
+KMH = 1 / 3.6
+
+
+@pytest.fixture(scope='module')
+def mech():
+    return Plant('mechanical')
+
+
+@pytest.fixture(scope='module')
+def elec():
+    return Plant('electric')
+
+
+@pytest.mark.parametrize('variant,ambient', [('mechanical', 20.0), ('mechanical', 35.0), ('electric', 20.0)])
+def test_energy_balance_closes_over_a_route(variant, ambient):
+    trace = hilly_profile(3, 4000.0, ambient)
+    plant = Plant(variant)
+    commands = None
+    if variant == 'electric':
+        rng = np.random.default_rng(1)
+        commands = np.repeat(rng.uniform(0.2, 1.0, (len(trace) // 50 + 1, 3)), 50, axis=0)[:len(trace)]
+    r = simulate_plant(trace, plant=plant, commands=commands)
+    bal = energy_balance(r)
+    assert bal['relative_error'] < 0.01
+    # Heat in from the trace itself (piecewise constant over 1 s steps).
+    heat_in = np.sum(trace.engine_heat_to_coolant_w + trace.retarder_heat_w) * trace.dt_s
+    assert bal['heat_in_j'] == pytest.approx(heat_in, rel=1e-9)
+    # Stored heat from the end temperatures and the parameter file's masses, by hand.
+    p = plant.params
+    cp = p['coolant.specific_heat_j_per_kg_k']
+    caps = [p['engine.coolant_mass_kg'] * cp, p['engine.metal_heat_capacity_j_per_k'],
+            p['retarder.heat_capacity_j_per_k'], p['radiator.coolant_mass_kg'] * cp + p['radiator.metal_heat_capacity_j_per_k']]
+    t0 = p['initial.coolant_temp_degc']
+    ends = [r['coolant_temp_degc'][-1], r['engine_block_temp_degc'][-1], r['retarder_temp_degc'][-1], r['radiator_temp_degc'][-1]]
+    assert bal['heat_stored_j'] == pytest.approx(sum(c * (t - t0) for c, t in zip(caps, ends)), rel=1e-9, abs=1.0)
+    # The rejected heat integrated by the trapezoid rule from the instantaneous radiator heat, within 1 %.
+    assert abs(bal['heat_in_j'] - bal['heat_stored_j'] - bal['heat_rejected_j']) < 0.01 * bal['heat_in_j']
+
+
+def _hand_air_flow(p, speed, fan_speed_norm):
+    fan = p.fan()
+    n = fan_speed_norm * fan.max_speed_rad_per_s / fan.design_speed_rad_per_s
+    k = p['fan.shutoff_flow_factor']
+    dp0 = p['fan.design_pressure_rise_pa'] * k ** 2 / (k ** 2 - 1)
+    droop = dp0 / (k * p['fan.design_flow_m3_per_s']) ** 2
+    dp_ram = p['air_path.ram_pressure_recovery'] * 0.5 * p['air.density_kg_per_m3'] * speed ** 2
+    q = math.sqrt((dp_ram + dp0 * n ** 2) / (p['air_path.flow_resistance_pa_s2_per_m6'] + droop))
+    return max(p['air.density_kg_per_m3'] * q, p['air_path.min_air_flow_kg_per_s'])
+
+
+@pytest.mark.parametrize('u1,u2,speed_kmh', [(0.8, 0.5, 70.0), (0.4, 1.0, 0.0), (1.0, 0.2, 85.0)])
+def test_steady_state_radiator_matches_hand_effectiveness_ntu(elec, u1, u2, speed_kmh):
+    p = elec.params
+    speed = speed_kmh * KMH
+    q_in, q_cac, ambient = 90e3, 30e3, 25.0
+    sample = VehicleSample(speed_mps=speed, engine_speed_rad_per_s=130.0, engine_heat_to_coolant_w=q_in,
+                           charge_air_heat_w=q_cac, fuel_injected=True, ambient_temp_degc=ambient)
+    trace = synthetic_trace([(4000.0, speed, 0.0)], ambient_temp_degc=ambient)
+    # Constant inputs: replace the synthetic heat flows with the sample's.
+    import dataclasses
+    n = len(trace)
+    trace = dataclasses.replace(trace, engine_heat_to_coolant_w=np.full(n, q_in), retarder_heat_w=np.zeros(n),
+                                charge_air_heat_w=np.full(n, q_cac), engine_speed_rad_per_s=np.full(n, 130.0))
+    r = simulate_plant(trace, plant=elec, commands=np.tile([u1, u2, 0.3], (n, 1)))
+    t_c = r['coolant_temp_degc'][-1]
+    assert abs(r['coolant_temp_degc'][-1] - r['coolant_temp_degc'][-100]) < 1e-3  # steady
+    # Hand calculation from the parameter file.
+    cp_c, cp_a = p['coolant.specific_heat_j_per_kg_k'], p['air.specific_heat_j_per_kg_k']
+    m_air = _hand_air_flow(p, speed, u2)
+    assert r['air_flow_kg_per_s'][-1] == pytest.approx(m_air, rel=1e-6)
+    m_rad = r['radiator_coolant_flow_kg_per_s'][-1]
+    t_air = ambient + q_cac / (m_air * cp_a)
+    ua_a = p['radiator.air_side_ua_design_w_per_k'] * (m_air / p['radiator.air_flow_design_kg_per_s']) ** p['radiator.air_side_flow_exponent']
+    ua_c = p['radiator.coolant_side_ua_design_w_per_k'] * (m_rad / p['radiator.coolant_flow_design_kg_per_s']) ** p['radiator.coolant_side_flow_exponent']
+    ua = 1.0 / (1.0 / ua_a + 1.0 / ua_c)
+    c_a, c_c = m_air * cp_a, m_rad * cp_c
+    cmin, cmax = min(c_a, c_c), max(c_a, c_c)
+    ntu, cr = ua / cmin, cmin / cmax
+    eps = 1.0 - math.exp((ntu ** 0.22 / cr) * (math.exp(-cr * ntu ** 0.78) - 1.0))
+    q_hand = eps * cmin * (t_c - t_air)
+    # In steady state all heat in leaves through the radiator: the plant's radiator heat and the
+    # hand eps-NTU heat at the plant's temperatures both equal the heat input within 2 %.
+    assert q_hand == pytest.approx(q_in, rel=0.02)
+    assert r['radiator_heat_w'][-1] == pytest.approx(q_in, rel=0.02)
+
+
+def test_effectiveness_formula_limits():
+    # Cr -> 0: eps -> 1 - exp(-NTU) (any exchanger with one fluid at constant temperature).
+    assert crossflow_unmixed_effectiveness(1.5, 1e-7) == pytest.approx(1.0 - math.exp(-1.5), rel=1e-5)
+    # NTU 1, Cr 1 by hand: 1 - exp(exp(-1) - 1) = 0.46854 (the exact series solution is 0.476:
+    # the correlation is within 2 % there).
+    assert crossflow_unmixed_effectiveness(1.0, 1.0) == pytest.approx(0.46854, abs=1e-5)
+    assert crossflow_unmixed_effectiveness(1.0, 1.0) == pytest.approx(0.476, rel=0.02)
+
+
+def test_thermostat_holds_the_band_on_a_flat_cruise(mech):
+    trace = synthetic_trace([(3000.0, 85 * KMH, 0.0)], ambient_temp_degc=20.0)
+    r = simulate_plant(trace, plant=mech, coolant_temp_degc=60.0)
+    p = mech.params
+    warm = r['coolant_temp_degc'][1500:]
+    assert warm.min() >= p['thermostat.opening_start_degc'] - 0.5
+    assert warm.max() <= p['thermostat.full_open_degc']
+    assert 0.0 < r['thermostat_opening'][-1] < 1.0
+    # Cold start: thermostat shut until the opening temperature is reached, coolant warms.
+    assert r['thermostat_opening'][0] < 0.01 and r['coolant_temp_degc'][600] > 60.0
+    assert np.nanmax(r['fan_clutch_engagement']) == 0.0
+
+
+def test_fan_engages_on_a_warm_long_climb(mech):
+    segs = [(600.0, 85 * KMH, 0.0), (1500.0, 58 * KMH, 0.05), (300.0, 85 * KMH, 0.0)]
+    hot = simulate_plant(synthetic_trace(segs, ambient_temp_degc=35.0), plant=mech)
+    flat = simulate_plant(synthetic_trace([(2400.0, 85 * KMH, 0.0)], ambient_temp_degc=35.0), plant=mech)
+    climb = slice(600, 2100)
+    assert np.max(hot['fan_clutch_engagement'][climb]) > 0.3
+    assert np.max(flat['fan_clutch_engagement']) == 0.0
+    assert hot['fan_power_w'][climb].mean() > 2.0 * flat['fan_power_w'].mean()
+    assert hot['coolant_temp_degc'].max() < 100.0  # the fan holds it below the limit
+
+
+def test_retarder_heats_the_coolant_on_a_long_descent(mech):
+    segs = [(600.0, 85 * KMH, 0.0), (900.0, 88 * KMH, -0.04)]  # ~250 kW of retarder heat
+    r = simulate_plant(synthetic_trace(segs, ambient_temp_degc=20.0), plant=mech)
+    before = r['coolant_temp_degc'][599]
+    assert r["coolant_temp_degc"][-1] > before + 6.0
+    assert np.all(r['retarder_temp_degc'][700:] > r['coolant_temp_degc'][700:])
+    assert r['thermostat_opening'][-1] > 0.9
+
+
+def test_more_fan_and_pump_cool_more_in_the_electric_variant(elec):
+    trace = synthetic_trace([(1500.0, 60 * KMH, 0.03)], ambient_temp_degc=30.0)
+    n = len(trace)
+    temps = [simulate_plant(trace, plant=elec, commands=np.tile([u1, u2, 0.5], (n, 1)))['coolant_temp_degc'][-1]
+             for u1, u2 in [(0.3, 0.0), (0.3, 0.6), (1.0, 0.6)]]
+    assert temps[0] > temps[1] > temps[2]
+
+
+def test_step_by_step_equals_the_route_run(elec):
+    trace = hilly_profile(5, 600.0, 25.0)
+    rng = np.random.default_rng(2)
+    cmd = rng.uniform(0, 1, (len(trace), 3))
+    a = simulate_plant(trace, plant=elec, commands=cmd)
+    b = simulate_plant(trace, plant=elec, command_fn=lambda t, out, s: cmd[int(round(t))])
+    for key in ('coolant_temp_degc', 'soc', 'energy_from_engine_j', 'radiator_heat_w', 'fan_power_w'):
+        np.testing.assert_allclose(a[key], b[key], rtol=1e-9, atol=1e-6)
+
+
+def test_energy_from_engine_counts_only_fuelled_steps(mech):
+    segs = [(300.0, 85 * KMH, 0.0), (300.0, 85 * KMH, -0.04)]
+    trace = synthetic_trace(segs)
+    r = simulate_plant(trace, plant=mech)
+    fuelled = trace.fuel_injected > 0.5
+    assert not fuelled[400]
+    expected = np.sum(r['aux_power_from_engine_w'][fuelled]) * trace.dt_s
+    assert r['energy_from_engine_j'][-1] == pytest.approx(expected, rel=1e-9)
+    assert r['energy_from_engine_j'][350] == pytest.approx(r['energy_from_engine_j'][-1])
+
+
+def test_electric_fallback_is_reported_and_mechanical_is_not(elec, mech):
+    s = VehicleSample(speed_mps=20.0, engine_speed_rad_per_s=125.0, engine_heat_to_coolant_w=60e3, fuel_injected=True)
+    elec.reset()
+    out = elec.step(1.0, s, None, fallback_reason='command older than 2 s')
+    assert out.fallback_active and out.fallback_reason == 'command older than 2 s'
+    assert math.isnan(out.fan_clutch_engagement)
+    out = elec.step(1.0, s, (0.5, 0.5, 0.5))
+    assert not out.fallback_active and out.pump_speed == pytest.approx(0.5)
+    mech.reset()
+    out = mech.step(1.0, s, None)
+    assert not out.fallback_active and out.drive_variant == 'mechanical'
+
+
+@pytest.mark.parametrize('command,match', [((0.5, 1.5, 0.0), 'u2 fan'), ((0.5, 0.5), '3 values'),
+                                           ((float('nan'), 0, 0), 'u1 pump'), ('abc', 'numbers')])
+def test_bad_commands_are_rejected(elec, command, match):
+    with pytest.raises(PlantInputError, match=match):
+        elec.step(1.0, VehicleSample(), command)
+
+
+def test_bad_samples_are_rejected(elec):
+    with pytest.raises(PlantInputError, match='retarder_heat_w'):
+        VehicleSample(retarder_heat_w=-5.0)
+    with pytest.raises(PlantInputError, match='dt_s'):
+        elec.step(0.0, VehicleSample(), None)

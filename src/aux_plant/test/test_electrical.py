@@ -1,0 +1,81 @@
+"""Electrical system: buffer conservation, limits, regulator, efficiency map, paper's reduced form."""
+import numpy as np
+import pytest
+
+from aux_plant.control_model import ControlModelParams, f2
+from aux_plant.electrical import ElectricalSystem
+from aux_plant.plant_params import load_plant_params
+
+
+@pytest.fixture(scope='module')
+def elec():
+    return ElectricalSystem(load_plant_params('electric'))
+
+
+def test_buffer_energy_in_equals_stored_plus_losses(elec):
+    rng = np.random.default_rng(4)
+    soc, dt = 0.5, 1.0
+    cap = elec.buffer.capacity_j
+    e_terminal = e_loss = e_gen = e_load = e_unserved = 0.0
+    for k in range(3000):
+        load = float(rng.uniform(500.0, 16000.0))
+        cmd = float(rng.uniform(0.0, 1.0))
+        b = elec.step(soc, dt, load, 130.0, cmd)
+        assert elec.buffer.soc_min <= b.soc <= elec.buffer.soc_max
+        # Bus balance every step: generator = buffer terminal power + served load.
+        assert b.generator_power_w == pytest.approx(b.buffer_power_w + load - b.unserved_power_w, abs=1e-6)
+        assert b.generator_power_w <= elec.generator.max_power_w + 1e-9
+        e_terminal += b.buffer_power_w * dt
+        e_loss += b.buffer_loss_w * dt
+        soc = b.soc
+    stored = (soc - 0.5) * cap
+    assert e_terminal == pytest.approx(stored + e_loss, rel=1e-9, abs=1e-3)
+    assert e_loss > 0.0
+
+
+def test_limits_redispatch_the_generator(elec):
+    full = elec.step(elec.buffer.soc_max, 1.0, 2000.0, 130.0, 1.0)
+    assert full.generator_overridden and full.generator_power_w == pytest.approx(2000.0)
+    assert full.soc == pytest.approx(elec.buffer.soc_max)
+    empty = elec.step(elec.buffer.soc_min, 1.0, 5000.0, 130.0, 0.0)
+    assert empty.generator_overridden and empty.generator_power_w == pytest.approx(5000.0)
+    beyond = elec.step(elec.buffer.soc_min, 1.0, 25000.0, 130.0, 0.0)
+    assert beyond.unserved_power_w == pytest.approx(25000.0 - elec.generator.max_power_w)
+    stopped = elec.step(0.5, 1.0, 1000.0, 0.0, 1.0)  # engine stopped: no generation
+    assert stopped.generator_power_w == 0.0 and stopped.buffer_power_w == pytest.approx(-1000.0)
+
+
+def test_regulator_charges_to_target_then_serves_the_load():
+    e = ElectricalSystem(load_plant_params('mechanical'))
+    soc = 0.5
+    for _ in range(5000):
+        b = e.step(soc, 1.0, 1200.0, 130.0, None)
+        soc = b.soc
+    assert soc == pytest.approx(e.soc_target, abs=0.02)
+    b = e.step(e.soc_target + 0.05, 1.0, 1200.0, 130.0, None)
+    assert b.generator_power_w == pytest.approx(1200.0) and b.buffer_power_w == pytest.approx(0.0)
+
+
+def test_soc_rate_is_the_papers_reduced_form(elec):
+    """x2' = psi - c7 psi^2 with psi = P / capacity and c7 = k capacity (model (1)'s f2)."""
+    cap, k = elec.buffer.capacity_j, elec.buffer.k_per_w
+    pmax = elec.generator.max_power_w
+    c = ControlModelParams(c7=k * cap, c8=pmax / cap, c9=1.0 / cap, c10=0.0, c11=0.0)
+    for u3, load in [(0.8, 3000.0), (0.1, 9000.0), (0.5, 9000.0)]:
+        b = elec.step(0.5, 1.0, load, 130.0, u3)
+        assert not b.generator_overridden
+        assert (b.soc - 0.5) / 1.0 == pytest.approx(f2(0.0, 0.0, u3, load, c), rel=1e-9)
+
+
+def test_efficiency_map_at_grid_points_and_input_power(elec):
+    p = elec.params
+    table = p['generator.efficiency']
+    for i, rpm in enumerate(p['generator.efficiency_speed_rpm']):
+        for j, frac in enumerate(p['generator.efficiency_power_fraction']):
+            if frac == 0:
+                continue
+            power = frac * elec.generator.max_power_w
+            w = rpm * np.pi / 30
+            assert float(elec.generator.efficiency(power, w)) == pytest.approx(table[i][j])
+            assert float(elec.generator.input_power_w(power, w)) == pytest.approx(power / table[i][j])
+    assert float(elec.generator.input_power_w(0.0, 130.0)) == 0.0
