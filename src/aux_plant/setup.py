@@ -7,6 +7,8 @@ PACKAGE = 'aux_plant'
 
 # One console script per executable; `ros2 run aux_plant <name>` finds them under lib/aux_plant.
 CONSOLE_SCRIPTS = [
+    'calibrate = aux_plant.calibrate_cli:main',
+    'fit_control_model = aux_plant.fit_control_model_cli:main',
 ]
 
 setup(

@@ -82,17 +82,17 @@ def synthetic_trace(segments: Sequence[tuple[float, float, float]], dt_s: float 
 
 def hilly_profile(seed: int, duration_s: float = 3600.0, ambient_temp_degc: float = 20.0,
                   name: str | None = None) -> VehicleTrace:
-    """A random motorway profile: segments of 1-6 min, grades -6..+6 %, speeds as a truck holds them."""
+    """A random motorway profile: segments of 1-6 min, grades -4..+5 %, speeds as a truck holds them."""
     rng = np.random.default_rng(seed)
     segs = []
     total = 0.0
     while total < duration_s:
         dur = float(rng.uniform(60.0, 360.0))
-        grade = float(rng.choice([0.0, 0.0, 0.01, -0.01, 0.02, -0.02, 0.04, -0.04, 0.06, -0.06]))
-        if grade >= 0.04:
+        grade = float(rng.choice([0.0, 0.0, 0.01, -0.01, 0.02, -0.02, 0.03, -0.03, 0.05, -0.04]))
+        if grade >= 0.03:
             speed = float(rng.uniform(14.0, 19.0))
-        elif grade <= -0.04:
-            speed = float(rng.uniform(22.0, 24.7))
+        elif grade <= -0.03:
+            speed = float(rng.uniform(21.0, 24.7))
         else:
             speed = float(rng.uniform(21.0, 23.6))
         if rng.uniform() < 0.03:

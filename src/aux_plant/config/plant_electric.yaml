@@ -16,7 +16,7 @@ air:
 engine:
   coolant_mass_kg: {value: 24.0, source: "estimate: engine jacket, hoses and expansion tank of a 13 l engine (system ~35-40 l)"}
   metal_heat_capacity_j_per_k: {value: 2.8e+5, source: "estimate (slack, Table 2): ~600 kg of block/head iron at 460 J/(kg K) in thermal contact"}
-  metal_to_coolant_ua_w_per_k: {value: 7500.0, source: "estimate: 150 kW heat to coolant at a 20 K metal-coolant difference"}
+  metal_to_coolant_ua_w_per_k: {value: 20000.0, source: "estimate: jacket film coefficient ~7-10 kW/(m2 K) over ~2-3 m2 wetted area (150 kW at 7.5 K)"}
   flow_resistance_pa_s2_per_m6: {value: 1.67e+9, source: "estimate: 60 kPa across the jacket at 6 l/s"}
 retarder:
   heat_capacity_j_per_k: {value: 4.0e+4, source: "estimate (slack, Table 2): ~10 kg oil at 2 kJ/(kg K) + 40 kg steel/aluminium exchanger"}
