@@ -1,0 +1,60 @@
+"""Calibration recovers known parameter values from a bag with measurement noise."""
+import numpy as np
+import pytest
+
+from aux_plant import calibrate_cli
+from aux_plant.calibrate import CalibrationError, calibrate, read_recording, write_plant_bag
+from aux_plant.plant import simulate_plant
+from aux_plant.plant_params import load_plant_params
+from aux_plant.synthetic import hilly_profile
+
+TRUE = {'radiator.air_side_ua_design_w_per_k': 7000.0, 'air_path.ram_pressure_recovery': 0.3}
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    base = load_plant_params('electric')
+    truth = base.replace(TRUE, source='truth for the test')
+    trace = hilly_profile(7, 1500.0, 25.0)
+    rng = np.random.default_rng(3)
+    commands = np.repeat(rng.uniform([0.2, 0.05, 0.2], [1.0, 1.0, 0.8], (len(trace) // 100 + 1, 3)), 100, axis=0)[:len(trace)]
+    r = simulate_plant(trace, truth, commands=commands, coolant_temp_degc=80.0)
+    path = tmp_path_factory.mktemp('bags') / 'calib_bag'
+    write_plant_bag(path, trace, r, 'electric', commands=commands, coolant_noise_k=0.2, seed=5)
+    return path
+
+
+def test_recording_reads_back(bag):
+    rec = read_recording(bag)
+    n = len(hilly_profile(7, 1500.0, 25.0))
+    assert rec.variant == 'electric' and len(rec.trace) == n
+    assert rec.commands.shape == (n, 3)
+    assert rec.measured_time_s[0] == pytest.approx(1.0)
+
+
+def test_calibration_recovers_known_values(bag):
+    rec = read_recording(bag)
+    result = calibrate(rec, load_plant_params('electric'), list(TRUE))
+    for name, value in TRUE.items():
+        assert result.fitted_values[name] == pytest.approx(value, rel=0.05), name
+    assert result.rmse_k < 0.25            # noise level 0.2 K
+    assert result.rmse_before_k > 2 * result.rmse_k
+    assert result.params.sources['air_path.ram_pressure_recovery'].startswith('fitted by calibrate')
+
+
+def test_cli_writes_a_loadable_file_and_rejects_bad_input(bag, tmp_path, capsys):
+    out = tmp_path / 'fitted.yaml'
+    assert calibrate_cli.main(['--bag', str(bag), '--params', 'radiator.air_side_ua_design_w_per_k',
+                               '--output', str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert 'RMSE' in printed and 'max error' in printed
+    fitted = load_plant_params(out)
+    assert fitted['radiator.air_side_ua_design_w_per_k'] != 9000.0
+    assert calibrate_cli.main(['--bag', str(bag), '--params', 'radiator.colour']) == 1
+    assert 'unknown plant parameter' in capsys.readouterr().err
+    assert calibrate_cli.main(['--bag', str(tmp_path / 'nope'), '--params', 'fan.drive_ratio']) == 1
+    assert 'bag not found' in capsys.readouterr().err
+    assert calibrate_cli.main(['--bag', str(bag), '--params', 'generator.efficiency']) == 1
+    assert 'cannot be fitted' in capsys.readouterr().err
+    assert calibrate_cli.main(['--bag', str(bag), '--params', 'fan.drive_ratio', '--base', 'mechanical']) == 1
+    assert 'does not match' in capsys.readouterr().err
