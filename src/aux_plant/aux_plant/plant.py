@@ -75,6 +75,15 @@ class VehicleSample:
                              else float(getattr(trace, name)[k])) for name in SAMPLE_FIELDS})
 
     @classmethod
+    def from_message(cls, msg, electrical_load_w: float = math.nan) -> 'VehicleSample':
+        """From an aux_msgs/VehicleState message (or any object with those attributes); the
+        message has no electrical load, so it is passed separately (NaN: the default load)."""
+        values = {name: getattr(msg, name) for name in SAMPLE_FIELDS if hasattr(msg, name)}
+        values['fuel_injected'] = bool(values.get('fuel_injected', False))
+        values.setdefault('electrical_load_w', electrical_load_w)
+        return cls.from_mapping(values)
+
+    @classmethod
     def from_mapping(cls, values: Mapping[str, object]) -> 'VehicleSample':
         """From a dict or any message-like mapping of the VehicleState fields (extra keys ignored)."""
         return cls(**{name: values[name] for name in SAMPLE_FIELDS if name in values})

@@ -191,3 +191,31 @@ def test_bad_samples_are_rejected(elec):
         VehicleSample(retarder_heat_w=-5.0)
     with pytest.raises(PlantInputError, match='dt_s'):
         elec.step(0.0, VehicleSample(), None)
+
+
+def test_long_steps_agree_with_short_ones(elec):
+    s = VehicleSample(speed_mps=20.0, engine_speed_rad_per_s=130.0, engine_heat_to_coolant_w=120e3,
+                      charge_air_heat_w=30e3, fuel_injected=True, ambient_temp_degc=25.0)
+    elec.reset(coolant_temp_degc=80.0)
+    for _ in range(30):
+        short = elec.step(1.0, s, (0.4, 0.3, 0.2))
+    elec.reset(coolant_temp_degc=80.0)
+    for _ in range(3):
+        long = elec.step(10.0, s, (0.4, 0.3, 0.2))
+    assert long.time_s == pytest.approx(short.time_s)
+    assert long.coolant_temp_degc == pytest.approx(short.coolant_temp_degc, abs=0.02)
+    assert long.soc == pytest.approx(short.soc, abs=1e-6)
+    assert long.energy_from_engine_j == pytest.approx(short.energy_from_engine_j, rel=1e-6)
+
+
+def test_sample_from_a_vehicle_state_message():
+    from aux_plant.bagio import make_header, typestore
+    store = typestore()
+    msg_type = store.types['aux_msgs/msg/VehicleState']
+    import dataclasses
+    fields = {f.name: 0.0 for f in dataclasses.fields(msg_type) if f.name not in ('header', '__msgtype__')}
+    fields.update(gear=12, fuel_injected=True, speed_mps=22.0, retarder_heat_w=5e3, ambient_temp_degc=31.0)
+    msg = msg_type(header=make_header(store, 0), **fields)
+    s = VehicleSample.from_message(msg)
+    assert s.speed_mps == 22.0 and s.fuel_injected and s.retarder_heat_w == 5e3 and s.ambient_temp_degc == 31.0
+    assert math.isnan(s.electrical_load_w)
