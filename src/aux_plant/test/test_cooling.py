@@ -44,8 +44,19 @@ def test_energy_balance_closes_over_a_route(variant, ambient):
     t0 = p['initial.coolant_temp_degc']
     ends = [r['coolant_temp_degc'][-1], r['engine_block_temp_degc'][-1], r['retarder_temp_degc'][-1], r['radiator_temp_degc'][-1]]
     assert bal['heat_stored_j'] == pytest.approx(sum(c * (t - t0) for c, t in zip(caps, ends)), rel=1e-9, abs=1.0)
-    # The rejected heat integrated by the trapezoid rule from the instantaneous radiator heat, within 1 %.
-    assert abs(bal['heat_in_j'] - bal['heat_stored_j'] - bal['heat_rejected_j']) < 0.01 * bal['heat_in_j']
+    # The rejected heat by the trapezoid rule from the instantaneous radiator heat at the step
+    # boundaries (an independent integral of the algebraic radiator model), within 1 %.
+    from aux_plant.cooling import OUT
+    u = np.zeros((len(trace), 9))
+    u[:, 0], u[:, 1] = trace.speed_mps, trace.engine_speed_rad_per_s
+    u[:, 2], u[:, 3], u[:, 4] = trace.engine_heat_to_coolant_w, trace.retarder_heat_w, trace.charge_air_heat_w
+    u[:, 5] = ambient
+    if commands is not None:
+        u[:, 6], u[:, 7], u[:, 8] = commands[:, 0], commands[:, 1], 1.0
+    plant.reset(ambient_temp_degc=ambient)
+    _, out0, out1 = plant.cooling.simulate(plant.x, u, trace.dt_s)
+    q_rad = 0.5 * (out0[:, OUT['radiator_heat_w']] + out1[:, OUT['radiator_heat_w']])
+    assert np.sum(q_rad) * trace.dt_s == pytest.approx(bal['heat_rejected_j'], rel=0.01)
 
 
 def _hand_air_flow(p, speed, fan_speed_norm):
