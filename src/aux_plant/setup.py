@@ -10,6 +10,8 @@ CONSOLE_SCRIPTS = [
     'plant = aux_plant.plant_node:main',
     'audit = aux_plant.audit_cli:main',
     'make_road_bag = aux_plant.road_bag:main',
+    'calibrate = aux_plant.calibrate_cli:main',
+    'fit_control_model = aux_plant.fit_control_model_cli:main',
 ]
 
 setup(
