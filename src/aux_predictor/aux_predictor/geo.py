@@ -1,0 +1,194 @@
+"""WGS84 <-> local east/north coordinates, and the route's polyline on the ground.
+
+Projection: a local tangent plane about a reference point (lat0, lon0), equirectangular with the
+WGS84 ellipsoid's radii of curvature at lat0 (meridional M0 and prime-vertical N0):
+
+    east_m  = (lon - lon0) * N0 * cos(lat0)
+    north_m = (lat - lat0) * M0
+
+It is linear, so the inverse is exact (round trip to floating-point precision). Error against the
+true geodesic: the east scale is exact only on the parallel lat0; at latitude lat it is off by
+cos(lat)/cos(lat0) - 1 ~ -tan(lat0) * (lat - lat0), i.e. 0.15 % per 10 km north-south offset at
+50 deg N (about 1 % at the ends of a route spanning 130 km north-south, reference in the middle).
+The north scale is off by the variation of M, 1e-5 per 10 km. The map matcher projects the map and
+the GPS fixes with the same projection, so what matters is the LOCAL scale error (about 1 % at
+worst: a 20 m cross-track offset reads 19.8-20.2 m); the along-route distance itself is always
+taken from the route's own ``distance_m``, never from projected lengths.
+
+Routes without coordinates get a synthetic polyline (``route_polyline``): a smooth meander with
+motorway curvature, laid out from a start anchor towards an end anchor (see that function). The
+road-bag generation uses the same function, so the GPS fixes in the bags and the map agree.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import zlib
+
+import numpy as np
+
+from aux_plant.trace import Route
+
+# WGS84 ellipsoid (NIMA TR8350.2, table 3.1): semi-major axis and flattening.
+WGS84_A_M = 6378137.0
+WGS84_F = 1.0 / 298.257223563
+WGS84_E2 = WGS84_F * (2.0 - WGS84_F)
+
+
+class GeoError(ValueError):
+    """Coordinates or a route geometry that cannot be used; the message names the input."""
+
+
+def radii_of_curvature_m(lat_deg: float) -> tuple[float, float]:
+    """(meridional M, prime-vertical N) radii of curvature of WGS84 at latitude lat_deg [m]."""
+    s = math.sin(math.radians(lat_deg))
+    w = math.sqrt(1.0 - WGS84_E2 * s * s)
+    return WGS84_A_M * (1.0 - WGS84_E2) / w ** 3, WGS84_A_M / w
+
+
+@dataclasses.dataclass(frozen=True)
+class LocalProjection:
+    """Equirectangular local tangent plane about (ref_lat_deg, ref_lon_deg); see the module doc."""
+
+    ref_lat_deg: float
+    ref_lon_deg: float
+
+    def __post_init__(self):
+        if not (math.isfinite(self.ref_lat_deg) and -89.0 <= self.ref_lat_deg <= 89.0):
+            raise GeoError(f'ref_lat_deg must be finite within [-89, 89] deg, got {self.ref_lat_deg}')
+        if not (math.isfinite(self.ref_lon_deg) and -180.0 <= self.ref_lon_deg <= 180.0):
+            raise GeoError(f'ref_lon_deg must be finite within [-180, 180] deg, got {self.ref_lon_deg}')
+
+    @property
+    def m_per_rad(self) -> tuple[float, float]:
+        """(east metres per radian of longitude, north metres per radian of latitude) at the reference."""
+        m0, n0 = radii_of_curvature_m(self.ref_lat_deg)
+        return n0 * math.cos(math.radians(self.ref_lat_deg)), m0
+
+    def to_local(self, lat_deg, lon_deg) -> tuple[np.ndarray, np.ndarray]:
+        """WGS84 degrees -> (east_m, north_m); arrays or scalars, NaN propagates."""
+        ke, kn = self.m_per_rad
+        dlon = (np.asarray(lon_deg, dtype=float) - self.ref_lon_deg + 180.0) % 360.0 - 180.0
+        return (np.radians(dlon) * ke,
+                np.radians(np.asarray(lat_deg, dtype=float) - self.ref_lat_deg) * kn)
+
+    def to_wgs84(self, east_m, north_m) -> tuple[np.ndarray, np.ndarray]:
+        """(east_m, north_m) -> WGS84 (lat_deg, lon_deg); the exact inverse of ``to_local``."""
+        ke, kn = self.m_per_rad
+        lat = self.ref_lat_deg + np.degrees(np.asarray(north_m, dtype=float) / kn)
+        lon = self.ref_lon_deg + np.degrees(np.asarray(east_m, dtype=float) / ke)
+        return lat, (lon + 180.0) % 360.0 - 180.0
+
+    @classmethod
+    def about(cls, lat_deg: np.ndarray, lon_deg: np.ndarray) -> 'LocalProjection':
+        """A projection centred on the bounding box of the given points (keeps the scale error smallest)."""
+        lat = np.asarray(lat_deg, dtype=float)
+        lon = np.asarray(lon_deg, dtype=float)
+        return cls(float(0.5 * (lat.min() + lat.max())), float(0.5 * (lon.min() + lon.max())))
+
+
+# Start and end anchors for the synthetic polylines of the bundled routes: approximate town-centre
+# coordinates (estimate, from public gazetteer values rounded to 0.01 deg). Unknown routes start at
+# DEFAULT_ANCHOR and head east.
+ROUTE_ANCHORS = {
+    'koblenz_trier': ((50.36, 7.59), (49.75, 6.64)),
+    'sodertalje_norrkoping': ((59.20, 17.63), (58.59, 16.19)),
+}
+DEFAULT_ANCHOR = (50.0, 8.0)
+
+# Meander of the synthetic road: heading(s) = base + sum_i a_i sin(2 pi s / L_i + phase_i). The
+# curvature bound of each term is a_i 2 pi / L_i; with the values below the total curvature stays
+# below 1/1200 m^-1, i.e. radii above 1.2 km (German motorway guideline RAA: minimum radius about
+# 720 m at the design speed of the EKA 1 class; estimate, so the synthetic road is comfortably
+# drivable by a truck at 80-90 km/h).
+MEANDER_WAVELENGTHS_M = (2500.0, 9000.0, 31000.0)
+MEANDER_AMPLITUDES_RAD = (0.10, 0.30, 0.45)
+
+
+def _validate_route_geometry(route: Route) -> None:
+    d = np.asarray(route.distance_m, dtype=float)
+    if d.ndim != 1 or len(d) < 2:
+        raise GeoError(f'route {route.name!r}: distance_m needs at least 2 points, got {d.size}')
+    if not np.all(np.isfinite(d)):
+        raise GeoError(f'route {route.name!r}: distance_m has non-finite values')
+    if np.any(np.diff(d) <= 0.0):
+        raise GeoError(f'route {route.name!r}: distance_m is not strictly increasing')
+
+
+def synthetic_polyline(route: Route) -> tuple[np.ndarray, np.ndarray]:
+    """A plausible road polyline for a route without coordinates, one vertex per route point.
+
+    The road's horizontal length between route points equals the route's distance step times
+    cos(atan(grade)) (the route's distance is measured along the slope). The heading meanders
+    (MEANDER_*), with phases drawn from a seed that is the CRC32 of the route name, so the same
+    route always gets the same road. The whole curve is then rotated about its start so that its
+    chord points from the route's start anchor to its end anchor (ROUTE_ANCHORS); the length is
+    kept, so the end lands near but not exactly on the end anchor. Vertices are placed at each
+    route point's distance; between vertices the road is the straight chord (segments are short
+    next to the 1.2 km minimum radius when the route is sampled every 100 m or finer; coarser
+    routes are still consistent, only less curved between vertices).
+    """
+    _validate_route_geometry(route)
+    d = np.asarray(route.distance_m, dtype=float)
+    grade = np.nan_to_num(np.asarray(route.grade, dtype=float), nan=0.0)
+    rng = np.random.default_rng(zlib.crc32(route.name.encode('utf-8')))
+    phases = rng.uniform(0.0, 2.0 * np.pi, size=len(MEANDER_WAVELENGTHS_M))
+    # Heading at segment midpoints, horizontal segment lengths.
+    mid = 0.5 * (d[:-1] + d[1:])
+    heading = np.zeros_like(mid)
+    for wavelength, amplitude, phase in zip(MEANDER_WAVELENGTHS_M, MEANDER_AMPLITUDES_RAD, phases):
+        heading += amplitude * np.sin(2.0 * np.pi * mid / wavelength + phase)
+    ds = np.diff(d) * np.cos(np.arctan(grade[:-1]))
+    east = np.concatenate([[0.0], np.cumsum(ds * np.cos(heading))])
+    north = np.concatenate([[0.0], np.cumsum(ds * np.sin(heading))])
+    start, end = ROUTE_ANCHORS.get(route.name, (DEFAULT_ANCHOR, None))
+    proj = LocalProjection(*start)
+    if end is not None:
+        e_end, n_end = proj.to_local(end[0], end[1])
+        wanted = math.atan2(float(n_end), float(e_end))
+    else:
+        wanted = 0.0
+    have = math.atan2(north[-1], east[-1]) if (east[-1] or north[-1]) else 0.0
+    rot = wanted - have
+    c, s = math.cos(rot), math.sin(rot)
+    east, north = c * east - s * north, s * east + c * north
+    return proj.to_wgs84(east, north)
+
+
+def route_polyline(route: Route) -> tuple[np.ndarray, np.ndarray]:
+    """(lat_deg, lon_deg) of the route, one vertex per route point (aligned with route.distance_m).
+
+    The route's own coordinates when it has them (validated: finite, same length as distance_m),
+    else ``synthetic_polyline(route)``. Use this everywhere a route needs a ground geometry
+    (map matching, GPS fixes in road bags) so that all agree.
+    """
+    _validate_route_geometry(route)
+    n = len(route.distance_m)
+    if route.latitude_deg is None or route.longitude_deg is None \
+            or len(route.latitude_deg) == 0 or len(route.longitude_deg) == 0:
+        return synthetic_polyline(route)
+    lat = np.asarray(route.latitude_deg, dtype=float)
+    lon = np.asarray(route.longitude_deg, dtype=float)
+    if lat.shape != (n,) or lon.shape != (n,):
+        raise GeoError(f'route {route.name!r}: latitude_deg/longitude_deg have {lat.size}/{lon.size} '
+                       f'points, distance_m has {n}')
+    if not (np.all(np.isfinite(lat)) and np.all(np.isfinite(lon))):
+        raise GeoError(f'route {route.name!r}: latitude_deg/longitude_deg have non-finite values')
+    if np.any(np.abs(lat) > 89.0) or np.any(np.abs(lon) > 180.0):
+        raise GeoError(f'route {route.name!r}: coordinates outside [-89, 89] x [-180, 180] deg')
+    return lat, lon
+
+
+def position_at_distance(route: Route, distance_m, polyline=None) -> tuple[np.ndarray, np.ndarray]:
+    """WGS84 (lat_deg, lon_deg) of the road at the given distances along the route.
+
+    Linear between the polyline's vertices in the route's local projection (the same geometry the
+    map matcher uses); distances are clipped to [0, route length]. ``polyline`` may pass a
+    precomputed ``route_polyline(route)``.
+    """
+    lat, lon = route_polyline(route) if polyline is None else polyline
+    proj = LocalProjection.about(lat, lon)
+    east, north = proj.to_local(lat, lon)
+    d = np.asarray(route.distance_m, dtype=float)
+    s = np.clip(np.asarray(distance_m, dtype=float), d[0], d[-1])
+    return proj.to_wgs84(np.interp(s, d, east), np.interp(s, d, north))

@@ -1,0 +1,340 @@
+"""Map matching: GPS fixes (and vehicle speed) -> position along the route.
+
+A linear Kalman filter on the state x = [s, v, b]: distance along the route [m], true speed along it
+[m/s], and the bias of the speed measurement [m/s] (a wheel-speed sensor reads off by the tyre
+radius error, about 1-3 %, which at constant speed is an additive bias; a random walk here). Process
+model: white-noise acceleration on (s, v). Measurements:
+
+- the vehicle speed (wheel speed from the vehicle state): z = v + b, H = [0, 1, 1]; between GPS fixes
+  and through dropouts the filter dead-reckons s on it; a standstill reading (below
+  standstill_mps) is taken as v = 0 exactly, H = [0, 1, 0];
+- the distance along the route of a GPS fix: the fix is projected (local tangent plane, geo.py) onto
+  the route polyline's segments, nearest-point projection, vectorised in NumPy; H = [1, 0, 0].
+  The GPS makes the bias observable, so dead reckoning after some minutes of fixes is corrected for it.
+
+Candidate search: once the filter has an estimate, only segments within a window around the
+predicted position (half-width max(window_m, window_sigmas * sigma_s)) are searched and the
+candidate with the smallest combined cost (cross-track^2 / R + innovation^2 / S) is taken; when
+there is no estimate (start, or lost) the whole route is searched and the nearest segment taken.
+Gating: a fix further from the road than max_cross_track_m, or whose innovation fails the
+chi-square gate, is rejected and the estimate is kept. The filter declares itself locked after
+lock_fixes consecutive accepted fixes, lost after lost_after_rejections consecutive rejections (the
+next fix then re-initialises it from a global search) or when sigma_s grows beyond lost_sigma_m.
+
+Bad input (NaN / inf coordinates or stamps, out-of-range coordinates, stamps going backwards, a
+receiver reporting no fix) is rejected with a reason string; nothing here raises on bad data after
+construction, and the previous good estimate is kept. A route that cannot be matched on (fewer than
+two points, bad coordinates) raises RouteGeometryError at construction.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from aux_plant.trace import Route
+from aux_predictor.geo import GeoError, LocalProjection, route_polyline
+
+
+class RouteGeometryError(GeoError):
+    """A route that map matching cannot use; the message names the route and the problem."""
+
+
+# Matcher states, in order of trust.
+UNINITIALISED = 'uninitialised'
+LOST = 'lost'
+ACQUIRING = 'acquiring'
+LOCKED = 'locked'
+
+
+@dataclasses.dataclass(frozen=True)
+class MatcherConfig:
+    """Tuning of the map matcher; all values estimates for a consumer GPS receiver on a truck."""
+
+    gps_sigma_m: float = 5.0             # [m] per-axis std of a fix when the receiver gives no covariance
+    speed_sigma_mps: float = 0.2         # [m/s] white-noise std of the vehicle-speed measurement
+    speed_bias_sigma_mps: float = 0.8    # [m/s] initial std of the speed bias (3 % of 95 km/h)
+    speed_bias_drift_mps: float = 0.005  # [m/s/sqrt(s)] random-walk intensity of the speed bias
+    standstill_mps: float = 0.2          # [m/s] a speed reading below this means standing still
+    accel_sigma_mps2: float = 0.5        # [m/s^2] process noise: white acceleration (truck accelerations < 1 m/s^2)
+    gate_chi2: float = 16.0              # [-] innovation gate, 4 sigma on the along-route innovation
+    max_cross_track_m: float = 30.0      # [m] a fix further than this from the road is not on the route
+    window_m: float = 300.0              # [m] minimum half-width of the search window around the prediction
+    window_sigmas: float = 6.0           # [-] window half-width in units of sigma_s when that is larger
+    lock_fixes: int = 3                  # consecutive accepted fixes to declare lock
+    lost_after_rejections: int = 8       # consecutive rejected fixes after which the estimate is lost
+    reinit_after_rejections: int = 2     # ... while still acquiring (the first fix may have been an outlier)
+    lost_sigma_m: float = 1000.0         # [m] sigma_s beyond which the estimate counts as lost
+    confidence_sigma_m: float = 20.0     # [m] sigma_s at which the confidence has halved
+    max_stamp_lag_s: float = 0.5         # [s] a measurement this much older than the filter time is rejected
+    initial_speed_sigma_mps: float = 15.0  # [m/s] speed std at initialisation without a speed measurement
+
+    def __post_init__(self):
+        for name in ('gps_sigma_m', 'speed_sigma_mps', 'speed_bias_sigma_mps', 'speed_bias_drift_mps',
+                     'standstill_mps', 'accel_sigma_mps2', 'gate_chi2', 'max_cross_track_m',
+                     'window_m', 'window_sigmas', 'lost_sigma_m', 'confidence_sigma_m',
+                     'initial_speed_sigma_mps'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f'MatcherConfig.{name} must be finite and > 0, got {value}')
+        for name in ('lock_fixes', 'lost_after_rejections', 'reinit_after_rejections'):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f'MatcherConfig.{name} must be >= 1, got {getattr(self, name)}')
+
+
+@dataclasses.dataclass(frozen=True)
+class FixResult:
+    """The outcome of one GPS fix: accepted or rejected with the reason."""
+
+    accepted: bool
+    reason: str = ''                   # empty when accepted
+    candidate_distance_m: float = math.nan
+    cross_track_m: float = math.nan
+
+
+@dataclasses.dataclass(frozen=True)
+class MatchEstimate:
+    """The matcher's estimate at a stamp (predicted forward from the last update)."""
+
+    stamp_s: float
+    distance_m: float                  # [m] along the route; NaN when uninitialised
+    speed_mps: float                   # [m/s]
+    sigma_m: float                     # [m] std of distance_m (inf when uninitialised)
+    confidence: float                  # [-] 0..1
+    state: str                         # UNINITIALISED, LOST, ACQUIRING or LOCKED
+    age_of_last_fix_s: float           # [s] since the last accepted fix (inf if none)
+    last_rejection: str                # reason of the last rejected fix ('' if none yet)
+
+
+class RouteGeometry:
+    """The route polyline in local metres with per-segment arrays for vectorised projection."""
+
+    def __init__(self, route: Route):
+        try:
+            lat, lon = route_polyline(route)
+        except GeoError as exc:
+            raise RouteGeometryError(str(exc)) from None
+        self.route = route
+        self.projection = LocalProjection.about(lat, lon)
+        east, north = self.projection.to_local(lat, lon)
+        self.distance_m = np.asarray(route.distance_m, dtype=float)
+        self.start_xy = np.column_stack([east[:-1], north[:-1]])
+        self.delta_xy = np.column_stack([np.diff(east), np.diff(north)])
+        length2 = np.einsum('ij,ij->i', self.delta_xy, self.delta_xy)
+        self.zero_length = length2 <= 1e-12
+        self.length2 = np.where(self.zero_length, 1.0, length2)
+        self.seg_d0 = self.distance_m[:-1]
+        self.seg_dd = np.diff(self.distance_m)
+
+    @property
+    def length_m(self) -> float:
+        return float(self.distance_m[-1])
+
+    def segment_range(self, lo_m: float, hi_m: float) -> tuple[int, int]:
+        """Indices [i0, i1) of the segments overlapping [lo_m, hi_m]."""
+        n_seg = len(self.seg_d0)
+        i0 = int(np.clip(np.searchsorted(self.distance_m, lo_m, side='right') - 1, 0, n_seg - 1))
+        i1 = int(np.clip(np.searchsorted(self.distance_m, hi_m, side='left'), i0 + 1, n_seg))
+        return i0, i1
+
+    def project(self, east_m: float, north_m: float, i0: int = 0, i1: int | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest-point projection onto segments [i0, i1): (distance along route, cross-track distance)."""
+        sl = slice(i0, i1)
+        rel = np.array([east_m, north_m]) - self.start_xy[sl]
+        t = np.einsum('ij,ij->i', rel, self.delta_xy[sl]) / self.length2[sl]
+        t = np.where(self.zero_length[sl], 0.0, np.clip(t, 0.0, 1.0))
+        offset = rel - t[:, None] * self.delta_xy[sl]
+        cross = np.hypot(offset[:, 0], offset[:, 1])
+        return self.seg_d0[sl] + t * self.seg_dd[sl], cross
+
+
+class MapMatcher:
+    """Position along the route from GPS fixes and vehicle speed; see the module doc.
+
+    Feed measurements in stamp order: ``update_speed(stamp_s, speed_mps)`` and
+    ``update_fix(stamp_s, lat_deg, lon_deg, sigma_m=None)``; query ``estimate(stamp_s)``.
+    """
+
+    def __init__(self, route: Route, config: MatcherConfig | None = None):
+        self.config = config or MatcherConfig()
+        self.geometry = RouteGeometry(route)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the estimate (keeps the route)."""
+        self._x = np.zeros(3)
+        self._p = np.diag([np.inf, np.inf, np.inf])
+        self._t_s = -math.inf
+        self._state = UNINITIALISED
+        self._accepted_in_row = 0
+        self._rejected_in_row = 0
+        self._last_fix_stamp_s = -math.inf
+        self._last_rejection = ''
+        self._last_speed_mps = math.nan
+        self.n_accepted = 0
+        self.n_rejected = 0
+
+    # -- Kalman filter -------------------------------------------------------------------------
+    def _predicted(self, stamp_s: float) -> tuple[np.ndarray, np.ndarray]:
+        dt = max(0.0, stamp_s - self._t_s) if math.isfinite(self._t_s) else 0.0
+        f = np.array([[1.0, dt, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+        qa = self.config.accel_sigma_mps2 ** 2
+        q = np.array([[qa * dt ** 3 / 3.0, qa * dt ** 2 / 2.0, 0.0],
+                      [qa * dt ** 2 / 2.0, qa * dt, 0.0],
+                      [0.0, 0.0, self.config.speed_bias_drift_mps ** 2 * dt]])
+        x = f @ self._x
+        p = f @ self._p @ f.T + q
+        x[0] = min(max(x[0], 0.0), self.geometry.length_m)
+        x[1] = max(x[1], 0.0)
+        return x, p
+
+    def _advance(self, stamp_s: float) -> None:
+        if self._state == UNINITIALISED:
+            self._t_s = max(self._t_s, stamp_s)
+            return
+        if stamp_s > self._t_s:
+            self._x, self._p = self._predicted(stamp_s)
+            self._t_s = stamp_s
+            if self._p[0, 0] > self.config.lost_sigma_m ** 2 and self._state != LOST:
+                self._state = LOST
+                self._accepted_in_row = 0
+
+    def _update(self, z: float, h: np.ndarray, r: float) -> None:
+        s = float(h @ self._p @ h) + r
+        k = self._p @ h / s
+        self._x = self._x + k * (z - float(h @ self._x))
+        # Joseph form keeps P symmetric positive semi-definite.
+        a = np.eye(3) - np.outer(k, h)
+        self._p = a @ self._p @ a.T + r * np.outer(k, k)
+        self._x[0] = min(max(self._x[0], 0.0), self.geometry.length_m)
+        self._x[1] = max(self._x[1], 0.0)
+
+    def _stamp_problem(self, stamp_s: float) -> str:
+        if not math.isfinite(stamp_s):
+            return f'stamp_s is not finite ({stamp_s})'
+        if math.isfinite(self._t_s) and stamp_s < self._t_s - self.config.max_stamp_lag_s:
+            return f'stamp_s {stamp_s:.3f} s is older than the filter time {self._t_s:.3f} s'
+        return ''
+
+    # -- measurements ---------------------------------------------------------------------------
+    def update_speed(self, stamp_s: float, speed_mps: float) -> bool:
+        """A vehicle-speed measurement; returns False (and ignores it) when it is unusable."""
+        stamp_s, speed_mps = float(stamp_s), float(speed_mps)
+        if self._stamp_problem(stamp_s) or not math.isfinite(speed_mps) or speed_mps < -0.5:
+            return False
+        speed_mps = max(speed_mps, 0.0)
+        self._last_speed_mps = speed_mps
+        self._advance(stamp_s)
+        if self._state != UNINITIALISED:  # also when lost: the dead-reckoned estimate is kept
+            if speed_mps < self.config.standstill_mps:
+                self._update(0.0, np.array([0.0, 1.0, 0.0]), (0.1 * self.config.standstill_mps) ** 2)
+            else:
+                self._update(speed_mps, np.array([0.0, 1.0, 1.0]), self.config.speed_sigma_mps ** 2)
+        return True
+
+    def _reject(self, reason: str, candidate: float = math.nan, cross: float = math.nan) -> FixResult:
+        self.n_rejected += 1
+        self._last_rejection = reason
+        return FixResult(False, reason, candidate, cross)
+
+    def update_fix(self, stamp_s: float, latitude_deg: float, longitude_deg: float,
+                   sigma_m: float | None = None) -> FixResult:
+        """One GPS fix; sigma_m is the per-axis std [m] if the receiver reports one (else the config's)."""
+        cfg = self.config
+        try:
+            stamp_s, lat, lon = float(stamp_s), float(latitude_deg), float(longitude_deg)
+        except (TypeError, ValueError):
+            return self._reject(f'fix values are not numbers: {stamp_s!r}, {latitude_deg!r}, {longitude_deg!r}')
+        problem = self._stamp_problem(stamp_s)
+        if problem:
+            return self._reject(problem)
+        if not math.isfinite(lat) or not math.isfinite(lon):
+            return self._reject(f'fix coordinates are not finite (latitude_deg={lat}, longitude_deg={lon})')
+        if abs(lat) > 90.0 or abs(lon) > 180.0:
+            return self._reject(f'fix coordinates out of range (latitude_deg={lat}, longitude_deg={lon})')
+        sigma = cfg.gps_sigma_m if sigma_m is None or not math.isfinite(sigma_m) or sigma_m <= 0 \
+            else float(sigma_m)
+        r = sigma ** 2
+        east, north = (float(c) for c in self.geometry.projection.to_local(lat, lon))
+        self._advance(stamp_s)
+
+        if self._state in (UNINITIALISED, LOST):
+            return self._initialise(stamp_s, east, north, r)
+
+        s_pred, p_ss = float(self._x[0]), float(self._p[0, 0])
+        half = max(cfg.window_m, cfg.window_sigmas * math.sqrt(p_ss))
+        i0, i1 = self.geometry.segment_range(s_pred - half, s_pred + half)
+        cand, cross = self.geometry.project(east, north, i0, i1)
+        s_innov = p_ss + r
+        cost = cross ** 2 / r + (cand - s_pred) ** 2 / s_innov
+        best = int(np.argmin(cost))
+        z, d_cross = float(cand[best]), float(cross[best])
+        innov2 = (z - s_pred) ** 2 / s_innov
+        if d_cross > cfg.max_cross_track_m or innov2 > cfg.gate_chi2:
+            if d_cross > cfg.max_cross_track_m:
+                reason = (f'fix is {d_cross:.0f} m from the road near the predicted position '
+                          f'(limit {cfg.max_cross_track_m:.0f} m)')
+            else:
+                reason = (f'fix innovation {z - s_pred:+.0f} m along the route fails the gate '
+                          f'({math.sqrt(innov2):.1f} sigma > {math.sqrt(cfg.gate_chi2):.1f})')
+            self._rejected_in_row += 1
+            self._accepted_in_row = 0
+            limit = cfg.reinit_after_rejections if self._state == ACQUIRING else cfg.lost_after_rejections
+            if self._rejected_in_row >= limit:
+                self._state = LOST
+            return self._reject(reason, z, d_cross)
+        self._update(z, np.array([1.0, 0.0, 0.0]), r)
+        return self._accept(stamp_s, z, d_cross)
+
+    def _accept(self, stamp_s: float, z: float, cross: float) -> FixResult:
+        self._rejected_in_row = 0
+        self._accepted_in_row += 1
+        if self._accepted_in_row >= self.config.lock_fixes:
+            self._state = LOCKED
+        self._last_fix_stamp_s = stamp_s
+        self.n_accepted += 1
+        return FixResult(True, '', z, cross)
+
+    def _initialise(self, stamp_s: float, east: float, north: float, r: float) -> FixResult:
+        cand, cross = self.geometry.project(east, north)
+        best = int(np.argmin(cross))
+        z, d_cross = float(cand[best]), float(cross[best])
+        if d_cross > self.config.max_cross_track_m:
+            return self._reject(f'fix is {d_cross:.0f} m from the route (nearest point at '
+                                f'{z:.0f} m along it; limit {self.config.max_cross_track_m:.0f} m)', z, d_cross)
+        cfg = self.config
+        if self.n_accepted > 0 and math.isfinite(self._p[2, 2]):
+            b, pb = float(self._x[2]), float(self._p[2, 2])   # re-initialising: keep the learnt bias
+        else:
+            b, pb = 0.0, cfg.speed_bias_sigma_mps ** 2
+        if math.isfinite(self._last_speed_mps):
+            # v = reading - b: v and b are correlated through the reading.
+            v, pv, pvb = self._last_speed_mps - b, cfg.speed_sigma_mps ** 2 + pb, -pb
+        else:
+            v, pv, pvb = 0.0, cfg.initial_speed_sigma_mps ** 2, 0.0
+        self._x = np.array([z, max(v, 0.0), b])
+        self._p = np.array([[r, 0.0, 0.0], [0.0, pv, pvb], [0.0, pvb, pb]])
+        self._t_s = stamp_s
+        self._state = ACQUIRING
+        self._accepted_in_row = 0
+        return self._accept(stamp_s, z, d_cross)
+
+    # -- queries --------------------------------------------------------------------------------
+    @property
+    def state(self) -> str:
+        return self._state
+
+    def estimate(self, stamp_s: float | None = None) -> MatchEstimate:
+        """The estimate at stamp_s (default: the filter time), predicted forward without changing the filter."""
+        t = self._t_s if stamp_s is None or not math.isfinite(float(stamp_s)) else float(stamp_s)
+        age = t - self._last_fix_stamp_s if math.isfinite(self._last_fix_stamp_s) else math.inf
+        if self._state == UNINITIALISED:
+            return MatchEstimate(t, math.nan, math.nan, math.inf, 0.0, self._state, age, self._last_rejection)
+        x, p = self._predicted(t) if t > self._t_s else (self._x.copy(), self._p.copy())
+        sigma = math.sqrt(max(float(p[0, 0]), 0.0))
+        trust = {LOCKED: 1.0, ACQUIRING: 0.5}.get(self._state, 0.0)
+        confidence = trust / (1.0 + (sigma / self.config.confidence_sigma_m) ** 2)
+        return MatchEstimate(t, float(x[0]), float(x[1]), sigma, confidence, self._state, age,
+                             self._last_rejection)
