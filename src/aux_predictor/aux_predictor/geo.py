@@ -98,7 +98,7 @@ DEFAULT_ANCHOR = (50.0, 8.0)
 
 # Meander of the synthetic road: heading(s) = base + sum_i a_i sin(2 pi s / L_i + phase_i). The
 # curvature bound of each term is a_i 2 pi / L_i; with the values below the total curvature stays
-# below 1/1200 m^-1, i.e. radii above 1.2 km (German motorway guideline RAA: minimum radius about
+# below 1/1800 m^-1, i.e. radii above 1.8 km (German motorway guideline RAA: minimum radius about
 # 720 m at the design speed of the EKA 1 class; estimate, so the synthetic road is comfortably
 # drivable by a truck at 80-90 km/h).
 MEANDER_WAVELENGTHS_M = (2500.0, 9000.0, 31000.0)
@@ -152,7 +152,14 @@ def synthetic_polyline(route: Route) -> tuple[np.ndarray, np.ndarray]:
     rot = wanted - have
     c, s = math.cos(rot), math.sin(rot)
     east, north = c * east - s * north, s * east + c * north
-    return proj.to_wgs84(east, north)
+    # Lay the curve out in a projection about its own middle (where LocalProjection.about will
+    # centre it again), so the lengths hold to the projection's scale error over half the extent.
+    lat, lon = proj.to_wgs84(east, north)
+    for _ in range(2):
+        centre = LocalProjection.about(lat, lon)
+        e0, n0 = centre.to_local(*start)
+        lat, lon = centre.to_wgs84(east + e0, north + n0)
+    return lat, lon
 
 
 def route_polyline(route: Route) -> tuple[np.ndarray, np.ndarray]:

@@ -13,8 +13,9 @@ model: white-noise acceleration on (s, v). Measurements:
   The GPS makes the bias observable, so dead reckoning after some minutes of fixes is corrected for it.
 
 Candidate search: once the filter has an estimate, only segments within a window around the
-predicted position (half-width max(window_m, window_sigmas * sigma_s)) are searched and the
-candidate with the smallest combined cost (cross-track^2 / R + innovation^2 / S) is taken; when
+predicted position (half-width max(window_m, window_sigmas * sigma_s)) are searched; among the
+local minima of the distance fix-road (one per branch of road passing the fix) within
+max_cross_track_m the one closest to the prediction is taken; when
 there is no estimate (start, or lost) the whole route is searched and the nearest segment taken.
 Gating: a fix further from the road than max_cross_track_m, or whose innovation fails the
 chi-square gate, is rejected and the estimate is kept. The filter declares itself locked after
@@ -268,8 +269,15 @@ class MapMatcher:
         i0, i1 = self.geometry.segment_range(s_pred - half, s_pred + half)
         cand, cross = self.geometry.project(east, north, i0, i1)
         s_innov = p_ss + r
-        cost = cross ** 2 / r + (cand - s_pred) ** 2 / s_innov
-        best = int(np.argmin(cost))
+        padded = np.concatenate([[np.inf], cross, [np.inf]])
+        local_min = (cross <= padded[:-2]) & (cross <= padded[2:])
+        near = local_min & (cross <= cfg.max_cross_track_m)
+        if near.any():
+            # Among the local minima of the distance to the road (each a branch of the road passing
+            # the fix) within reach, the one most consistent with the prediction.
+            best = int(np.flatnonzero(near)[np.argmin(np.abs(cand[near] - s_pred))])
+        else:
+            best = int(np.argmin(cross))
         z, d_cross = float(cand[best]), float(cross[best])
         innov2 = (z - s_pred) ** 2 / s_innov
         if d_cross > cfg.max_cross_track_m or innov2 > cfg.gate_chi2:
