@@ -235,6 +235,10 @@ class MapMatcher:
                 self._update(speed_mps, np.array([0.0, 1.0, 1.0]), self.config.speed_sigma_mps ** 2)
         return True
 
+    def record_rejection(self, reason: str) -> FixResult:
+        """Count a fix refused before it reached the matcher (e.g. the receiver reports no fix)."""
+        return self._reject(reason)
+
     def _reject(self, reason: str, candidate: float = math.nan, cross: float = math.nan) -> FixResult:
         self.n_rejected += 1
         self._last_rejection = reason

@@ -1,0 +1,228 @@
+"""Forecast of the external variables v1..v4 and delta over the controller's horizon.
+
+Two forecasters behind one call shape, ``forecast(time_grid_s, start) -> Forecast``:
+
+- ``MapForecaster``: from the matched position and the measured speed forward, the vehicle and
+  driver simulation of the road bags (``aux_plant.vehicle.simulate_from``) on the digital map
+  (speed limiter, cruise control, retarder downhill, limits ahead are all that model's); nothing is
+  read from the recorded future.
+- ``OracleForecaster``: the recorded future of a trace (the paper's assumption of exact knowledge,
+  section 4.2), resampled on the same grid in the same way.
+
+Resampling on the grid: sample k holds from time_from_stamp_s[k] to [k+1] (the last one for one
+more grid step), as Prediction.msg says; the continuous variables are the mean of the simulation
+samples whose time falls in that interval (so their energy over the interval is kept), delta is
+true when fuel is injected for at least half of it, and distance_ahead_m is the position at the
+interval's start. An interval holding no simulation sample (grid finer than the simulation) takes
+the latest sample before it. Past the end of the simulated or recorded trace (the route ends inside
+the horizon) the last sample is held.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable
+
+import numpy as np
+
+from aux_plant.trace import Route, VehicleTrace
+
+# The fields of aux_msgs/msg/Prediction.msg that Forecast carries, in the message's order.
+PREDICTION_FIELDS = ('source', 'confidence', 'distance_m', 'time_from_stamp_s', 'distance_ahead_m',
+                     'v1_heat_to_coolant_w', 'v2_charge_air_heat_w', 'v3_vehicle_speed_mps',
+                     'v4_electrical_load_w', 'fuel_injected', 'ambient_temp_degc')
+
+
+class ForecastError(ValueError):
+    """A forecast that cannot be made as asked; the message names the input and the problem."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ForecastStart:
+    """Where the forecast starts: the (matched or true) vehicle state at the stamp."""
+
+    stamp_s: float                        # [s] time the forecast starts from (the Prediction header stamp)
+    distance_m: float                     # [m] position along the route
+    speed_mps: float                      # [m/s] vehicle speed
+    ambient_temp_degc: float = 20.0       # [degC] assumed constant over the horizon
+    time_s: float = math.nan              # [s] time since the start of the route (the oracle's index)
+    confidence: float = 1.0               # [-] 0..1, the matcher's confidence in distance_m
+
+
+@dataclasses.dataclass(frozen=True)
+class Forecast:
+    """A forecast on the controller's grid; fields as in Prediction.msg plus drive/retarder power."""
+
+    source: str                           # 'map' or 'oracle'
+    stamp_s: float                        # [s]
+    confidence: float                     # [-] 0..1
+    distance_m: float                     # [m] position at the stamp
+    time_from_stamp_s: np.ndarray         # [s] grid, from 0, increasing
+    distance_ahead_m: np.ndarray          # [m] position at the start of each interval
+    v1_heat_to_coolant_w: np.ndarray      # [W] engine + retarder heat into the coolant
+    v2_charge_air_heat_w: np.ndarray      # [W]
+    v3_vehicle_speed_mps: np.ndarray      # [m/s]
+    v4_electrical_load_w: np.ndarray      # [W]
+    fuel_injected: np.ndarray             # [bool] delta
+    ambient_temp_degc: float              # [degC]
+    drive_power_w: np.ndarray             # [W] at the wheels, negative when braking (not in the message)
+    retarder_power_w: np.ndarray          # [W] >= 0 (not in the message)
+
+    def external_variables(self) -> tuple[np.ndarray, np.ndarray]:
+        """(v [n, 4] in the control model's EXTERNAL order v1..v4, delta [n] as 0/1 floats)."""
+        v = np.column_stack([self.v1_heat_to_coolant_w, self.v2_charge_air_heat_w,
+                             self.v3_vehicle_speed_mps, self.v4_electrical_load_w])
+        return v, self.fuel_injected.astype(float)
+
+    def message_fields(self) -> dict:
+        """The Prediction.msg fields (header excluded), arrays as float64 / bool NumPy arrays."""
+        return {name: getattr(self, name) for name in PREDICTION_FIELDS}
+
+
+def validate_grid(time_grid_s) -> np.ndarray:
+    """The time grid as a float array: 1-D, finite, starting at 0, strictly increasing."""
+    grid = np.asarray(time_grid_s, dtype=float)
+    if grid.ndim != 1 or grid.size < 1:
+        raise ForecastError(f'time_grid_s must be a non-empty 1-D array, got shape {grid.shape}')
+    if not np.all(np.isfinite(grid)):
+        raise ForecastError('time_grid_s has non-finite values')
+    if grid[0] != 0.0:
+        raise ForecastError(f'time_grid_s must start at 0, starts at {grid[0]}')
+    if np.any(np.diff(grid) <= 0.0):
+        raise ForecastError('time_grid_s must be strictly increasing')
+    return grid
+
+
+def _interval_ends(grid: np.ndarray) -> np.ndarray:
+    step = grid[-1] - grid[-2] if len(grid) > 1 else 1.0
+    return np.append(grid[1:], grid[-1] + step)
+
+
+def horizon_s(time_grid_s) -> float:
+    """Length of time the grid covers: up to the end of its last interval."""
+    grid = validate_grid(time_grid_s)
+    return float(_interval_ends(grid)[-1])
+
+
+def resample(trace_time_s: np.ndarray, values: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Mean of the samples (trace_time_s, values) in each grid interval; see the module doc."""
+    t = np.asarray(trace_time_s, dtype=float)
+    x = np.asarray(values, dtype=float)
+    lo = np.searchsorted(t, grid, side='left')
+    hi = np.searchsorted(t, _interval_ends(grid), side='left')
+    csum = np.concatenate([[0.0], np.cumsum(x)])
+    count = hi - lo
+    mean = (csum[hi] - csum[lo]) / np.maximum(count, 1)
+    held = x[np.clip(np.searchsorted(t, grid, side='right') - 1, 0, len(x) - 1)]
+    single = x[np.clip(lo, 0, len(x) - 1)]      # exact (no cumulative-sum rounding) for one sample
+    return np.where(count > 1, mean, np.where(count == 1, single, held))
+
+
+def forecast_from_trace(source: str, trace: VehicleTrace, t0_s: float, grid: np.ndarray, start: ForecastStart
+                        ) -> Forecast:
+    """Resample a trace from its time t0_s on (time_s - t0_s = 0 at the stamp) onto the grid."""
+    rel = np.asarray(trace.time_s, dtype=float) - t0_s
+    keep = rel >= -1e-9
+    if not keep.any():
+        raise ForecastError(f'the trace ends at {trace.time_s[-1]:.1f} s, before the start {t0_s:.1f} s')
+    rel = rel[keep]
+    def field(name):
+        return resample(rel, np.asarray(getattr(trace, name), dtype=float)[keep], grid)
+    v1 = resample(rel, (np.asarray(trace.engine_heat_to_coolant_w, dtype=float)
+                        + np.asarray(trace.retarder_heat_w, dtype=float))[keep], grid)
+    distance = np.interp(grid, rel, np.asarray(trace.distance_m, dtype=float)[keep])
+    return Forecast(
+        source=source, stamp_s=float(start.stamp_s), confidence=float(start.confidence),
+        distance_m=float(start.distance_m), time_from_stamp_s=grid.copy(), distance_ahead_m=distance,
+        v1_heat_to_coolant_w=v1, v2_charge_air_heat_w=field('charge_air_heat_w'),
+        v3_vehicle_speed_mps=field('speed_mps'), v4_electrical_load_w=field('electrical_load_w'),
+        fuel_injected=field('fuel_injected') >= 0.5, ambient_temp_degc=float(start.ambient_temp_degc),
+        drive_power_w=field('drive_power_w'), retarder_power_w=field('retarder_power_w'))
+
+
+def _check_start(start: ForecastStart, route_length_m: float | None = None) -> None:
+    if not math.isfinite(start.stamp_s):
+        raise ForecastError(f'start.stamp_s is not finite ({start.stamp_s})')
+    if not (math.isfinite(start.speed_mps) and start.speed_mps >= 0.0):
+        raise ForecastError(f'start.speed_mps must be finite and >= 0, got {start.speed_mps}')
+    if not math.isfinite(start.ambient_temp_degc):
+        raise ForecastError(f'start.ambient_temp_degc is not finite ({start.ambient_temp_degc})')
+    if route_length_m is not None and not (math.isfinite(start.distance_m)
+                                           and 0.0 <= start.distance_m <= route_length_m):
+        raise ForecastError(f'start.distance_m must be within [0, {route_length_m:.0f}] m, got {start.distance_m}')
+
+
+def _default_simulator() -> Callable[..., VehicleTrace]:
+    try:
+        from aux_plant.vehicle import simulate_from
+    except ImportError as exc:
+        raise ForecastError(f'the vehicle simulation aux_plant.vehicle.simulate_from is not available ({exc})') \
+            from None
+    return simulate_from
+
+
+class MapForecaster:
+    """The vehicle and driver simulation on the digital map, from the current state forward.
+
+    ``simulate(route, start_distance_m, start_speed_mps, duration_s, vehicle, dt_s, ambient_temp_degc)
+    -> VehicleTrace`` defaults to aux_plant.vehicle.simulate_from, the model the road bags are made
+    with; ``vehicle`` is passed through (None: that function's default vehicle).
+    """
+
+    source = 'map'
+
+    def __init__(self, route: Route, vehicle=None, dt_s: float = 1.0,
+                 simulate: Callable[..., VehicleTrace] | None = None):
+        if not (math.isfinite(dt_s) and dt_s > 0.0):
+            raise ForecastError(f'dt_s must be finite and > 0, got {dt_s}')
+        self.route = route
+        self.vehicle = vehicle
+        self.dt_s = float(dt_s)
+        self._simulate = simulate
+
+    def forecast(self, time_grid_s, start: ForecastStart) -> Forecast:
+        grid = validate_grid(time_grid_s)
+        _check_start(start, self.route.length_m)
+        simulate = self._simulate or _default_simulator()
+        trace = simulate(self.route, start_distance_m=float(start.distance_m),
+                         start_speed_mps=float(start.speed_mps), duration_s=horizon_s(grid),
+                         vehicle=self.vehicle, dt_s=self.dt_s, ambient_temp_degc=float(start.ambient_temp_degc))
+        if len(trace) == 0:
+            raise ForecastError(f'the vehicle simulation returned no samples from {start.distance_m:.0f} m')
+        return forecast_from_trace(self.source, trace, float(trace.time_s[0]), grid, start)
+
+
+class OracleForecaster:
+    """The recorded future of a trace (exact knowledge), on the same grid as MapForecaster.
+
+    The start is located by ``start.time_s`` (time since the route's start, as VehicleState.time_s)
+    or, when that is NaN, by the first sample at or past ``start.distance_m``.
+    """
+
+    source = 'oracle'
+
+    def __init__(self, trace: VehicleTrace):
+        if len(trace) < 1:
+            raise ForecastError('the oracle needs a trace with at least one sample')
+        self.trace = trace
+
+    def forecast(self, time_grid_s, start: ForecastStart) -> Forecast:
+        grid = validate_grid(time_grid_s)
+        if not math.isfinite(start.stamp_s):
+            raise ForecastError(f'start.stamp_s is not finite ({start.stamp_s})')
+        t = np.asarray(self.trace.time_s, dtype=float)
+        if math.isfinite(start.time_s):
+            t0 = float(start.time_s)
+        elif math.isfinite(start.distance_m):
+            k = int(np.searchsorted(np.asarray(self.trace.distance_m, dtype=float), start.distance_m, side='left'))
+            t0 = float(t[min(k, len(t) - 1)])
+        else:
+            raise ForecastError('the oracle needs start.time_s or start.distance_m')
+        if t0 < t[0] - 1e-9 or t0 > t[-1] + 1e-9:
+            raise ForecastError(f'start.time_s {t0:.1f} s is outside the recorded trace [{t[0]:.1f}, {t[-1]:.1f}] s')
+        k0 = int(np.clip(np.searchsorted(t, t0 - 1e-9, side='left'), 0, len(t) - 1))
+        # The oracle knows the truth at the start too: position, speed and ambient from the trace.
+        true_start = dataclasses.replace(start, confidence=1.0, distance_m=float(self.trace.distance_m[k0]),
+                                         speed_mps=float(self.trace.speed_mps[k0]),
+                                         ambient_temp_degc=float(self.trace.ambient_temp_degc[k0]), time_s=t0)
+        return forecast_from_trace(self.source, self.trace, t0, grid, true_start)

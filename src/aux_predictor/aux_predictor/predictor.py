@@ -1,0 +1,286 @@
+"""The predictor: digital map + map matching + forecast, with input checks and a diagnostic status.
+
+Pure Python (no rclpy); the ROS node is a thin shell that converts messages and calls:
+
+    p = Predictor(PredictorConfig(mode='map'))
+    p.set_route(route)                    # or p.set_route_profile(...) with RouteProfile.msg's arrays
+    p.update_vehicle_state(stamp_s, speed_mps, ambient_temp_degc, time_s)   # VehicleState.msg
+    p.update_fix(stamp_s, lat, lon, status, position_covariance, covariance_type)  # NavSatFix
+    fc = p.predict(stamp_s, time_grid_s)  # Forecast or None (then p.status().last_error says why)
+    st = p.status(stamp_s)                # level / message / key_values for /diagnostics
+
+Nothing here raises on bad data: a bad route, fix or state is refused, the reason recorded in
+``status().last_error`` / ``last_rejection``, and the previous good route and estimate kept.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable
+
+import numpy as np
+
+from aux_plant.trace import Route, VehicleTrace
+from aux_predictor.forecast import (Forecast, ForecastError, ForecastStart, MapForecaster,
+                                    OracleForecaster)
+from aux_predictor.map_matching import (UNINITIALISED, FixResult, MapMatcher, MatcherConfig,
+                                        RouteGeometryError)
+
+# diagnostic_msgs/DiagnosticStatus levels.
+OK, WARN, ERROR = 0, 1, 2
+
+# sensor_msgs/NavSatStatus.STATUS_NO_FIX and NavSatFix.COVARIANCE_TYPE_UNKNOWN.
+NAVSAT_STATUS_NO_FIX = -1
+COVARIANCE_TYPE_UNKNOWN = 0
+
+MODES = ('map', 'oracle')
+
+
+class RouteProfileError(ValueError):
+    """A route profile that cannot be used as the digital map; the message names the field."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PredictorConfig:
+    """Predictor settings (the node reads them from parameters)."""
+
+    mode: str = 'map'                     # 'map' (GPS + digital map) or 'oracle' (recorded future)
+    sim_dt_s: float = 1.0                 # [s] step of the forecast's vehicle simulation
+    default_ambient_temp_degc: float = 20.0   # [degC] until a vehicle state reports one (estimate)
+    max_fix_age_s: float = 30.0           # [s] status WARN when the last accepted fix is older
+    min_confidence: float = 0.3           # [-] status WARN below this matching confidence
+    max_state_age_s: float = 5.0          # [s] a vehicle speed older than this is not used as the start speed
+    matcher: MatcherConfig = dataclasses.field(default_factory=MatcherConfig)
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise ValueError(f'PredictorConfig.mode must be one of {MODES}, got {self.mode!r}')
+        for name in ('sim_dt_s', 'max_fix_age_s', 'max_state_age_s'):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f'PredictorConfig.{name} must be finite and > 0, got {getattr(self, name)}')
+        if not (0.0 <= self.min_confidence <= 1.0):
+            raise ValueError(f'PredictorConfig.min_confidence must be in [0, 1], got {self.min_confidence}')
+
+
+@dataclasses.dataclass(frozen=True)
+class PredictorStatus:
+    """What /diagnostics shows: a level (OK/WARN/ERROR), a one-line message and key values."""
+
+    level: int
+    message: str
+    mode: str
+    route_name: str
+    matcher_state: str
+    distance_m: float
+    sigma_m: float
+    confidence: float
+    age_of_last_fix_s: float
+    fixes_accepted: int
+    fixes_rejected: int
+    last_rejection: str
+    last_error: str
+
+    def key_values(self) -> list[tuple[str, str]]:
+        """(key, value) string pairs for diagnostic_msgs/KeyValue."""
+        return [('mode', self.mode), ('route', self.route_name), ('matcher_state', self.matcher_state),
+                ('distance_m', f'{self.distance_m:.1f}'), ('sigma_m', f'{self.sigma_m:.1f}'),
+                ('confidence', f'{self.confidence:.3f}'), ('age_of_last_fix_s', f'{self.age_of_last_fix_s:.1f}'),
+                ('fixes_accepted', str(self.fixes_accepted)), ('fixes_rejected', str(self.fixes_rejected)),
+                ('last_rejection', self.last_rejection), ('last_error', self.last_error)]
+
+
+def route_from_profile(name: str, distance_m, altitude_m, grade, speed_limit_mps, stop_duration_s,
+                       latitude_deg=(), longitude_deg=()) -> Route:
+    """A Route from RouteProfile.msg's arrays, checked; raises RouteProfileError naming the field."""
+    arrays = {}
+    for field, value in (('distance_m', distance_m), ('altitude_m', altitude_m), ('grade', grade),
+                         ('speed_limit_mps', speed_limit_mps), ('stop_duration_s', stop_duration_s)):
+        a = np.asarray(value, dtype=float)
+        if a.ndim != 1:
+            raise RouteProfileError(f'route profile {name!r}: {field} must be 1-D')
+        arrays[field] = a
+    n = len(arrays['distance_m'])
+    if n < 2:
+        raise RouteProfileError(f'route profile {name!r}: needs at least 2 points, has {n}')
+    for field, a in arrays.items():
+        if len(a) != n:
+            raise RouteProfileError(f'route profile {name!r}: {field} has {len(a)} points, distance_m has {n}')
+        if not np.all(np.isfinite(a)):
+            raise RouteProfileError(f'route profile {name!r}: {field} has non-finite values')
+    d = arrays['distance_m']
+    if d[0] != 0.0 or np.any(np.diff(d) <= 0.0):
+        raise RouteProfileError(f'route profile {name!r}: distance_m must start at 0 and increase strictly')
+    if np.any(arrays['speed_limit_mps'] <= 0.0):
+        raise RouteProfileError(f'route profile {name!r}: speed_limit_mps must be > 0')
+    if np.any(arrays['stop_duration_s'] < 0.0):
+        raise RouteProfileError(f'route profile {name!r}: stop_duration_s must be >= 0')
+    lat = np.asarray(latitude_deg, dtype=float)
+    lon = np.asarray(longitude_deg, dtype=float)
+    if lat.size == 0 and lon.size == 0:
+        lat = lon = None
+    elif lat.shape != (n,) or lon.shape != (n,):
+        raise RouteProfileError(f'route profile {name!r}: latitude_deg/longitude_deg have {lat.size}/{lon.size} '
+                                f'points, distance_m has {n} (give both or neither)')
+    return Route(name, d, arrays['altitude_m'], arrays['grade'], arrays['speed_limit_mps'],
+                 arrays['stop_duration_s'], lat, lon, provenance='route profile message')
+
+
+class Predictor:
+    """Map + matching + forecast; see the module doc for the call sequence."""
+
+    def __init__(self, config: PredictorConfig | None = None, route: Route | None = None, vehicle=None,
+                 simulate: Callable[..., VehicleTrace] | None = None, oracle_trace: VehicleTrace | None = None):
+        self.config = config or PredictorConfig()
+        self.vehicle = vehicle
+        self._simulate = simulate
+        self.route: Route | None = None
+        self.matcher: MapMatcher | None = None
+        self._forecaster = None
+        self._oracle: OracleForecaster | None = None
+        self.last_error = ''
+        self._speed = (math.nan, math.nan)          # (stamp_s, speed_mps)
+        self._route_time = (math.nan, math.nan)     # (stamp_s, time_s since the route's start)
+        self._ambient_degc = self.config.default_ambient_temp_degc
+        if route is not None:
+            self.set_route(route)
+        if oracle_trace is not None:
+            self.set_oracle_trace(oracle_trace)
+
+    # -- inputs ---------------------------------------------------------------------------------
+    def _error(self, message: str) -> bool:
+        self.last_error = message
+        return False
+
+    def set_route(self, route: Route) -> bool:
+        """Use this route as the digital map; on a bad route keep the previous one and return False."""
+        try:
+            matcher = MapMatcher(route, self.config.matcher)
+        except RouteGeometryError as exc:
+            return self._error(f'route refused: {exc}')
+        if self.route is not None and self.route.name == route.name and self.matcher is not None \
+                and np.array_equal(self.route.distance_m, route.distance_m):
+            # The same map again (latched topic re-delivered): keep the estimate.
+            matcher = self.matcher
+        self.route, self.matcher = route, matcher
+        self._forecaster = MapForecaster(route, self.vehicle, self.config.sim_dt_s, self._simulate)
+        return True
+
+    def set_route_profile(self, name: str, distance_m, altitude_m, grade, speed_limit_mps, stop_duration_s,
+                          latitude_deg=(), longitude_deg=()) -> bool:
+        """set_route from RouteProfile.msg's fields."""
+        try:
+            route = route_from_profile(name, distance_m, altitude_m, grade, speed_limit_mps, stop_duration_s,
+                                       latitude_deg, longitude_deg)
+        except RouteProfileError as exc:
+            return self._error(f'route refused: {exc}')
+        return self.set_route(route)
+
+    def set_oracle_trace(self, trace: VehicleTrace) -> bool:
+        """The recorded trace the oracle mode reads its future from."""
+        try:
+            self._oracle = OracleForecaster(trace)
+        except ForecastError as exc:
+            return self._error(f'oracle trace refused: {exc}')
+        return True
+
+    def update_vehicle_state(self, stamp_s: float, speed_mps: float, ambient_temp_degc: float = math.nan,
+                             time_s: float = math.nan) -> bool:
+        """A VehicleState: speed for dead reckoning and as the forecast's start speed; ambient; route time."""
+        stamp_s, speed_mps = float(stamp_s), float(speed_mps)
+        if not math.isfinite(stamp_s):
+            return self._error(f'vehicle state refused: stamp_s is not finite ({stamp_s})')
+        if math.isfinite(float(ambient_temp_degc)) and -60.0 <= float(ambient_temp_degc) <= 70.0:
+            self._ambient_degc = float(ambient_temp_degc)
+        if math.isfinite(float(time_s)):
+            self._route_time = (stamp_s, float(time_s))
+        if not (math.isfinite(speed_mps) and speed_mps >= -0.5):
+            return self._error(f'vehicle state refused: speed_mps {speed_mps} is not a speed')
+        self._speed = (stamp_s, max(speed_mps, 0.0))
+        if self.matcher is not None:
+            self.matcher.update_speed(stamp_s, speed_mps)
+        return True
+
+    def update_fix(self, stamp_s: float, latitude_deg: float, longitude_deg: float,
+                   status: int = 0, position_covariance=None,
+                   covariance_type: int = COVARIANCE_TYPE_UNKNOWN) -> FixResult:
+        """A NavSatFix: status.status, position_covariance (9, ENU row-major) and its type as the message has them."""
+        if self.matcher is None:
+            self.last_error = 'fix ignored: no route yet'
+            return FixResult(False, 'no route yet')
+        if int(status) <= NAVSAT_STATUS_NO_FIX:
+            return self.matcher.record_rejection(f'receiver reports no fix (status {int(status)})')
+        sigma = None
+        if covariance_type != COVARIANCE_TYPE_UNKNOWN and position_covariance is not None:
+            cov = np.asarray(position_covariance, dtype=float).ravel()
+            if cov.size == 9 and np.all(np.isfinite(cov[[0, 4]])) and cov[0] > 0 and cov[4] > 0:
+                sigma = math.sqrt(0.5 * (cov[0] + cov[4]))
+        return self.matcher.update_fix(stamp_s, latitude_deg, longitude_deg, sigma)
+
+    # -- outputs --------------------------------------------------------------------------------
+    def _start(self, stamp_s: float) -> ForecastStart | None:
+        est = self.matcher.estimate(stamp_s)
+        if est.state == UNINITIALISED:
+            self.last_error = 'no prediction: no position on the route yet'
+            return None
+        t_speed, v_speed = self._speed
+        if math.isfinite(t_speed) and abs(stamp_s - t_speed) <= self.config.max_state_age_s:
+            speed = v_speed
+        else:
+            speed = est.speed_mps
+        t_stamp, t_route = self._route_time
+        time_s = t_route + (stamp_s - t_stamp) if math.isfinite(t_stamp) else math.nan
+        return ForecastStart(stamp_s=stamp_s, distance_m=est.distance_m, speed_mps=max(speed, 0.0),
+                             ambient_temp_degc=self._ambient_degc, time_s=time_s, confidence=est.confidence)
+
+    def predict(self, stamp_s: float, time_grid_s) -> Forecast | None:
+        """The forecast from stamp_s on the grid, or None (reason in status().last_error)."""
+        stamp_s = float(stamp_s)
+        if not math.isfinite(stamp_s):
+            self.last_error = f'no prediction: stamp_s is not finite ({stamp_s})'
+            return None
+        try:
+            if self.config.mode == 'oracle':
+                if self._oracle is None:
+                    self.last_error = 'no prediction: oracle mode without a recorded trace'
+                    return None
+                t_stamp, t_route = self._route_time
+                time_s = t_route + (stamp_s - t_stamp) if math.isfinite(t_stamp) else math.nan
+                if not math.isfinite(time_s):
+                    self.last_error = 'no prediction: oracle mode needs a vehicle state with time_s'
+                    return None
+                return self._oracle.forecast(time_grid_s, ForecastStart(stamp_s, math.nan, math.nan,
+                                                                        self._ambient_degc, time_s))
+            if self.matcher is None:
+                self.last_error = 'no prediction: no route yet'
+                return None
+            start = self._start(stamp_s)
+            if start is None:
+                return None
+            return self._forecaster.forecast(time_grid_s, start)
+        except ForecastError as exc:
+            self.last_error = f'no prediction: {exc}'
+            return None
+
+    def status(self, stamp_s: float | None = None) -> PredictorStatus:
+        """The diagnostic status at stamp_s (default: the matcher's time)."""
+        cfg = self.config
+        if self.matcher is None:
+            msg = 'no route' if not self.last_error else self.last_error
+            level = OK if cfg.mode == 'oracle' and self._oracle is not None else ERROR
+            return PredictorStatus(level, msg, cfg.mode, '', UNINITIALISED, math.nan, math.inf, 0.0, math.inf,
+                                   0, 0, '', self.last_error)
+        est = self.matcher.estimate(stamp_s)
+        if cfg.mode == 'oracle':
+            level, msg = (OK, 'oracle: recorded future') if self._oracle is not None \
+                else (ERROR, 'oracle mode without a recorded trace')
+        elif est.state == UNINITIALISED:
+            level, msg = WARN, 'waiting for a GPS fix on the route'
+        elif est.age_of_last_fix_s > cfg.max_fix_age_s:
+            level, msg = WARN, f'last GPS fix {est.age_of_last_fix_s:.0f} s old: dead reckoning'
+        elif est.confidence < cfg.min_confidence:
+            level, msg = WARN, f'low matching confidence {est.confidence:.2f} ({est.state})'
+        else:
+            level, msg = OK, f'{est.state} at {est.distance_m:.0f} m'
+        return PredictorStatus(level, msg, cfg.mode, self.route.name, est.state, est.distance_m, est.sigma_m,
+                               est.confidence, est.age_of_last_fix_s, self.matcher.n_accepted,
+                               self.matcher.n_rejected, est.last_rejection, self.last_error)

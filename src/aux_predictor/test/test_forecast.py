@@ -1,0 +1,129 @@
+"""Forecast resampling, the oracle's exactness, and the map forecaster's plumbing to the simulation."""
+import math
+
+import numpy as np
+import pytest
+
+from aux_plant.trace import TRACE_FIELDS, VehicleTrace
+from aux_predictor import synthetic
+from aux_predictor.forecast import (PREDICTION_FIELDS, ForecastError, ForecastStart, MapForecaster,
+                                    OracleForecaster, resample)
+
+
+def make_trace(n=1000, dt=1.0, seed=0, t0=0.0):
+    """A recorded trace with distinct, irregular values in every field."""
+    rng = np.random.default_rng(seed)
+    t = t0 + dt * np.arange(n)
+    speed = 20.0 + rng.uniform(-3, 3, n)
+    fields = {name: rng.uniform(0.0, 1e5, n) for name in TRACE_FIELDS}
+    fields.update(time_s=t, speed_mps=speed, distance_m=np.cumsum(speed * dt),
+                  fuel_injected=(rng.random(n) < 0.7).astype(float), ambient_temp_degc=np.full(n, 25.0))
+    return VehicleTrace('recorded', **fields)
+
+
+def test_resample_on_the_simulation_grid_is_the_identity_and_coarser_grids_average():
+    t = np.arange(0.0, 10.0)
+    x = t ** 2
+    assert np.array_equal(resample(t, x, np.arange(0.0, 10.0)), x)
+    # Intervals of 2 s hold samples (0, 1), (2, 3), ...: their means.
+    assert np.allclose(resample(t, x, np.arange(0.0, 10.0, 2.0)), [0.5, 6.5, 20.5, 42.5, 72.5])
+    # A grid finer than the samples holds the latest sample; past the end, the last one.
+    assert np.allclose(resample(t, x, np.array([0.0, 0.5, 1.0, 1.5])), [0, 0, 1, 1])
+    assert np.allclose(resample(t, x, np.array([0.0, 12.0, 15.0])), [np.mean(x), 81, 81])
+
+
+def test_oracle_returns_exactly_the_recorded_future():
+    trace = make_trace()
+    oracle = OracleForecaster(trace)
+    grid = np.arange(0.0, 600.0, 1.0)
+    fc = oracle.forecast(grid, ForecastStart(stamp_s=1234.0, distance_m=math.nan, speed_mps=math.nan, time_s=100.0))
+    sl = slice(100, 700)
+    assert np.array_equal(fc.v1_heat_to_coolant_w, trace.engine_heat_to_coolant_w[sl] + trace.retarder_heat_w[sl])
+    assert np.array_equal(fc.v2_charge_air_heat_w, trace.charge_air_heat_w[sl])
+    assert np.array_equal(fc.v3_vehicle_speed_mps, trace.speed_mps[sl])
+    assert np.array_equal(fc.v4_electrical_load_w, trace.electrical_load_w[sl])
+    assert np.array_equal(fc.fuel_injected, trace.fuel_injected[sl] > 0.5)
+    assert np.array_equal(fc.distance_ahead_m, trace.distance_m[sl])
+    assert np.array_equal(fc.drive_power_w, trace.drive_power_w[sl])
+    assert fc.distance_m == trace.distance_m[100] and fc.confidence == 1.0 and fc.source == 'oracle'
+    assert fc.stamp_s == 1234.0 and fc.ambient_temp_degc == 25.0
+
+
+def test_oracle_on_a_coarse_grid_conserves_the_heat_energy():
+    trace = make_trace()
+    fc = OracleForecaster(trace).forecast(np.arange(0.0, 600.0, 10.0),
+                                          ForecastStart(0.0, math.nan, math.nan, time_s=50.0))
+    v1 = trace.engine_heat_to_coolant_w + trace.retarder_heat_w
+    assert np.sum(fc.v1_heat_to_coolant_w) * 10.0 == pytest.approx(np.sum(v1[50:650]) * 1.0, rel=1e-12)
+
+
+def test_oracle_by_distance_and_past_the_end():
+    trace = make_trace(n=200)
+    fc = OracleForecaster(trace).forecast(np.arange(0.0, 300.0), ForecastStart(0.0, trace.distance_m[150], math.nan))
+    assert fc.v3_vehicle_speed_mps[0] == trace.speed_mps[150]
+    assert np.all(fc.v3_vehicle_speed_mps[50:] == trace.speed_mps[-1])   # held past the end
+
+
+def test_message_fields_match_prediction_msg():
+    import pathlib
+    msg = pathlib.Path(__file__).resolve().parents[2] / 'aux_msgs' / 'msg' / 'Prediction.msg'
+    names = [line.split()[1] for line in msg.read_text().splitlines()
+             if line.strip() and not line.startswith('#') and 'header' not in line]
+    assert tuple(names) == PREDICTION_FIELDS
+
+
+class FakeSimulation:
+    """A stand-in vehicle simulation with a known output, recording how it was called."""
+
+    def __init__(self):
+        self.calls = []
+
+    def __call__(self, route, start_distance_m, start_speed_mps, duration_s, vehicle, dt_s, ambient_temp_degc):
+        self.calls.append(dict(start_distance_m=start_distance_m, start_speed_mps=start_speed_mps,
+                               duration_s=duration_s, vehicle=vehicle, dt_s=dt_s,
+                               ambient_temp_degc=ambient_temp_degc))
+        t = np.arange(0.0, duration_s + 1e-9, dt_s)
+        n = len(t)
+        fields = {name: np.zeros(n) for name in TRACE_FIELDS}
+        fields.update(time_s=t, speed_mps=np.full(n, start_speed_mps), distance_m=start_distance_m + start_speed_mps * t,
+                      engine_heat_to_coolant_w=1000.0 * t, retarder_heat_w=np.full(n, 7.0),
+                      fuel_injected=(t % 20.0 < 10.0).astype(float), ambient_temp_degc=np.full(n, ambient_temp_degc))
+        return VehicleTrace(route.name, **fields)
+
+
+def test_map_forecaster_starts_the_simulation_at_the_matched_state():
+    route = synthetic.straight_route()
+    sim = FakeSimulation()
+    fc = MapForecaster(route, vehicle='truck', dt_s=0.5, simulate=sim).forecast(
+        np.arange(0.0, 120.0, 2.0), ForecastStart(stamp_s=50.0, distance_m=3000.0, speed_mps=21.0,
+                                                  ambient_temp_degc=31.0, confidence=0.8))
+    assert sim.calls == [dict(start_distance_m=3000.0, start_speed_mps=21.0, duration_s=120.0, vehicle='truck',
+                              dt_s=0.5, ambient_temp_degc=31.0)]
+    # Interval k = [2k, 2k+2) holds samples 2k, 2k+0.5, 2k+1, 2k+1.5: mean heat 1000 (2k + 0.75) + 7.
+    k = np.arange(60)
+    assert np.allclose(fc.v1_heat_to_coolant_w, 1000.0 * (2 * k + 0.75) + 7.0)
+    assert np.allclose(fc.distance_ahead_m, 3000.0 + 21.0 * 2 * k)
+    assert np.array_equal(fc.fuel_injected, (2 * k) % 20 < 10)
+    assert fc.source == 'map' and fc.confidence == 0.8 and fc.distance_m == 3000.0
+
+
+@pytest.mark.parametrize('grid, what', [
+    (np.array([]), 'non-empty'),
+    (np.array([1.0, 2.0]), 'start at 0'),
+    (np.array([0.0, 2.0, 1.0]), 'strictly increasing'),
+    (np.array([0.0, math.nan]), 'non-finite'),
+])
+def test_bad_grid_is_refused(grid, what):
+    with pytest.raises(ForecastError, match=what):
+        MapForecaster(synthetic.straight_route(), simulate=FakeSimulation()).forecast(grid, ForecastStart(0.0, 10.0, 20.0))
+
+
+@pytest.mark.parametrize('start, what', [
+    (ForecastStart(0.0, -5.0, 20.0), 'distance_m'),
+    (ForecastStart(0.0, 1e9, 20.0), 'distance_m'),
+    (ForecastStart(0.0, 10.0, math.nan), 'speed_mps'),
+    (ForecastStart(math.inf, 10.0, 20.0), 'stamp_s'),
+])
+def test_bad_start_is_refused(start, what):
+    with pytest.raises(ForecastError, match=what):
+        MapForecaster(synthetic.straight_route(), simulate=FakeSimulation()).forecast(np.arange(0.0, 10.0), start)
