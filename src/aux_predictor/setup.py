@@ -7,6 +7,7 @@ PACKAGE = 'aux_predictor'
 
 # One console script per executable; `ros2 run aux_predictor <name>` finds them under lib/aux_predictor.
 CONSOLE_SCRIPTS = [
+    'evaluate_predictor = aux_predictor.evaluate_cli:main',
 ]
 
 setup(

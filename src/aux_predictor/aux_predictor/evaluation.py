@@ -145,3 +145,116 @@ def matching_figures(run: MatchingRun, scenario: GpsScenario, error_bound_m: flo
                     break
             fig['recovery_s'] = float(recovered)
     return fig
+
+
+# -- forecast error ---------------------------------------------------------------------------------
+
+HORIZONS_S = (60.0, 120.0, 300.0, 600.0)
+
+
+def forecast_errors(route: Route, trace, horizons_s=HORIZONS_S, every_s: float = 60.0, grid_dt_s: float = 1.0,
+                    start_distance_m=None, forecaster=None) -> dict[float, dict[str, float]]:
+    """Forecast error against what then happened, per horizon length.
+
+    Every every_s along the recorded trace (while the longest horizon fits), the map forecaster
+    (default: MapForecaster on the route, the road bags' vehicle simulation) is started from the
+    position ``start_distance_m(t)`` (default: the true one; pass the matched one to include the
+    matching error) and the recorded speed and ambient at t; the truth is the OracleForecaster on
+    the same grid. A persistence baseline (today's v1, v3 and delta held over the horizon) puts the
+    figures in context. Returns {horizon_s: {rmse_v1_kw, rmse_v3_mps, delta_right_share,
+    persist_rmse_v1_kw, persist_rmse_v3_mps, persist_delta_right_share, n_starts}}.
+    """
+    from aux_predictor.forecast import ForecastStart, MapForecaster, OracleForecaster
+    forecaster = forecaster or MapForecaster(route)
+    oracle = OracleForecaster(trace)
+    t = np.asarray(trace.time_s, dtype=float)
+    h_max = max(horizons_s)
+    grid = np.arange(0.0, h_max, grid_dt_s)
+    starts = np.arange(t[0], t[-1] - h_max + 1e-9, every_s)
+    err_v1, err_v3, right, p_v1, p_v3, p_right = [], [], [], [], [], []
+    for t0 in starts:
+        k = int(np.searchsorted(t, t0 - 1e-9))
+        s0 = float(trace.distance_m[k]) if start_distance_m is None else float(start_distance_m(t0))
+        moving = np.flatnonzero(np.asarray(trace.speed_mps[:k + 1]) >= 0.1)
+        standstill = 0.0 if len(moving) and moving[-1] == k else float(t[k] - (t[moving[-1]] if len(moving) else t[0]))
+        start = ForecastStart(stamp_s=t0, distance_m=min(max(s0, 0.0), route.length_m),
+                              speed_mps=float(trace.speed_mps[k]),
+                              ambient_temp_degc=float(trace.ambient_temp_degc[k]), time_s=t0,
+                              standstill_s=standstill)
+        truth = oracle.forecast(grid, start)
+        fc = forecaster.forecast(grid, start)
+        err_v1.append(fc.v1_heat_to_coolant_w - truth.v1_heat_to_coolant_w)
+        err_v3.append(fc.v3_vehicle_speed_mps - truth.v3_vehicle_speed_mps)
+        right.append(fc.fuel_injected == truth.fuel_injected)
+        p_v1.append(truth.v1_heat_to_coolant_w[0] - truth.v1_heat_to_coolant_w)
+        p_v3.append(truth.v3_vehicle_speed_mps[0] - truth.v3_vehicle_speed_mps)
+        p_right.append(truth.fuel_injected[0] == truth.fuel_injected)
+    arrays = [np.array(a) for a in (err_v1, err_v3, right, p_v1, p_v3, p_right)]
+    out = {}
+    for h in horizons_s:
+        sel = grid < h
+
+        def rms(a):
+            return float(np.sqrt(np.mean(a[:, sel] ** 2)))
+        out[float(h)] = {
+            'rmse_v1_kw': rms(arrays[0]) / 1e3, 'rmse_v3_mps': rms(arrays[1]),
+            'delta_right_share': float(np.mean(arrays[2][:, sel])),
+            'persist_rmse_v1_kw': rms(arrays[3]) / 1e3, 'persist_rmse_v3_mps': rms(arrays[4]),
+            'persist_delta_right_share': float(np.mean(arrays[5][:, sel])),
+            'n_starts': len(starts),
+        }
+    return out
+
+
+# -- whole-route evaluation -------------------------------------------------------------------------
+
+DEFAULT_ROUTES = ('koblenz_trier', 'sodertalje_norrkoping')
+
+
+def evaluate_route(route: Route, trace, seed: int = 0, scenario: GpsScenario | None = None,
+                   every_s: float = 60.0, horizons_s=HORIZONS_S, forecaster=None) -> dict:
+    """Matching figures for two runs (the whole trace with a dropout mid-route; a start at a random
+    point with a dropout 10 min later) and the forecast errors started from the matched position."""
+    rng = np.random.default_rng(seed)
+    t = np.asarray(trace.time_s, dtype=float)
+    base = scenario or GpsScenario()
+    runs = {}
+    mid = float(t[0] + 0.5 * (t[-1] - t[0]))
+    sc_full = dataclasses.replace(base, dropout_start_s=mid)
+    run_full = run_matching(route, t, trace.distance_m, trace.speed_mps, sc_full, seed=seed)
+    runs['full'] = matching_figures(run_full, sc_full)
+    k0 = int(rng.integers(0, max(1, len(t) - int(1200.0 / max(trace.dt_s, 1e-9)))))
+    sub = slice(k0, None)
+    sc_any = dataclasses.replace(base, dropout_start_s=float(t[k0] + 600.0))
+    run_any = run_matching(route, t[sub], trace.distance_m[sub], trace.speed_mps[sub], sc_any, seed=seed + 1)
+    runs['start_anywhere'] = matching_figures(run_any, sc_any)
+    runs['start_anywhere']['start_distance_m'] = float(trace.distance_m[k0])
+    matched = run_full
+
+    def start_distance(t0):
+        return float(np.interp(t0, matched.stamp_s, np.nan_to_num(matched.estimate_m, nan=0.0)))
+    forecast = forecast_errors(route, trace, horizons_s, every_s, start_distance_m=start_distance,
+                               forecaster=forecaster)
+    return {'matching': runs, 'forecast': forecast}
+
+
+def format_tables(results: dict[str, dict]) -> str:
+    """The matching and forecast tables as plain text (Markdown pipes)."""
+    lines = ['Map matching (5 m noise, 1 % outliers 50-500 m, one 30 s dropout, speed 1 % off):', '',
+             '| route | run | p95 error [m] | max error [m] | max in dropout [m] | recovery [s] | outliers (accepted) |',
+             '|---|---|---|---|---|---|---|']
+    for name, res in results.items():
+        for run, f in res['matching'].items():
+            lines.append(f"| {name} | {run} | {f['p95_error_m']:.1f} | {f['max_error_m']:.1f} | "
+                         f"{f.get('max_error_in_dropout_m', math.nan):.1f} | {f.get('recovery_s', math.nan):.0f} | "
+                         f"{f['outliers']} ({f['outliers_accepted']}) |")
+    lines += ['', 'Forecast from the matched position vs what then happened (persistence baseline in brackets):', '',
+              '| route | horizon [s] | RMSE v1 [kW] | RMSE v3 [m/s] | delta right [%] | starts |',
+              '|---|---|---|---|---|---|']
+    for name, res in results.items():
+        for h, f in res['forecast'].items():
+            lines.append(f"| {name} | {h:.0f} | {f['rmse_v1_kw']:.1f} ({f['persist_rmse_v1_kw']:.1f}) | "
+                         f"{f['rmse_v3_mps']:.2f} ({f['persist_rmse_v3_mps']:.2f}) | "
+                         f"{100 * f['delta_right_share']:.1f} ({100 * f['persist_delta_right_share']:.1f}) | "
+                         f"{f['n_starts']} |")
+    return '\n'.join(lines)

@@ -16,6 +16,10 @@ true when fuel is injected for at least half of it, and distance_ahead_m is the 
 interval's start. An interval holding no simulation sample (grid finer than the simulation) takes
 the latest sample before it. Past the end of the simulated or recorded trace (the route ends inside
 the horizon) the last sample is held.
+
+A vehicle standing at a scheduled stop of the map (within STOP_SNAP_M) is forecast to stand for
+the rest of the stop (stop duration minus ``start.standstill_s``), then drive on; the standing
+part also comes from the simulation (started just before the stop), not from assumed idle values.
 """
 from __future__ import annotations
 
@@ -47,6 +51,7 @@ class ForecastStart:
     ambient_temp_degc: float = 20.0       # [degC] assumed constant over the horizon
     time_s: float = math.nan              # [s] time since the start of the route (the oracle's index)
     confidence: float = 1.0               # [-] 0..1, the matcher's confidence in distance_m
+    standstill_s: float = 0.0             # [s] how long the vehicle has been standing still (0 when moving)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,13 +188,66 @@ class MapForecaster:
     def forecast(self, time_grid_s, start: ForecastStart) -> Forecast:
         grid = validate_grid(time_grid_s)
         _check_start(start, self.route.length_m)
-        simulate = self._simulate or _default_simulator()
-        trace = simulate(self.route, start_distance_m=float(start.distance_m),
-                         start_speed_mps=float(start.speed_mps), duration_s=horizon_s(grid),
-                         vehicle=self.vehicle, dt_s=self.dt_s, ambient_temp_degc=float(start.ambient_temp_degc))
+        stop = self._stop_at(start)
+        if stop is not None:
+            fc = self._forecast_from_stop(grid, start, *stop)
+            if fc is not None:
+                return fc
+        return forecast_from_trace(self.source, self._run(start.distance_m, start.speed_mps, horizon_s(grid), start),
+                                   0.0, grid, start)
+
+    # A vehicle standing within STOP_SNAP_M of a scheduled stop is taken to be at that stop.
+    STOP_SNAP_M = 30.0
+    STANDING_MPS = 0.5
+
+    def _stop_at(self, start: ForecastStart):
+        if start.speed_mps > self.STANDING_MPS:
+            return None
+        d = np.asarray(self.route.distance_m, dtype=float)
+        stops = np.flatnonzero((np.asarray(self.route.stop_duration_s, dtype=float) > 0.0)
+                               & (np.abs(d - start.distance_m) <= self.STOP_SNAP_M))
+        if len(stops) == 0:
+            return None
+        k = stops[np.argmin(np.abs(d[stops] - start.distance_m))]
+        return float(d[k]), float(self.route.stop_duration_s[k])
+
+    def _forecast_from_stop(self, grid, start: ForecastStart, stop_m: float, duration_s: float):
+        """Standing at a scheduled stop: the rest of the stop, then on. The simulation is started just
+        before the stop, so it stands for the whole stop; the part already stood (standstill_s) is cut."""
+        elapsed = min(max(float(start.standstill_s), 0.0), duration_s) if math.isfinite(start.standstill_s) else 0.0
+        if elapsed >= duration_s:
+            return None
+        approach_m = 1.0
+        if stop_m < approach_m:
+            return None
+        trace = self._run(stop_m - approach_m, 0.0, horizon_s(grid) + duration_s + 60.0, start)
+        t = np.asarray(trace.time_s, dtype=float) - float(trace.time_s[0])
+        arrived = np.flatnonzero(np.asarray(trace.distance_m) >= stop_m - 0.01)
+        if len(arrived) == 0:
+            return None
+        t_cut = t[arrived[0]] + elapsed
+        standing = (t >= t[arrived[0]]) & (t < t[arrived[0]] + min(duration_s, 5.0))
+        if not np.all(np.asarray(trace.speed_mps)[standing] < self.STANDING_MPS):
+            return None     # this simulation does not stand at the stop: forecast as if moving off
+        return forecast_from_trace(self.source, dataclasses.replace(trace, time_s=t), t_cut, grid, start)
+
+    def _run(self, start_distance_m: float, start_speed_mps: float, duration_s: float, start: ForecastStart):
+        if self._simulate is None:
+            self._simulate = _default_simulator()
+            if self.vehicle is None:
+                from aux_plant.vehicle import load_vehicle   # once, not on every forecast
+                self.vehicle = load_vehicle()
+        try:
+            trace = self._simulate(self.route, start_distance_m=float(start_distance_m),
+                                   start_speed_mps=float(start_speed_mps), duration_s=float(duration_s),
+                                   vehicle=self.vehicle, dt_s=self.dt_s,
+                                   ambient_temp_degc=float(start.ambient_temp_degc))
+        except ValueError as exc:     # the simulation's own input checks (VehicleError)
+            raise ForecastError(f'the vehicle simulation refused the start: {exc}') from None
         if len(trace) == 0:
-            raise ForecastError(f'the vehicle simulation returned no samples from {start.distance_m:.0f} m')
-        return forecast_from_trace(self.source, trace, float(trace.time_s[0]), grid, start)
+            raise ForecastError(f'the vehicle simulation returned no samples from {start_distance_m:.0f} m')
+        t = np.asarray(trace.time_s, dtype=float)
+        return dataclasses.replace(trace, time_s=t - t[0])
 
 
 class OracleForecaster:

@@ -35,6 +35,9 @@ COVARIANCE_TYPE_UNKNOWN = 0
 
 MODES = ('map', 'oracle')
 
+# [m/s] below this the vehicle counts as standing (for the time already stood at a stop); estimate.
+STANDING_MPS = 0.1
+
 
 class RouteProfileError(ValueError):
     """A route profile that cannot be used as the digital map; the message names the field."""
@@ -141,6 +144,7 @@ class Predictor:
         self._speed = (math.nan, math.nan)          # (stamp_s, speed_mps)
         self._route_time = (math.nan, math.nan)     # (stamp_s, time_s since the route's start)
         self._ambient_degc = self.config.default_ambient_temp_degc
+        self._standing_since_s = math.nan           # stamp at which the vehicle stopped (NaN: moving)
         if route is not None:
             self.set_route(route)
         if oracle_trace is not None:
@@ -196,6 +200,10 @@ class Predictor:
         if not (math.isfinite(speed_mps) and speed_mps >= -0.5):
             return self._error(f'vehicle state refused: speed_mps {speed_mps} is not a speed')
         self._speed = (stamp_s, max(speed_mps, 0.0))
+        if speed_mps >= STANDING_MPS:
+            self._standing_since_s = math.nan
+        elif not math.isfinite(self._standing_since_s):
+            self._standing_since_s = stamp_s
         if self.matcher is not None:
             self.matcher.update_speed(stamp_s, speed_mps)
         return True
@@ -229,8 +237,10 @@ class Predictor:
             speed = est.speed_mps
         t_stamp, t_route = self._route_time
         time_s = t_route + (stamp_s - t_stamp) if math.isfinite(t_stamp) else math.nan
+        standstill = stamp_s - self._standing_since_s if math.isfinite(self._standing_since_s) else 0.0
         return ForecastStart(stamp_s=stamp_s, distance_m=est.distance_m, speed_mps=max(speed, 0.0),
-                             ambient_temp_degc=self._ambient_degc, time_s=time_s, confidence=est.confidence)
+                             ambient_temp_degc=self._ambient_degc, time_s=time_s, confidence=est.confidence,
+                             standstill_s=max(standstill, 0.0))
 
     def predict(self, stamp_s: float, time_grid_s) -> Forecast | None:
         """The forecast from stamp_s on the grid, or None (reason in status().last_error)."""

@@ -1,0 +1,61 @@
+"""``evaluate_predictor``: map-matching and forecast error tables on the bundled routes.
+
+    ros2 run aux_predictor evaluate_predictor [--routes koblenz_trier sodertalje_norrkoping]
+        [--seed 0] [--every-s 60] [--noise-m 5] [--outlier-share 0.01] [--dropout-s 30]
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+
+from aux_predictor.evaluation import DEFAULT_ROUTES, GpsScenario, evaluate_route, format_tables
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text}')
+    return value
+
+
+def _share(text: str) -> float:
+    value = float(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f'must be within [0, 1], got {text}')
+    return value
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog='evaluate_predictor', description=__doc__.split('\n')[0])
+    parser.add_argument('--routes', nargs='+', default=list(DEFAULT_ROUTES), help='bundled route names or route files')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the GPS degradation')
+    parser.add_argument('--every-s', type=_positive, default=60.0, help='[s] spacing of the forecast starts')
+    parser.add_argument('--noise-m', type=_positive, default=5.0, help='[m] per-axis GPS noise std')
+    parser.add_argument('--outlier-share', type=_share, default=0.01, help='[-] share of outlier fixes')
+    parser.add_argument('--dropout-s', type=_positive, default=30.0, help='[s] length of the GPS dropout')
+    args = parser.parse_args(argv)
+    scenario = dataclasses.replace(GpsScenario(), noise_sigma_m=args.noise_m, outlier_share=args.outlier_share,
+                                   dropout_duration_s=args.dropout_s)
+    try:
+        from aux_plant.routes import load_route
+        from aux_plant.vehicle import simulate_route
+    except ImportError as exc:
+        print(f'evaluate_predictor: the route and vehicle models are not available ({exc})', file=sys.stderr)
+        return 1
+    results = {}
+    for name in args.routes:
+        try:
+            route = load_route(name)
+            trace = simulate_route(route)
+            results[route.name] = evaluate_route(route, trace, seed=args.seed, scenario=scenario, every_s=args.every_s)
+        except (ValueError, OSError) as exc:
+            print(f'evaluate_predictor: route {name!r}: {exc}', file=sys.stderr)
+            return 2
+    print(format_tables(results))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
