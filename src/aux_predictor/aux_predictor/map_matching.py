@@ -9,7 +9,9 @@ model: white-noise acceleration on (s, v). Measurements:
   and through dropouts the filter dead-reckons s on it; a standstill reading (below
   standstill_mps) is taken as v = 0 exactly, H = [0, 1, 0];
 - the distance along the route of a GPS fix: the fix is projected (local tangent plane, geo.py) onto
-  the route polyline's segments, nearest-point projection, vectorised in NumPy; H = [1, 0, 0].
+  the route polyline's segments, nearest-point projection, vectorised in NumPy; H = [1, 0, 0], with
+  the GPS variance scaled by the segment's (route length / ground length)^2, so a map whose
+  coordinates do not match its distances is trusted less where they disagree.
   The GPS makes the bias observable, so dead reckoning after some minutes of fixes is corrected for it.
 
 Candidate search: once the filter has an estimate, only segments within a window around the
@@ -127,6 +129,9 @@ class RouteGeometry:
         self.length2 = np.where(self.zero_length, 1.0, length2)
         self.seg_d0 = self.distance_m[:-1]
         self.seg_dd = np.diff(self.distance_m)
+        # Route metres per ground metre on each segment: 1 for a consistent map (up to the grade's
+        # cosine); a map whose coordinates are coarser than its distances stretches the GPS noise.
+        self.stretch = np.where(self.zero_length, 1.0, self.seg_dd / np.sqrt(self.length2))
 
     @property
     def length_m(self) -> float:
@@ -141,7 +146,10 @@ class RouteGeometry:
 
     def project(self, east_m: float, north_m: float, i0: int = 0, i1: int | None = None
                 ) -> tuple[np.ndarray, np.ndarray]:
-        """Nearest-point projection onto segments [i0, i1): (distance along route, cross-track distance)."""
+        """Nearest-point projection onto segments [i0, i1): (distance along route, cross-track distance).
+
+        Segment k of the result is segment i0 + k of the route.
+        """
         sl = slice(i0, i1)
         rel = np.array([east_m, north_m]) - self.start_xy[sl]
         t = np.einsum('ij,ij->i', rel, self.delta_xy[sl]) / self.length2[sl]
@@ -272,7 +280,6 @@ class MapMatcher:
         half = max(cfg.window_m, cfg.window_sigmas * math.sqrt(p_ss))
         i0, i1 = self.geometry.segment_range(s_pred - half, s_pred + half)
         cand, cross = self.geometry.project(east, north, i0, i1)
-        s_innov = p_ss + r
         padded = np.concatenate([[np.inf], cross, [np.inf]])
         local_min = (cross <= padded[:-2]) & (cross <= padded[2:])
         near = local_min & (cross <= cfg.max_cross_track_m)
@@ -283,6 +290,8 @@ class MapMatcher:
         else:
             best = int(np.argmin(cross))
         z, d_cross = float(cand[best]), float(cross[best])
+        r_s = r * float(self.geometry.stretch[i0 + best]) ** 2      # along-route noise in route metres
+        s_innov = p_ss + r_s
         innov2 = (z - s_pred) ** 2 / s_innov
         if d_cross > cfg.max_cross_track_m or innov2 > cfg.gate_chi2:
             if d_cross > cfg.max_cross_track_m:
@@ -297,7 +306,7 @@ class MapMatcher:
             if self._rejected_in_row >= limit:
                 self._state = LOST
             return self._reject(reason, z, d_cross)
-        self._update(z, np.array([1.0, 0.0, 0.0]), r)
+        self._update(z, np.array([1.0, 0.0, 0.0]), r_s)
         return self._accept(stamp_s, z, d_cross)
 
     def _accept(self, stamp_s: float, z: float, cross: float) -> FixResult:
@@ -313,6 +322,7 @@ class MapMatcher:
         cand, cross = self.geometry.project(east, north)
         best = int(np.argmin(cross))
         z, d_cross = float(cand[best]), float(cross[best])
+        r = r * float(self.geometry.stretch[best]) ** 2
         if d_cross > self.config.max_cross_track_m:
             return self._reject(f'fix is {d_cross:.0f} m from the route (nearest point at '
                                 f'{z:.0f} m along it; limit {self.config.max_cross_track_m:.0f} m)', z, d_cross)

@@ -195,3 +195,16 @@ def test_lost_state_when_sigma_grows_too_large(straight):
     m.update_fix(3600.0, float(lat), float(lon))
     assert m.state in (ACQUIRING, LOCKED) and m.estimate(3600.0).distance_m == pytest.approx(15000.0, abs=1.0)
     assert LOST == 'lost'
+
+
+def test_map_with_coordinates_coarser_than_its_distances():
+    # Coordinates laid 25 m apart for 100 m of route: 5 m of GPS noise is 20 m of route distance.
+    # Trusting the fix as if it were 5 m would give a p95 error near 2 x 20 m; scaled it is far less.
+    base = synthetic.straight_route(length_m=5000.0, step_m=25.0)
+    route = Route('squeezed', base.distance_m * 4.0, base.altitude_m, base.grade, base.speed_limit_mps,
+                  base.stop_duration_s, base.latitude_deg, base.longitude_deg)
+    t, s, v = synthetic.trajectory(route, 600.0, start_m=1000.0, seed=4)
+    scenario = GpsScenario(dropout_start_s=300.0)
+    fig = matching_figures(run_matching(route, t, s, v, scenario, seed=1), scenario)
+    assert fig['p95_error_m'] < 15.0
+    assert fig['outliers_accepted'] <= 1
