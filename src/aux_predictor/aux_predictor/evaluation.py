@@ -162,7 +162,8 @@ def forecast_errors(route: Route, trace, horizons_s=HORIZONS_S, every_s: float =
     matching error) and the recorded speed and ambient at t; the truth is the OracleForecaster on
     the same grid. A persistence baseline (today's v1, v3 and delta held over the horizon) puts the
     figures in context. Returns {horizon_s: {rmse_v1_kw, rmse_v3_mps, delta_right_share,
-    persist_rmse_v1_kw, persist_rmse_v3_mps, persist_delta_right_share, n_starts}}.
+    persist_rmse_v1_kw, persist_rmse_v3_mps, persist_delta_right_share, rmse_v2_kw, rmse_v4_w,
+    n_starts}}.
     """
     from aux_predictor.forecast import ForecastStart, MapForecaster, OracleForecaster
     forecaster = forecaster or MapForecaster(route)
@@ -171,7 +172,7 @@ def forecast_errors(route: Route, trace, horizons_s=HORIZONS_S, every_s: float =
     h_max = max(horizons_s)
     grid = np.arange(0.0, h_max, grid_dt_s)
     starts = np.arange(t[0], t[-1] - h_max + 1e-9, every_s)
-    err_v1, err_v3, right, p_v1, p_v3, p_right = [], [], [], [], [], []
+    err_v1, err_v3, right, p_v1, p_v3, p_right, err_v2, err_v4 = [], [], [], [], [], [], [], []
     for t0 in starts:
         k = int(np.searchsorted(t, t0 - 1e-9))
         s0 = float(trace.distance_m[k]) if start_distance_m is None else float(start_distance_m(t0))
@@ -186,10 +187,12 @@ def forecast_errors(route: Route, trace, horizons_s=HORIZONS_S, every_s: float =
         err_v1.append(fc.v1_heat_to_coolant_w - truth.v1_heat_to_coolant_w)
         err_v3.append(fc.v3_vehicle_speed_mps - truth.v3_vehicle_speed_mps)
         right.append(fc.fuel_injected == truth.fuel_injected)
+        err_v2.append(fc.v2_charge_air_heat_w - truth.v2_charge_air_heat_w)
+        err_v4.append(fc.v4_electrical_load_w - truth.v4_electrical_load_w)
         p_v1.append(truth.v1_heat_to_coolant_w[0] - truth.v1_heat_to_coolant_w)
         p_v3.append(truth.v3_vehicle_speed_mps[0] - truth.v3_vehicle_speed_mps)
         p_right.append(truth.fuel_injected[0] == truth.fuel_injected)
-    arrays = [np.array(a) for a in (err_v1, err_v3, right, p_v1, p_v3, p_right)]
+    arrays = [np.array(a) for a in (err_v1, err_v3, right, p_v1, p_v3, p_right, err_v2, err_v4)]
     out = {}
     for h in horizons_s:
         sel = grid < h
@@ -201,6 +204,7 @@ def forecast_errors(route: Route, trace, horizons_s=HORIZONS_S, every_s: float =
             'delta_right_share': float(np.mean(arrays[2][:, sel])),
             'persist_rmse_v1_kw': rms(arrays[3]) / 1e3, 'persist_rmse_v3_mps': rms(arrays[4]),
             'persist_delta_right_share': float(np.mean(arrays[5][:, sel])),
+            'rmse_v2_kw': rms(arrays[6]) / 1e3, 'rmse_v4_w': rms(arrays[7]),
             'n_starts': len(starts),
         }
     return out
@@ -249,12 +253,12 @@ def format_tables(results: dict[str, dict]) -> str:
                          f"{f.get('max_error_in_dropout_m', math.nan):.1f} | {f.get('recovery_s', math.nan):.0f} | "
                          f"{f['outliers']} ({f['outliers_accepted']}) |")
     lines += ['', 'Forecast from the matched position vs what then happened (persistence baseline in brackets):', '',
-              '| route | horizon [s] | RMSE v1 [kW] | RMSE v3 [m/s] | delta right [%] | starts |',
-              '|---|---|---|---|---|---|']
+              '| route | horizon [s] | RMSE v1 [kW] | RMSE v3 [m/s] | delta right [%] | RMSE v2 [kW] | RMSE v4 [W] | starts |',
+              '|---|---|---|---|---|---|---|---|']
     for name, res in results.items():
         for h, f in res['forecast'].items():
             lines.append(f"| {name} | {h:.0f} | {f['rmse_v1_kw']:.1f} ({f['persist_rmse_v1_kw']:.1f}) | "
                          f"{f['rmse_v3_mps']:.2f} ({f['persist_rmse_v3_mps']:.2f}) | "
                          f"{100 * f['delta_right_share']:.1f} ({100 * f['persist_delta_right_share']:.1f}) | "
-                         f"{f['n_starts']} |")
+                         f"{f['rmse_v2_kw']:.1f} | {f['rmse_v4_w']:.0f} | {f['n_starts']} |")
     return '\n'.join(lines)
