@@ -171,19 +171,38 @@ class MapForecaster:
 
     ``simulate(route, start_distance_m, start_speed_mps, duration_s, vehicle, dt_s, ambient_temp_degc)
     -> VehicleTrace`` defaults to aux_plant.vehicle.simulate_from, the model the road bags are made
-    with; ``vehicle`` is passed through (None: that function's default vehicle).
+    with; ``vehicle`` is passed through (None: aux_plant.vehicle.load_vehicle(), loaded once).
+    ``electrical_load(time_since_route_start_s, ambient_temp_degc) -> W`` is the v4 model evaluated on
+    the route's clock when the start's time_s is known (default, with the default simulation:
+    aux_plant.auxiliaries.default_electrical_load_w, the model the traces carry).
     """
 
     source = 'map'
 
     def __init__(self, route: Route, vehicle=None, dt_s: float = 1.0,
-                 simulate: Callable[..., VehicleTrace] | None = None):
+                 simulate: Callable[..., VehicleTrace] | None = None,
+                 electrical_load: Callable[..., np.ndarray] | None = None):
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ForecastError(f'dt_s must be finite and > 0, got {dt_s}')
         self.route = route
         self.vehicle = vehicle
         self.dt_s = float(dt_s)
         self._simulate = simulate
+        self._electrical_load = electrical_load
+
+    def _with_load_clock(self, trace: VehicleTrace, t0_s: float, start: ForecastStart) -> VehicleTrace:
+        """v4 on the route's clock: the simulation counts time from 0, the load model (cab fridge
+        cycling) runs on the time since the route's start, known from VehicleState.time_s."""
+        if not math.isfinite(start.time_s):
+            return trace
+        load = self._electrical_load
+        if load is None:
+            if self._simulate is not None and self._simulate.__module__ != 'aux_plant.vehicle':
+                return trace      # a stand-in simulation: keep its own v4
+            from aux_plant.auxiliaries import default_electrical_load_w as load
+        t_route = start.time_s + (np.asarray(trace.time_s, dtype=float) - t0_s)
+        return dataclasses.replace(trace, electrical_load_w=np.asarray(
+            load(t_route, start.ambient_temp_degc), dtype=float) * np.ones_like(t_route))
 
     def forecast(self, time_grid_s, start: ForecastStart) -> Forecast:
         grid = validate_grid(time_grid_s)
@@ -193,8 +212,8 @@ class MapForecaster:
             fc = self._forecast_from_stop(grid, start, *stop)
             if fc is not None:
                 return fc
-        return forecast_from_trace(self.source, self._run(start.distance_m, start.speed_mps, horizon_s(grid), start),
-                                   0.0, grid, start)
+        trace = self._run(start.distance_m, start.speed_mps, horizon_s(grid), start)
+        return forecast_from_trace(self.source, self._with_load_clock(trace, 0.0, start), 0.0, grid, start)
 
     # A vehicle standing within STOP_SNAP_M of a scheduled stop is taken to be at that stop.
     STOP_SNAP_M = 30.0
@@ -229,7 +248,8 @@ class MapForecaster:
         standing = (t >= t[arrived[0]]) & (t < t[arrived[0]] + min(duration_s, 5.0))
         if not np.all(np.asarray(trace.speed_mps)[standing] < self.STANDING_MPS):
             return None     # this simulation does not stand at the stop: forecast as if moving off
-        return forecast_from_trace(self.source, dataclasses.replace(trace, time_s=t), t_cut, grid, start)
+        trace = self._with_load_clock(dataclasses.replace(trace, time_s=t), t_cut, start)
+        return forecast_from_trace(self.source, trace, t_cut, grid, start)
 
     def _run(self, start_distance_m: float, start_speed_mps: float, duration_s: float, start: ForecastStart):
         if self._simulate is None:
