@@ -4,16 +4,30 @@ from __future__ import annotations
 from aux_predictor.evaluation import DEFAULT_ROUTES, evaluate_route
 
 
-def load_route_and_trace(name: str):
-    """The bundled route and its trace from the road bags' vehicle simulation (what the bags hold)."""
+def load_route_and_trace(name: str, truth_mass_kg: float | None = None):
+    """The bundled route and its trace from the road bags' vehicle simulation (what the bags hold);
+    with truth_mass_kg, the truth is simulated with that gross mass while the predictor keeps
+    assuming the default vehicle (an unknown payload)."""
+    import dataclasses
+
     from aux_plant.routes import load_route
-    from aux_plant.vehicle import simulate_route
+    from aux_plant.vehicle import load_vehicle, simulate_route
     route = load_route(name)
-    return route, simulate_route(route)
+    vehicle = None if truth_mass_kg is None else dataclasses.replace(load_vehicle(), mass_kg=float(truth_mass_kg))
+    return route, simulate_route(route, vehicle)
+
+
+# Gross mass of the mismatch case: a part-loaded 40 t truck (VECTO long-haul reference load is about
+# 19.3 t of payload on the 40 t combination; 30 t gross is an estimate of a typical part load).
+MISMATCH_MASS_KG = 30000.0
 
 
 def bench_predictor(routes=DEFAULT_ROUTES, seed: int = 0, every_s: float = 60.0) -> dict[str, float]:
-    """Map-matching error and forecast error per horizon on the bundled routes (seeded)."""
+    """Map-matching error and forecast error per horizon on the bundled routes (seeded).
+
+    Keys '<route>.matching.<run>.<figure>' and '<route>.forecast.<h>s.<figure>' (truth = the bags'
+    model) and '<route>.forecast_mass30t.<h>s.<figure>' (truth 30 t, predictor assumes 40 t).
+    """
     figures: dict[str, float] = {}
     for name in routes:
         route, trace = load_route_and_trace(name)
@@ -24,4 +38,9 @@ def bench_predictor(routes=DEFAULT_ROUTES, seed: int = 0, every_s: float = 60.0)
         for h, fig in res['forecast'].items():
             for key, value in fig.items():
                 figures[f'{name}.forecast.{h:.0f}s.{key}'] = float(value)
+        route, trace = load_route_and_trace(name, MISMATCH_MASS_KG)
+        res = evaluate_route(route, trace, seed=seed, every_s=every_s)
+        for h, fig in res['forecast'].items():
+            for key, value in fig.items():
+                figures[f'{name}.forecast_mass30t.{h:.0f}s.{key}'] = float(value)
     return figures

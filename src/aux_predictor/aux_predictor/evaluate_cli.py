@@ -2,6 +2,10 @@
 
     ros2 run aux_predictor evaluate_predictor [--routes koblenz_trier sodertalje_norrkoping]
         [--seed 0] [--every-s 60] [--noise-m 5] [--outlier-share 0.01] [--dropout-s 30]
+        [--truth-mass-kg M]
+
+The truth is the road bags' vehicle simulation of each route; with --truth-mass-kg it is simulated
+with that gross mass while the predictor keeps assuming the default 40 t truck (unknown payload).
 """
 from __future__ import annotations
 
@@ -35,20 +39,20 @@ def main(argv=None) -> int:
     parser.add_argument('--noise-m', type=_positive, default=5.0, help='[m] per-axis GPS noise std')
     parser.add_argument('--outlier-share', type=_share, default=0.01, help='[-] share of outlier fixes')
     parser.add_argument('--dropout-s', type=_positive, default=30.0, help='[s] length of the GPS dropout')
+    parser.add_argument('--truth-mass-kg', type=_positive, default=None,
+                        help='[kg] gross mass of the simulated truth (default: the predictor\'s own vehicle)')
     args = parser.parse_args(argv)
     scenario = dataclasses.replace(GpsScenario(), noise_sigma_m=args.noise_m, outlier_share=args.outlier_share,
                                    dropout_duration_s=args.dropout_s)
     try:
-        from aux_plant.routes import load_route
-        from aux_plant.vehicle import simulate_route
+        from aux_predictor.bench import load_route_and_trace
     except ImportError as exc:
         print(f'evaluate_predictor: the route and vehicle models are not available ({exc})', file=sys.stderr)
         return 1
     results = {}
     for name in args.routes:
         try:
-            route = load_route(name)
-            trace = simulate_route(route)
+            route, trace = load_route_and_trace(name, args.truth_mass_kg)
             results[route.name] = evaluate_route(route, trace, seed=args.seed, scenario=scenario, every_s=args.every_s)
         except (ValueError, OSError) as exc:
             print(f'evaluate_predictor: route {name!r}: {exc}', file=sys.stderr)

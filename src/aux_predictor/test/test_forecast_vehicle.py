@@ -1,0 +1,65 @@
+"""The map forecaster against the road bags' vehicle simulation (aux_plant.vehicle)."""
+import math
+
+import numpy as np
+import pytest
+
+from aux_plant.auxiliaries import default_electrical_load_w
+from aux_plant.routes import load_route
+from aux_plant.vehicle import load_vehicle, simulate_from, simulate_route
+from aux_predictor.forecast import ForecastStart, MapForecaster, OracleForecaster
+
+
+@pytest.fixture(scope='module')
+def koblenz():
+    route = load_route('koblenz_trier')
+    return route, simulate_route(route)
+
+
+def test_forecast_equals_the_vehicle_simulation_on_a_clean_start(koblenz):
+    route, _ = koblenz
+    veh = load_vehicle()
+    grid = np.arange(0.0, 300.0)
+    fc = MapForecaster(route, veh, dt_s=1.0).forecast(grid, ForecastStart(0.0, 50000.0, 22.0, ambient_temp_degc=25.0))
+    sim = simulate_from(route, 50000.0, 22.0, 300.0, veh, 1.0, 25.0)
+    assert np.array_equal(fc.v3_vehicle_speed_mps, sim.speed_mps[:300])
+    assert np.array_equal(fc.v1_heat_to_coolant_w, (sim.engine_heat_to_coolant_w + sim.retarder_heat_w)[:300])
+    assert np.array_equal(fc.v2_charge_air_heat_w, sim.charge_air_heat_w[:300])
+    assert np.array_equal(fc.fuel_injected, sim.fuel_injected[:300] > 0.5)
+    assert np.array_equal(fc.drive_power_w, sim.drive_power_w[:300])
+    assert np.array_equal(fc.distance_ahead_m, sim.distance_m[:300])
+    # Without a route clock the simulation's own v4 stands; with it, the load model on that clock.
+    assert np.array_equal(fc.v4_electrical_load_w, sim.electrical_load_w[:300])
+    fc_clock = MapForecaster(route, veh).forecast(grid, ForecastStart(0.0, 50000.0, 22.0, 25.0, time_s=1234.0))
+    assert np.array_equal(fc_clock.v4_electrical_load_w, default_electrical_load_w(1234.0 + grid))
+
+
+def test_forecast_from_the_true_state_follows_the_recorded_future(koblenz):
+    route, trace = koblenz
+    grid = np.arange(0.0, 600.0)
+    mf, oracle = MapForecaster(route), OracleForecaster(trace)
+    for t0 in (600.0, 2400.0, 7000.0):
+        k = int(t0)
+        start = ForecastStart(t0, float(trace.distance_m[k]), float(trace.speed_mps[k]),
+                              float(trace.ambient_temp_degc[k]), time_s=t0)
+        fc, truth = mf.forecast(grid, start), oracle.forecast(grid, start)
+        assert np.sqrt(np.mean((fc.v3_vehicle_speed_mps - truth.v3_vehicle_speed_mps) ** 2)) < 0.5
+        assert np.mean(fc.fuel_injected == truth.fuel_injected) > 0.95
+        assert np.array_equal(fc.v4_electrical_load_w, truth.v4_electrical_load_w)
+
+
+def test_standing_at_a_scheduled_stop_waits_out_the_rest_of_it(koblenz):
+    route, trace = koblenz
+    stop_m = float(route.distance_m[route.stop_duration_s > 0][0])
+    stop_s = float(route.stop_duration_s[route.stop_duration_s > 0][0])
+    arrive = int(np.flatnonzero(trace.distance_m >= stop_m - 0.01)[0])
+    t0 = float(trace.time_s[arrive]) + 100.0
+    k = int(np.searchsorted(trace.time_s, t0))
+    assert trace.speed_mps[k] < 0.1      # the truck is standing there
+    grid = np.arange(0.0, 400.0)
+    start = ForecastStart(t0, stop_m + 3.0, 0.0, 20.0, time_s=t0, standstill_s=100.0)
+    fc = MapForecaster(route).forecast(grid, start)
+    moving = np.flatnonzero(fc.v3_vehicle_speed_mps > 0.1)
+    assert moving[0] == pytest.approx(stop_s - 100.0, abs=3.0)
+    truth = OracleForecaster(trace).forecast(grid, start)
+    assert np.sqrt(np.mean((fc.v3_vehicle_speed_mps - truth.v3_vehicle_speed_mps) ** 2)) < 0.5
