@@ -2,7 +2,11 @@
 
     ros2 run aux_predictor evaluate_predictor [--routes koblenz_trier sodertalje_norrkoping]
         [--seed 0] [--every-s 60] [--noise-m 5] [--outlier-share 0.01] [--dropout-s 30]
-        [--truth-mass-kg M]
+        [--truth-mass-kg M] [--bags DIR]
+
+With --bags, each route is read from the road bag DIR/<route>/ (its route profile, its vehicle
+states as the truth and its noise-free GPS fixes, degraded as asked); else the route is loaded and
+simulated with the road bags' vehicle model.
 
 The truth is the road bags' vehicle simulation of each route; with --truth-mass-kg it is simulated
 with that gross mass while the predictor keeps assuming the default 40 t truck (unknown payload).
@@ -14,6 +18,7 @@ import dataclasses
 import math
 import sys
 
+from aux_plant.bagio import BagError
 from aux_predictor.evaluation import DEFAULT_ROUTES, GpsScenario, evaluate_route, format_tables
 
 
@@ -41,7 +46,10 @@ def main(argv=None) -> int:
     parser.add_argument('--dropout-s', type=_positive, default=30.0, help='[s] length of the GPS dropout')
     parser.add_argument('--truth-mass-kg', type=_positive, default=None,
                         help='[kg] gross mass of the simulated truth (default: the predictor\'s own vehicle)')
+    parser.add_argument('--bags', default=None, help='directory holding the road bags <route>/ (default: simulate)')
     args = parser.parse_args(argv)
+    if args.bags is not None and args.truth_mass_kg is not None:
+        parser.error('--truth-mass-kg needs the simulated truth, not --bags')
     scenario = dataclasses.replace(GpsScenario(), noise_sigma_m=args.noise_m, outlier_share=args.outlier_share,
                                    dropout_duration_s=args.dropout_s)
     try:
@@ -52,9 +60,17 @@ def main(argv=None) -> int:
     results = {}
     for name in args.routes:
         try:
-            route, trace = load_route_and_trace(name, args.truth_mass_kg)
-            results[route.name] = evaluate_route(route, trace, seed=args.seed, scenario=scenario, every_s=args.every_s)
-        except (ValueError, OSError) as exc:
+            base_fixes = None
+            if args.bags is not None:
+                from aux_predictor.road_bag_io import read_road_bag
+                bag = read_road_bag(f'{args.bags}/{name}')
+                route, trace = bag.route, bag.trace
+                base_fixes = (bag.fix_time_s, bag.fix_latitude_deg, bag.fix_longitude_deg)
+            else:
+                route, trace = load_route_and_trace(name, args.truth_mass_kg)
+            results[route.name] = evaluate_route(route, trace, seed=args.seed, scenario=scenario, every_s=args.every_s,
+                                                 base_fixes=base_fixes)
+        except (ValueError, OSError, BagError) as exc:
             print(f'evaluate_predictor: route {name!r}: {exc}', file=sys.stderr)
             return 2
     print(format_tables(results))

@@ -42,16 +42,32 @@ class GpsFixes:
 
 
 def synthesize_fixes(route: Route, time_s: np.ndarray, distance_m: np.ndarray, scenario: GpsScenario,
-                     rng: np.random.Generator) -> GpsFixes:
-    """GPS fixes along a trajectory (time_s, distance_m) degraded as the scenario says."""
+                     rng: np.random.Generator, base_fixes=None) -> GpsFixes:
+    """GPS fixes along a trajectory (time_s, distance_m) degraded as the scenario says.
+
+    The clean positions are the road's at the true distance (geo.position_at_distance) at
+    scenario.rate_hz, or ``base_fixes = (time_s, lat_deg, lon_deg)`` (e.g. a road bag's noise-free
+    fixes, whose own rate then holds) within the trajectory's time span.
+    """
     time_s = np.asarray(time_s, dtype=float)
-    stamps = np.arange(time_s[0], time_s[-1] + 1e-9, 1.0 / scenario.rate_hz)
-    if math.isfinite(scenario.dropout_start_s):
-        stamps = stamps[~((stamps >= scenario.dropout_start_s)
-                          & (stamps < scenario.dropout_start_s + scenario.dropout_duration_s))]
-    s_true = np.interp(stamps, time_s, distance_m)
     polyline = route_polyline(route)
-    lat, lon = position_at_distance(route, s_true, polyline=polyline)
+    if base_fixes is None:
+        stamps = np.arange(time_s[0], time_s[-1] + 1e-9, 1.0 / scenario.rate_hz)
+        lat = lon = None
+    else:
+        bt, blat, blon = (np.asarray(a, dtype=float) for a in base_fixes)
+        inside = (bt >= time_s[0]) & (bt <= time_s[-1])
+        stamps, lat, lon = bt[inside], blat[inside], blon[inside]
+    keep = np.ones(len(stamps), dtype=bool)
+    if math.isfinite(scenario.dropout_start_s):
+        keep = ~((stamps >= scenario.dropout_start_s)
+                 & (stamps < scenario.dropout_start_s + scenario.dropout_duration_s))
+    stamps = stamps[keep]
+    s_true = np.interp(stamps, time_s, distance_m)
+    if lat is None:
+        lat, lon = position_at_distance(route, s_true, polyline=polyline)
+    else:
+        lat, lon = lat[keep], lon[keep]
     proj = LocalProjection.about(*polyline)
     east, north = proj.to_local(lat, lon)
     east = east + rng.normal(0.0, scenario.noise_sigma_m, size=len(stamps))
@@ -80,10 +96,11 @@ class MatchingRun:
 
 
 def run_matching(route: Route, time_s: np.ndarray, distance_m: np.ndarray, speed_mps: np.ndarray,
-                 scenario: GpsScenario, seed: int = 0, config: MatcherConfig | None = None) -> MatchingRun:
+                 scenario: GpsScenario, seed: int = 0, config: MatcherConfig | None = None,
+                 base_fixes=None) -> MatchingRun:
     """Feed the matcher synthetic fixes and speeds in stamp order; sample its estimate at 1 Hz."""
     rng = np.random.default_rng(seed)
-    fixes = synthesize_fixes(route, time_s, distance_m, scenario, rng)
+    fixes = synthesize_fixes(route, time_s, distance_m, scenario, rng, base_fixes)
     matcher = MapMatcher(route, config)
     speed_t = np.arange(time_s[0], time_s[-1] + 1e-9, 1.0 / scenario.speed_rate_hz)
     speed_v = np.interp(speed_t, time_s, speed_mps) * (1.0 + scenario.speed_scale_error)
@@ -216,21 +233,23 @@ DEFAULT_ROUTES = ('koblenz_trier', 'sodertalje_norrkoping')
 
 
 def evaluate_route(route: Route, trace, seed: int = 0, scenario: GpsScenario | None = None,
-                   every_s: float = 60.0, horizons_s=HORIZONS_S, forecaster=None) -> dict:
+                   every_s: float = 60.0, horizons_s=HORIZONS_S, forecaster=None, base_fixes=None) -> dict:
     """Matching figures for two runs (the whole trace with a dropout mid-route; a start at a random
-    point with a dropout 10 min later) and the forecast errors started from the matched position."""
+    point with a dropout 10 min later) and the forecast errors started from the matched position.
+    ``base_fixes`` (time_s, lat, lon): clean fixes to degrade (a road bag's) instead of the road's."""
     rng = np.random.default_rng(seed)
     t = np.asarray(trace.time_s, dtype=float)
     base = scenario or GpsScenario()
     runs = {}
     mid = float(t[0] + 0.5 * (t[-1] - t[0]))
     sc_full = dataclasses.replace(base, dropout_start_s=mid)
-    run_full = run_matching(route, t, trace.distance_m, trace.speed_mps, sc_full, seed=seed)
+    run_full = run_matching(route, t, trace.distance_m, trace.speed_mps, sc_full, seed=seed, base_fixes=base_fixes)
     runs['full'] = matching_figures(run_full, sc_full)
     k0 = int(rng.integers(0, max(1, len(t) - int(1200.0 / max(trace.dt_s, 1e-9)))))
     sub = slice(k0, None)
     sc_any = dataclasses.replace(base, dropout_start_s=float(t[k0] + 600.0))
-    run_any = run_matching(route, t[sub], trace.distance_m[sub], trace.speed_mps[sub], sc_any, seed=seed + 1)
+    run_any = run_matching(route, t[sub], trace.distance_m[sub], trace.speed_mps[sub], sc_any, seed=seed + 1,
+                           base_fixes=base_fixes)
     runs['start_anywhere'] = matching_figures(run_any, sc_any)
     runs['start_anywhere']['start_distance_m'] = float(trace.distance_m[k0])
     matched = run_full

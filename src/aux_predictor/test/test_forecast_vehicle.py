@@ -63,3 +63,32 @@ def test_standing_at_a_scheduled_stop_waits_out_the_rest_of_it(koblenz):
     assert moving[0] == pytest.approx(stop_s - 100.0, abs=3.0)
     truth = OracleForecaster(trace).forecast(grid, start)
     assert np.sqrt(np.mean((fc.v3_vehicle_speed_mps - truth.v3_vehicle_speed_mps) ** 2)) < 0.5
+
+
+def test_predictor_end_to_end_from_noisy_gps_matches_the_oracle(koblenz):
+    from aux_predictor.evaluation import GpsScenario, synthesize_fixes
+    from aux_predictor.predictor import Predictor, PredictorConfig
+    route, trace = koblenz
+    sub = slice(3000, 3300)         # 5 minutes somewhere along the route, starting unmatched
+    t, s = trace.time_s[sub], trace.distance_m[sub]
+    fixes = synthesize_fixes(route, t, s, GpsScenario(), np.random.default_rng(3))
+    p = Predictor(PredictorConfig(mode='map'), route=route)
+    o = Predictor(PredictorConfig(mode='oracle'), route=route, oracle_trace=trace)
+    j = 0
+    for k in range(sub.start, sub.stop):
+        stamp = 1e9 + trace.time_s[k]        # a wall-clock stamp unrelated to the route time
+        for pred in (p, o):
+            pred.update_vehicle_state(stamp, trace.speed_mps[k], trace.ambient_temp_degc[k], trace.time_s[k])
+        while j < len(fixes.stamp_s) and fixes.stamp_s[j] <= trace.time_s[k]:
+            p.update_fix(1e9 + fixes.stamp_s[j], fixes.latitude_deg[j], fixes.longitude_deg[j])
+            j += 1
+    stamp = 1e9 + trace.time_s[sub.stop - 1]
+    grid = np.arange(0.0, 600.0, 2.0)
+    fc, truth = p.predict(stamp, grid), o.predict(stamp, grid)
+    assert p.status(stamp).matcher_state == 'locked'
+    assert fc.distance_m == pytest.approx(truth.distance_m, abs=10.0)
+    assert np.sqrt(np.mean((fc.v3_vehicle_speed_mps - truth.v3_vehicle_speed_mps) ** 2)) < 0.5
+    assert np.mean(fc.fuel_injected == truth.fuel_injected) > 0.9
+    energy_fc = np.sum(fc.v1_heat_to_coolant_w) * 2.0
+    energy_truth = np.sum(truth.v1_heat_to_coolant_w) * 2.0
+    assert energy_fc == pytest.approx(energy_truth, rel=0.05)
