@@ -17,8 +17,12 @@ model: white-noise acceleration on (s, v). Measurements:
 Candidate search: once the filter has an estimate, only segments within a window around the
 predicted position (half-width max(window_m, window_sigmas * sigma_s)) are searched; among the
 local minima of the distance fix-road (one per branch of road passing the fix) within
-max_cross_track_m the one closest to the prediction is taken; when
-there is no estimate (start, or lost) the whole route is searched and the nearest segment taken.
+max_cross_track_m the one closest to the prediction is taken. When there is no estimate (start,
+or lost) the whole route is searched and every branch passing the fix becomes a hypothesis (a
+return trip passes every point twice, on the other carriageway); the filter starts on the nearest,
+and each further fix drops the hypotheses whose advance along the route disagrees with the
+measured speed (or, without speed, runs backwards or faster than max_speed_mps); the filter is
+moved to a survivor if its own branch is dropped, and declares lock only with one left.
 Gating: a fix further from the road than max_cross_track_m, or whose innovation fails the
 chi-square gate, is rejected and the estimate is kept. The filter declares itself locked after
 lock_fixes consecutive accepted fixes, lost after lost_after_rejections consecutive rejections (the
@@ -71,7 +75,10 @@ class MatcherConfig:
     lost_sigma_m: float = 1000.0         # [m] sigma_s beyond which the estimate counts as lost
     confidence_sigma_m: float = 20.0     # [m] sigma_s at which the confidence has halved
     max_stamp_lag_s: float = 0.5         # [s] a measurement this much older than the filter time is rejected
+    max_speed_age_s: float = 2.0         # [s] a speed reading older than this is not used to start or prune
     initial_speed_sigma_mps: float = 15.0  # [m/s] speed std at initialisation without a speed measurement
+    max_speed_mps: float = 35.0          # [m/s] no truck goes faster (bounds a hypothesis' advance without speed)
+    max_ambiguous_fixes: int = 60        # fixes after which unresolved branch hypotheses are dropped
 
     def __post_init__(self):
         for name in ('gps_sigma_m', 'speed_sigma_mps', 'speed_bias_sigma_mps', 'speed_bias_drift_mps',
@@ -182,6 +189,10 @@ class MapMatcher:
         self._last_fix_stamp_s = -math.inf
         self._last_rejection = ''
         self._last_speed_mps = math.nan
+        self._last_speed_stamp_s = -math.inf
+        self._hyps: list[float] = []       # branch hypotheses (distance along the route) while ambiguous
+        self._hyp_stamp_s = math.nan
+        self._ambiguous_fixes = 0
         self.n_accepted = 0
         self.n_rejected = 0
 
@@ -235,6 +246,7 @@ class MapMatcher:
             return False
         speed_mps = max(speed_mps, 0.0)
         self._last_speed_mps = speed_mps
+        self._last_speed_stamp_s = stamp_s
         self._advance(stamp_s)
         if self._state != UNINITIALISED:  # also when lost: the dead-reckoned estimate is kept
             if speed_mps < self.config.standstill_mps:
@@ -275,6 +287,10 @@ class MapMatcher:
 
         if self._state in (UNINITIALISED, LOST):
             return self._initialise(stamp_s, east, north, r)
+        if len(self._hyps) > 1:
+            result = self._prune_hypotheses(stamp_s, east, north, r)
+            if result is not None:
+                return result
 
         s_pred, p_ss = float(self._x[0]), float(self._p[0, 0])
         half = max(cfg.window_m, cfg.window_sigmas * math.sqrt(p_ss))
@@ -312,36 +328,106 @@ class MapMatcher:
     def _accept(self, stamp_s: float, z: float, cross: float) -> FixResult:
         self._rejected_in_row = 0
         self._accepted_in_row += 1
-        if self._accepted_in_row >= self.config.lock_fixes:
+        if self._accepted_in_row >= self.config.lock_fixes and len(self._hyps) <= 1:
             self._state = LOCKED
         self._last_fix_stamp_s = stamp_s
         self.n_accepted += 1
         return FixResult(True, '', z, cross)
 
-    def _initialise(self, stamp_s: float, east: float, north: float, r: float) -> FixResult:
+    def _branches(self, east: float, north: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every branch of the road passing the fix within max_cross_track_m: (s, cross, stretch),
+        nearest first; local minima of the distance within 50 m of route of each other are merged."""
         cand, cross = self.geometry.project(east, north)
-        best = int(np.argmin(cross))
-        z, d_cross = float(cand[best]), float(cross[best])
-        r = r * float(self.geometry.stretch[best]) ** 2
-        if d_cross > self.config.max_cross_track_m:
-            return self._reject(f'fix is {d_cross:.0f} m from the route (nearest point at '
-                                f'{z:.0f} m along it; limit {self.config.max_cross_track_m:.0f} m)', z, d_cross)
+        padded = np.concatenate([[np.inf], cross, [np.inf]])
+        idx = np.flatnonzero((cross <= padded[:-2]) & (cross <= padded[2:])
+                             & (cross <= self.config.max_cross_track_m))
+        idx = idx[np.argsort(cross[idx])]
+        kept: list[int] = []
+        for i in idx:
+            if all(abs(cand[i] - cand[j]) > 50.0 for j in kept):
+                kept.append(int(i))
+        kept_arr = np.array(kept, dtype=int)
+        return cand[kept_arr], cross[kept_arr], self.geometry.stretch[kept_arr]
+
+    def _recent_speed(self, stamp_s: float) -> float:
+        """The last speed reading if it is recent, else NaN."""
+        if stamp_s - self._last_speed_stamp_s <= self.config.max_speed_age_s:
+            return self._last_speed_mps
+        return math.nan
+
+    def _init_filter(self, stamp_s: float, z: float, r_s: float) -> None:
         cfg = self.config
         if self.n_accepted > 0 and math.isfinite(self._p[2, 2]):
             b, pb = float(self._x[2]), float(self._p[2, 2])   # re-initialising: keep the learnt bias
         else:
             b, pb = 0.0, cfg.speed_bias_sigma_mps ** 2
-        if math.isfinite(self._last_speed_mps):
+        speed = self._recent_speed(stamp_s)
+        if math.isfinite(speed):
             # v = reading - b: v and b are correlated through the reading.
-            v, pv, pvb = self._last_speed_mps - b, cfg.speed_sigma_mps ** 2 + pb, -pb
+            v, pv, pvb = speed - b, cfg.speed_sigma_mps ** 2 + pb, -pb
         else:
             v, pv, pvb = 0.0, cfg.initial_speed_sigma_mps ** 2, 0.0
         self._x = np.array([z, max(v, 0.0), b])
-        self._p = np.array([[r, 0.0, 0.0], [0.0, pv, pvb], [0.0, pvb, pb]])
+        self._p = np.array([[r_s, 0.0, 0.0], [0.0, pv, pvb], [0.0, pvb, pb]])
         self._t_s = stamp_s
         self._state = ACQUIRING
         self._accepted_in_row = 0
-        return self._accept(stamp_s, z, d_cross)
+
+    def _initialise(self, stamp_s: float, east: float, north: float, r: float) -> FixResult:
+        s_b, cross_b, stretch_b = self._branches(east, north)
+        if len(s_b) == 0:
+            cand, cross = self.geometry.project(east, north)
+            best = int(np.argmin(cross))
+            return self._reject(f'fix is {cross[best]:.0f} m from the route (nearest point at '
+                                f'{cand[best]:.0f} m along it; limit {self.config.max_cross_track_m:.0f} m)',
+                                float(cand[best]), float(cross[best]))
+        # The road may pass here more than once (a return trip on the other carriageway): keep every
+        # branch as a hypothesis until the motion along the route tells them apart.
+        self._hyps = [float(x) for x in s_b] if len(s_b) > 1 else []
+        self._hyp_stamp_s = stamp_s
+        self._ambiguous_fixes = 0
+        self._init_filter(stamp_s, float(s_b[0]), r * float(stretch_b[0]) ** 2)
+        return self._accept(stamp_s, float(s_b[0]), float(cross_b[0]))
+
+    def _prune_hypotheses(self, stamp_s: float, east: float, north: float, r: float) -> FixResult | None:
+        """Advance each branch hypothesis to this fix; drop those the motion rules out. Returns a
+        result when the fix was used to re-initialise, else None (the fix goes on to the filter)."""
+        cfg = self.config
+        dt = max(stamp_s - self._hyp_stamp_s, 0.0)
+        s_b, _, stretch_b = self._branches(east, north)
+        self._ambiguous_fixes += 1
+        if len(s_b) == 0:
+            return None                   # an outlier: the filter's gate will say so
+        noise = 4.0 * math.sqrt(2.0 * r) * float(np.max(stretch_b))
+        v = self._recent_speed(stamp_s)
+        if math.isfinite(v):
+            lo = hi = v * dt
+            slack = noise + (2.0 + 0.05 * v) * dt
+        else:
+            lo, hi, slack = -2.0 * dt, cfg.max_speed_mps * dt, noise
+        survivors: list[float] = []
+        for h in self._hyps:
+            adv = s_b - h
+            ok = (adv >= lo - slack) & (adv <= hi + slack)
+            if ok.any():
+                c = float(s_b[ok][np.argmin(np.abs(adv[ok] - 0.5 * (lo + hi)))])
+                if all(abs(c - x) > 50.0 for x in survivors):
+                    survivors.append(c)
+        self._hyp_stamp_s = stamp_s
+        if not survivors:
+            return self._initialise(stamp_s, east, north, r)
+        s_kf = float(self._x[0])
+        on_survivor = min(abs(s_kf - x) for x in survivors) <= max(cfg.window_m, slack)
+        if len(survivors) == 1 or self._ambiguous_fixes >= cfg.max_ambiguous_fixes:
+            self._hyps = []
+        else:
+            self._hyps = survivors
+        if not on_survivor:
+            best = survivors[0]
+            k = int(np.argmin(np.abs(s_b - best)))
+            self._init_filter(stamp_s, best, r * float(stretch_b[k]) ** 2)
+            return self._accept(stamp_s, best, math.nan)
+        return None
 
     # -- queries --------------------------------------------------------------------------------
     @property
@@ -356,7 +442,7 @@ class MapMatcher:
             return MatchEstimate(t, math.nan, math.nan, math.inf, 0.0, self._state, age, self._last_rejection)
         x, p = self._predicted(t) if t > self._t_s else (self._x.copy(), self._p.copy())
         sigma = math.sqrt(max(float(p[0, 0]), 0.0))
-        trust = {LOCKED: 1.0, ACQUIRING: 0.5}.get(self._state, 0.0)
+        trust = {LOCKED: 1.0, ACQUIRING: 0.5}.get(self._state, 0.0) / max(1, len(self._hyps))
         confidence = trust / (1.0 + (sigma / self.config.confidence_sigma_m) ** 2)
         return MatchEstimate(t, float(x[0]), float(x[1]), sigma, confidence, self._state, age,
                              self._last_rejection)

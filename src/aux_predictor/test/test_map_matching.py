@@ -208,3 +208,35 @@ def test_map_with_coordinates_coarser_than_its_distances():
     fig = matching_figures(run_matching(route, t, s, v, scenario, seed=1), scenario)
     assert fig['p95_error_m'] < 15.0
     assert fig['outliers_accepted'] <= 1
+
+
+def out_and_back_route():
+    """10 km out and the same road back (a return trip): every point is passed twice."""
+    base = synthetic.curved_route(length_m=10000.0, step_m=20.0)
+    n = len(base.distance_m)
+    lat = np.concatenate([base.latitude_deg, base.latitude_deg[-2::-1]])
+    lon = np.concatenate([base.longitude_deg, base.longitude_deg[-2::-1]])
+    d = np.arange(2 * n - 1) * 20.0
+    m = len(d)
+    return Route('out_and_back', d, np.zeros(m), np.zeros(m), np.full(m, 22.0), np.zeros(m), lat, lon)
+
+
+@pytest.mark.parametrize('start_m', [3000.0, 17000.0, 6500.0, 13500.0])
+def test_a_return_trip_is_told_apart_by_the_motion(start_m):
+    route = out_and_back_route()
+    m = MapMatcher(route)
+    rng = np.random.default_rng(int(start_m))
+    t = np.arange(0.0, 12.0)
+    _feed(m, route, t, start_m + 22.0 * t, speed=22.0, noise=rng.normal(0.0, 5.0, (len(t), 2)))
+    e = m.estimate(11.0)
+    assert e.state == LOCKED
+    assert e.distance_m == pytest.approx(start_m + 22.0 * 11.0, abs=10.0)
+
+
+def test_a_return_trip_is_ambiguous_until_the_vehicle_moves():
+    route = out_and_back_route()
+    m = MapMatcher(route)
+    # Standing still: both carriageways fit; the matcher must not claim a lock.
+    _feed(m, route, np.arange(0.0, 5.0), np.full(5, 4000.0), speed=0.0)
+    e = m.estimate(4.0)
+    assert e.state == ACQUIRING and e.confidence <= 0.25
