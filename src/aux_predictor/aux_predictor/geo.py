@@ -7,13 +7,13 @@ WGS84 ellipsoid's radii of curvature at lat0 (meridional M0 and prime-vertical N
     north_m = (lat - lat0) * M0
 
 It is linear, so the inverse is exact (round trip to floating-point precision). Error against the
-true geodesic: the east scale is exact only on the parallel lat0; at latitude lat it is off by
-cos(lat)/cos(lat0) - 1 ~ -tan(lat0) * (lat - lat0), i.e. 0.15 % per 10 km north-south offset at
-50 deg N (about 1 % at the ends of a route spanning 130 km north-south, reference in the middle).
-The north scale is off by the variation of M, 1e-5 per 10 km. The map matcher projects the map and
-the GPS fixes with the same projection, so what matters is the LOCAL scale error (about 1 % at
-worst: a 20 m cross-track offset reads 19.8-20.2 m); the along-route distance itself is always
-taken from the route's own ``distance_m``, never from projected lengths.
+ellipsoid: the east scale is exact only on the parallel lat0; at latitude lat it is too large by
+about tan(lat0) * (lat - lat0) [rad], i.e. 0.19 % per 10 km north-south offset at 50 deg N (about
+1.2 % at the ends of a route spanning 130 km north-south, reference in the middle; tested). The
+north scale is off by the variation of M, 1e-5 per 10 km. The map matcher projects the map and the
+GPS fixes with the same projection, so what matters is the LOCAL scale error (about 1 % at worst:
+a 20 m cross-track offset reads 19.8-20.2 m); the along-route distance itself is always taken from
+the route's own ``distance_m``, never from projected lengths.
 
 Routes without coordinates get a synthetic polyline (``route_polyline``): a smooth meander with
 motorway curvature, laid out from a start anchor towards an end anchor (see that function). The

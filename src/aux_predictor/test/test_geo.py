@@ -111,3 +111,16 @@ def test_position_at_distance_interpolates_along_the_polyline():
     lat_m, lon_m = position_at_distance(route, 0.5 * (route.distance_m[3] + route.distance_m[4]))
     assert lat_m == pytest.approx(0.5 * (lat[3] + lat[4]), abs=1e-10)
     assert lon_m == pytest.approx(0.5 * (lon[3] + lon[4]), abs=1e-10)
+
+
+def test_the_documented_scale_error_of_the_projection():
+    # East scale at latitude lat relative to the truth N(lat) cos(lat): off by about
+    # -tan(lat0) (lat - lat0) (module doc); check it over +-0.5 deg at 50 deg N.
+    proj = LocalProjection(50.0, 8.0)
+    for dlat in (-0.5, -0.1, 0.1, 0.5):
+        lat = 50.0 + dlat
+        e, _ = proj.to_local(lat, 8.01)
+        true_m = math.radians(0.01) * radii_of_curvature_m(lat)[1] * math.cos(math.radians(lat))
+        error = e / true_m - 1.0
+        predicted = math.tan(math.radians(50.0)) * math.radians(dlat)
+        assert error == pytest.approx(predicted, rel=0.05)
