@@ -1,5 +1,4 @@
 """The map forecaster against the road bags' vehicle simulation (aux_plant.vehicle)."""
-import math
 
 import numpy as np
 import pytest

@@ -188,13 +188,13 @@ def test_lost_state_when_sigma_grows_too_large(straight):
     m = MapMatcher(straight)
     _feed(m, straight, np.arange(0.0, 5.0), 1000.0 + 22.0 * np.arange(0.0, 5.0))
     # No speed readings and no fixes for an hour: the position is no longer known.
-    m.update_speed(3600.0, math.nan)
-    e = m.estimate(3600.0)
-    assert e.confidence < 0.01
+    assert not m.update_speed(3600.0, math.nan)
+    assert m.estimate(3600.0).confidence < 0.01
+    m.update_speed(3600.0, 20.0)
+    assert m.state == LOST and m.estimate(3600.0).confidence == 0.0
     lat, lon = position_at_distance(straight, 15000.0)
     m.update_fix(3600.0, float(lat), float(lon))
-    assert m.state in (ACQUIRING, LOCKED) and m.estimate(3600.0).distance_m == pytest.approx(15000.0, abs=1.0)
-    assert LOST == 'lost'
+    assert m.state == ACQUIRING and m.estimate(3600.0).distance_m == pytest.approx(15000.0, abs=1.0)
 
 
 def test_map_with_coordinates_coarser_than_its_distances():
