@@ -84,11 +84,13 @@ class MatcherConfig:
         for name in ('gps_sigma_m', 'speed_sigma_mps', 'speed_bias_sigma_mps', 'speed_bias_drift_mps',
                      'standstill_mps', 'accel_sigma_mps2', 'gate_chi2', 'max_cross_track_m',
                      'window_m', 'window_sigmas', 'lost_sigma_m', 'confidence_sigma_m',
-                     'initial_speed_sigma_mps'):
+                     'initial_speed_sigma_mps', 'max_speed_age_s', 'max_speed_mps'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f'MatcherConfig.{name} must be finite and > 0, got {value}')
-        for name in ('lock_fixes', 'lost_after_rejections', 'reinit_after_rejections'):
+        if not (math.isfinite(self.max_stamp_lag_s) and self.max_stamp_lag_s >= 0.0):
+            raise ValueError(f'MatcherConfig.max_stamp_lag_s must be finite and >= 0, got {self.max_stamp_lag_s}')
+        for name in ('lock_fixes', 'lost_after_rejections', 'reinit_after_rejections', 'max_ambiguous_fixes'):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f'MatcherConfig.{name} must be >= 1, got {getattr(self, name)}')
 

@@ -65,6 +65,35 @@ class PredictorConfig:
             raise ValueError(f'PredictorConfig.min_confidence must be in [0, 1], got {self.min_confidence}')
 
 
+def config_from_parameters(params: dict) -> PredictorConfig:
+    """A PredictorConfig from flat parameter names as a ROS node holds them ('mode', 'sim_dt_s',
+    'matcher.gps_sigma_m', ...); missing names keep their defaults. Raises ValueError naming an
+    unknown parameter or a bad value."""
+    top = {f.name for f in dataclasses.fields(PredictorConfig)} - {'matcher'}
+    sub = {f.name: f.type for f in dataclasses.fields(MatcherConfig)}
+    top_values, matcher_values = {}, {}
+    for key, value in params.items():
+        if key in top:
+            top_values[key] = value
+        elif key.startswith('matcher.') and key[len('matcher.'):] in sub:
+            name = key[len('matcher.'):]
+            matcher_values[name] = int(value) if sub[name] in (int, 'int') else float(value)
+        else:
+            raise ValueError(f'unknown predictor parameter {key!r}')
+    for key in ('sim_dt_s', 'default_ambient_temp_degc', 'max_fix_age_s', 'min_confidence', 'max_state_age_s'):
+        if key in top_values:
+            top_values[key] = float(top_values[key])
+    return PredictorConfig(matcher=MatcherConfig(**matcher_values), **top_values)
+
+
+def parameter_defaults() -> dict:
+    """Every parameter config_from_parameters accepts, with its default (for declaring them)."""
+    cfg = PredictorConfig()
+    out = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg) if f.name != 'matcher'}
+    out.update({f'matcher.{f.name}': getattr(cfg.matcher, f.name) for f in dataclasses.fields(cfg.matcher)})
+    return out
+
+
 @dataclasses.dataclass(frozen=True)
 class PredictorStatus:
     """What /diagnostics shows: a level (OK/WARN/ERROR), a one-line message and key values."""

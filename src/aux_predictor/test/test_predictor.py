@@ -116,3 +116,25 @@ def test_oracle_mode_reads_the_recorded_future_by_route_time(route):
     fc = p.predict(1010.0, np.arange(0.0, 10.0))
     assert np.array_equal(fc.v3_vehicle_speed_mps, trace.speed_mps[210:220])
     assert fc.source == 'oracle' and p.status().level == OK
+
+
+def test_parameters_round_trip_through_the_yaml_and_unknown_names_are_refused():
+    import pathlib
+
+    import yaml
+
+    from aux_predictor.predictor import config_from_parameters, parameter_defaults
+    path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'predictor.yaml'
+    doc = yaml.safe_load(path.read_text())['predictor']['ros__parameters']
+    flat = {k: v for k, v in doc.items() if k != 'matcher'}
+    flat.update({f'matcher.{k}': v for k, v in doc['matcher'].items()})
+    assert flat == parameter_defaults()
+    assert config_from_parameters(flat) == PredictorConfig()
+    cfg = config_from_parameters({'mode': 'oracle', 'matcher.gps_sigma_m': 3})
+    assert cfg.mode == 'oracle' and cfg.matcher.gps_sigma_m == 3.0
+    with pytest.raises(ValueError, match='matcher.nonsense'):
+        config_from_parameters({'matcher.nonsense': 1.0})
+    with pytest.raises(ValueError, match='mode'):
+        config_from_parameters({'mode': 'crystal_ball'})
+    with pytest.raises(ValueError, match='gps_sigma_m'):
+        config_from_parameters({'matcher.gps_sigma_m': -1.0})

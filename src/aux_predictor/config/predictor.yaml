@@ -1,0 +1,32 @@
+# Parameters of the predictor node (defaults of aux_predictor.predictor.PredictorConfig /
+# MatcherConfig; units in the names, see those classes for each value's source).
+# Load with: ros2 run aux_predictor predictor --ros-args --params-file <this file>
+predictor:
+  ros__parameters:
+    mode: map
+    sim_dt_s: 1.0
+    default_ambient_temp_degc: 20.0
+    max_fix_age_s: 30.0
+    min_confidence: 0.3
+    max_state_age_s: 5.0
+    matcher:
+      gps_sigma_m: 5.0
+      speed_sigma_mps: 0.2
+      speed_bias_sigma_mps: 0.8
+      speed_bias_drift_mps: 0.005
+      standstill_mps: 0.2
+      accel_sigma_mps2: 0.5
+      gate_chi2: 16.0
+      max_cross_track_m: 30.0
+      window_m: 300.0
+      window_sigmas: 6.0
+      lock_fixes: 3
+      lost_after_rejections: 8
+      reinit_after_rejections: 2
+      lost_sigma_m: 1000.0
+      confidence_sigma_m: 20.0
+      max_stamp_lag_s: 0.5
+      max_speed_age_s: 2.0
+      initial_speed_sigma_mps: 15.0
+      max_speed_mps: 35.0
+      max_ambiguous_fixes: 60
