@@ -52,14 +52,15 @@ def test_standing_at_a_scheduled_stop_waits_out_the_rest_of_it(koblenz):
     stop_m = float(route.distance_m[route.stop_duration_s > 0][0])
     stop_s = float(route.stop_duration_s[route.stop_duration_s > 0][0])
     arrive = int(np.flatnonzero(trace.distance_m >= stop_m - 0.01)[0])
-    t0 = float(trace.time_s[arrive]) + 100.0
+    stood = round(stop_s / 3.0)
+    t0 = float(trace.time_s[arrive]) + stood
     k = int(np.searchsorted(trace.time_s, t0))
     assert trace.speed_mps[k] < 0.1      # the truck is standing there
     grid = np.arange(0.0, 400.0)
-    start = ForecastStart(t0, stop_m + 3.0, 0.0, 20.0, time_s=t0, standstill_s=100.0)
+    start = ForecastStart(t0, stop_m + 3.0, 0.0, 20.0, time_s=t0, standstill_s=stood)
     fc = MapForecaster(route).forecast(grid, start)
     moving = np.flatnonzero(fc.v3_vehicle_speed_mps > 0.1)
-    assert moving[0] == pytest.approx(stop_s - 100.0, abs=3.0)
+    assert moving[0] == pytest.approx(stop_s - stood, abs=2.0)
     truth = OracleForecaster(trace).forecast(grid, start)
     assert np.sqrt(np.mean((fc.v3_vehicle_speed_mps - truth.v3_vehicle_speed_mps) ** 2)) < 0.5
 
