@@ -15,15 +15,14 @@ GPS fixes with the same projection, so what matters is the LOCAL scale error (ab
 a 20 m cross-track offset reads 19.8-20.2 m); the along-route distance itself is always taken from
 the route's own ``distance_m``, never from projected lengths.
 
-Routes without coordinates get a synthetic polyline (``route_polyline``): a smooth meander with
-motorway curvature, laid out from a start anchor towards an end anchor (see that function). The
-road-bag generation uses the same function, so the GPS fixes in the bags and the map agree.
+Routes without coordinates get a synthetic polyline (``route_polyline`` -> ``synthetic_polyline``),
+the same one the road bags are made with (aux_plant.road_bag.route_coordinates), so the GPS fixes
+in the bags and the map agree.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
-import zlib
 
 import numpy as np
 
@@ -87,24 +86,6 @@ class LocalProjection:
         return cls(float(0.5 * (lat.min() + lat.max())), float(0.5 * (lon.min() + lon.max())))
 
 
-# Start and end anchors for the synthetic polylines of the bundled routes: approximate town-centre
-# coordinates (estimate, from public gazetteer values rounded to 0.01 deg). Unknown routes start at
-# DEFAULT_ANCHOR and head east.
-ROUTE_ANCHORS = {
-    'koblenz_trier': ((50.36, 7.59), (49.75, 6.64)),
-    'sodertalje_norrkoping': ((59.20, 17.63), (58.59, 16.19)),
-}
-DEFAULT_ANCHOR = (50.0, 8.0)
-
-# Meander of the synthetic road: heading(s) = base + sum_i a_i sin(2 pi s / L_i + phase_i). The
-# curvature bound of each term is a_i 2 pi / L_i; with the values below the total curvature stays
-# below 1/1800 m^-1, i.e. radii above 1.8 km (German motorway guideline RAA: minimum radius about
-# 720 m at the design speed of the EKA 1 class; estimate, so the synthetic road is comfortably
-# drivable by a truck at 80-90 km/h).
-MEANDER_WAVELENGTHS_M = (2500.0, 9000.0, 31000.0)
-MEANDER_AMPLITUDES_RAD = (0.10, 0.30, 0.45)
-
-
 def _validate_route_geometry(route: Route) -> None:
     d = np.asarray(route.distance_m, dtype=float)
     if d.ndim != 1 or len(d) < 2:
@@ -116,50 +97,14 @@ def _validate_route_geometry(route: Route) -> None:
 
 
 def synthetic_polyline(route: Route) -> tuple[np.ndarray, np.ndarray]:
-    """A plausible road polyline for a route without coordinates, one vertex per route point.
-
-    The road's horizontal length between route points equals the route's distance step times
-    cos(atan(grade)) (the route's distance is measured along the slope). The heading meanders
-    (MEANDER_*), with phases drawn from a seed that is the CRC32 of the route name, so the same
-    route always gets the same road. The whole curve is then rotated about its start so that its
-    chord points from the route's start anchor to its end anchor (ROUTE_ANCHORS); the length is
-    kept, so the end lands near but not exactly on the end anchor. Vertices are placed at each
-    route point's distance; between vertices the road is the straight chord (segments are short
-    next to the 1.2 km minimum radius when the route is sampled every 100 m or finer; coarser
-    routes are still consistent, only less curved between vertices).
-    """
+    """The synthetic road of a route without coordinates: aux_plant.road_bag.route_coordinates, the
+    one the road bags' GPS fixes and route profiles are made with (one implementation in the base
+    package, so map and bags agree): eastwards from Graz, heading meandering +-30 deg over 40 km,
+    lengths equal to the route's distances."""
     _validate_route_geometry(route)
-    d = np.asarray(route.distance_m, dtype=float)
-    grade = np.nan_to_num(np.asarray(route.grade, dtype=float), nan=0.0)
-    rng = np.random.default_rng(zlib.crc32(route.name.encode('utf-8')))
-    phases = rng.uniform(0.0, 2.0 * np.pi, size=len(MEANDER_WAVELENGTHS_M))
-    # Heading at segment midpoints, horizontal segment lengths.
-    mid = 0.5 * (d[:-1] + d[1:])
-    heading = np.zeros_like(mid)
-    for wavelength, amplitude, phase in zip(MEANDER_WAVELENGTHS_M, MEANDER_AMPLITUDES_RAD, phases):
-        heading += amplitude * np.sin(2.0 * np.pi * mid / wavelength + phase)
-    ds = np.diff(d) * np.cos(np.arctan(grade[:-1]))
-    east = np.concatenate([[0.0], np.cumsum(ds * np.cos(heading))])
-    north = np.concatenate([[0.0], np.cumsum(ds * np.sin(heading))])
-    start, end = ROUTE_ANCHORS.get(route.name, (DEFAULT_ANCHOR, None))
-    proj = LocalProjection(*start)
-    if end is not None:
-        e_end, n_end = proj.to_local(end[0], end[1])
-        wanted = math.atan2(float(n_end), float(e_end))
-    else:
-        wanted = 0.0
-    have = math.atan2(north[-1], east[-1]) if (east[-1] or north[-1]) else 0.0
-    rot = wanted - have
-    c, s = math.cos(rot), math.sin(rot)
-    east, north = c * east - s * north, s * east + c * north
-    # Lay the curve out in a projection about its own middle (where LocalProjection.about will
-    # centre it again), so the lengths hold to the projection's scale error over half the extent.
-    lat, lon = proj.to_wgs84(east, north)
-    for _ in range(2):
-        centre = LocalProjection.about(lat, lon)
-        e0, n0 = centre.to_local(*start)
-        lat, lon = centre.to_wgs84(east + e0, north + n0)
-    return lat, lon
+    from aux_plant.road_bag import route_coordinates
+    plain = dataclasses.replace(route, latitude_deg=None, longitude_deg=None)
+    return route_coordinates(plain)
 
 
 def route_polyline(route: Route) -> tuple[np.ndarray, np.ndarray]:

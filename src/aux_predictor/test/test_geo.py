@@ -57,31 +57,20 @@ def _ground_geometry(lat, lon):
     return np.diff(e), np.diff(n)
 
 
-def test_synthetic_polyline_keeps_horizontal_lengths_and_motorway_curvature():
-    route = _route('koblenz_trier', grade=0.05)
+def test_synthetic_polyline_keeps_lengths_and_is_the_road_bags_one():
+    from aux_plant.road_bag import route_coordinates
+    route = _route('vecto_like')
     lat, lon = synthetic_polyline(route)
     de, dn = _ground_geometry(lat, lon)
     seg = np.hypot(de, dn)
-    expected = 50.0 * math.cos(math.atan(0.05))
-    # Local projection scale error is below 0.3 % over this 100 km road (see geo.py).
-    assert np.max(np.abs(seg / expected - 1.0)) < 3e-3
-    heading = np.unwrap(np.arctan2(dn, de))
-    curvature = np.abs(np.diff(heading)) / expected
-    assert np.max(curvature) < 1.0 / 1200.0
-    # Starts at the Koblenz anchor and heads towards Trier (bearing of the chord within 1 deg).
-    assert lat[0] == pytest.approx(50.36) and lon[0] == pytest.approx(7.59)
-    proj = LocalProjection(50.36, 7.59)
-    e_end, n_end = proj.to_local(lat[-1], lon[-1])
-    e_tr, n_tr = proj.to_local(49.75, 6.64)
-    assert math.degrees(abs(math.atan2(n_end, e_end) - math.atan2(n_tr, e_tr))) < 1.0
-
-
-def test_synthetic_polyline_is_deterministic_and_differs_between_routes():
-    a1 = synthetic_polyline(_route('a'))
-    a2 = synthetic_polyline(_route('a'))
-    b = synthetic_polyline(_route('b'))
-    assert np.array_equal(a1[0], a2[0]) and np.array_equal(a1[1], a2[1])
-    assert not np.allclose(a1[0], b[0])
+    # Ground length per route step: the bags lay the road out on a sphere of 6371 km, this module
+    # measures on WGS84 (N = 6389 km at 47 deg N: 0.3 %) with its projection's scale error (0.3 %
+    # over this 100 km road): within 1 %.
+    assert np.max(np.abs(seg / 50.0 - 1.0)) < 1e-2
+    # Exactly the polyline the road bags carry, and the same on every call.
+    lat_b, lon_b = route_coordinates(route)
+    assert np.array_equal(lat, lat_b) and np.array_equal(lon, lon_b)
+    assert np.array_equal(route_polyline(route)[0], lat)
 
 
 def test_route_polyline_uses_the_routes_own_coordinates():
@@ -103,7 +92,7 @@ def test_bad_route_geometry_is_refused_with_a_reason(route, what):
 
 
 def test_position_at_distance_interpolates_along_the_polyline():
-    route = _route('koblenz_trier', n=101)
+    route = _route('synthetic', n=101)
     lat, lon = route_polyline(route)
     lat_v, lon_v = position_at_distance(route, route.distance_m[[0, 10, 100]])
     assert np.allclose(lat_v, lat[[0, 10, 100]], atol=1e-12) and np.allclose(lon_v, lon[[0, 10, 100]], atol=1e-12)
