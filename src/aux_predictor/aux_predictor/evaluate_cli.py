@@ -1,0 +1,81 @@
+"""``evaluate_predictor``: map-matching and forecast error tables on the bundled routes.
+
+    ros2 run aux_predictor evaluate_predictor [--routes koblenz_trier sodertalje_norrkoping]
+        [--seed 0] [--every-s 60] [--noise-m 5] [--outlier-share 0.01] [--dropout-s 30]
+        [--truth-mass-kg M] [--bags DIR]
+
+With --bags, each route is read from the road bag DIR/<route>/ (its route profile, its vehicle
+states as the truth and its noise-free GPS fixes, degraded as asked); else the route is loaded and
+simulated with the road bags' vehicle model.
+
+The truth is the road bags' vehicle simulation of each route; with --truth-mass-kg it is simulated
+with that gross mass while the predictor keeps assuming the default 40 t truck (unknown payload).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+
+from aux_plant.bagio import BagError
+from aux_predictor.evaluation import DEFAULT_ROUTES, GpsScenario, evaluate_route, format_tables
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f'must be a finite number > 0, got {text}')
+    return value
+
+
+def _share(text: str) -> float:
+    value = float(text)
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f'must be within [0, 1], got {text}')
+    return value
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog='evaluate_predictor', description=__doc__.split('\n')[0])
+    parser.add_argument('--routes', nargs='+', default=list(DEFAULT_ROUTES), help='bundled route names or route files')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the GPS degradation')
+    parser.add_argument('--every-s', type=_positive, default=60.0, help='[s] spacing of the forecast starts')
+    parser.add_argument('--noise-m', type=_positive, default=5.0, help='[m] per-axis GPS noise std')
+    parser.add_argument('--outlier-share', type=_share, default=0.01, help='[-] share of outlier fixes')
+    parser.add_argument('--dropout-s', type=_positive, default=30.0, help='[s] length of the GPS dropout')
+    parser.add_argument('--truth-mass-kg', type=_positive, default=None,
+                        help='[kg] gross mass of the simulated truth (default: the predictor\'s own vehicle)')
+    parser.add_argument('--bags', default=None, help='directory holding the road bags <route>/ (default: simulate)')
+    args = parser.parse_args(argv)
+    if args.bags is not None and args.truth_mass_kg is not None:
+        parser.error('--truth-mass-kg needs the simulated truth, not --bags')
+    scenario = dataclasses.replace(GpsScenario(), noise_sigma_m=args.noise_m, outlier_share=args.outlier_share,
+                                   dropout_duration_s=args.dropout_s)
+    try:
+        from aux_predictor.bench import load_route_and_trace
+    except ImportError as exc:
+        print(f'evaluate_predictor: the route and vehicle models are not available ({exc})', file=sys.stderr)
+        return 1
+    results = {}
+    for name in args.routes:
+        try:
+            base_fixes = None
+            if args.bags is not None:
+                from aux_predictor.road_bag_io import read_road_bag
+                bag = read_road_bag(f'{args.bags}/{name}')
+                route, trace = bag.route, bag.trace
+                base_fixes = (bag.fix_time_s, bag.fix_latitude_deg, bag.fix_longitude_deg)
+            else:
+                route, trace = load_route_and_trace(name, args.truth_mass_kg)
+            results[route.name] = evaluate_route(route, trace, seed=args.seed, scenario=scenario, every_s=args.every_s,
+                                                 base_fixes=base_fixes)
+        except (ValueError, OSError, BagError) as exc:
+            print(f'evaluate_predictor: route {name!r}: {exc}', file=sys.stderr)
+            return 2
+    print(format_tables(results))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
