@@ -7,6 +7,7 @@ PACKAGE = 'aux_controller'
 
 # One console script per executable; `ros2 run aux_controller <name>` finds them under lib/aux_controller.
 CONSOLE_SCRIPTS = [
+    'controller = aux_controller.controller_node:main',
 ]
 
 setup(

@@ -21,7 +21,8 @@ def bench_graph(route: str = 'koblenz_trier') -> dict:
     bag = _bag(route)
     with tempfile.TemporaryDirectory() as tmp:
         args = argparse.Namespace(bag=str(bag), controller='optimal', solver='nlp', predictor='oracle',
-                                  horizon_s=600.0, control_horizon_s=100.0, output=tmp, quiet=True)
+                                  horizon_s=600.0, control_horizon_s=100.0, output=tmp, quiet=True,
+                                  initial_coolant_temp_degc=85.0, initial_soc=0.55)
         t0 = time.perf_counter()
         summary = run_graph(args)
         wall = time.perf_counter() - t0

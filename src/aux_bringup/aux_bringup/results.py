@@ -13,7 +13,7 @@ PLANT_FIELDS = ('coolant_temp_degc', 'soc', 'pump_speed', 'fan_speed', 'generato
 def load_results(path) -> dict:
     """Arrays of a results bag: plant state, commands, controller status, external variables, vehicle."""
     out = {'plant': {f: [] for f in PLANT_FIELDS + ('t_s',)}, 'command': {'t_s': [], 'pump_speed': [], 'fan_speed': [],
-           'generator_power': [], 'mode': []}, 'status': {'t_s': [], 'solve_time_s': [], 'success': [],
+           'generator_power': [], 'mode': []}, 'status': {'t_s': [], 'solve_time_s': [], 'success': [], 'solved': [],
            'fallback_active': [], 'fallback_reason': [], 'predicted_cost_j': [], 'solver': [], 'controller': []},
            'external': {'t_s': [], 'fuel_injected': [], 'v1_heat_to_coolant_w': [], 'v3_vehicle_speed_mps': []},
            'vehicle': {'t_s': [], 'distance_m': [], 'altitude_m': [], 'speed_mps': []}}
@@ -59,6 +59,6 @@ def summary_from_results(path, inputs=None, res=None) -> dict:
     if len(plant['t_s']) < 2:
         raise ValueError(f'{path}: the results bag holds {len(plant["t_s"])} plant states; need at least 2')
     dist = np.interp(plant['t_s'], veh['t_s'], veh['distance_m']) if len(veh['t_s']) else np.zeros(len(plant['t_s']))
-    solves = [s for s, ok in zip(res['status']['solve_time_s'], res['status']['success']) if s > 0]
+    solves = [s for s, solved in zip(res['status']['solve_time_s'], res['status']['solved']) if solved]
     return summarize_run(plant['t_s'], dist, plant['coolant_temp_degc'], plant['soc'], plant['energy_from_engine_j'],
                          plant['fallback_active'], solves, inputs=inputs)

@@ -124,8 +124,8 @@ class PlantNode(Node):
             t0, soc0 = self._initial
             self.plant.reset(coolant_temp_degc=None if math.isnan(t0) else t0, soc=None if math.isnan(soc0) else soc0,
                              ambient_temp_degc=sample.ambient_temp_degc)
-            self.last_stamp_ns = stamp
-            self.publish(self.plant_output_at_rest(sample), sample, msg.header)
+            self.last_stamp_ns, self.last_sample = stamp, sample
+            self.publish_initial(sample, msg.header)
             return
         if stamp <= self.last_stamp_ns:
             self.reject('vehicle state', f'stamp {stamp / 1e9:.3f} s not after the previous {self.last_stamp_ns / 1e9:.3f} s')
@@ -135,13 +135,33 @@ class PlantNode(Node):
             command, reason = None, ''
         else:
             command, reason = self.current_command(self.last_stamp_ns)
-        out = self.plant.step(dt_s, sample, command, fallback_reason=reason)
-        self.last_stamp_ns = stamp
+        # The previous sample holds over the step (a road profile's row holds until the next), as in
+        # the in-process closed loop; the command is the one valid at the step's start.
+        out = self.plant.step(dt_s, self.last_sample, command, fallback_reason=reason)
+        self.last_stamp_ns, self.last_sample = stamp, sample
         self.publish(out, sample, msg.header)
 
-    def plant_output_at_rest(self, sample):
-        """The state at the first sample, before any step (a zero-length step is not allowed)."""
-        return self.plant.peek(sample) if hasattr(self.plant, 'peek') else self.plant.step(1e-3, sample, None)
+    def publish_initial(self, sample, header):
+        """The state at the first sample, before any step: temperatures and SOC; flows and powers NaN."""
+        state = PlantState(header=header, drive_variant=self.variant)
+        for field in PLANT_STATE_FIELDS:
+            if PlantState.get_fields_and_field_types()[field] == 'double':
+                setattr(state, field, math.nan)
+        state.coolant_temp_degc = float(self.plant.x[0])
+        state.soc = float(self.plant.soc)
+        state.energy_from_engine_j = 0.0
+        state.fallback_active = self.variant == 'electric'
+        state.fallback_reason = 'no command received yet' if self.variant == 'electric' else ''
+        self.state_pub.publish(state)
+        self.publish_external(sample, header, self.plant.other_load_w(sample))
+
+    def publish_external(self, sample, header, electrical_load_w):
+        """The external variables as measured at this sample (v1..v4, delta)."""
+        self.ext_pub.publish(ExternalVariables(
+            header=header, v1_heat_to_coolant_w=float(sample.engine_heat_to_coolant_w + sample.retarder_heat_w),
+            v2_charge_air_heat_w=float(sample.charge_air_heat_w), v3_vehicle_speed_mps=float(sample.speed_mps),
+            v4_electrical_load_w=float(electrical_load_w), fuel_injected=bool(sample.fuel_injected),
+            ambient_temp_degc=float(sample.ambient_temp_degc)))
 
     def publish(self, out, sample, header):
         state = PlantState(header=header)
@@ -149,11 +169,7 @@ class PlantNode(Node):
             value = getattr(out, field)
             setattr(state, field, value if isinstance(value, (str, bool)) else float(value))
         self.state_pub.publish(state)
-        self.ext_pub.publish(ExternalVariables(
-            header=header, v1_heat_to_coolant_w=float(sample.engine_heat_to_coolant_w + sample.retarder_heat_w),
-            v2_charge_air_heat_w=float(sample.charge_air_heat_w), v3_vehicle_speed_mps=float(sample.speed_mps),
-            v4_electrical_load_w=float(out.electrical_load_w), fuel_injected=bool(sample.fuel_injected),
-            ambient_temp_degc=float(sample.ambient_temp_degc)))
+        self.publish_external(sample, header, out.electrical_load_w)
         stamp = time_to_ns(header.stamp)
         changed = out.fallback_active != self._last_fallback
         if changed or self._last_diag_ns is None or stamp - self._last_diag_ns >= 10_000_000_000:

@@ -26,9 +26,13 @@ from aux_plant.node_util import QOS_LATCHED, QOS_STATUS, QOS_STREAM, diagnostic_
 class PredictorNode(Node):
     def __init__(self, **kwargs):
         super().__init__('predictor', **kwargs)
-        from aux_predictor.predictor import Predictor, PredictorConfig
+        from aux_predictor.predictor import Predictor, config_from_parameters, parameter_defaults
         ro = dict(read_only=True)
-        self.declare_parameter('mode', 'map', ParameterDescriptor(description='"map" (GPS + digital map) or "oracle"', **ro))
+        for name, default in parameter_defaults().items():
+            desc = '"map" (GPS + digital map) or "oracle"' if name == 'mode' else \
+                f'predictor setting {name} (see aux_predictor.predictor.PredictorConfig; units in the name)'
+            self.declare_parameter(name, float(default) if isinstance(default, float) else default,
+                                   ParameterDescriptor(description=desc, **ro))
         self.declare_parameter('road_bag', '', ParameterDescriptor(
             description='oracle mode: road bag whose recorded future is published', **ro))
         self.declare_parameter('route', '', ParameterDescriptor(
@@ -41,7 +45,8 @@ class PredictorNode(Node):
             description='[s] sim time between predictions', floating_point_range=[FloatingPointRange(from_value=0.1, to_value=3600.0)]))
         mode = self.get_parameter('mode').value
         try:
-            self.predictor = Predictor(PredictorConfig(mode=mode))
+            self.predictor = Predictor(config_from_parameters(
+                {name: self.get_parameter(name).value for name in parameter_defaults()}))
         except ValueError as exc:
             self.get_logger().fatal(str(exc))
             raise SystemExit(2)
@@ -72,13 +77,14 @@ class PredictorNode(Node):
         self.get_logger().info(f'predictor ready: mode {mode}, horizon {horizon} s on a {step} s grid')
 
     def _load_oracle(self, road_bag):
-        from aux_plant import bagio
+        from aux_plant.bagio import BagError
+        from aux_predictor.road_bag_io import read_road_bag
         if not road_bag:
             self.get_logger().fatal('oracle mode needs the road_bag parameter')
             raise SystemExit(2)
         try:
-            trace, _ = bagio.read_vehicle_trace(road_bag)
-        except bagio.BagError as exc:
+            trace = read_road_bag(road_bag).trace
+        except BagError as exc:
             self.get_logger().fatal(str(exc))
             raise SystemExit(2)
         if not self.predictor.set_oracle_trace(trace):

@@ -1,0 +1,241 @@
+"""`ros2 run aux_controller controller`: the auxiliary controller as a node (thin shell over
+aux_controller: the receding-horizon optimal controller, rule_based, traditional).
+
+Subscribes to `plant/state` and `predictor/prediction`; on every plant state publishes the
+auxiliary command from the current plan on `controller/command` (the plant's rate), and
+`controller/status` whenever a solve was made or the fallback state changed, plus `/diagnostics`.
+The optimal controller solves every control horizon; a failed or late solve, a missing or stale
+prediction, or a state outside the model's range switches to the rule-based fallback at once and
+says why. With `lockstep:=true` (graph runs driven by the player's lockstep), a due solve waits up to
+`lockstep_wait_s` of wall time for the prediction stamped at the same instant, so runs repeat.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+
+import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from aux_msgs.msg import AuxCommand, ControllerStatus, ExternalVariables, PlantState, Prediction
+from diagnostic_msgs.msg import DiagnosticArray
+
+from aux_plant.node_util import QOS_STATUS, QOS_STREAM, diagnostic_array, run, time_to_ns
+
+CONTROLLERS = ('optimal', 'rule_based', 'traditional')
+
+
+def _range(lo, hi):
+    return [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
+
+
+class ControllerNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__('controller', **kwargs)
+        from aux_controller.settings import ControllerSettings, SettingsError, default_config_path
+        ro = dict(read_only=True)
+        d = self.declare_parameter
+        d('controller', 'optimal', ParameterDescriptor(description='optimal | rule_based | traditional', **ro))
+        d('solver', '', ParameterDescriptor(description='pmp | nlp (empty: the settings file\'s)', **ro))
+        d('settings_file', '', ParameterDescriptor(description='controller settings YAML (empty: the package default)', **ro))
+        d('horizon_s', math.nan, ParameterDescriptor(description='[s] prediction horizon tp (NaN: settings file)',
+                                                     **ro))
+        d('control_horizon_s', math.nan, ParameterDescriptor(description='[s] control horizon tc (NaN: settings file)',
+                                                             **ro))
+        d('time_budget_s', math.nan, ParameterDescriptor(description='[s] wall time per solve before the fallback (NaN: settings file)'))
+        d('prediction_max_age_s', 15.0, ParameterDescriptor(
+            description='[s] sim time after which a prediction is stale; must exceed the predictor\'s publish period',
+            floating_point_range=_range(0.1, 3600.0)))
+        d('lockstep', False, ParameterDescriptor(description='wait for the prediction of a due solve (graph lockstep runs)', **ro))
+        d('lockstep_wait_s', 1.0, ParameterDescriptor(description='[s] wall time a due solve waits for its prediction',
+                                                      floating_point_range=_range(0.0, 60.0)))
+        d('fault_kind', 'none', ParameterDescriptor(description='fault injection for tests: none | fail | slow', **ro))
+        d('fault_from_s', 0.0, ParameterDescriptor(description='[s] route time the injected fault starts', **ro))
+        d('fault_until_s', math.inf, ParameterDescriptor(description='[s] route time the injected fault ends', **ro))
+        gp = lambda name: self.get_parameter(name).value  # noqa: E731
+        self.kind = gp('controller')
+        if self.kind not in CONTROLLERS:
+            raise SystemExit(self._fatal(f'controller must be one of {", ".join(CONTROLLERS)}, got {self.kind!r}'))
+        try:
+            path = gp('settings_file') or default_config_path()
+            settings = ControllerSettings.from_yaml(path)
+            changes = {k: gp(k) for k in ('horizon_s', 'control_horizon_s', 'time_budget_s') if not math.isnan(gp(k))}
+            if gp('solver'):
+                changes['solver'] = gp('solver')
+            changes['prediction_max_age_s'] = gp('prediction_max_age_s')
+            settings = settings.replace(**changes)
+            self.ctrl = self._build(settings)
+        except (SettingsError, ValueError) as exc:
+            raise SystemExit(self._fatal(str(exc)))
+        self.settings = self.ctrl_settings = getattr(self.ctrl, 'settings', settings)
+        self.t0_ns = None
+        self.prediction = None            # the latest Prediction converted, with its stamp [ns]
+        self.prediction_ns = None
+        self.pending = None               # (msg, stamp) waiting for its prediction (lockstep)
+        self.last_fallback = None
+        self.last_diag_ns = None
+        self.rejected = 0
+        self.cmd_pub = self.create_publisher(AuxCommand, 'controller/command', QOS_STREAM)
+        self.status_pub = self.create_publisher(ControllerStatus, 'controller/status', QOS_STATUS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', QOS_STATUS)
+        self.create_subscription(PlantState, 'plant/state', self.on_state, QOS_STREAM)
+        self.create_subscription(Prediction, 'predictor/prediction', self.on_prediction, QOS_STREAM)
+        self.create_subscription(ExternalVariables, 'plant/external_variables', self.on_external, QOS_STREAM)
+        self.ambient_degc = 20.0
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._wait_timer = None
+        self.get_logger().info(f'controller ready: {self.kind}'
+                               + (f', solver {self.settings.solver}, tp {self.settings.horizon_s} s, '
+                                  f'tc {self.settings.control_horizon_s} s' if self.kind == 'optimal' else ''))
+
+    def _fatal(self, text):
+        self.get_logger().fatal(text)
+        return 2
+
+    def _build(self, settings):
+        from aux_controller.baselines import RuleBasedController, TraditionalController
+        from aux_controller.closed_loop import fitted_control_model, truth_settings
+        from aux_controller.receding_horizon import FaultInjection, OptimalController
+        params = fitted_control_model()
+        settings = truth_settings(settings)
+        if self.kind == 'optimal':
+            fault = FaultInjection(self.get_parameter('fault_kind').value, float(self.get_parameter('fault_from_s').value),
+                                   float(self.get_parameter('fault_until_s').value))
+            return OptimalController(settings, params, fault=fault)
+        if self.kind == 'rule_based':
+            return RuleBasedController(settings, params)
+        return TraditionalController()
+
+    # -- inputs ---------------------------------------------------------------------------------
+    def reject(self, what, why):
+        self.rejected += 1
+        text = f'{what} rejected: {why}'
+        self.get_logger().error(text, throttle_duration_sec=2.0)
+        self.diag_pub.publish(diagnostic_array(self, 'aux_controller: controller', 2, text,
+                                               {'rejected_inputs': self.rejected}))
+
+    def rel_s(self, stamp_ns):
+        return (stamp_ns - self.t0_ns) / 1e9
+
+    def on_prediction(self, msg: Prediction):
+        from aux_controller.ocp import HorizonData
+        from aux_controller.receding_horizon import Prediction as Pred
+        stamp = time_to_ns(msg.header.stamp)
+        grid = np.asarray(msg.time_from_stamp_s, dtype=float)
+        n = grid.size
+        arrays = [np.asarray(a, dtype=float) for a in (msg.v1_heat_to_coolant_w, msg.v2_charge_air_heat_w,
+                                                        msg.v3_vehicle_speed_mps, msg.v4_electrical_load_w)]
+        delta = np.asarray(msg.fuel_injected, dtype=float)
+        if n < 2 or any(a.size != n for a in arrays) or delta.size != n:
+            return self.reject('prediction', f'arrays of unequal length (grid {n}, v {[a.size for a in arrays]}, '
+                                             f'delta {delta.size})')
+        if not (np.all(np.isfinite(grid)) and grid[0] == 0.0 and np.all(np.diff(grid) > 0)):
+            return self.reject('prediction', 'time grid not finite, not from 0 or not increasing')
+        if not np.allclose(np.diff(grid), self.settings.step_s, rtol=1e-6, atol=1e-9):
+            return self.reject('prediction', f'grid step {grid[1] - grid[0]} s differs from the controller\'s '
+                                             f'{self.settings.step_s} s')
+        v = np.column_stack(arrays)
+        if not np.all(np.isfinite(v)) or not math.isfinite(msg.ambient_temp_degc):
+            return self.reject('prediction', 'non-finite external variables')
+        if self.t0_ns is None:
+            self.t0_ns = stamp
+        try:
+            data = HorizonData(v, delta, float(msg.ambient_temp_degc))
+        except ValueError as exc:
+            return self.reject('prediction', str(exc))
+        self.prediction = Pred(self.rel_s(stamp), data, msg.source, float(msg.confidence))
+        self.prediction_ns = stamp
+        if self.pending is not None and stamp >= self.pending[1]:
+            self._process(*self.pending)
+
+    def on_external(self, msg: ExternalVariables):
+        if math.isfinite(msg.ambient_temp_degc):
+            self.ambient_degc = float(msg.ambient_temp_degc)
+
+    def on_state(self, msg: PlantState):
+        stamp = time_to_ns(msg.header.stamp)
+        if not (math.isfinite(msg.coolant_temp_degc) and math.isfinite(msg.soc)):
+            return self.reject('plant state', 'coolant_temp_degc or soc is not finite')
+        if self.pending is not None:
+            # a newer state supersedes the one waiting for its prediction
+            self._process(*self.pending)
+        if self.t0_ns is None:
+            self.t0_ns = stamp
+        if (self.kind == 'optimal' and self.get_parameter('lockstep').value and self._solve_due(stamp)
+                and (self.prediction_ns is None or self.prediction_ns < stamp)):
+            self.pending = (msg, stamp)
+            self._wait_timer = self.create_timer(self.get_parameter('lockstep_wait_s').value, self._wait_expired,
+                                                 clock=self._wall)
+            return
+        self._process(msg, stamp)
+
+    def _solve_due(self, stamp_ns):
+        due = getattr(self.ctrl, 'solve_due', None)
+        return True if due is None else due(self.rel_s(stamp_ns))
+
+    def _wait_expired(self):
+        if self.pending is not None:
+            self._process(*self.pending)
+
+    # -- control --------------------------------------------------------------------------------
+    def _process(self, msg, stamp):
+        from aux_controller.baselines import PlantSnapshot
+        self.pending = None
+        if self._wait_timer is not None:
+            self.destroy_timer(self._wait_timer)
+            self._wait_timer = None
+        t = self.rel_s(stamp)
+        load = msg.electrical_load_w if math.isfinite(msg.electrical_load_w) else 1200.0
+        snap = PlantSnapshot(t, float(msg.coolant_temp_degc), float(msg.soc), self.ambient_degc, float(load))
+        n_solves = len(getattr(self.ctrl, 'solve_times_s', []))
+        status = self.ctrl.update(t, snap, self.prediction)
+        cmd = self.ctrl.command_at(t, snap)
+        out = AuxCommand(header=msg.header)
+        if cmd is None:
+            out.pump_speed = out.fan_speed = out.generator_power = math.nan
+            out.mode = 'traditional'
+        else:
+            out.pump_speed, out.fan_speed, out.generator_power = float(cmd.pump_speed), float(cmd.fan_speed), \
+                float(cmd.generator_power)
+            out.mode = cmd.mode
+        self.cmd_pub.publish(out)
+        solved = len(getattr(self.ctrl, 'solve_times_s', [])) > n_solves
+        if solved or status.fallback_active != self.last_fallback:
+            if status.fallback_active and not self.last_fallback:
+                self.get_logger().warning(f'fallback to rule_based at t={t:.0f} s: {status.fallback_reason}')
+            elif self.last_fallback and not status.fallback_active:
+                self.get_logger().info(f'optimal control again at t={t:.0f} s')
+            self.last_fallback = status.fallback_active
+            fields = dataclasses.asdict(status)
+            st = ControllerStatus(header=msg.header, solved=solved)
+            for key, value in fields.items():
+                setattr(st, key, float(value) if isinstance(value, float) else value)
+            self.status_pub.publish(st)
+        if self.last_diag_ns is None or stamp - self.last_diag_ns >= 10_000_000_000 or solved and not status.success:
+            self.last_diag_ns = stamp
+            level = 1 if status.fallback_active and self.kind == 'optimal' else 0
+            self.diag_pub.publish(diagnostic_array(self, 'aux_controller: controller', level,
+                                                   f'fallback: {status.fallback_reason}' if level else 'ok', {
+                                                       'controller': self.kind, 'solver': status.solver,
+                                                       'status': status.status, 'solve_time_s': status.solve_time_s,
+                                                       'rejected_inputs': self.rejected}))
+
+
+def main(argv=None):
+    import argparse
+    import rclpy
+    argv = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:]
+    parser = argparse.ArgumentParser(prog='ros2 run aux_controller controller', description=__doc__.split('\n\n')[0],
+                                     epilog='Parameters (--ros-args -p NAME:=VALUE): controller, solver, settings_file, '
+                                            'horizon_s, control_horizon_s, time_budget_s, prediction_max_age_s, '
+                                            'lockstep, lockstep_wait_s, fault_kind, fault_from_s, fault_until_s, '
+                                            'use_sim_time.')
+    parser.parse_args(argv)
+    return run(ControllerNode)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
