@@ -288,11 +288,14 @@ class NlpSolver:
         return lbx, ubx, lbg, ubg
 
     def initial_guess(self, x0, data: HorizonData, bounds: StateBounds, u: np.ndarray | None = None) -> np.ndarray:
-        """A rollout of model (1) under ``u`` (default: mid pump and fan, generator charging when free)."""
+        """A rollout of model (1) under ``u``, by default under a simple feedback rule that keeps the
+        states near mid-band (pump and fan proportional to the temperature above mid-band, generator
+        holding the state of charge), so a cold start begins inside the bounds where that is possible."""
         n = self.n
         if u is None:
-            u = np.column_stack([np.full(n, 0.5), np.full(n, 0.3), 1.0 - data.delta[:n] * 0.7])
-        x = self.simulator.rollout(x0, u, data.v[:n])
+            x, u = feedback_rollout(self.simulator.F, self.params, self.settings, x0, data.window(0, n), bounds)
+        else:
+            x = self.simulator.rollout(x0, u, data.v[:n])
         return self.pack(x, u, bounds)
 
     def pack(self, x: np.ndarray, u: np.ndarray, bounds: StateBounds) -> np.ndarray:
@@ -396,6 +399,26 @@ class NlpSolver:
                                            'solve_time_s': result.solve_time_s}
         fallback.solve_time_s += result.solve_time_s
         return fallback
+
+
+def feedback_rollout(F: ca.Function, params: ControlModelParams, settings: ControllerSettings, x0,
+                     data: HorizonData, bounds: StateBounds) -> tuple[np.ndarray, np.ndarray]:
+    """Roll model (1) out under a proportional rule (the NLP's cold-start guess)."""
+    n = len(data)
+    x = np.zeros((n + 1, N_X))
+    u = np.zeros((n, N_U))
+    x[0] = x0
+    mid = bounds.x_mid
+    half1 = (bounds.x1_max - bounds.x1_min) / 2
+    for k in range(n):
+        e = (x[k, 0] - mid[0]) / half1
+        u1 = float(np.clip(0.4 + 0.6 * e, settings.pump_min, 1.0))
+        u2 = float(np.clip(e, settings.fan_min, 1.0))
+        hold = hand_optimum_constant_soc(params, u1, u2, data.v[k, 3])
+        u3 = float(np.clip(hold + 20.0 * (mid[1] - x[k, 1]), 0.0, 1.0))
+        u[k] = (u1, u2, u3)
+        x[k + 1] = np.array(F(x[k], u[k], data.v[k])).ravel()
+    return x, u
 
 
 def hand_optimum_constant_soc(params: ControlModelParams, u1: float, u2: float, v4_w: float) -> float:

@@ -1,0 +1,416 @@
+"""The paper's own solution of (2)-(3): Pontryagin's principle with the lambda2 iteration (section 4.2).
+
+Structure, as in the paper:
+
+1. u3 from (4): with lambda2 < 0 (the buffer's adjoint, constant while the SOC bounds are inactive),
+   u3 = 1 while no fuel is injected (delta = 0), and
+   u3 = sat+((1 + c8 lambda2) / (2 c7 c8^2 lambda2) + (c9 v4 + psi_c(u1, u2)) / c8) while delta = 1.
+2. The cooling problem (6) for u1, u2 with the current lambda2, subject to the x1 dynamics, the x1
+   bounds and the terminal condition x1(tf) = mid-band.
+3. lambda2 from the SOC terminal condition x2(tf) = mid-band with psi_c fixed (a 1-D root).
+4. Repeat 2-3 until lambda2 settles (or delta u3 = 0 over the horizon).
+
+Numerical choices (documented because the paper leaves them open):
+
+* The cooling problem (6) is a one-state optimal control problem. It is solved by a small direct
+  transcription (multiple shooting, same RK4 step as the ``nlp`` solver, fatrop) rather than by
+  shooting on lambda1: the x1 constraint arcs (section 4.2.3, (7)-(9)) then come out of the solver's
+  complementarity instead of a search over entry/exit times t1, t2 with H = 0 at the junctions. The
+  arcs are then identified in the solution (x1 within ``ARC_TOL_K`` of x1max) and their controls
+  replaced by the paper's constrained-arc control g(x1max, v) (7), the cheapest (u1, u2) with
+  f1(x1max, u1, u2, v) = 0, computed by ``constrained_arc_control`` (a 1-D bounded minimisation over u1
+  with f1 = 0 solved for u2 by Brent's method). The replacement is reported (``extra['arc_steps']``).
+* Where u3 saturated in the previous iterate, the cooling cost uses the Hamiltonian of the saturated
+  u3 (-lambda2 [psi_c + c7 (c8 u3 - c9 v4 - psi_c)^2]), the form (6) uses for delta = 0; where it did not
+  saturate with delta = 1, psi_c / c8 as in (5). (6) is written here divided by c8 so its unit is the
+  same "seconds of full generator power" as J.
+* lambda2 is found with Brent's method on a = -c8 lambda2 (a = 1: SOC held while fuel is injected).
+  The SOC bounds are handled by clipping: when the SOC would leave [x2min, x2max] the generator holds
+  it on the bound (the constrained arc of x2, u3 with f2 = 0 on the bound); lambda2 is the value of
+  the unconstrained arcs. When even a -> 0 leaves surplus free charge, the charging while delta = 0
+  is scaled down to meet the terminal condition (the surplus has no value: lambda2 = 0).
+* Same grid, same discretisation and the same pump/fan electrical regularisation as ``nlp``, so the
+  costs of the two solvers are comparable.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import casadi as ca
+import numpy as np
+from scipy import optimize
+
+from aux_plant.control_model import ControlModelParams, f1, f2, psi_c
+from aux_controller.ocp import (HorizonData, OcpResult, Simulator, StateBounds, evaluate, feedback_rollout,
+                                state_bounds)
+from aux_controller.settings import ControllerSettings
+
+ARC_TOL_K = 0.05   # [K] x1 this close to x1max counts as a constrained arc
+
+
+def psi_for_rate(rate, c7):
+    """Net buffer power psi with psi - c7 psi^2 = rate (the smaller root); rate <= 1/(4 c7)."""
+    rate = np.minimum(rate, 1.0 / (4.0 * c7) - 1e-15)
+    return 2.0 * rate / (1.0 + np.sqrt(1.0 - 4.0 * c7 * rate))
+
+
+def u3_from_lambda2(lambda2, delta, hold, p: ControlModelParams):
+    """Equation (4): hold = (c9 v4 + psi_c) / c8 is the u3 that keeps the SOC constant."""
+    with np.errstate(divide='ignore', invalid='ignore'):
+        unsat = (1.0 + p.c8 * lambda2) / (2.0 * p.c7 * p.c8 ** 2 * lambda2) + hold
+    u_on = np.clip(np.where(np.isfinite(unsat), unsat, 0.0), 0.0, 1.0)
+    u_off = 1.0 if lambda2 < 0 else 0.0
+    return np.where(delta > 0.5, u_on, u_off)
+
+
+def constrained_arc_control(x1, v, p: ControlModelParams, settings: ControllerSettings):
+    """g(x1, v) of (7): the cheapest (u1, u2) with f1(x1, u1, u2, v) = 0, or None when none exists.
+
+    For each pump speed u1 the fan speed with f1 = 0 is found by Brent's method (f1 falls with u2);
+    psi_c is then minimised over u1 (bounded scalar minimisation)."""
+    v1, v2, v3 = float(v[0]), float(v[1]), float(v[2])
+
+    def fan_for(u1):
+        lo, hi = settings.fan_min, 1.0
+        f_lo, f_hi = f1(x1, u1, lo, v1, v2, v3, p), f1(x1, u1, hi, v1, v2, v3, p)
+        if f_lo <= 0:
+            return lo
+        if f_hi > 0:
+            return None
+        return optimize.brentq(lambda u2: f1(x1, u1, u2, v1, v2, v3, p), lo, hi, xtol=1e-10)
+
+    def cost(u1):
+        u2 = fan_for(u1)
+        return 1e3 if u2 is None else float(psi_c(u1, u2, p))
+
+    if fan_for(1.0) is None:
+        return None
+    res = optimize.minimize_scalar(cost, bounds=(settings.pump_min, 1.0), method='bounded',
+                                   options={'xatol': 1e-6})
+    u1 = float(res.x)
+    u2 = fan_for(u1)
+    if u2 is None:
+        u1, u2 = 1.0, fan_for(1.0)
+    return u1, u2
+
+
+class CoolingSolver:
+    """Problem (6): x1 only, controls (u1, u2, slack), built once, parameters per stage."""
+
+    def __init__(self, settings: ControllerSettings, params: ControlModelParams, n: int):
+        self.settings, self.params, self.n, self.h = settings, params, n, settings.step_s
+        s, p, h = settings, params, settings.step_s
+        xs = s.coolant_max_degc - s.coolant_min_degc
+        self.xs = xs
+        x = ca.SX.sym('x')
+        u = ca.SX.sym('u', 2)
+        v = ca.SX.sym('v', 3)
+        ode = f1(x, u[0], u[1], v[0], v[1], v[2], p)
+        integ = ca.integrator('rk4_x1', 'rk', {'x': x, 'p': ca.vertcat(u, v), 'ode': ode}, 0.0, h,
+                              {'simplify': True, 'number_of_finite_elements': 1})
+        Fx = ca.Function('Fx', [x, u, v], [integ(x0=x, p=ca.vertcat(u, v))['xf']])
+        V = ca.SX.sym('V', 3, n)
+        V4 = ca.SX.sym('V4', n)
+        M = ca.SX.sym('M', n)       # 1: psi_c / c8 (delta = 1, u3 unsaturated); 0: saturated form
+        L2 = ca.SX.sym('L2', n)     # lambda2 per stage
+        U3 = ca.SX.sym('U3', n)     # saturated u3 per stage (used where M = 0)
+        X = [ca.SX.sym(f'x_{k}') for k in range(n + 1)]
+        W = [ca.SX.sym(f'w_{k}', 3) for k in range(n)]
+        w, g, kinds = [], [], []
+        J = 0
+        rho = s.state_penalty * xs
+        for k in range(n):
+            w += [X[k], W[k]]
+            u1, u2, sl = W[k][0], W[k][1], W[k][2]
+            g.append(X[k + 1] - Fx(X[k] * xs, ca.vertcat(u1, u2), V[:, k]) / xs)
+            kinds.append('dyn')
+            g += [X[k] + sl, X[k] - sl]
+            kinds += ['lo', 'hi']
+            pc = psi_c(u1, u2, p)
+            sat_form = -L2[k] * (pc + p.c7 * (p.c8 * U3[k] - p.c9 * V4[k] - pc) ** 2)
+            J += h * (M[k] * pc / p.c8 + (1 - M[k]) * sat_form
+                      + s.electrical_regularisation * pc / p.c8 + rho * sl)
+        w.append(X[n])
+        g.append(X[n])
+        kinds.append('term')
+        self.kinds = np.array(kinds)
+        self._w = ca.vertcat(*w)
+        self.nw = self._w.numel()
+        P = ca.vertcat(ca.vec(V), V4, M, L2, U3)
+        nlp = {'x': self._w, 'p': P, 'f': J, 'g': ca.vertcat(*g)}
+        equality = [bool(kd in ('dyn', 'term')) for kd in kinds]
+        opts = {'expand': True, 'structure_detection': 'auto', 'equality': equality, 'print_time': False,
+                'fatrop': {'print_level': 0, 'max_iter': s.max_iterations, 'tol': 1e-7, 'mu_init': 1e-2}}
+        self.solver = ca.nlpsol('cooling_fatrop', 'fatrop', nlp, opts)
+        self.ipopt = None
+        self._nlp = nlp
+        stride = 4
+        self.ix = np.arange(n + 1) * stride
+        self.iw = np.array([[k * stride + 1 + i for i in range(3)] for k in range(n)])
+
+    def solve(self, x1_0, data: HorizonData, bounds: StateBounds, m, lambda2, u3sat, guess):
+        s = self.settings
+        lbx = np.full(self.nw, -np.inf)
+        ubx = np.full(self.nw, np.inf)
+        lbx[self.ix[0]] = ubx[self.ix[0]] = x1_0 / self.xs
+        lbx[self.iw[:, 0]], ubx[self.iw[:, 0]] = s.pump_min, 1.0
+        lbx[self.iw[:, 1]], ubx[self.iw[:, 1]] = s.fan_min, 1.0
+        lbx[self.iw[:, 2]] = 0.0
+        lbg = np.zeros(len(self.kinds))
+        ubg = np.zeros(len(self.kinds))
+        lbg[self.kinds == 'lo'], ubg[self.kinds == 'lo'] = bounds.x1_min / self.xs, np.inf
+        lbg[self.kinds == 'hi'], ubg[self.kinds == 'hi'] = -np.inf, bounds.x1_max / self.xs
+        lbg[self.kinds == 'term'] = ubg[self.kinds == 'term'] = bounds.x_mid[0] / self.xs
+        pv = np.concatenate([data.v[:, :3].T.ravel(order='F'), data.v[:, 3], m, lambda2, u3sat])
+        args = dict(x0=guess, p=pv, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        sol = self.solver(**args)
+        stats = self.solver.stats()
+        ok = bool(stats.get('success', False))
+        iters = int(stats.get('iter_count', 0))
+        if not ok:
+            if self.ipopt is None:
+                self.ipopt = ca.nlpsol('cooling_ipopt', 'ipopt', self._nlp,
+                                       {'expand': True, 'print_time': False,
+                                        'ipopt': {'print_level': 0, 'sb': 'yes', 'max_iter': s.max_iterations}})
+            sol = self.ipopt(**args)
+            stats = self.ipopt.stats()
+            ok = bool(stats.get('success', False))
+            iters += int(stats.get('iter_count', 0))
+        w = np.array(sol['x']).ravel()
+        return w, ok, iters, str(stats.get('return_status', ''))
+
+    def pack(self, x1, u12):
+        w = np.zeros(self.nw)
+        w[self.ix] = x1 / self.xs
+        w[self.iw[:, :2].ravel()] = u12.ravel()
+        w[self.iw[:, 2]] = 1e-4
+        return w
+
+    def unpack(self, w):
+        return w[self.ix] * self.xs, w[self.iw[:, :2]]
+
+
+class PmpSolver:
+    """lambda2 iteration of section 4.2.2 around the cooling problem (6); same interface as NlpSolver."""
+
+    def __init__(self, settings: ControllerSettings, params: ControlModelParams | None = None,
+                 n_steps: int | None = None, max_outer: int = 12, tol_a: float = 1e-6):
+        self.settings = settings
+        self.params = params or ControlModelParams()
+        self.n = int(n_steps if n_steps is not None else settings.n_steps)
+        self.h = settings.step_s
+        self.max_outer, self.tol_a = max_outer, tol_a
+        self.cooling = CoolingSolver(settings, self.params, self.n)
+        self.simulator = Simulator(self.params, self.h)
+        self._warm = None   # (w_cooling, a)
+
+    def reset(self):
+        self._warm = None
+
+    def shift_warm_start(self, n_shift: int) -> None:
+        if self._warm is None or n_shift <= 0:
+            return
+        w, a = self._warm
+        x1, u12 = self.cooling.unpack(w)
+        ix = np.minimum(np.arange(self.n + 1) + n_shift, self.n)
+        iw = np.minimum(np.arange(self.n) + n_shift, self.n - 1)
+        self._warm = (self.cooling.pack(x1[ix], u12[iw]), a)
+
+    # -- the x2 sub-problem: lambda2 from the terminal condition ------------------------------------
+    def soc_plan(self, x2_0, psic, data: HorizonData, bounds: StateBounds, a: float | None = None,
+                 theta: float = 1.0):
+        """SOC trajectory and u3 for a = -c8 lambda2 (or theta scaling of free charging), clipped to the bounds."""
+        p, h, n = self.params, self.h, len(data)
+        v4 = data.v[:, 3]
+        hold = (p.c9 * v4 + psic) / p.c8
+        lam2 = -a / p.c8 if a is not None and a > 0 else -0.0
+        if a is not None and a > 0:
+            u3 = u3_from_lambda2(lam2, data.delta, hold, p)
+        else:
+            u3 = np.where(data.delta > 0.5, 0.0, 1.0)
+        u3 = np.where(data.delta > 0.5, u3, np.clip(hold + theta * (1.0 - hold), 0.0, 1.0))
+        x2 = np.empty(n + 1)
+        x2[0] = x2_0
+        for k in range(n):
+            psi = p.c8 * u3[k] - p.c9 * v4[k] - psic[k]
+            nxt = x2[k] + h * (psi - p.c7 * psi ** 2)
+            target = None
+            if nxt > bounds.x2_max and u3[k] > 0:
+                target = max(bounds.x2_max, x2[k]) if x2[k] <= bounds.x2_max else x2[k]
+            elif nxt < bounds.x2_min and u3[k] < 1:
+                target = min(bounds.x2_min, x2[k]) if x2[k] >= bounds.x2_min else x2[k]
+            if target is not None:
+                psi_t = float(psi_for_rate((target - x2[k]) / h, p.c7))
+                u3[k] = float(np.clip((psi_t + p.c9 * v4[k] + psic[k]) / p.c8, 0.0, 1.0))
+                psi = p.c8 * u3[k] - p.c9 * v4[k] - psic[k]
+                nxt = x2[k] + h * (psi - p.c7 * psi ** 2)
+            x2[k + 1] = nxt
+        return x2, u3, lam2
+
+    def solve_lambda2(self, x2_0, psic, data, bounds):
+        """Root of x2(tf) - mid in a = -c8 lambda2 (Brent), or the free-charge scaling when a -> 0 overshoots."""
+        mid = bounds.x_mid[1]
+        r = lambda a: self.soc_plan(x2_0, psic, data, bounds, a=a)[0][-1] - mid
+        a_lo, a_hi = 1e-6, 1e3
+        r_lo, r_hi = r(a_lo), r(a_hi)
+        if r_lo >= 0:
+            # Surplus of free charge even with no paid generation: lambda2 = 0, scale the free charging.
+            rt = lambda th: self.soc_plan(x2_0, psic, data, bounds, a=None, theta=th)[0][-1] - mid
+            if rt(0.0) >= 0:
+                theta = 0.0
+            else:
+                theta = optimize.brentq(rt, 0.0, 1.0, xtol=1e-12)
+            x2, u3, lam2 = self.soc_plan(x2_0, psic, data, bounds, a=None, theta=theta)
+            return 0.0, x2, u3, 'lambda2=0 (surplus free charge)'
+        if r_hi < 0:
+            x2, u3, lam2 = self.soc_plan(x2_0, psic, data, bounds, a=a_hi)
+            return a_hi, x2, u3, 'SOC terminal condition unreachable'
+        a = optimize.brentq(lambda la: r(math.exp(la)), math.log(a_lo), math.log(a_hi), xtol=1e-12, rtol=1e-12)
+        a = math.exp(a)
+        x2, u3, lam2 = self.soc_plan(x2_0, psic, data, bounds, a=a)
+        return a, x2, u3, 'ok'
+
+    def solve_lambda2_segmented(self, x2_0, psic, data: HorizonData, bounds: StateBounds, depth: int = 0):
+        """lambda2 piecewise constant with jumps where the SOC touches x2min (section 4.2.3 for x2).
+
+        With one lambda2 the SOC may be clipped at x2min; the junction is then put at the end of the
+        stretch with fuel injected that contains the first contact (where free charging starts again),
+        the first segment gets the terminal condition x2 = x2min there, the rest is solved recursively
+        from x2min. Returns (a per stage, x2, u3, status)."""
+        n = len(data)
+        a, x2, u3, stat = self.solve_lambda2(x2_0, psic, data, bounds)
+        touch = np.flatnonzero(np.abs(x2[1:] - bounds.x2_min) < 1e-9)
+        if depth >= 4 or len(touch) == 0:
+            return np.full(n, a), x2, u3, stat
+        k0 = int(touch[0])
+        ends = np.flatnonzero((data.delta[:-1] > 0.5) & (data.delta[1:] < 0.5)) + 1
+        ends = ends[ends > k0]
+        if len(ends) == 0 or ends[0] >= n:
+            return np.full(n, a), x2, u3, stat
+        kj = int(ends[0])
+        seg_bounds = StateBounds(bounds.x1_min, bounds.x1_max, bounds.x2_min, 2 * bounds.x2_min - bounds.x2_min)
+        # Segment A: terminal SOC = x2min at kj (mid of [x2min, x2min]); its upper bound stays x2max.
+        seg_a = HorizonData(data.v[:kj], data.delta[:kj], data.ambient_degc)
+        mid_bounds = StateBounds(bounds.x1_min, bounds.x1_max, bounds.x2_min, bounds.x2_max)
+        aa, x2a, u3a, sa = self._solve_to(x2_0, psic[:kj], seg_a, mid_bounds, bounds.x2_min)
+        seg_b = HorizonData(data.v[kj:], data.delta[kj:], data.ambient_degc)
+        ab, x2b, u3b, sb = self.solve_lambda2_segmented(x2a[-1], psic[kj:], seg_b, bounds, depth + 1)
+        del seg_bounds
+        return (np.concatenate([np.full(kj, aa), ab]), np.concatenate([x2a, x2b[1:]]),
+                np.concatenate([u3a, u3b]), sa if sa != 'ok' else sb)
+
+    def _solve_to(self, x2_0, psic, data, bounds, target):
+        """solve_lambda2 with the terminal condition x2(t_end) = target instead of mid-band."""
+        b = StateBounds(bounds.x1_min, bounds.x1_max, 2 * target - bounds.x2_max, bounds.x2_max)
+        # mid of (2 target - x2max, x2max) is target; the clipping bounds must stay the true ones:
+        old = self.soc_plan
+        true_bounds = bounds
+
+        def plan(x2_0_, psic_, data_, _b, a=None, theta=1.0):
+            return old(x2_0_, psic_, data_, true_bounds, a=a, theta=theta)
+        self.soc_plan = plan
+        try:
+            return self.solve_lambda2(x2_0, psic, data, b)
+        finally:
+            self.soc_plan = old
+
+    # -- the iteration ------------------------------------------------------------------------------
+    def solve(self, x0, data: HorizonData) -> OcpResult:
+        t0 = time.perf_counter()
+        s, p, n = self.settings, self.params, self.n
+        data = data.window(0, n)
+        x0 = np.asarray(x0, dtype=float)
+        bounds = state_bounds(s, data.ambient_degc)
+        if self._warm is not None:
+            guess, a = self._warm
+        else:
+            xg, ug = feedback_rollout(self.simulator.F, p, s, x0, data, bounds)
+            guess, a = self.cooling.pack(xg[:, 0], ug[:, :2]), 1.0
+        guess = guess.copy()
+        guess[self.cooling.ix[0]] = x0[0] / self.cooling.xs
+        m = data.delta.copy()
+        u3sat = np.ones(n)
+        iters, status, ok_all, soc_status = 0, 'max outer iterations', True, ''
+        history = []
+        state = {'guess': guess, 'm': m, 'u3sat': u3sat}
+
+        def inner(a_used):
+            """Cooling (6) with lambda2 = -a_used / c8, then lambda2 from the SOC terminal condition."""
+            nonlocal iters, ok_all
+            lam2_stage = -np.broadcast_to(np.asarray(a_used, dtype=float), (n,)) / p.c8
+            w, ok, it, _ = self.cooling.solve(x0[0], data, bounds, state['m'], lam2_stage, state['u3sat'],
+                                              state['guess'])
+            iters += it
+            ok_all = ok_all and ok
+            state['guess'] = w
+            x1, u12 = self.cooling.unpack(w)
+            psic = psi_c(u12[:, 0], u12[:, 1], p)
+            a_new, x2, u3, soc_stat = self.solve_lambda2_segmented(x0[1], psic, data, bounds)
+            # Stages where the generator follows the SOC (unsaturated with fuel injected, or holding the
+            # SOC on a bound) see the marginal cost psi_c / c8; saturated stages the saturated form.
+            unsat = (u3 > 1e-9) & (u3 < 1 - 1e-9)
+            on_bound = (np.abs(x2[:n] - bounds.x2_min) < 1e-9) | (np.abs(x2[:n] - bounds.x2_max) < 1e-9)
+            state['m'] = np.where(((data.delta > 0.5) & unsat) | ((data.delta > 0.5) & on_bound), 1.0, 0.0)
+            state['u3sat'] = np.where(u3 >= 0.5, 1.0, 0.0)
+            return a_new, x1, u12, x2, u3, soc_stat
+
+        # The paper's iteration (section 4.2.2, steps 1-4).
+        for outer in range(self.max_outer):
+            a_new, x1, u12, x2, u3, soc_status = inner(a)
+            history.append(float(np.max(a_new)))
+            converged = bool(np.all(np.abs(a_new - a) < self.tol_a * np.maximum(1.0, a)))
+            a = a_new
+            if converged:
+                status = 'converged'
+                break
+        else:
+            # Safeguard: the iteration alternates (bang-bang between buffer surplus and deficit). lambda2
+            # is then found by bracketing the fixed point a = T(a) with the cooling solve inside (Brent).
+            def gap(log_a):
+                inner(math.exp(log_a))   # first pass sets the saturation pattern
+                a_new_, *_ = inner(math.exp(log_a))
+                return math.log(max(float(a_new_[0]), 1e-8)) - log_a
+            lo, hi = math.log(1e-4), math.log(1e3)
+            g_lo, g_hi = gap(lo), gap(hi)
+            if g_lo * g_hi > 0:
+                a_star = float(np.median(a))   # no bracket: keep the last iterate, reported as not converged
+                ok_all = False
+            else:
+                a_star = math.exp(optimize.brentq(gap, lo, hi, xtol=1e-6))
+            a_new, x1, u12, x2, u3, soc_status = inner(a_star)
+            history.append(float(np.max(a_new)))
+            a = a_new
+            status = 'converged (bracketed lambda2)'
+        # Constrained arcs of x1 at x1max: the paper's g(x1max, v) (7).
+        arc = np.flatnonzero(np.abs(x1[:n] - bounds.x1_max) < ARC_TOL_K) if n else []
+        arc_steps = 0
+        for k in arc:
+            if k + 1 <= n and abs(x1[k + 1] - bounds.x1_max) < ARC_TOL_K:
+                g = constrained_arc_control(bounds.x1_max, data.v[k], p, s)
+                if g is not None:
+                    u12[k] = g
+                    arc_steps += 1
+        u = np.column_stack([u12, u3])
+        # Recompute the states with the final inputs (arc replacement and u3 re-planning consistent).
+        psic = psi_c(u[:, 0], u[:, 1], p)
+        a_fin, x2, u3, soc_status = self.solve_lambda2_segmented(x0[1], psic, data, bounds)
+        u[:, 2] = u3
+        x = self.simulator.rollout(x0, u, data.v)
+        x[:, 1] = x2   # identical up to round-off: f2 is constant over a step
+        ev = evaluate(x, u, data, bounds, self.h)
+        success = ok_all and status.startswith('converged') and soc_status in ('ok', 'lambda2=0 (surplus free charge)')
+        if success:
+            self._warm = (guess, a)
+        elapsed = time.perf_counter() - t0
+        obj = ev['cost_s'] + self.h * s.electrical_regularisation * float(np.sum(psic)) / p.c8
+        return OcpResult(solver='pmp', status=f'{status}; soc: {soc_status}', success=success, iterations=iters,
+                         solve_time_s=elapsed, step_s=self.h, x=x, u=u, cost_s=ev['cost_s'], objective=obj,
+                         violation_s=ev['violation_s'], max_violation=ev['max_violation'],
+                         terminal_residual=ev['terminal_residual'], lambda2=float(-a_fin[0] / p.c8),
+                         extra={'arc_steps': arc_steps, 'a_history': history})
+
+    solve_with_fallback = solve
+
+
+__all__ = ['PmpSolver', 'CoolingSolver', 'constrained_arc_control', 'u3_from_lambda2', 'psi_for_rate', 'f2']
