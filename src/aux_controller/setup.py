@@ -7,6 +7,7 @@ PACKAGE = 'aux_controller'
 
 # One console script per executable; `ros2 run aux_controller <name>` finds them under lib/aux_controller.
 CONSOLE_SCRIPTS = [
+    'run_route = aux_controller.run_route:main',
 ]
 
 setup(

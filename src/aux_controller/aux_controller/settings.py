@@ -34,7 +34,7 @@ class ControllerSettings:
     soc_max: float = 0.9                    # [-] x2max (estimate)
     pump_min: float = 0.1                   # [-] u1min (estimate; > 0 keeps f1 defined)
     fan_min: float = 0.1                    # [-] u2min (estimate; > 0 keeps f1 defined at standstill)
-    terminal: str = 'soft'                  # terminal condition (3): 'exact' (equality) or 'soft' (exact L1 penalty)
+    terminal: str = 'exact'                 # terminal condition (3): 'exact' (equality, the paper) or 'soft' (L1 penalty)
     time_budget_s: float = 0.5              # [s] wall-time budget per solve; a later solve triggers the fallback
     prediction_max_age_s: float = 5.0       # [s] a prediction older than this is stale
     max_iterations: int = 200               # solver iteration limit

@@ -1,0 +1,129 @@
+"""The two reference controllers: ``rule_based`` (electrification without prediction, also the safe
+fallback) and ``traditional`` (the reference truck: everything mechanical, nothing to command).
+
+Shared controller interface (see ``receding_horizon.Controller``): ``reset()``,
+``update(t_s, state, prediction) -> ControllerStatus``, ``command_at(t_s, state) -> Command | None``.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from aux_plant.control_model import ControlModelParams
+from aux_controller.settings import ControllerSettings
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantSnapshot:
+    """What a controller sees of the plant at one instant."""
+
+    time_s: float
+    coolant_temp_degc: float
+    soc: float
+    ambient_temp_degc: float
+    v4_electrical_load_w: float = 1200.0   # [W] present electrical load (for the generator's hold level)
+
+
+@dataclasses.dataclass(frozen=True)
+class Command:
+    """u1, u2, u3 normalised 0..1 (AuxCommand fields pump_speed, fan_speed, generator_power)."""
+
+    pump_speed: float
+    fan_speed: float
+    generator_power: float
+    mode: str
+
+
+@dataclasses.dataclass
+class ControllerStatus:
+    """The fields of aux_msgs/msg/ControllerStatus (header left to the node)."""
+
+    controller: str
+    solver: str = ''
+    status: str = ''
+    success: bool = True
+    iterations: int = 0
+    solve_time_s: float = 0.0
+    predicted_cost_j: float = float('nan')
+    fallback_active: bool = False
+    fallback_reason: str = ''
+
+
+@dataclasses.dataclass(frozen=True)
+class RuleBasedSettings:
+    """Thermostat-like feedback (estimates, in the spirit of a thermostat opening 82-90 degC and a
+    viscous clutch engaging 88-95 degC, physics.md)."""
+
+    pump_start_degc: float = 80.0     # [degC] pump leaves its minimum
+    pump_full_degc: float = 92.0      # [degC] pump at full speed
+    fan_start_degc: float = 86.0      # [degC] fan leaves its minimum
+    fan_full_degc: float = 95.0       # [degC] fan at full speed
+    soc_set_point: float = 0.55       # [-] generator charges below this
+    soc_gain: float = 20.0            # [1/-] extra u3 per unit SOC below the set point
+
+    def __post_init__(self):
+        if not self.pump_full_degc > self.pump_start_degc or not self.fan_full_degc > self.fan_start_degc:
+            raise ValueError('RuleBasedSettings: full temperatures must exceed start temperatures')
+        if not 0 < self.soc_set_point < 1 or self.soc_gain <= 0:
+            raise ValueError('RuleBasedSettings: need 0 < soc_set_point < 1 and soc_gain > 0')
+
+
+class RuleBasedController:
+    """Electric pump and fan proportional to coolant temperature; generator holds the SOC set point.
+
+    It ignores delta and the future: the generator charges whenever the SOC is below its set point and
+    otherwise supplies the present load (pump, fan, others), so the SOC stays at the set point."""
+
+    name = 'rule_based'
+
+    def __init__(self, settings: ControllerSettings | None = None, params: ControlModelParams | None = None,
+                 rules: RuleBasedSettings | None = None):
+        self.settings = settings or ControllerSettings()
+        self.params = params or ControlModelParams()
+        self.rules = rules or RuleBasedSettings()
+        self._status = ControllerStatus(controller=self.name)
+
+    def reset(self) -> None:
+        self._status = ControllerStatus(controller=self.name)
+
+    def update(self, t_s: float, state: PlantSnapshot, prediction=None) -> ControllerStatus:
+        return self._status
+
+    def status(self) -> ControllerStatus:
+        return self._status
+
+    def command_at(self, t_s: float, state: PlantSnapshot, mode: str | None = None) -> Command:
+        r, s, p = self.rules, self.settings, self.params
+        temp = state.coolant_temp_degc
+        u1 = float(np.clip((temp - r.pump_start_degc) / (r.pump_full_degc - r.pump_start_degc), 0, 1))
+        u1 = s.pump_min + (1 - s.pump_min) * u1
+        u2 = float(np.clip((temp - r.fan_start_degc) / (r.fan_full_degc - r.fan_start_degc), 0, 1))
+        u2 = s.fan_min + (1 - s.fan_min) * u2
+        hold = (p.c9 * state.v4_electrical_load_w + p.c10 * u1 ** 3 + p.c11 * u2 ** 3) / p.c8
+        u3 = float(np.clip(hold + r.soc_gain * (r.soc_set_point - state.soc), 0.0, 1.0))
+        return Command(u1, u2, u3, mode or self.name)
+
+
+class TraditionalController:
+    """The reference truck: mechanical pump at engine speed, fan through the viscous clutch, generator
+    under its voltage regulator. All of that is the plant's mechanical variant; the controller commands
+    nothing (``command_at`` returns None) and only reports its status."""
+
+    name = 'traditional'
+    drive_variant = 'mechanical'
+
+    def __init__(self, *_, **__):
+        self._status = ControllerStatus(controller=self.name, status='mechanical drives')
+
+    def reset(self) -> None:
+        pass
+
+    def update(self, t_s: float, state: PlantSnapshot, prediction=None) -> ControllerStatus:
+        return self._status
+
+    def status(self) -> ControllerStatus:
+        return self._status
+
+    def command_at(self, t_s: float, state: PlantSnapshot):
+        return None

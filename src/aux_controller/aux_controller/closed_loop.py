@@ -1,0 +1,323 @@
+"""Closed loop in one process: road bag -> prediction -> controller -> plant, and the run's figures.
+
+The plant: ``aux_plant.cooling`` once it lands (branch ``plant``); until then a STAND-IN: the
+control-design model (1) itself (``ModelPlant``), with an electric variant (pump and fan on the
+buffer) and a mechanical variant (the reference truck: pump at engine speed, fan through the
+viscous clutch of ``aux_plant.components``, generator under a voltage regulator). Results on the
+stand-in show the controller working against its own model, not against the truth model.
+
+Energy from the engine counts pump + fan + generator mechanical power while delta = 1, for every
+controller alike (the paper's lowest plot of Figures 14-15): in the electric variant only the
+generator takes power from the engine (u3 P_gen / eta_gen); in the mechanical variant the pump, the
+fan with its clutch slip and the generator.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import pathlib
+
+import numpy as np
+
+from aux_plant.components import ViscousClutch
+from aux_plant.control_model import ControlModelParams
+from aux_controller.baselines import PlantSnapshot, RuleBasedController, TraditionalController
+from aux_controller.ocp import HorizonData, step_function
+from aux_controller.receding_horizon import FaultInjection, OptimalController, Prediction
+from aux_controller.settings import ControllerSettings
+
+ENGINE_EFFICIENCY = 0.40      # [-] diesel engine, fuel to shaft (physics.md: Remy white paper, 40 %)
+DIESEL_LHV_J_PER_KG = 42.8e6  # [J/kg] lower heating value (physics.md: 42.7-43 MJ/kg)
+DIESEL_DENSITY_KG_PER_L = 0.835  # [kg/l] (physics.md: 832-835 g/l)
+ENGINE_MAX_SPEED_RAD_PER_S = 2100 * 2 * math.pi / 60   # [rad/s] end of the VECTO fuel map (physics.md)
+PUMP_MAX_POWER_W = 2.0e3      # [W] consistent with ControlModelParams.c10 default (estimate)
+FAN_MAX_POWER_W = 12.0e3      # [W] consistent with ControlModelParams.c11 default (estimate)
+FAN_DRIVE_RATIO = 1.3         # [-] fan input / engine speed in the mechanical truck (estimate)
+
+
+class RouteError(ValueError):
+    """A road bag that lacks what the closed loop needs."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RoadData:
+    """The road bag resampled to the controller grid."""
+
+    time_s: np.ndarray
+    data: HorizonData               # true external variables (v1..v4, delta, ambient)
+    engine_speed_rad_per_s: np.ndarray
+    distance_m: np.ndarray
+    ambient_degc: np.ndarray
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.time_s[-1] - self.time_s[0] + (self.time_s[1] - self.time_s[0]))
+
+
+def read_road_bag(path, step_s: float = 1.0) -> RoadData:
+    """Read ``vehicle/external_variables`` and ``vehicle/state`` from a road bag onto a uniform grid."""
+    from aux_plant.bagio import BagError, read_messages, stamp_ns
+    path = pathlib.Path(path)
+    if not path.exists():
+        raise RouteError(f'{path}: road bag not found')
+    ext, veh = [], []
+    try:
+        for topic, t_ns, msg in read_messages(path, ['vehicle/external_variables', 'vehicle/state']):
+            if topic == 'vehicle/external_variables':
+                ext.append((stamp_ns(msg) * 1e-9, msg.v1_heat_to_coolant_w, msg.v2_charge_air_heat_w,
+                            msg.v3_vehicle_speed_mps, msg.v4_electrical_load_w, float(msg.fuel_injected),
+                            msg.ambient_temp_degc))
+            else:
+                veh.append((stamp_ns(msg) * 1e-9, msg.engine_speed_rad_per_s, msg.distance_m))
+    except BagError as exc:
+        raise RouteError(str(exc)) from None
+    if len(ext) < 2:
+        raise RouteError(f'{path}: needs at least 2 messages on vehicle/external_variables, found {len(ext)}')
+    e = np.array(ext, dtype=float)
+    e = e[np.argsort(e[:, 0], kind='stable')]
+    t0 = e[0, 0]
+    grid = np.arange(t0, e[-1, 0] + 1e-9, step_s)
+    cols = [np.interp(grid, e[:, 0], e[:, i]) for i in range(1, 5)]
+    # delta and ambient: zero-order hold (index of the last sample at or before each grid time).
+    idx = np.clip(np.searchsorted(e[:, 0], grid, side='right') - 1, 0, len(e) - 1)
+    delta = (e[idx, 5] > 0.5).astype(float)
+    ambient = e[idx, 6]
+    if veh:
+        vs = np.array(veh, dtype=float)
+        vs = vs[np.argsort(vs[:, 0], kind='stable')]
+        speed = np.interp(grid, vs[:, 0], vs[:, 1])
+        dist = np.interp(grid, vs[:, 0], vs[:, 2])
+    else:
+        speed = np.full(len(grid), np.nan)
+        dist = np.concatenate([[0.0], np.cumsum(cols[2][:-1] * step_s)])
+    if not np.all(np.isfinite(np.column_stack(cols))):
+        raise RouteError(f'{path}: non-finite external variables')
+    data = HorizonData(np.column_stack(cols), delta, float(np.mean(ambient)))
+    return RoadData(grid - t0, data, speed, dist, ambient)
+
+
+class ModelPlant:
+    """STAND-IN plant: model (1) on a 1 s step (CasADi RK4), electric or mechanical variant."""
+
+    def __init__(self, params: ControlModelParams, settings: ControllerSettings, variant: str = 'electric',
+                 clutch: ViscousClutch | None = None):
+        if variant not in ('electric', 'mechanical'):
+            raise ValueError(f"plant variant must be 'electric' or 'mechanical', got {variant!r}")
+        self.variant = variant
+        self.params, self.settings = params, settings
+        mech = dataclasses.replace(params, c10=0.0, c11=0.0)   # pump and fan off the buffer
+        self.F = step_function(params if variant == 'electric' else mech, settings.step_s)
+        self.clutch = clutch or ViscousClutch()
+        self.engagement = 0.0
+
+    def mechanical_inputs(self, coolant_degc: float, engine_speed: float):
+        """Pump at engine speed; fan through the viscous clutch (engagement lags the temperature)."""
+        n = float(np.clip(engine_speed / ENGINE_MAX_SPEED_RAD_PER_S, 0.0, 1.0)) if math.isfinite(engine_speed) else 0.5
+        self.engagement = self.clutch.step_engagement(self.engagement, coolant_degc, self.settings.step_s)
+        ratio = float(self.clutch.speed_ratio(self.engagement))
+        u1 = max(n, self.settings.pump_min)
+        u2 = max(min(n * FAN_DRIVE_RATIO * ratio, 1.0), self.settings.fan_min)
+        fan_in_w = FAN_MAX_POWER_W * u2 ** 3 / ratio     # clutch: equal torques, P_in = P_fan / ratio
+        return u1, u2, PUMP_MAX_POWER_W * u1 ** 3, fan_in_w
+
+    def step(self, x, u, v):
+        return np.array(self.F(x, u, v)).ravel()
+
+
+def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSettings,
+                    params: ControlModelParams | None = None, predictor: str = 'oracle',
+                    x0=None, fault: FaultInjection | None = None, clairvoyant_step_s: float = 5.0,
+                    record: bool = True) -> dict:
+    """Simulate the route; returns {'summary': JSON dict, 'series': arrays}."""
+    params = params or ControlModelParams()
+    data = road.data
+    n = len(data)
+    h = settings.step_s
+    if predictor not in ('oracle', 'map'):
+        raise ValueError(f"predictor must be 'oracle' or 'map', got {predictor!r}")
+    if predictor == 'map':
+        raise NotImplementedError('map prediction: hook for aux_predictor (not on this branch yet)')
+    if controller_name == 'optimal':
+        ctrl = OptimalController(settings, params, fault=fault)
+    elif controller_name == 'rule_based':
+        ctrl = RuleBasedController(settings, params)
+    elif controller_name == 'traditional':
+        ctrl = TraditionalController()
+    elif controller_name == 'clairvoyant':
+        from aux_controller.clairvoyant import ClairvoyantController
+        ctrl = ClairvoyantController(data, settings, params, step_s=clairvoyant_step_s)
+    else:
+        raise ValueError(f'unknown controller {controller_name!r}')
+    plant = ModelPlant(params, settings, 'mechanical' if controller_name == 'traditional' else 'electric')
+    amb = data.ambient_degc
+    x = np.array(x0 if x0 is not None else [85.0 - amb, 0.55], dtype=float)
+    # Traditional truck: the generator's regulator keeps the (small) battery where it is.
+    cols = {k: np.zeros(n) for k in ('coolant_temp_degc', 'soc', 'u1', 'u2', 'u3', 'pump_w', 'fan_w',
+                                     'generator_w', 'generator_input_w', 'engine_aux_w', 'energy_j',
+                                     'fallback', 'solve_time_s')}
+    modes = []
+    statuses = []
+    energy = 0.0
+    s = settings
+    for k in range(n):
+        t = k * h
+        snap = PlantSnapshot(t, x[0] + amb, x[1], amb, float(data.v[k, 3]))
+        pred = Prediction(t, data.window(k, s.n_steps), 'oracle') if controller_name == 'optimal' else None
+        status = ctrl.update(t, snap, pred)
+        cmd = ctrl.command_at(t, snap)
+        if cmd is None:   # mechanical truck
+            u1, u2, pump_w, fan_w = plant.mechanical_inputs(x[0] + amb, road.engine_speed_rad_per_s[k])
+            # Voltage regulator: supplies the load and holds the battery (SOC constant).
+            u3 = float(np.clip(params.c9 * data.v[k, 3] / params.c8, 0.0, 1.0))
+            mode = 'traditional'
+        else:
+            u1, u2, u3, mode = cmd.pump_speed, cmd.fan_speed, cmd.generator_power, cmd.mode
+            pump_w, fan_w = 0.0, 0.0    # electric: drawn from the buffer, not the engine
+        gen_w = u3 * s.generator_max_power_w
+        gen_in_w = gen_w / s.generator_efficiency
+        engine_w = pump_w + fan_w + gen_in_w
+        if data.delta[k] > 0.5:
+            energy += engine_w * h
+        if record:
+            cols['coolant_temp_degc'][k], cols['soc'][k] = x[0] + amb, x[1]
+            cols['u1'][k], cols['u2'][k], cols['u3'][k] = u1, u2, u3
+            elec_pump = PUMP_MAX_POWER_W * u1 ** 3
+            elec_fan = FAN_MAX_POWER_W * u2 ** 3
+            cols['pump_w'][k] = pump_w if cmd is None else elec_pump
+            cols['fan_w'][k] = fan_w if cmd is None else elec_fan
+            cols['generator_w'][k], cols['generator_input_w'][k] = gen_w, gen_in_w
+            cols['engine_aux_w'][k], cols['energy_j'][k] = engine_w, energy
+            cols['fallback'][k] = float(mode == 'fallback')
+            modes.append(mode)
+            statuses.append(dataclasses.asdict(status))
+        x = plant.step(x, np.array([u1, u2, u3]), data.v[k])
+    bounds_viol = ((cols['coolant_temp_degc'] < s.coolant_min_degc - 0.05) | (cols['coolant_temp_degc'] > s.coolant_max_degc + 0.05)
+                   | (cols['soc'] < s.soc_min - 1e-4) | (cols['soc'] > s.soc_max + 1e-4))
+    solve_ms = np.array(getattr(ctrl, 'solve_times_s', []) or
+                        ([ctrl.status().solve_time_s] if controller_name == 'clairvoyant' else [])) * 1e3
+    fuel_kg = energy / (ENGINE_EFFICIENCY * DIESEL_LHV_J_PER_KG)
+    summary = {
+        'duration_s': float(n * h),
+        'distance_km': float((road.distance_m[-1] - road.distance_m[0]) / 1e3),
+        'energy_from_engine_kwh': energy / 3.6e6,
+        'fuel_l': fuel_kg / DIESEL_DENSITY_KG_PER_L,
+        'coolant_temp_c': {'min': float(cols['coolant_temp_degc'].min()), 'max': float(cols['coolant_temp_degc'].max())},
+        'soc': {'min': float(cols['soc'].min()), 'max': float(cols['soc'].max())},
+        'constraint_violation_s': float(np.count_nonzero(bounds_viol) * h),
+        'fallback_s': float(np.count_nonzero(cols['fallback']) * h),
+        'solve_time_ms': ({'median': float(np.median(solve_ms)), 'p99': float(np.percentile(solve_ms, 99)),
+                           'max': float(solve_ms.max())} if len(solve_ms) else {'median': None, 'p99': None, 'max': None}),
+        'inputs': {'controller': controller_name, 'solver': s.solver if controller_name == 'optimal' else None,
+                   'predictor': predictor if controller_name == 'optimal' else None,
+                   'horizon_s': s.horizon_s, 'control_horizon_s': s.control_horizon_s, 'step_s': h,
+                   'plant': 'STAND-IN: control model (1) (aux_plant.cooling not merged yet)',
+                   'settings': dataclasses.asdict(s), 'model_constants': dataclasses.asdict(params)},
+    }
+    cols['time_s'] = np.arange(n) * h
+    cols['delta'] = data.delta.copy()
+    return {'summary': summary, 'series': cols, 'modes': modes, 'statuses': statuses, 'v': data.v, 'ambient': amb}
+
+
+def write_results_bag(out_dir, run: dict) -> None:
+    """Time series as a bag: plant/state, controller/command, controller/status, plant/external_variables."""
+    from aux_plant.bagio import BagWriter, make_header
+    out = pathlib.Path(out_dir)
+    with BagWriter(out, overwrite=True) as bag:
+        st = bag.store
+        T = st.types
+        bag.add_topic('plant/state', 'aux_msgs/msg/PlantState')
+        bag.add_topic('controller/command', 'aux_msgs/msg/AuxCommand')
+        bag.add_topic('controller/status', 'aux_msgs/msg/ControllerStatus')
+        bag.add_topic('plant/external_variables', 'aux_msgs/msg/ExternalVariables')
+        c = run['series']
+        nan = float('nan')
+        variant = 'mechanical' if run['summary']['inputs']['controller'] == 'traditional' else 'electric'
+        for k in range(len(c['time_s'])):
+            t_ns = int(round(c['time_s'][k] * 1e9))
+            hdr = make_header(st, t_ns)
+            v = run['v'][k]
+            bag.write('plant/state', t_ns, T['aux_msgs/msg/PlantState'](
+                header=hdr, drive_variant=variant, coolant_temp_degc=float(c['coolant_temp_degc'][k]),
+                soc=float(c['soc'][k]), engine_block_temp_degc=nan, retarder_temp_degc=nan, radiator_temp_degc=nan,
+                thermostat_opening=nan, coolant_flow_kg_per_s=nan, radiator_coolant_flow_kg_per_s=nan,
+                air_flow_kg_per_s=nan, heat_to_coolant_w=float(v[0]), radiator_heat_w=nan,
+                pump_speed=float(c['u1'][k]), fan_speed=float(c['u2'][k]), fan_clutch_engagement=nan,
+                pump_power_w=float(c['pump_w'][k]), fan_power_w=float(c['fan_w'][k]),
+                generator_power_w=float(c['generator_w'][k]), generator_input_power_w=float(c['generator_input_w'][k]),
+                electrical_load_w=float(v[3]), buffer_power_w=nan, aux_power_from_engine_w=float(c['engine_aux_w'][k]),
+                energy_from_engine_j=float(c['energy_j'][k]), fallback_active=False, fallback_reason=''))
+            bag.write('controller/command', t_ns, T['aux_msgs/msg/AuxCommand'](
+                header=hdr, pump_speed=float(c['u1'][k]), fan_speed=float(c['u2'][k]),
+                generator_power=float(c['u3'][k]), mode=run['modes'][k]))
+            s = run['statuses'][k]
+            bag.write('controller/status', t_ns, T['aux_msgs/msg/ControllerStatus'](
+                header=hdr, controller=s['controller'], solver=s['solver'], status=s['status'][:200],
+                success=bool(s['success']), iterations=int(s['iterations']), solve_time_s=float(s['solve_time_s']),
+                predicted_cost_j=float(s['predicted_cost_j']), fallback_active=bool(s['fallback_active']),
+                fallback_reason=s['fallback_reason']))
+            bag.write('plant/external_variables', t_ns, T['aux_msgs/msg/ExternalVariables'](
+                header=hdr, v1_heat_to_coolant_w=float(v[0]), v2_charge_air_heat_w=float(v[1]),
+                v3_vehicle_speed_mps=float(v[2]), v4_electrical_load_w=float(v[3]),
+                fuel_injected=bool(c['delta'][k] > 0.5), ambient_temp_degc=float(run['ambient'])))
+
+
+def plot_run(run: dict, path, reference: dict | None = None, settings: ControllerSettings | None = None) -> None:
+    """Figure in the layout of the paper's Figures 14-15 (thick: this run, thin: the reference)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    c = run['series']
+    t = c['time_s']
+    fig, ax = plt.subplots(5, 1, figsize=(8, 11), sharex=True)
+    name = run['summary']['inputs']['controller']
+    ax[0].plot(t, c['coolant_temp_degc'], lw=2, label=name)
+    if settings is not None:
+        for lim in (settings.coolant_min_degc, settings.coolant_max_degc):
+            ax[0].axhline(lim, color='grey', ls=':', lw=1)
+    ax[1].plot(t, c['u1'], lw=2, label=f'pump ({name})')
+    ax[1].plot(t, c['u2'], lw=2, marker='*', markevery=max(1, len(t) // 40), label=f'fan ({name})')
+    ax[2].plot(t, c['soc'], lw=2)
+    ax[3].plot(t, c['u3'], lw=2)
+    on = c['delta'] > 0.5
+    ax[3].fill_between(t, -0.08, -0.02, where=on, color='k', step='post', label='delta = 1')
+    ax[4].plot(t, c['energy_j'] / 3.6e6, lw=2, label=name)
+    if reference is not None:
+        r = reference['series']
+        rn = reference['summary']['inputs']['controller']
+        ax[0].plot(r['time_s'], r['coolant_temp_degc'], lw=0.8, label=rn)
+        ax[1].plot(r['time_s'], r['u1'], lw=0.8, label=f'pump ({rn})')
+        ax[1].plot(r['time_s'], r['u2'], lw=0.8, marker='*', markevery=max(1, len(t) // 40), label=f'fan ({rn})')
+        ax[4].plot(r['time_s'], r['energy_j'] / 3.6e6, lw=0.8, label=rn)
+    ax[0].set_ylabel('coolant [degC]')
+    ax[1].set_ylabel('pump, fan [-]')
+    ax[2].set_ylabel('SOC [-]')
+    ax[3].set_ylabel('generator u3 [-]')
+    ax[4].set_ylabel('energy from\nengine [kWh]')
+    ax[4].set_xlabel('time [s]')
+    for a in (ax[0], ax[1], ax[3], ax[4]):
+        a.legend(fontsize=7, loc='best')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def horizon_study(road: RoadData, settings: ControllerSettings, params: ControlModelParams | None = None,
+                  horizons_s=(60, 120, 300, 600, 900)) -> list[dict]:
+    """Energy from the engine of optimal control for several prediction horizons, and the savings
+    against traditional and rule_based."""
+    base = {name: run_closed_loop(road, name, settings, params, record=True)['summary']['energy_from_engine_kwh']
+            for name in ('traditional', 'rule_based')}
+    rows = []
+    for tp in horizons_s:
+        tc = min(settings.control_horizon_s, float(tp))
+        s = settings.replace(horizon_s=float(tp), control_horizon_s=tc)
+        e = run_closed_loop(road, 'optimal', s, params)['summary']['energy_from_engine_kwh']
+        rows.append({'horizon_s': float(tp), 'energy_from_engine_kwh': e,
+                     'saving_vs_traditional': 1 - e / base['traditional'] if base['traditional'] else float('nan'),
+                     'saving_vs_rule_based': 1 - e / base['rule_based'] if base['rule_based'] else float('nan')})
+    return rows
+
+
+def dump_json(summary: dict, path) -> None:
+    pathlib.Path(path).write_text(json.dumps(summary, indent=2, default=float))

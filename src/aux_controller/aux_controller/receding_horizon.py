@@ -1,0 +1,171 @@
+"""The receding-horizon optimal controller (section 4.2.1) with its safety fallback.
+
+Every control horizon tc the problem (2)-(3) is solved over the prediction horizon tp from the
+measured state with the predicted external variables; the first tc of the plan is applied. A failed
+solve, a solve later than the time budget, a missing or stale prediction, or a measured state outside
+the model's range switches to the ``rule_based`` controller at once (reported in the status) and the
+next successful solve returns to optimal control.
+
+Interface shared by all controllers: ``reset()``, ``update(t_s, state, prediction) -> ControllerStatus``,
+``command_at(t_s, state) -> Command | None``, ``status()``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Protocol
+
+import numpy as np
+
+from aux_plant.control_model import ControlModelParams
+from aux_controller.baselines import Command, ControllerStatus, PlantSnapshot, RuleBasedController
+from aux_controller.ocp import HorizonData, NlpSolver, OcpResult
+from aux_controller.settings import ControllerSettings
+
+# The model's range: outside it the control model is not trusted (estimates).
+MODEL_COOLANT_RANGE_DEGC = (0.0, 120.0)
+
+
+class Controller(Protocol):
+    name: str
+
+    def reset(self) -> None: ...
+
+    def update(self, t_s: float, state: PlantSnapshot, prediction) -> ControllerStatus: ...
+
+    def command_at(self, t_s: float, state: PlantSnapshot) -> Command | None: ...
+
+    def status(self) -> ControllerStatus: ...
+
+
+@dataclasses.dataclass(frozen=True)
+class Prediction:
+    """Predicted external variables from ``stamp_s`` on the controller grid (aux_msgs/Prediction)."""
+
+    stamp_s: float          # [s] time the prediction starts from
+    data: HorizonData       # sample k holds from stamp + k h
+    source: str = 'oracle'
+    confidence: float = 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class FaultInjection:
+    """For tests: force solves inside [from_s, until_s) to fail, or add a delay to their measured time."""
+
+    kind: str = 'none'      # 'none', 'fail', 'slow'
+    from_s: float = 0.0
+    until_s: float = math.inf
+    delay_s: float = 10.0   # [s] added to the measured solve time for 'slow'
+
+    def __post_init__(self):
+        if self.kind not in ('none', 'fail', 'slow'):
+            raise ValueError(f"fault kind must be 'none', 'fail' or 'slow', got {self.kind!r}")
+
+    def active(self, t_s: float) -> bool:
+        return self.kind != 'none' and self.from_s <= t_s < self.until_s
+
+
+class OptimalController:
+    """Receding-horizon energy-optimal control with the rule-based fallback."""
+
+    name = 'optimal'
+
+    def __init__(self, settings: ControllerSettings | None = None, params: ControlModelParams | None = None,
+                 fault: FaultInjection | None = None, solver=None):
+        self.settings = settings or ControllerSettings()
+        self.params = params or ControlModelParams()
+        self.fault = fault or FaultInjection()
+        if solver is not None:
+            self.solver = solver
+        elif self.settings.solver == 'pmp':
+            from aux_controller.pmp import PmpSolver
+            self.solver = PmpSolver(self.settings, self.params)
+        else:
+            self.solver = NlpSolver(self.settings, self.params)
+        self.fallback = RuleBasedController(self.settings, self.params)
+        self.solve_times_s: list[float] = []
+        self.reset()
+
+    def reset(self) -> None:
+        self.solver.reset()
+        self._plan: np.ndarray | None = None
+        self._plan_start_s = -math.inf
+        self._next_solve_s = -math.inf
+        self._fallback_reason = 'no plan yet'
+        self._input_fault = True
+        self.last_result: OcpResult | None = None
+        self._status = ControllerStatus(controller=self.name, solver=self._solver_name(), success=False,
+                                        fallback_active=True, fallback_reason=self._fallback_reason)
+
+    def _solver_name(self) -> str:
+        return 'pmp' if self.settings.solver == 'pmp' else f'nlp/{self.settings.nlp_backend}'
+
+    def status(self) -> ControllerStatus:
+        return self._status
+
+    def _set_fallback(self, reason: str) -> None:
+        self._fallback_reason = reason
+        self._status.fallback_active = True
+        self._status.fallback_reason = reason
+
+    def update(self, t_s: float, state: PlantSnapshot, prediction: Prediction | None) -> ControllerStatus:
+        """Check the inputs every call; solve when the control horizon has elapsed (or no plan exists)."""
+        s = self.settings
+        # State in the model's range? Prediction present and fresh? (checked at every call)
+        lo, hi = MODEL_COOLANT_RANGE_DEGC
+        reason = ''
+        if not (math.isfinite(state.coolant_temp_degc) and math.isfinite(state.soc)
+                and lo <= state.coolant_temp_degc <= hi and 0.0 <= state.soc <= 1.0):
+            reason = f'state outside the model range (coolant {state.coolant_temp_degc} degC, soc {state.soc})'
+        elif prediction is None:
+            reason = 'no prediction'
+        else:
+            age = t_s - prediction.stamp_s
+            if not (-s.step_s <= age <= s.prediction_max_age_s):
+                reason = f'stale prediction ({age:.1f} s old, limit {s.prediction_max_age_s} s)'
+        if reason:
+            self._set_fallback(reason)
+            self._input_fault = True
+            return self._status
+        if not self._input_fault and t_s + 1e-9 < self._next_solve_s:
+            return self._status
+        self._input_fault = False
+        # Solve.
+        shift = int(round((t_s - self._plan_start_s) / s.step_s)) if math.isfinite(self._plan_start_s) else 0
+        self.solver.shift_warm_start(shift)
+        offset = int(round(max(age, 0.0) / s.step_s))
+        data = prediction.data.window(offset, s.n_steps)
+        x0 = np.array([state.coolant_temp_degc - data.ambient_degc, state.soc])
+        result = self.solver.solve_with_fallback(x0, data)
+        elapsed = result.solve_time_s
+        if self.fault.active(t_s):
+            if self.fault.kind == 'fail':
+                result.success, result.status = False, f'{result.status} (fault injected: fail)'
+            else:
+                elapsed += self.fault.delay_s
+        self.solve_times_s.append(elapsed)
+        self.last_result = result
+        self._next_solve_s = t_s + s.control_horizon_s
+        self._status = ControllerStatus(controller=self.name, solver=result.solver, status=result.status,
+                                        success=result.success, iterations=result.iterations,
+                                        solve_time_s=elapsed,
+                                        predicted_cost_j=result.cost_j(s.generator_max_power_w))
+        if not result.success:
+            self._set_fallback(f'solve failed: {result.status}')
+            self._plan = None
+        elif elapsed > s.time_budget_s:
+            self._set_fallback(f'solve late: {elapsed * 1e3:.0f} ms > budget {s.time_budget_s * 1e3:.0f} ms')
+            self._plan = None
+        else:
+            self._plan = result.u.copy()
+            self._plan_start_s = t_s
+            self._fallback_reason = ''
+        return self._status
+
+    def command_at(self, t_s: float, state: PlantSnapshot) -> Command:
+        if self._status.fallback_active or self._plan is None:
+            return self.fallback.command_at(t_s, state, mode='fallback')
+        k = int(math.floor((t_s - self._plan_start_s) / self.settings.step_s + 1e-9))
+        k = min(max(k, 0), len(self._plan) - 1)
+        u = self._plan[k]
+        return Command(float(u[0]), float(u[1]), float(u[2]), 'optimal')

@@ -1,0 +1,93 @@
+"""``run_route``: the closed loop over one road bag in one process (plant, controller, prediction)."""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog='run_route', description=__doc__)
+    ap.add_argument('--bag', required=True, help='road bag directory (vehicle/external_variables, vehicle/state)')
+    ap.add_argument('--controller', required=True, choices=['optimal', 'rule_based', 'traditional', 'clairvoyant'])
+    ap.add_argument('--solver', choices=['pmp', 'nlp'], default=None, help='optimal controller solver (default from config)')
+    ap.add_argument('--predictor', choices=['oracle', 'map'], default='oracle')
+    ap.add_argument('--horizon-s', type=float, default=None, help='prediction horizon tp [s] (default 600)')
+    ap.add_argument('--control-horizon-s', type=float, default=None, help='control horizon tc [s] (default 100)')
+    ap.add_argument('--config', default=None, help='controller YAML (default: the package config/controller.yaml)')
+    ap.add_argument('--output', default=None, help='write the time series as a bag into this directory')
+    ap.add_argument('--json', default=None, help='write the summary JSON to this file (default: stdout)')
+    ap.add_argument('--figure', default=None, help='PNG of the run in the layout of the paper Figs. 14-15 '
+                                                  '(default: <output>/run.png when --output is given)')
+    ap.add_argument('--horizon-study', action='store_true',
+                    help='instead of one run: optimal for tp in 60,120,300,600,900 s, table (JSON) and figure')
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return _run(args)
+    except (ValueError, NotImplementedError, OSError) as exc:
+        print(f'run_route: error: {exc}', file=sys.stderr)
+        return 2
+
+
+def _run(args) -> int:
+    from aux_controller.closed_loop import (dump_json, horizon_study, plot_run, read_road_bag, run_closed_loop,
+                                            write_results_bag)
+    from aux_controller.settings import ControllerSettings, default_config_path
+    import json
+    cfg = pathlib.Path(args.config) if args.config else default_config_path()
+    settings = ControllerSettings.from_yaml(cfg) if cfg.is_file() else ControllerSettings()
+    changes = {}
+    if args.solver:
+        changes['solver'] = args.solver
+    if args.horizon_s is not None:
+        changes['horizon_s'] = args.horizon_s
+    if args.control_horizon_s is not None:
+        changes['control_horizon_s'] = args.control_horizon_s
+    elif args.horizon_s is not None and args.horizon_s < settings.control_horizon_s:
+        changes['control_horizon_s'] = args.horizon_s
+    settings = settings.replace(**changes) if changes else settings
+    if args.predictor == 'map':
+        raise ValueError('--predictor map needs the aux_predictor package (not available on this branch yet)')
+    road = read_road_bag(args.bag, settings.step_s)
+    if args.horizon_study:
+        rows = horizon_study(road, settings)
+        text = json.dumps(rows, indent=2)
+        if args.json:
+            pathlib.Path(args.json).write_text(text)
+        else:
+            print(text)
+        if args.figure:
+            import matplotlib
+            matplotlib.use('Agg')
+            import matplotlib.pyplot as plt
+            fig, ax = plt.subplots(figsize=(6, 4))
+            ax.plot([r['horizon_s'] for r in rows], [100 * r['saving_vs_traditional'] for r in rows], 'o-', label='vs traditional')
+            ax.plot([r['horizon_s'] for r in rows], [100 * r['saving_vs_rule_based'] for r in rows], 's-', label='vs rule_based')
+            ax.set_xlabel('prediction horizon tp [s]')
+            ax.set_ylabel('saving in energy from engine [%]')
+            ax.legend()
+            fig.tight_layout()
+            fig.savefig(args.figure, dpi=110)
+        return 0
+    run = run_closed_loop(road, args.controller, settings, predictor=args.predictor)
+    if args.json:
+        dump_json(run['summary'], args.json)
+    else:
+        print(json.dumps(run['summary'], indent=2, default=float))
+    if args.output:
+        write_results_bag(args.output, run)
+    figure = args.figure or (str(pathlib.Path(args.output).with_suffix('.png')) if args.output else None)
+    if figure:
+        ref = None
+        if args.controller != 'traditional':
+            ref = run_closed_loop(road, 'traditional', settings)
+        plot_run(run, figure, ref, settings)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,23 @@
+# Controller settings (aux_controller.settings.ControllerSettings); the node reads them as parameters.
+controller:
+  ros__parameters:
+    solver: nlp                 # nlp (direct multiple shooting) | pmp (the paper's lambda2 iteration)
+    nlp_backend: fatrop         # fatrop (IPOPT is the fallback) | ipopt
+    horizon_s: 600.0            # [s] prediction horizon tp (paper: 600 s)
+    control_horizon_s: 100.0    # [s] control horizon tc (paper: 100 s)
+    step_s: 1.0                 # [s] optimisation grid step
+    coolant_min_degc: 70.0      # [degC] paper Fig. 14
+    coolant_max_degc: 95.0      # [degC] physics.md, top of the normal band
+    soc_min: 0.2                # [-] estimate
+    soc_max: 0.9                # [-] estimate
+    pump_min: 0.1               # [-] estimate
+    fan_min: 0.1                # [-] estimate
+    terminal: exact             # exact (paper (3)) | soft (L1 penalty)
+    time_budget_s: 0.5          # [s] per solve; later -> rule-based fallback
+    prediction_max_age_s: 5.0   # [s]
+    max_iterations: 200
+    state_penalty: 100.0        # [1/(K s)] L1 weight of state-bound violations
+    terminal_penalty: 10000.0   # [s per band width] (terminal: soft only)
+    electrical_regularisation: 0.001
+    generator_max_power_w: 10000.0  # [W] estimate, consistent with c8 default
+    generator_efficiency: 0.7   # [-] VECTO ALT-Tech (physics.md)
