@@ -25,10 +25,7 @@ def coarsen(data: HorizonData, factor: int) -> HorizonData:
     idx = np.minimum(np.arange(m * factor), n - 1)
     v = data.v[idx].reshape(m, factor, -1).mean(axis=1)
     d = data.delta[idx].reshape(m, factor).mean(axis=1)
-    # HorizonData wants 0/1: keep the fraction in the cost through a separate array.
-    out = HorizonData(v, (d >= 0.5).astype(float), data.ambient_degc)
-    object.__setattr__(out, 'delta', d)   # fraction of fuel-injected time; the cost weight of the step
-    return out
+    return HorizonData(v, d, data.ambient_degc)   # delta: fraction of fuel-injected time in the step
 
 
 class ClairvoyantController:

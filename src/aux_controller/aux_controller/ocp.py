@@ -62,7 +62,7 @@ class HorizonData:
     """External variables over the horizon: sample k holds from k h to (k+1) h."""
 
     v: np.ndarray               # [N, 4] v1..v4 in EXTERNAL_NAMES order (W, W, m/s, W)
-    delta: np.ndarray           # [N] 1 when fuel is injected, else 0
+    delta: np.ndarray           # [N] 1 when fuel is injected, else 0 (a fraction on coarse grids)
     ambient_degc: float         # [degC] ambient temperature over the horizon
 
     def __post_init__(self):
@@ -74,8 +74,8 @@ class HorizonData:
             raise HorizonDataError(f'delta must have shape ({v.shape[0]},), got {delta.shape}')
         if not np.all(np.isfinite(v)) or not np.all(np.isfinite(delta)):
             raise HorizonDataError('external variables and delta must be finite')
-        if np.any((delta != 0) & (delta != 1)):
-            raise HorizonDataError('delta must be 0 or 1')
+        if np.any((delta < 0) | (delta > 1)):
+            raise HorizonDataError('delta must be in [0, 1] (1: fuel injected; fractions on coarse grids)')
         if not math.isfinite(float(self.ambient_degc)):
             raise HorizonDataError('ambient temperature must be finite')
         object.__setattr__(self, 'v', v)
@@ -389,16 +389,34 @@ class NlpSolver:
                          violation_s=ev['violation_s'], max_violation=ev['max_violation'],
                          terminal_residual=ev['terminal_residual'])
 
+    def prepare(self) -> None:
+        """Construct the solvers now (construction is not part of any solve time)."""
+        self._solver(self.backend)
+        if self.settings.terminal == 'exact' and getattr(self, '_soft', None) is None:
+            self._soft = NlpSolver(self.settings.replace(terminal='soft'), self.params, self.n, self.backend)
+            self._soft._solver(self.backend)
+
     def solve_with_fallback(self, x0, data: HorizonData) -> OcpResult:
-        """fatrop first; on failure IPOPT on the same NLP (the result names the solver that produced it)."""
+        """fatrop first; on failure IPOPT on the same NLP; with an exact terminal condition that still
+        fails (e.g. mid-band unreachable), the same problem with the soft terminal condition. The result
+        names the solver that produced it and carries the total wall time of all attempts."""
+        attempts = []
         result = self.solve(x0, data)
-        if result.success or self.backend == 'ipopt':
-            return result
-        fallback = self.solve(x0, data, backend='ipopt', guess=None if self._warm is None else None)
-        fallback.extra['first_attempt'] = {'solver': result.solver, 'status': result.status,
-                                           'solve_time_s': result.solve_time_s}
-        fallback.solve_time_s += result.solve_time_s
-        return fallback
+        if not result.success and self.backend != 'ipopt':
+            attempts.append(result)
+            result = self.solve(x0, data, backend='ipopt')
+        if not result.success and self.settings.terminal == 'exact':
+            attempts.append(result)
+            if getattr(self, '_soft', None) is None:
+                self._soft = NlpSolver(self.settings.replace(terminal='soft'), self.params, self.n, self.backend)
+            result = self._soft.solve(x0, data)
+            result.solver += ' (soft terminal)'
+            if result.success:
+                self._warm = None
+        if attempts:
+            result.extra['attempts'] = [(a.solver, a.status, a.solve_time_s) for a in attempts]
+            result.solve_time_s += sum(a.solve_time_s for a in attempts)
+        return result
 
 
 def feedback_rollout(F: ca.Function, params: ControlModelParams, settings: ControllerSettings, x0,

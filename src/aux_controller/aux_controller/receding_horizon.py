@@ -82,6 +82,7 @@ class OptimalController:
             self.solver = PmpSolver(self.settings, self.params)
         else:
             self.solver = NlpSolver(self.settings, self.params)
+            self.solver.prepare()
         self.fallback = RuleBasedController(self.settings, self.params)
         self.solve_times_s: list[float] = []
         self.reset()

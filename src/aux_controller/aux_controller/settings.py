@@ -35,7 +35,7 @@ class ControllerSettings:
     pump_min: float = 0.1                   # [-] u1min (estimate; > 0 keeps f1 defined)
     fan_min: float = 0.1                    # [-] u2min (estimate; > 0 keeps f1 defined at standstill)
     terminal: str = 'exact'                 # terminal condition (3): 'exact' (equality, the paper) or 'soft' (L1 penalty)
-    time_budget_s: float = 0.5              # [s] wall-time budget per solve; a later solve triggers the fallback
+    time_budget_s: float = 1.0              # [s] wall-time budget per solve; a later solve triggers the fallback
     prediction_max_age_s: float = 5.0       # [s] a prediction older than this is stale
     max_iterations: int = 200               # solver iteration limit
     state_penalty: float = 100.0            # [1/(K s)] and scaled for SOC: L1 weight of state-bound violations

@@ -13,7 +13,7 @@ controller:
     pump_min: 0.1               # [-] estimate
     fan_min: 0.1                # [-] estimate
     terminal: exact             # exact (paper (3)) | soft (L1 penalty)
-    time_budget_s: 0.5          # [s] per solve; later -> rule-based fallback
+    time_budget_s: 1.0          # [s] per solve; later -> rule-based fallback
     prediction_max_age_s: 5.0   # [s]
     max_iterations: 200
     state_penalty: 100.0        # [1/(K s)] L1 weight of state-bound violations
