@@ -1,0 +1,281 @@
+"""Unit tests of the pure controller modules (no rclpy)."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from aux_plant.control_model import ControlModelParams, f1, f2
+from aux_controller.baselines import PlantSnapshot, RuleBasedController
+from aux_controller.ocp import HorizonData, HorizonDataError, NlpSolver, hand_optimum_constant_soc, state_bounds
+from aux_controller.pmp import PmpSolver, constrained_arc_control, u3_from_lambda2
+from aux_controller.receding_horizon import FaultInjection, OptimalController, Prediction
+from aux_controller.scenarios import route_profile, scenario
+from aux_controller.settings import ControllerSettings, SettingsError
+
+P = ControlModelParams()
+S = ControllerSettings()
+
+
+@pytest.fixture(scope='module')
+def solvers():
+    return NlpSolver(S, P), PmpSolver(S, P)
+
+
+# -- settings ------------------------------------------------------------------------------------
+@pytest.mark.parametrize('changes, word', [
+    ({'horizon_s': 50.0}, 'control_horizon_s'),
+    ({'solver': 'magic'}, 'solver'),
+    ({'soc_min': 0.95}, 'soc_min'),
+    ({'pump_min': 0.0}, 'pump_min'),
+    ({'horizon_s': 600.5}, 'horizon_s'),
+])
+def test_settings_rejects_bad_values(changes, word):
+    with pytest.raises(SettingsError, match=word):
+        ControllerSettings(**changes)
+
+
+def test_settings_yaml_round_trip(tmp_path):
+    path = tmp_path / 'c.yaml'
+    path.write_text('controller:\n  ros__parameters:\n    horizon_s: 300.0\n    solver: pmp\n')
+    s = ControllerSettings.from_yaml(path)
+    assert (s.horizon_s, s.solver, s.n_steps) == (300.0, 'pmp', 300)
+    path.write_text('controller:\n  ros__parameters:\n    horizonz: 1\n')
+    with pytest.raises(SettingsError, match='horizonz'):
+        ControllerSettings.from_yaml(path)
+
+
+def test_package_config_loads():
+    from aux_controller.settings import default_config_path
+    assert ControllerSettings.from_yaml(default_config_path()).horizon_s == 600.0
+
+
+def test_horizon_data_validation():
+    with pytest.raises(HorizonDataError, match='shape'):
+        HorizonData(np.zeros((5, 3)), np.zeros(5), 20.0)
+    with pytest.raises(HorizonDataError, match='delta'):
+        HorizonData(np.zeros((5, 4)), np.full(5, 2.0), 20.0)
+
+
+# -- known optima ----------------------------------------------------------------------------------
+def test_zero_cost_when_no_fuel_is_injected(solvers):
+    nlp, pmp = solvers
+    x0, data = scenario('coasting')
+    for solver in (nlp, pmp):
+        solver.reset()
+        r = solver.solve(x0, data)
+        assert r.success, r.status
+        assert r.cost_s == pytest.approx(0.0, abs=1e-9)
+        assert r.violation_s == 0.0
+        assert np.allclose(r.terminal_residual, 0.0, atol=1e-3)
+
+
+def test_hand_optimum_constant_soc():
+    """delta = 1 everywhere, x at mid-band and held there by a constant v: SOC must stay constant,
+    so u3 = (c9 v4 + psi_c(u1, u2)) / c8 exactly at every step (computed by hand from the nlp's u1, u2)."""
+    s = ControllerSettings(horizon_s=60.0, control_horizon_s=10.0, electrical_regularisation=0.0)
+    b = state_bounds(s, 25.0)
+    x1 = b.x_mid[0]
+    # The heat flow v1 for which u1 = u2 = 0.6 holds x1 at mid-band (f1 = 0): by hand from model (1).
+    v2, v3, v4 = 20e3, 22.0, 1200.0
+    cool = f1(x1, 0.6, 0.6, 0.0, v2, v3, P)
+    v1 = -cool / P.c1
+    n = s.n_steps
+    data = HorizonData(np.tile([v1, v2, v3, v4], (n, 1)), np.ones(n), 25.0)
+    nlp = NlpSolver(s, P)
+    r = nlp.solve(b.x_mid, data)
+    assert r.success
+    u3_hand = hand_optimum_constant_soc(P, r.u[:, 0], r.u[:, 1], v4)
+    assert np.allclose(r.u[:, 2], u3_hand, atol=1e-6)
+    assert np.allclose(r.x[:, 1], b.x_mid[1], atol=1e-7)
+    # and the cost is the integral of it
+    assert r.cost_s == pytest.approx(np.sum(u3_hand) * s.step_s, rel=1e-6)
+    # f2 at the hand optimum is zero
+    assert np.allclose(f2(r.u[:, 0], r.u[:, 1], u3_hand, v4, P), 0.0, atol=1e-12)
+
+
+def test_u3_law_4():
+    """(4): delta = 0 -> u3 = 1 for lambda2 < 0; delta = 1, lambda2 = -1/c8 -> the SOC-holding u3."""
+    hold = np.array([0.2, 0.4])
+    u = u3_from_lambda2(-1.0 / P.c8, np.array([1.0, 0.0]), hold, P)
+    assert u[0] == pytest.approx(0.2)
+    assert u[1] == 1.0
+
+
+def test_constrained_arc_control_holds_temperature():
+    s = S
+    x1 = 70.0
+    v = (150e3, 50e3, 15.0, 1200.0)
+    u1, u2 = constrained_arc_control(x1, v, P, s)
+    assert f1(x1, u1, u2, v[0], v[1], v[2], P) == pytest.approx(0.0, abs=1e-7)
+    # cheapest: any other pump speed on f1 = 0 costs more
+    from scipy import optimize
+    for other in (0.3, 0.6, 1.0):
+        if abs(other - u1) < 0.05:
+            continue
+        g = lambda z: f1(x1, other, z, v[0], v[1], v[2], P)
+        if g(1.0) > 0:
+            continue   # this pump speed cannot hold the temperature at all
+        u2o = s.fan_min if g(s.fan_min) <= 0 else optimize.brentq(g, s.fan_min, 1.0)
+        assert P.c10 * u1 ** 3 + P.c11 * u2 ** 3 < P.c10 * other ** 3 + P.c11 * u2o ** 3
+
+
+# -- pmp against nlp ---------------------------------------------------------------------------------
+@pytest.mark.parametrize('name', ['flat', 'empty_buffer', 'coasting'])
+def test_pmp_and_nlp_agree(solvers, name):
+    nlp, pmp = solvers
+    x0, data = scenario(name)
+    nlp.reset()
+    pmp.reset()
+    a, b = nlp.solve(x0, data), pmp.solve(x0, data)
+    assert a.success and b.success, (a.status, b.status)
+    assert abs(a.cost_s - b.cost_s) <= 0.01 * max(a.cost_s, 1e-6) + 1e-6
+    bounds = state_bounds(S, data.ambient_degc)
+    for r in (a, b):
+        assert r.violation_s == 0.0
+        assert np.all(r.u[:, 0] >= S.pump_min - 1e-8) and np.all(r.u <= 1 + 1e-8) and np.all(r.u[:, 2] >= -1e-8)
+        assert r.x[:, 1].min() >= bounds.x2_min - 1e-6
+
+
+@pytest.mark.xfail(reason='pmp: lambda2 iteration does not converge with an interior SOC contact '
+                          '(climb) or a saturated buffer (descent); see the report', strict=False)
+@pytest.mark.parametrize('name', ['climb', 'descent'])
+def test_pmp_and_nlp_agree_hard_cases(solvers, name):
+    nlp, pmp = solvers
+    x0, data = scenario(name)
+    nlp.reset()
+    pmp.reset()
+    a, b = nlp.solve(x0, data), pmp.solve(x0, data)
+    assert a.success and b.success
+    assert abs(a.cost_s - b.cost_s) <= 0.01 * a.cost_s
+
+
+def test_nlp_climb_and_descent_constraints(solvers):
+    """Climb: feasible, bounds held. Descent with 200 kW retarder heat: the upper bound cannot be held
+    at full cooling; the violation is reported and small, not an infeasible solve."""
+    nlp, _ = solvers
+    nlp.reset()
+    x0, data = scenario('climb')
+    r = nlp.solve(x0, data)
+    assert r.success and r.violation_s == 0.0
+    nlp.reset()
+    x0, data = scenario('descent')
+    r = nlp.solve(x0, data)
+    assert r.success
+    assert r.violation_s > 0 and r.max_violation['x1_k'] < 2.0
+    # During the violation the fan and pump are at full speed (nothing more could be done).
+    b = state_bounds(S, data.ambient_degc)
+    peak = int(np.argmax(r.x[:, 0]))
+    assert r.x[peak, 0] > b.x1_max
+    assert np.all(r.u[peak - 6:peak - 1, :2] > 0.99)   # full cooling while the violation builds up
+
+
+def test_model_conservation_soc_rollout(solvers):
+    """The stored SOC trajectory is the sum of f2 over the steps (energy balance of the buffer)."""
+    nlp, _ = solvers
+    nlp.reset()
+    x0, data = scenario('flat')
+    r = nlp.solve(x0, data)
+    rate = f2(r.u[:, 0], r.u[:, 1], r.u[:, 2], data.v[:, 3], P)
+    assert r.x[-1, 1] == pytest.approx(x0[1] + np.sum(rate) * S.step_s, abs=1e-6)  # solver tolerance
+
+
+# -- receding horizon and safety -----------------------------------------------------------------------
+def _snap(t, temp=85.0, soc=0.55):
+    return PlantSnapshot(t, temp, soc, 25.0, 1200.0)
+
+
+def test_fallback_on_fault_and_recovery():
+    s = ControllerSettings(horizon_s=120.0, control_horizon_s=20.0)
+    route = route_profile(400.0, 1.0, seed=3)
+    ctrl = OptimalController(s, P, fault=FaultInjection('fail', from_s=20.0, until_s=40.0))
+    modes = {}
+    for t in range(0, 80):
+        st = ctrl.update(float(t), _snap(t), Prediction(float(t), route.window(t, s.n_steps)))
+        modes[t] = (ctrl.command_at(float(t), _snap(t)).mode, st.fallback_active, st.fallback_reason)
+    assert modes[0][0] == 'optimal'
+    assert modes[20][0] == 'fallback' and 'fault injected' in modes[20][2]
+    assert modes[39][0] == 'fallback'
+    assert modes[40][0] == 'optimal' and not modes[40][1]
+
+
+def test_fallback_on_slow_stale_and_bad_state():
+    s = ControllerSettings(horizon_s=120.0, control_horizon_s=20.0, time_budget_s=0.5)
+    route = route_profile(400.0, 1.0, seed=3)
+    ctrl = OptimalController(s, P, fault=FaultInjection('slow', from_s=0.0, until_s=1.0, delay_s=5.0))
+    st = ctrl.update(0.0, _snap(0), Prediction(0.0, route.window(0, s.n_steps)))
+    assert st.fallback_active and 'late' in st.fallback_reason
+    rb = RuleBasedController(s, P).command_at(0.0, _snap(0))
+    cmd = ctrl.command_at(0.0, _snap(0))
+    assert (cmd.pump_speed, cmd.fan_speed, cmd.generator_power) == (rb.pump_speed, rb.fan_speed, rb.generator_power)
+    st = ctrl.update(20.0, _snap(20), Prediction(20.0, route.window(20, s.n_steps)))
+    assert not st.fallback_active
+    st = ctrl.update(21.0, _snap(21), Prediction(0.0, route.window(0, s.n_steps)))
+    assert st.fallback_active and 'stale' in st.fallback_reason
+    st = ctrl.update(22.0, _snap(22), None)
+    assert st.fallback_active and 'no prediction' in st.fallback_reason
+    st = ctrl.update(23.0, _snap(23, temp=float('nan')), Prediction(23.0, route.window(23, s.n_steps)))
+    assert st.fallback_active and 'state outside' in st.fallback_reason
+    st = ctrl.update(24.0, _snap(24), Prediction(24.0, route.window(24, s.n_steps)))
+    assert not st.fallback_active   # back as soon as the inputs are good and the solve succeeds
+
+
+def test_rule_based_holds_soc_set_point():
+    rb = RuleBasedController(S, P)
+    cmd = rb.command_at(0.0, _snap(0, temp=90.0, soc=0.55))
+    assert f2(cmd.pump_speed, cmd.fan_speed, cmd.generator_power, 1200.0, P) == pytest.approx(0.0, abs=1e-12)
+    assert rb.command_at(0.0, _snap(0, temp=70.0)).fan_speed == S.fan_min
+    assert rb.command_at(0.0, _snap(0, temp=99.0)).fan_speed == 1.0
+
+
+# -- closed loop and CLI -------------------------------------------------------------------------------
+@pytest.fixture(scope='module')
+def road_bag(tmp_path_factory):
+    from aux_controller.scenarios import write_synthetic_road_bag
+    path = tmp_path_factory.mktemp('road') / 'bag'
+    write_synthetic_road_bag(path, 900.0, seed=2)
+    return path
+
+
+def test_closed_loop_energy_accounting_and_order(road_bag, tmp_path):
+    from aux_controller.closed_loop import read_road_bag, run_closed_loop
+    s = ControllerSettings(horizon_s=300.0, control_horizon_s=50.0)
+    road = read_road_bag(road_bag)
+    runs = {c: run_closed_loop(road, c, s) for c in ('traditional', 'rule_based', 'optimal')}
+    for c, run in runs.items():
+        ser = run['series']
+        # energy from engine = integral of engine-side aux power while delta = 1
+        assert run['summary']['energy_from_engine_kwh'] == pytest.approx(
+            np.sum(ser['engine_aux_w'] * ser['delta']) * s.step_s / 3.6e6, rel=1e-9)
+    e = {c: r['summary']['energy_from_engine_kwh'] for c, r in runs.items()}
+    assert e['optimal'] < e['rule_based']
+    assert e['optimal'] < e['traditional']
+    # optimal moves generation to where no fuel is injected: a larger share than rule_based's
+    share = {c: np.sum(r['series']['u3'] * (1 - r['series']['delta'])) / np.sum(r['series']['u3'])
+             for c, r in runs.items() if c != 'traditional'}
+    assert share['optimal'] > 2 * share['rule_based']
+
+
+def test_run_route_cli(road_bag, tmp_path):
+    from aux_controller.run_route import main
+    out = tmp_path / 'out.json'
+    rc = main(['--bag', str(road_bag), '--controller', 'rule_based', '--json', str(out),
+               '--output', str(tmp_path / 'bag')])
+    assert rc == 0
+    d = json.loads(out.read_text())
+    for key in ('duration_s', 'distance_km', 'energy_from_engine_kwh', 'fuel_l', 'coolant_temp_c', 'soc',
+                'constraint_violation_s', 'fallback_s', 'solve_time_ms', 'inputs'):
+        assert key in d
+    assert d['duration_s'] == 900.0
+    from aux_plant.bagio import read_messages
+    topics = {t for t, _, _ in read_messages(tmp_path / 'bag')}
+    assert topics == {'plant/state', 'controller/command', 'controller/status', 'plant/external_variables'}
+    assert (tmp_path / 'bag.png').is_file()
+
+
+def test_run_route_cli_bad_input(tmp_path, capsys):
+    from aux_controller.run_route import main
+    assert main(['--bag', str(tmp_path / 'missing'), '--controller', 'optimal']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'not found' in err[0]
