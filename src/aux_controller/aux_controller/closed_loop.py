@@ -1,10 +1,11 @@
 """Closed loop in one process: road bag -> prediction -> controller -> plant, and the run's figures.
 
-The plant: ``aux_plant.cooling`` once it lands (branch ``plant``); until then a STAND-IN: the
-control-design model (1) itself (``ModelPlant``), with an electric variant (pump and fan on the
-buffer) and a mechanical variant (the reference truck: pump at engine speed, fan through the
-viscous clutch of ``aux_plant.components``, generator under a voltage regulator). Results on the
-stand-in show the controller working against its own model, not against the truth model.
+The plant: ``plant='truth'`` (default) is ``aux_plant.plant.Plant``, the cooling + electrical truth
+model (electric variant for optimal, rule_based and clairvoyant, mechanical variant for
+traditional), and the controller uses the control-model constants fitted to it
+(``src/aux_plant/config/control_model.yaml``) and its generator rating. ``plant='model'`` is a
+STAND-IN: the control-design model (1) itself (``ModelPlant``, the controller against its own
+model), with a mechanical variant built from ``aux_plant.components``.
 
 Energy from the engine counts pump + fan + generator mechanical power while delta = 1, for every
 controller alike (the paper's lowest plot of Figures 14-15): in the electric variant only the
@@ -49,6 +50,7 @@ class RoadData:
     engine_speed_rad_per_s: np.ndarray
     distance_m: np.ndarray
     ambient_degc: np.ndarray
+    samples: dict | None = None     # aux_plant.plant.SAMPLE_FIELDS -> arrays (for the truth plant)
 
     @property
     def duration_s(self) -> float:
@@ -69,7 +71,9 @@ def read_road_bag(path, step_s: float = 1.0) -> RoadData:
                             msg.v3_vehicle_speed_mps, msg.v4_electrical_load_w, float(msg.fuel_injected),
                             msg.ambient_temp_degc))
             else:
-                veh.append((stamp_ns(msg) * 1e-9, msg.engine_speed_rad_per_s, msg.distance_m))
+                veh.append((stamp_ns(msg) * 1e-9, msg.engine_speed_rad_per_s, msg.distance_m, msg.speed_mps,
+                            msg.engine_heat_to_coolant_w, msg.retarder_heat_w, msg.charge_air_heat_w,
+                            float(msg.fuel_injected)))
     except BagError as exc:
         raise RouteError(str(exc)) from None
     if len(ext) < 2:
@@ -83,18 +87,51 @@ def read_road_bag(path, step_s: float = 1.0) -> RoadData:
     idx = np.clip(np.searchsorted(e[:, 0], grid, side='right') - 1, 0, len(e) - 1)
     delta = (e[idx, 5] > 0.5).astype(float)
     ambient = e[idx, 6]
+    samples = None
     if veh:
         vs = np.array(veh, dtype=float)
         vs = vs[np.argsort(vs[:, 0], kind='stable')]
         speed = np.interp(grid, vs[:, 0], vs[:, 1])
         dist = np.interp(grid, vs[:, 0], vs[:, 2])
+        vidx = np.clip(np.searchsorted(vs[:, 0], grid, side='right') - 1, 0, len(vs) - 1)
+        samples = {
+            'speed_mps': np.interp(grid, vs[:, 0], vs[:, 3]),
+            'engine_speed_rad_per_s': speed,
+            'engine_heat_to_coolant_w': np.interp(grid, vs[:, 0], vs[:, 4]),
+            'retarder_heat_w': np.interp(grid, vs[:, 0], vs[:, 5]),
+            'charge_air_heat_w': np.interp(grid, vs[:, 0], vs[:, 6]),
+            'fuel_injected': vs[vidx, 7] > 0.5,
+            'ambient_temp_degc': ambient,
+            'electrical_load_w': cols[3],
+        }
     else:
         speed = np.full(len(grid), np.nan)
         dist = np.concatenate([[0.0], np.cumsum(cols[2][:-1] * step_s)])
     if not np.all(np.isfinite(np.column_stack(cols))):
         raise RouteError(f'{path}: non-finite external variables')
     data = HorizonData(np.column_stack(cols), delta, float(np.mean(ambient)))
-    return RoadData(grid - t0, data, speed, dist, ambient)
+    return RoadData(grid - t0, data, speed, dist, ambient, samples)
+
+
+def road_from_trace(trace) -> RoadData:
+    """RoadData straight from a VehicleTrace (aux_plant.vehicle.simulate_route), no bag needed."""
+    from aux_plant.trace import external_variables
+    v, delta = external_variables(trace)
+    amb = np.asarray(trace.ambient_temp_degc, dtype=float)
+    samples = {name: np.asarray(getattr(trace, name)) for name in
+               ('speed_mps', 'engine_speed_rad_per_s', 'engine_heat_to_coolant_w', 'retarder_heat_w',
+                'charge_air_heat_w', 'ambient_temp_degc', 'electrical_load_w')}
+    samples['fuel_injected'] = np.asarray(trace.fuel_injected) > 0.5
+    t = np.asarray(trace.time_s, dtype=float)
+    return RoadData(t - t[0], HorizonData(v, delta, float(np.mean(amb))), samples['engine_speed_rad_per_s'],
+                    np.asarray(trace.distance_m, dtype=float), amb, samples)
+
+
+def road_from_route(name: str, ambient_degc: float = 20.0) -> RoadData:
+    """Simulate a bundled route (aux_plant.routes) with the vehicle model and return its RoadData."""
+    from aux_plant.routes import load_route
+    from aux_plant.vehicle import simulate_route
+    return road_from_trace(simulate_route(load_route(name), ambient_temp_degc=ambient_degc))
 
 
 class ModelPlant:
@@ -125,11 +162,107 @@ class ModelPlant:
         return np.array(self.F(x, u, v)).ravel()
 
 
+class _ModelPlantAdapter:
+    """Stand-in plant behind the shape the loop uses: reset(coolant, soc), step(k, command)."""
+
+    label = 'STAND-IN: control model (1)'
+
+    def __init__(self, road: RoadData, params, settings, variant):
+        self.road, self.params, self.settings = road, params, settings
+        self.plant = ModelPlant(params, settings, variant)
+        self.amb = road.data.ambient_degc
+
+    def reset(self, coolant_degc, soc):
+        self.x = np.array([coolant_degc - self.amb, soc], dtype=float)
+
+    def observe(self):
+        return self.x[0] + self.amb, self.x[1]
+
+    def step(self, k, cmd):
+        s, p, data = self.settings, self.params, self.road.data
+        if cmd is None:
+            u1, u2, pump_w, fan_w = self.plant.mechanical_inputs(self.x[0] + self.amb, self.road.engine_speed_rad_per_s[k])
+            u3 = float(np.clip(p.c9 * data.v[k, 3] / p.c8, 0.0, 1.0))   # regulator: supplies the load
+            engine_pump_fan_w = pump_w + fan_w
+        else:
+            u1, u2, u3 = cmd
+            pump_w, fan_w = PUMP_MAX_POWER_W * u1 ** 3, FAN_MAX_POWER_W * u2 ** 3
+            engine_pump_fan_w = 0.0
+        gen_w = u3 * s.generator_max_power_w
+        gen_in_w = gen_w / s.generator_efficiency
+        self.x = self.plant.step(self.x, np.array([u1, u2, u3]), data.v[k])
+        return dict(u1=u1, u2=u2, u3=u3, pump_w=pump_w, fan_w=fan_w, generator_w=gen_w,
+                    generator_input_w=gen_in_w, engine_aux_w=engine_pump_fan_w + gen_in_w)
+
+
+class _TruthPlantAdapter:
+    """aux_plant.plant.Plant (the truth model) behind the same shape."""
+
+    label = 'aux_plant.plant.Plant (truth model)'
+
+    def __init__(self, road: RoadData, variant: str, step_s: float):
+        from aux_plant.plant import Plant, VehicleSample
+        if road.samples is None:
+            raise RouteError('the truth plant needs vehicle/state in the road bag (engine speed, heat flows)')
+        self.road, self.step_s = road, step_s
+        self.plant = Plant(variant)
+        self.Sample = VehicleSample
+        self.max_gen_w = self.plant.params['generator.max_power_w']
+
+    def reset(self, coolant_degc, soc):
+        self.plant.reset(coolant_degc, soc, float(self.road.ambient_degc[0]))
+        self._obs = (coolant_degc, soc)
+
+    def observe(self):
+        return self._obs
+
+    def step(self, k, cmd):
+        smp = self.road.samples
+        sample = self.Sample(**{name: (bool(smp[name][k]) if name == 'fuel_injected' else float(smp[name][k]))
+                                for name in smp})
+        out = self.plant.step(self.step_s, sample, cmd)
+        self._obs = (out.coolant_temp_degc, out.soc)
+        return dict(u1=out.pump_speed, u2=out.fan_speed, u3=out.generator_power_w / self.max_gen_w,
+                    pump_w=out.pump_power_w, fan_w=out.fan_power_w, generator_w=out.generator_power_w,
+                    generator_input_w=out.generator_input_power_w, engine_aux_w=out.aux_power_from_engine_w)
+
+
+def fitted_control_model() -> ControlModelParams:
+    """The control-model constants fitted to the truth plant (aux_plant config/control_model.yaml)."""
+    candidates = []
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(pathlib.Path(get_package_share_directory('aux_plant')) / 'config' / 'control_model.yaml')
+    except Exception:  # noqa: BLE001 - not installed: the source tree
+        pass
+    import aux_plant
+    candidates.append(pathlib.Path(aux_plant.__file__).resolve().parent.parent / 'config' / 'control_model.yaml')
+    for path in candidates:
+        if path.is_file():
+            return ControlModelParams.from_yaml(path)
+    raise RouteError('cannot find aux_plant config/control_model.yaml (the fitted control-model constants)')
+
+
+def truth_settings(settings: ControllerSettings) -> ControllerSettings:
+    """Settings consistent with the truth plant: its generator rating (u3 = 1)."""
+    from aux_plant.plant_params import load_plant_params
+    p = load_plant_params('electric')
+    return settings.replace(generator_max_power_w=float(p['generator.max_power_w']))
+
+
 def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSettings,
                     params: ControlModelParams | None = None, predictor: str = 'oracle',
                     x0=None, fault: FaultInjection | None = None, clairvoyant_step_s: float = 5.0,
-                    record: bool = True) -> dict:
-    """Simulate the route; returns {'summary': JSON dict, 'series': arrays}."""
+                    record: bool = True, plant: str = 'model') -> dict:
+    """Simulate the route; returns {'summary': JSON dict, 'series': arrays, ...}.
+
+    ``plant``: 'truth' (aux_plant.plant.Plant; params default to the fitted constants) or 'model'
+    (the stand-in, params default to ControlModelParams()). x0 = (coolant degC, soc)."""
+    if plant not in ('truth', 'model'):
+        raise ValueError(f"plant must be 'truth' or 'model', got {plant!r}")
+    if plant == 'truth':
+        params = params or fitted_control_model()
+        settings = truth_settings(settings)
     params = params or ControlModelParams()
     data = road.data
     n = len(data)
@@ -137,7 +270,8 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     if predictor not in ('oracle', 'map'):
         raise ValueError(f"predictor must be 'oracle' or 'map', got {predictor!r}")
     if predictor == 'map':
-        raise NotImplementedError('map prediction: hook for aux_predictor (not on this branch yet)')
+        # Hook: aux_predictor's map-based forecast gives a Prediction(stamp_s, HorizonData, 'map').
+        raise NotImplementedError('map prediction needs the aux_predictor package (not merged on this branch)')
     if controller_name == 'optimal':
         ctrl = OptimalController(settings, params, fault=fault)
     elif controller_name == 'rule_based':
@@ -149,49 +283,39 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
         ctrl = ClairvoyantController(data, settings, params, step_s=clairvoyant_step_s)
     else:
         raise ValueError(f'unknown controller {controller_name!r}')
-    plant = ModelPlant(params, settings, 'mechanical' if controller_name == 'traditional' else 'electric')
+    variant = 'mechanical' if controller_name == 'traditional' else 'electric'
+    if plant == 'truth':
+        pl = _TruthPlantAdapter(road, variant, h)
+    else:
+        pl = _ModelPlantAdapter(road, params, settings, variant)
     amb = data.ambient_degc
-    x = np.array(x0 if x0 is not None else [85.0 - amb, 0.55], dtype=float)
-    # Traditional truck: the generator's regulator keeps the (small) battery where it is.
+    coolant0, soc0 = (85.0, 0.55) if x0 is None else x0
+    pl.reset(coolant0, soc0)
     cols = {k: np.zeros(n) for k in ('coolant_temp_degc', 'soc', 'u1', 'u2', 'u3', 'pump_w', 'fan_w',
                                      'generator_w', 'generator_input_w', 'engine_aux_w', 'energy_j',
-                                     'fallback', 'solve_time_s')}
-    modes = []
-    statuses = []
+                                     'fallback')}
+    modes, statuses = [], []
     energy = 0.0
     s = settings
     for k in range(n):
         t = k * h
-        snap = PlantSnapshot(t, x[0] + amb, x[1], amb, float(data.v[k, 3]))
+        temp, soc = pl.observe()
+        snap = PlantSnapshot(t, temp, soc, amb, float(data.v[k, 3]))
         pred = Prediction(t, data.window(k, s.n_steps), 'oracle') if controller_name == 'optimal' else None
         status = ctrl.update(t, snap, pred)
         cmd = ctrl.command_at(t, snap)
-        if cmd is None:   # mechanical truck
-            u1, u2, pump_w, fan_w = plant.mechanical_inputs(x[0] + amb, road.engine_speed_rad_per_s[k])
-            # Voltage regulator: supplies the load and holds the battery (SOC constant).
-            u3 = float(np.clip(params.c9 * data.v[k, 3] / params.c8, 0.0, 1.0))
-            mode = 'traditional'
-        else:
-            u1, u2, u3, mode = cmd.pump_speed, cmd.fan_speed, cmd.generator_power, cmd.mode
-            pump_w, fan_w = 0.0, 0.0    # electric: drawn from the buffer, not the engine
-        gen_w = u3 * s.generator_max_power_w
-        gen_in_w = gen_w / s.generator_efficiency
-        engine_w = pump_w + fan_w + gen_in_w
+        mode = 'traditional' if cmd is None else cmd.mode
+        out = pl.step(k, None if cmd is None else (cmd.pump_speed, cmd.fan_speed, cmd.generator_power))
         if data.delta[k] > 0.5:
-            energy += engine_w * h
+            energy += out['engine_aux_w'] * h
+        cols['coolant_temp_degc'][k], cols['soc'][k] = temp, soc
+        for key in ('u1', 'u2', 'u3', 'pump_w', 'fan_w', 'generator_w', 'generator_input_w', 'engine_aux_w'):
+            cols[key][k] = out[key]
+        cols['energy_j'][k] = energy
+        cols['fallback'][k] = float(mode == 'fallback')
         if record:
-            cols['coolant_temp_degc'][k], cols['soc'][k] = x[0] + amb, x[1]
-            cols['u1'][k], cols['u2'][k], cols['u3'][k] = u1, u2, u3
-            elec_pump = PUMP_MAX_POWER_W * u1 ** 3
-            elec_fan = FAN_MAX_POWER_W * u2 ** 3
-            cols['pump_w'][k] = pump_w if cmd is None else elec_pump
-            cols['fan_w'][k] = fan_w if cmd is None else elec_fan
-            cols['generator_w'][k], cols['generator_input_w'][k] = gen_w, gen_in_w
-            cols['engine_aux_w'][k], cols['energy_j'][k] = engine_w, energy
-            cols['fallback'][k] = float(mode == 'fallback')
             modes.append(mode)
             statuses.append(dataclasses.asdict(status))
-        x = plant.step(x, np.array([u1, u2, u3]), data.v[k])
     bounds_viol = ((cols['coolant_temp_degc'] < s.coolant_min_degc - 0.05) | (cols['coolant_temp_degc'] > s.coolant_max_degc + 0.05)
                    | (cols['soc'] < s.soc_min - 1e-4) | (cols['soc'] > s.soc_max + 1e-4))
     solve_ms = np.array(getattr(ctrl, 'solve_times_s', []) or
@@ -211,7 +335,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
         'inputs': {'controller': controller_name, 'solver': s.solver if controller_name == 'optimal' else None,
                    'predictor': predictor if controller_name == 'optimal' else None,
                    'horizon_s': s.horizon_s, 'control_horizon_s': s.control_horizon_s, 'step_s': h,
-                   'plant': 'STAND-IN: control model (1) (aux_plant.cooling not merged yet)',
+                   'plant': pl.label, 'initial_coolant_temp_degc': coolant0, 'initial_soc': soc0,
                    'settings': dataclasses.asdict(s), 'model_constants': dataclasses.asdict(params)},
     }
     cols['time_s'] = np.arange(n) * h
@@ -303,16 +427,16 @@ def plot_run(run: dict, path, reference: dict | None = None, settings: Controlle
 
 
 def horizon_study(road: RoadData, settings: ControllerSettings, params: ControlModelParams | None = None,
-                  horizons_s=(60, 120, 300, 600, 900)) -> list[dict]:
+                  horizons_s=(60, 120, 300, 600, 900), plant: str = 'model') -> list[dict]:
     """Energy from the engine of optimal control for several prediction horizons, and the savings
     against traditional and rule_based."""
-    base = {name: run_closed_loop(road, name, settings, params, record=True)['summary']['energy_from_engine_kwh']
+    base = {name: run_closed_loop(road, name, settings, params, plant=plant)['summary']['energy_from_engine_kwh']
             for name in ('traditional', 'rule_based')}
     rows = []
     for tp in horizons_s:
         tc = min(settings.control_horizon_s, float(tp))
         s = settings.replace(horizon_s=float(tp), control_horizon_s=tc)
-        e = run_closed_loop(road, 'optimal', s, params)['summary']['energy_from_engine_kwh']
+        e = run_closed_loop(road, 'optimal', s, params, plant=plant)['summary']['energy_from_engine_kwh']
         rows.append({'horizon_s': float(tp), 'energy_from_engine_kwh': e,
                      'saving_vs_traditional': 1 - e / base['traditional'] if base['traditional'] else float('nan'),
                      'saving_vs_rule_based': 1 - e / base['rule_based'] if base['rule_based'] else float('nan')})

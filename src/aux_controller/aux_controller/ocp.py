@@ -182,6 +182,7 @@ class NlpSolver:
     """Direct multiple shooting of (2)-(3), built once, solved with new parameters every update."""
 
     N_W = 5  # controls per stage: u1, u2, u3, s1, s2
+    terminal_smoothing = 1e-2   # [band widths] smoothing of the soft terminal L1 penalty
 
     def __init__(self, settings: ControllerSettings, params: ControlModelParams | None = None,
                  n_steps: int | None = None, backend: str | None = None):
@@ -233,7 +234,7 @@ class NlpSolver:
             mid1, mid2 = (band[0] + band[1]) / 2, (band[2] + band[3]) / 2
             r1 = (X[n][0] * xs[0] - mid1) / (band[1] - band[0])
             r2 = (X[n][1] * xs[1] - mid2) / (band[3] - band[2])
-            eps = 1e-3
+            eps = self.terminal_smoothing
             J += s.terminal_penalty * (ca.sqrt(r1 ** 2 + eps ** 2) - eps + ca.sqrt(r2 ** 2 + eps ** 2) - eps)
         self._w = ca.vertcat(*w)
         self._nw = self._w.numel()

@@ -8,7 +8,14 @@ import sys
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog='run_route', description=__doc__)
-    ap.add_argument('--bag', required=True, help='road bag directory (vehicle/external_variables, vehicle/state)')
+    src = ap.add_mutually_exclusive_group(required=True)
+    src.add_argument('--bag', help='road bag directory (vehicle/external_variables, vehicle/state)')
+    src.add_argument('--route', help='instead of a bag: a bundled route name (aux_plant.routes), driven by '
+                                     'the vehicle simulation')
+    ap.add_argument('--plant', choices=['truth', 'model'], default='truth',
+                    help="truth: aux_plant.plant.Plant with the fitted control model (default); "
+                         "model: the control model (1) itself as a stand-in plant")
+    ap.add_argument('--ambient-degc', type=float, default=20.0, help='ambient temperature for --route [degC]')
     ap.add_argument('--controller', required=True, choices=['optimal', 'rule_based', 'traditional', 'clairvoyant'])
     ap.add_argument('--solver', choices=['pmp', 'nlp'], default=None, help='optimal controller solver (default from config)')
     ap.add_argument('--predictor', choices=['oracle', 'map'], default='oracle')
@@ -34,7 +41,7 @@ def main(argv=None) -> int:
 
 
 def _run(args) -> int:
-    from aux_controller.closed_loop import (dump_json, horizon_study, plot_run, read_road_bag, run_closed_loop,
+    from aux_controller.closed_loop import (RouteError, dump_json, horizon_study, plot_run, read_road_bag, run_closed_loop,
                                             write_results_bag)
     from aux_controller.settings import ControllerSettings, default_config_path
     import json
@@ -52,9 +59,13 @@ def _run(args) -> int:
     settings = settings.replace(**changes) if changes else settings
     if args.predictor == 'map':
         raise ValueError('--predictor map needs the aux_predictor package (not available on this branch yet)')
-    road = read_road_bag(args.bag, settings.step_s)
+    if args.bag:
+        road = read_road_bag(args.bag, settings.step_s)
+    else:
+        from aux_controller.closed_loop import road_from_route
+        road = road_from_route(args.route, args.ambient_degc)
     if args.horizon_study:
-        rows = horizon_study(road, settings)
+        rows = horizon_study(road, settings, plant=args.plant)
         text = json.dumps(rows, indent=2)
         if args.json:
             pathlib.Path(args.json).write_text(text)
@@ -73,7 +84,7 @@ def _run(args) -> int:
             fig.tight_layout()
             fig.savefig(args.figure, dpi=110)
         return 0
-    run = run_closed_loop(road, args.controller, settings, predictor=args.predictor)
+    run = run_closed_loop(road, args.controller, settings, predictor=args.predictor, plant=args.plant)
     if args.json:
         dump_json(run['summary'], args.json)
     else:
@@ -84,7 +95,7 @@ def _run(args) -> int:
     if figure:
         ref = None
         if args.controller != 'traditional':
-            ref = run_closed_loop(road, 'traditional', settings)
+            ref = run_closed_loop(road, 'traditional', settings, plant=args.plant)
         plot_run(run, figure, ref, settings)
     return 0
 

@@ -34,12 +34,12 @@ class ControllerSettings:
     soc_max: float = 0.9                    # [-] x2max (estimate)
     pump_min: float = 0.1                   # [-] u1min (estimate; > 0 keeps f1 defined)
     fan_min: float = 0.1                    # [-] u2min (estimate; > 0 keeps f1 defined at standstill)
-    terminal: str = 'exact'                 # terminal condition (3): 'exact' (equality, the paper) or 'soft' (L1 penalty)
+    terminal: str = 'soft'                  # terminal condition (3): 'soft' (exact L1 penalty, default) or 'exact' (equality, the paper)
     time_budget_s: float = 1.0              # [s] wall-time budget per solve; a later solve triggers the fallback
     prediction_max_age_s: float = 5.0       # [s] a prediction older than this is stale
     max_iterations: int = 200               # solver iteration limit
     state_penalty: float = 100.0            # [1/(K s)] and scaled for SOC: L1 weight of state-bound violations
-    terminal_penalty: float = 1.0e4         # [s per band width] L1 weight of the terminal-condition residual
+    terminal_penalty: float = 1.0e3         # [s per band width] L1 weight of the terminal residual (> its multiplier: ~140 s per SOC band, a few s per K)
     electrical_regularisation: float = 1e-3  # [-] weight of pump+fan electrical energy in generator-seconds
     generator_max_power_w: float = 10e3     # [W] u3 = 1 (estimate consistent with ControlModelParams.c8 default)
     generator_efficiency: float = 0.7       # [-] mechanical -> electrical (VECTO ALT-Tech, physics.md)

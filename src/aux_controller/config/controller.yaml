@@ -12,12 +12,12 @@ controller:
     soc_max: 0.9                # [-] estimate
     pump_min: 0.1               # [-] estimate
     fan_min: 0.1                # [-] estimate
-    terminal: exact             # exact (paper (3)) | soft (L1 penalty)
+    terminal: soft              # soft (L1 penalty, meets (3) whenever it can be met) | exact (paper (3))
     time_budget_s: 1.0          # [s] per solve; later -> rule-based fallback
     prediction_max_age_s: 5.0   # [s]
     max_iterations: 200
     state_penalty: 100.0        # [1/(K s)] L1 weight of state-bound violations
-    terminal_penalty: 10000.0   # [s per band width] (terminal: soft only)
+    terminal_penalty: 1000.0    # [s per band width] (terminal: soft only)
     electrical_regularisation: 0.001
     generator_max_power_w: 10000.0  # [W] estimate, consistent with c8 default
     generator_efficiency: 0.7   # [-] VECTO ALT-Tech (physics.md)
