@@ -8,6 +8,7 @@ PACKAGE = 'aux_controller'
 # One console script per executable; `ros2 run aux_controller <name>` finds them under lib/aux_controller.
 CONSOLE_SCRIPTS = [
     'controller = aux_controller.controller_node:main',
+    'run_route = aux_controller.run_route:main',
 ]
 
 setup(
