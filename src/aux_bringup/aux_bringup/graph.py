@@ -41,10 +41,12 @@ def node_commands(args, bag, out_bag):
     plant = ['ros2', 'run', 'aux_plant', 'plant', *ros, '-p', f'drive_variant:={variant}',
              '-p', f'initial_coolant_temp_degc:={args.initial_coolant_temp_degc}', '-p', f'initial_soc:={args.initial_soc}']
     predictor = ['ros2', 'run', 'aux_predictor', 'predictor', *ros, '-p', f'mode:={args.predictor}',
-                 '-p', f'road_bag:={bag}', '-p', f'horizon_s:={float(args.horizon_s)}']
+                 '-p', f'road_bag:={bag}', '-p', f'horizon_s:={float(args.horizon_s)}',
+                 '-p', 'publish_period_s:=10.0']
     controller = ['ros2', 'run', 'aux_controller', 'controller', *ros, '-p', f'controller:={args.controller}',
                   '-p', f'solver:={args.solver}', '-p', f'horizon_s:={float(args.horizon_s)}',
-                  '-p', f'control_horizon_s:={float(args.control_horizon_s)}', '-p', 'lockstep:=true']
+                  '-p', f'control_horizon_s:={float(args.control_horizon_s)}', '-p', 'lockstep:=true',
+                  '-p', 'prediction_period_s:=10.0']
     recorder = ['ros2', 'run', 'aux_bringup', 'record', '--output', str(out_bag), '--topics', *RESULT_TOPICS,
                 *ros]
     player = ['ros2', 'run', 'aux_bringup', 'play', str(bag), '--lockstep', '--progress',

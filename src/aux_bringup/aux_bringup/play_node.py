@@ -172,10 +172,10 @@ def main(argv=None):
     node = None
     rc = 0
     try:
-        from rclpy.executors import SingleThreadedExecutor
+        from aux_plant.node_util import make_executor
         node = Player(steps, types, args.rate, args.lockstep, args.answer_topics, args.wait_topics,
                       args.wait_subscribers, args.wait_timeout_s, args.answer_timeout_s)
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         if not node.wait_for_graph(executor):
             print(f'play: no {args.wait_subscribers} subscriber(s) on {" ".join(args.wait_topics)} within '

@@ -50,8 +50,11 @@ class ControllerNode(Node):
             description='[s] sim time after which a prediction is stale; must exceed the predictor\'s publish period',
             floating_point_range=_range(0.1, 3600.0)))
         d('lockstep', False, ParameterDescriptor(description='wait for the prediction of a due solve (graph lockstep runs)', **ro))
-        d('lockstep_wait_s', 1.0, ParameterDescriptor(description='[s] wall time a due solve waits for its prediction',
+        d('lockstep_wait_s', 5.0, ParameterDescriptor(description='[s] wall time a due solve waits for its prediction',
                                                       floating_point_range=_range(0.0, 60.0)))
+        d('prediction_period_s', 10.0, ParameterDescriptor(
+            description='[s] the predictor\'s publish period (lockstep: a due solve waits for the latest expected prediction)',
+            floating_point_range=_range(0.1, 3600.0), **ro))
         d('fault_kind', 'none', ParameterDescriptor(description='fault injection for tests: none | fail | slow', **ro))
         d('fault_from_s', 0.0, ParameterDescriptor(description='[s] route time the injected fault starts', **ro))
         d('fault_until_s', math.inf, ParameterDescriptor(description='[s] route time the injected fault ends', **ro))
@@ -74,6 +77,7 @@ class ControllerNode(Node):
         self.t0_ns = None
         self.prediction = None            # the latest Prediction converted, with its stamp [ns]
         self.prediction_ns = None
+        self.first_prediction_ns = None   # anchor of the predictor's publish grid
         self.pending = None               # (msg, stamp) waiting for its prediction (lockstep)
         self.last_fallback = None
         self.last_diag_ns = None
@@ -148,7 +152,9 @@ class ControllerNode(Node):
             return self.reject('prediction', str(exc))
         self.prediction = Pred(self.rel_s(stamp), data, msg.source, float(msg.confidence))
         self.prediction_ns = stamp
-        if self.pending is not None and stamp >= self.pending[1]:
+        if self.first_prediction_ns is None:
+            self.first_prediction_ns = stamp
+        if self.pending is not None and stamp >= self.expected_prediction_ns(self.pending[1]):
             self._process(*self.pending)
 
     def on_external(self, msg: ExternalVariables):
@@ -165,12 +171,19 @@ class ControllerNode(Node):
         if self.t0_ns is None:
             self.t0_ns = stamp
         if (self.kind == 'optimal' and self.get_parameter('lockstep').value and self._solve_due(stamp)
-                and (self.prediction_ns is None or self.prediction_ns < stamp)):
+                and (self.prediction_ns is None or self.prediction_ns < self.expected_prediction_ns(stamp))):
             self.pending = (msg, stamp)
             self._wait_timer = self.create_timer(self.get_parameter('lockstep_wait_s').value, self._wait_expired,
                                                  clock=self._wall)
             return
         self._process(msg, stamp)
+
+    def expected_prediction_ns(self, stamp_ns):
+        """Stamp of the latest prediction the predictor publishes at or before stamp_ns (its grid)."""
+        if self.first_prediction_ns is None:
+            return stamp_ns
+        period = int(round(self.get_parameter('prediction_period_s').value * 1e9))
+        return self.first_prediction_ns + ((stamp_ns - self.first_prediction_ns) // period) * period
 
     def _solve_due(self, stamp_ns):
         due = getattr(self.ctrl, 'solve_due', None)

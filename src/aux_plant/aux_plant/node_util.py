@@ -93,6 +93,20 @@ def diagnostic_array(node, name: str, level: int, message: str, values: dict | N
     return arr
 
 
+def make_executor():
+    """The SingleThreadedExecutor; AUX_EXECUTOR=events selects rclpy's experimental EventsExecutor
+    (faster in toolchain.md's two-node test, but in this graph it stalled lockstep runs after about
+    a hundred steps with the nodes spinning at full CPU, so it is not the default)."""
+    import os
+    if os.environ.get('AUX_EXECUTOR', 'single') == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor()
+        except ImportError:
+            pass
+    return SingleThreadedExecutor()
+
+
 def run(node_factory, args=None) -> int:
     """The Jazzy form of main(): init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown."""
     rclpy.init(args=args)
@@ -100,7 +114,7 @@ def run(node_factory, args=None) -> int:
     rc = 0
     try:
         node = node_factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
