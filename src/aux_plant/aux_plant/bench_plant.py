@@ -2,18 +2,24 @@
 
 Whole-route run of the mechanical reference plant (``simulate_plant``, one CasADi mapaccum call)
 and a closed loop of per-step ``Plant.step`` calls (the ROS node's and the controller's pattern),
-on a 10 000 s synthetic motorway profile (``aux_plant.synthetic.hilly_profile``). Target: at
-least 5000 times faster than real time for the whole route.
+on the bundled Koblenz-Trier route through the vehicle simulation (10 656 s), or a 10 000 s
+synthetic profile when the route module is missing. Target: at least 5000 times faster than real
+time for the whole route.
 """
 from __future__ import annotations
 
 import time
 
 
-def bench_plant(duration_s: float = 10000.0, closed_loop_steps: int = 2000) -> dict:
+def bench_plant(route: str = 'koblenz_trier', closed_loop_steps: int = 2000) -> dict:
     from .plant import Plant, VehicleSample, simulate_plant
-    from .synthetic import hilly_profile
-    trace = hilly_profile(1, duration_s, 20.0)
+    try:
+        from .routes import load_route
+        from .vehicle import simulate_route
+        trace = simulate_route(load_route(route), ambient_temp_degc=20.0)
+    except ImportError:
+        from .synthetic import hilly_profile
+        trace = hilly_profile(1, 10000.0, 20.0)
     simulated_s = float(len(trace) * trace.dt_s)
     t0 = time.perf_counter()
     plant = Plant('mechanical')
@@ -32,6 +38,7 @@ def bench_plant(duration_s: float = 10000.0, closed_loop_steps: int = 2000) -> d
         elec.step(1.0, s, (0.5, 0.5, 0.3))
     step_s = time.perf_counter() - t0
     return {
+        'route': trace.route_name,
         'route_simulated_s': simulated_s,
         'plant_build_s': build_s,
         'route_wall_first_s': first_s,
@@ -45,4 +52,4 @@ def bench_plant(duration_s: float = 10000.0, closed_loop_steps: int = 2000) -> d
 
 if __name__ == '__main__':
     for key, value in bench_plant().items():
-        print(f'{key}: {value:.4g}')
+        print(f'{key}: {value:.4g}' if isinstance(value, float) else f'{key}: {value}')

@@ -1,9 +1,10 @@
 """Identify c1..c11 of the paper's control-design model (1) from runs of the plant (section 4.1).
 
 Data: the electric variant of the plant on several traces and ambient temperatures, with the pump,
-fan and generator excited by random piecewise-constant commands (held 30-240 s) over their range,
-a supervisor keeping the coolant in a plausible band (pump and fan at least 0.8 from 98 C down to
-92 C, both at their floors from 72 C up to 78 C) and the buffer off its limits (generator low above soc 0.9, high below
+fan and generator excited by random piecewise-constant commands (held 30-240 s) over their range
+(pump and fan speeds drawn as squared uniforms, so low speeds come more often),
+a smooth supervisor keeping the coolant in a plausible band (pump and fan blended to their floors
+between 80 and 70 C, to at least 0.8 between 92 and 100 C) and the buffer off its limits (generator low above soc 0.9, high below
 0.1), so the fit sees the operating region the controller will use.
 
 Fit: two separate ``scipy.optimize.least_squares`` problems with bounds that keep every constant
@@ -65,22 +66,26 @@ class FitRun:
 def excitation_command_fn(seed: int, hold_range_s=(30.0, 240.0)):
     """A random piecewise-constant (u1, u2, u3) with the band supervisor described above."""
     rng = np.random.default_rng(seed)
-    state = {'until': -1.0, 'u': (0.5, 0.5, 0.5), 'cold': False, 'hot': False}
+    state = {'until': -1.0, 'u': (0.5, 0.5, 0.5)}
 
     def command(t_s: float, last: PlantOutput | None, sample: VehicleSample):
         if t_s >= state['until']:
             state['until'] = t_s + float(rng.uniform(*hold_range_s))
-            state['u'] = (float(rng.uniform(U1_MIN, 1.0)), float(rng.uniform(U2_MIN, 1.0)), float(rng.uniform(0.0, 1.0)))
+            # Squared uniform draws: low speeds more often (the radiator is sized for the worst case,
+            # so uniform draws would overcool and leave the band to the supervisor).
+            r1, r2 = rng.uniform(0.0, 1.0, 2) ** 2
+            state['u'] = (U1_MIN + (1.0 - U1_MIN) * float(r1), U2_MIN + (1.0 - U2_MIN) * float(r2),
+                          float(rng.uniform(0.0, 0.35)))  # generator: about the bus load on average
         u1, u2, u3 = state['u']
         if last is not None:
-            # Supervisor with hysteresis: hot above 98 C until 92 C, cold below 72 C until 78 C.
+            # Smooth supervisor: pump and fan speeds blended towards their floors between 80 and
+            # 70 C and towards at least 0.8 between 92 and 100 C.
             t = last.coolant_temp_degc
-            state['hot'] = t > 98.0 or (state['hot'] and t > 92.0)
-            state['cold'] = t < 72.0 or (state['cold'] and t < 78.0)
-            if state['hot']:
-                u1, u2 = max(u1, 0.8), max(u2, 0.8)
-            elif state['cold']:
-                u1, u2 = U1_MIN, U2_MIN
+            cold = min(max((80.0 - t) / 10.0, 0.0), 1.0)
+            hot = min(max((t - 92.0) / 8.0, 0.0), 1.0)
+            u1 = (1 - cold) * u1 + cold * U1_MIN
+            u2 = (1 - cold) * u2 + cold * U2_MIN
+            u1, u2 = max(u1, hot * 0.8), max(u2, hot * 0.8)
             if last.soc > 0.9:
                 u3 = min(u3, 0.1)
             elif last.soc < 0.1:
@@ -273,17 +278,36 @@ def plot_validation(run: FitRun, params: cm.ControlModelParams, path, title: str
     plt.close(fig)
 
 
-# The default data set: synthetic motorway profiles until route traces are wired in.
-FIT_SET = ((11, 3600.0, 10.0), (12, 3600.0, 20.0), (13, 3600.0, 35.0), (14, 3600.0, 25.0))
-VALIDATION_SET = ((21, 3600.0, 28.0),)
+# The default data set: the bundled routes through the vehicle simulation (route, ambient [degC],
+# longest duration [s]) and synthetic motorway profiles (seed, ambient, duration). The validation
+# route, Sodertalje-Norrkoping (the paper's Figure 15 route), is not used in the fit.
+FIT_ROUTES = (('koblenz_trier', 20.0, 10800.0), ('sodertalje_gothenburg', 10.0, 8000.0),
+              ('vecto_long_haul', 35.0, 6000.0))
+FIT_SYNTHETIC = ((11, 25.0, 3600.0), (13, 30.0, 3600.0))
+VALIDATION_ROUTES = (('sodertalje_norrkoping', 25.0, 6000.0),)
+VALIDATION_SYNTHETIC = ((21, 28.0, 3600.0),)
 
 
-def default_runs(params: PlantParams | None = None, fit_set=FIT_SET, validation_set=VALIDATION_SET):
-    """(fit runs, validation runs) on the synthetic hilly profiles, excitation seeded per run."""
+def route_trace(name: str, ambient_temp_degc: float, max_duration_s: float) -> VehicleTrace:
+    """A bundled route through the vehicle simulation, cut to max_duration_s."""
+    from .routes import load_route
+    from .vehicle import simulate_route
+    trace = simulate_route(load_route(name), ambient_temp_degc=ambient_temp_degc)
+    n = min(len(trace), int(max_duration_s / trace.dt_s))
+    return trace.slice(0, n)
+
+
+def default_runs(params: PlantParams | None = None, fit_routes=FIT_ROUTES, fit_synthetic=FIT_SYNTHETIC,
+                 validation_routes=VALIDATION_ROUTES, validation_synthetic=VALIDATION_SYNTHETIC):
+    """(fit runs, validation runs): routes and synthetic profiles, excitation seeded per run."""
     from .synthetic import hilly_profile
     params = params or load_plant_params('electric')
-    fit = [record_run(hilly_profile(seed, dur, amb), params, seed=100 + seed, ambient_temp_degc=amb)
-           for seed, dur, amb in fit_set]
-    val = [record_run(hilly_profile(seed, dur, amb), params, seed=100 + seed, ambient_temp_degc=amb)
-           for seed, dur, amb in validation_set]
-    return fit, val
+
+    def runs(routes, synthetic, seed0):
+        out = [record_run(route_trace(name, amb, dur), params, seed=seed0 + i, ambient_temp_degc=amb)
+               for i, (name, amb, dur) in enumerate(routes)]
+        out += [record_run(hilly_profile(seed, dur, amb), params, seed=100 + seed, ambient_temp_degc=amb)
+                for seed, amb, dur in synthetic]
+        return out
+
+    return runs(fit_routes, fit_synthetic, 200), runs(validation_routes, validation_synthetic, 300)

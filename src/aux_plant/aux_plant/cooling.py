@@ -15,7 +15,10 @@ Components and how they are modelled (parameters in ``config/plant_<variant>.yam
 * engine: heat emission to the metal (input, from the vehicle simulation), metal heat capacity,
   metal-to-coolant conductance.
 * retarder: heat emission (input: all braking power goes to the coolant), heat capacity of the
-  oil and exchanger, conductance to the coolant.
+  oil and exchanger, conductance to the coolant; derated linearly to zero between
+  ``retarder.derate_start_degc`` and ``retarder.derate_zero_degc`` of coolant temperature, as
+  retarder controls protect the cooling system (physics.md), the rest of the braking going to the
+  service brakes. The accepted heat is an output (``retarder_heat_accepted_w``).
 * radiator: a control volume (coolant in the core + core metal) at the outlet temperature;
   heat to the air by effectiveness-NTU for cross-flow with both fluids unmixed,
   eps = 1 - exp[(NTU^0.22/Cr)(exp(-Cr NTU^0.78) - 1)], with the inlet temperature difference
@@ -54,7 +57,8 @@ INPUT_NAMES = ('speed_mps', 'engine_speed_rad_per_s', 'engine_heat_w', 'retarder
                'ambient_temp_degc', 'pump_command', 'fan_command', 'commanded')
 OUTPUT_NAMES = ('coolant_flow_kg_per_s', 'radiator_coolant_flow_kg_per_s', 'air_flow_kg_per_s',
                 'radiator_heat_w', 'heat_to_coolant_w', 'pump_speed', 'fan_speed', 'pump_power_w',
-                'fan_power_w', 'radiator_air_in_temp_degc', 'radiator_ua_w_per_k', 'radiator_effectiveness')
+                'fan_power_w', 'radiator_air_in_temp_degc', 'radiator_ua_w_per_k', 'radiator_effectiveness',
+                'retarder_heat_accepted_w')
 N_STATE, N_ENERGY, N_INPUT = len(STATE_NAMES), len(ENERGY_NAMES), len(INPUT_NAMES)
 FALLBACK_MIN_PUMP_FRACTION = 0.15  # [-] least pump speed share in the electric fallback (estimate)
 IDX = {name: i for i, name in enumerate(STATE_NAMES + ENERGY_NAMES)}
@@ -170,6 +174,12 @@ class CoolingModel:
         eps = crossflow_unmixed_effectiveness(ntu, c_min / c_max)
         q_rad = eps * c_min * (t_c - t_air_in)
 
+        # Retarder derating: its control reduces braking (and so heat) as the coolant nears its
+        # limit; the rest of the braking is the service brakes' (outside the cooling system).
+        derate_span = v['retarder.derate_zero_degc'] - v['retarder.derate_start_degc']
+        derate = ca.fmin(ca.fmax((v['retarder.derate_zero_degc'] - t_c) / derate_span, 0.0), 1.0)
+        q_ret = q_ret * derate
+
         # Control-volume energy balances.
         cap = self.capacities_j_per_k
         q_metal = v['engine.metal_to_coolant_ua_w_per_k'] * (t_m - t_c)
@@ -196,7 +206,7 @@ class CoolingModel:
 
         dxdt = ca.vertcat(d_tc, d_tm, d_tr, d_trad, d_s, d_e, q_eng + q_ret, q_rad, pump_drive, fan_drive)
         outputs = ca.vertcat(m_cool, m_rad, m_air, q_rad, q_metal + q_retarder, pump_speed / pump.max_speed_rad_per_s,
-                             fan_speed / fan.max_speed_rad_per_s, pump_drive, fan_drive, t_air_in, ua, eps)
+                             fan_speed / fan.max_speed_rad_per_s, pump_drive, fan_drive, t_air_in, ua, eps, q_ret)
         return dxdt, outputs
 
     # ----------------------------------------------------------------------------------------

@@ -38,6 +38,8 @@ def main(argv=None) -> int:
         validation = {run.name: fit.run_figures(run, constants) for run in val_runs}
         png = fig_dir / f'{out.stem}_validation.png'
         fit.plot_validation(val_runs[0], constants, png)
+        for run in val_runs[1:]:
+            fit.plot_validation(run, constants, fig_dir / f'{out.stem}_validation_{run.name.split("@")[0]}.png')
         worst = max(v['nrmse_x1'] for v in validation.values())
         doc = {
             'constants': {f'c{i}': float(getattr(constants, f'c{i}')) for i in range(1, 12)},
@@ -45,8 +47,9 @@ def main(argv=None) -> int:
                 'generated': datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%dT%H:%M:%SZ'),
                 'plant_params': pathlib.Path(params.origin).name,
                 'method': 'least_squares (output error on x1 for c1..c6, equation error on the soc rate for c7..c11)',
-                'data': 'synthetic hilly motorway profiles (aux_plant.synthetic), electric variant, '
-                        'random piecewise-constant u1/u2/u3',
+                'data': 'bundled routes through aux_plant.vehicle.simulate_route '
+                        f'({", ".join(f"{n} at {a:g} C" for n, a, _ in fit.FIT_ROUTES)}) and synthetic '
+                        'hilly profiles (aux_plant.synthetic); electric variant, random piecewise-constant u1/u2/u3',
                 'nrmse_definition': 'RMSE of x1 over (max - min) of the plant x1 on the run',
                 'fit_runs': figures['x1'],
                 'validation_runs': validation,

@@ -138,7 +138,7 @@ class PlantOutput:
     # extras (not in the message)
     ambient_temp_degc: float = math.nan
     x1_k: float = math.nan            # coolant minus ambient [K]
-    heat_input_w: float = math.nan    # engine + retarder heat emission (v1)
+    heat_input_w: float = math.nan    # engine + accepted retarder heat emission, mean over the step (v1 as measured)
     unserved_power_w: float = 0.0
     buffer_loss_w: float = 0.0
     heat_in_j: float = 0.0            # accumulated engine + retarder heat
@@ -218,11 +218,12 @@ class Plant:
         self.soc = bus.soc
         self.time_s += float(dt_s)
         fallback = self.variant == 'electric' and command is None
-        return self._output(self.x, out, sample, pump_w, fan_w, d_energy[1] / dt_s, v4, bus, aux_w,
+        return self._output(self.x, out, sample, pump_w, fan_w, d_energy[1] / dt_s, d_energy[0] / dt_s, v4, bus, aux_w,
                             fallback, (fallback_reason or 'no command: mechanical reference behaviour')
                             if fallback else '')
 
-    def _output(self, x, out, sample, pump_w, fan_w, rad_w, v4, bus, aux_w, fallback, reason) -> PlantOutput:
+    def _output(self, x, out, sample, pump_w, fan_w, rad_w, heat_in_w, v4, bus, aux_w, fallback,
+                reason) -> PlantOutput:
         return PlantOutput(
             time_s=self.time_s, drive_variant=self.variant,
             coolant_temp_degc=float(x[0]), soc=self.soc, engine_block_temp_degc=float(x[1]),
@@ -239,7 +240,7 @@ class Plant:
             electrical_load_w=v4, buffer_power_w=bus.buffer_power_w, aux_power_from_engine_w=float(aux_w),
             energy_from_engine_j=self.energy_from_engine_j, fallback_active=fallback, fallback_reason=reason,
             ambient_temp_degc=sample.ambient_temp_degc, x1_k=float(x[0]) - sample.ambient_temp_degc,
-            heat_input_w=sample.engine_heat_to_coolant_w + sample.retarder_heat_w,
+            heat_input_w=heat_in_w,
             unserved_power_w=bus.unserved_power_w, buffer_loss_w=bus.buffer_loss_w,
             heat_in_j=float(x[IDX['heat_in_j']]), heat_rejected_j=float(x[IDX['heat_rejected_j']]),
             stored_heat_change_j=float(self.cooling.stored_heat_j(x)[0]) - self._stored0,
@@ -359,7 +360,7 @@ def _simulate_open_loop(plant: Plant, trace: VehicleTrace, commands, ambient_tem
         'electrical_load_w': v4, 'buffer_power_w': term, 'aux_power_from_engine_w': aux_w,
         'energy_from_engine_j': e_engine, 'fallback_active': np.full(n, fallback),
         'ambient_temp_degc': ins['ambient_temp_degc'], 'x1_k': x[:, 0] - ins['ambient_temp_degc'],
-        'heat_input_w': ins['engine_heat_to_coolant_w'] + ins['retarder_heat_w'],
+        'heat_input_w': d_energy[:, 0] / dt,
         'unserved_power_w': unserved, 'buffer_loss_w': loss,
         'heat_in_j': x[:, IDX['heat_in_j']], 'heat_rejected_j': x[:, IDX['heat_rejected_j']],
         'stored_heat_change_j': stored[1:] - stored[0], 'generator_overridden': over,

@@ -42,6 +42,8 @@ SPEC: dict[str, tuple[str, float, float]] = {
     'retarder.heat_capacity_j_per_k': (_F, 1e3, 1e6),
     'retarder.to_coolant_ua_w_per_k': (_F, 100.0, 1e6),
     'retarder.flow_resistance_pa_s2_per_m6': (_F, 1e6, 1e12),
+    'retarder.derate_start_degc': (_F, 60.0, 130.0),
+    'retarder.derate_zero_degc': (_F, 61.0, 140.0),
     'thermostat.locked_open': (_B, 0, 1),
     'thermostat.opening_start_degc': (_F, 40.0, 110.0),
     'thermostat.full_open_degc': (_F, 41.0, 120.0),
@@ -154,7 +156,8 @@ class PlantParams:
         pairs = [('thermostat.opening_start_degc', 'thermostat.full_open_degc'),
                  ('fan_clutch.engage_start_temp_degc', 'fan_clutch.engage_full_temp_degc'),
                  ('fan_clutch.disengaged_speed_ratio', 'fan_clutch.engaged_speed_ratio'),
-                 ('buffer.soc_min', 'buffer.soc_max')]
+                 ('buffer.soc_min', 'buffer.soc_max'),
+                 ('retarder.derate_start_degc', 'retarder.derate_zero_degc')]
         for lo, hi in pairs:
             if not v[lo] < v[hi]:
                 raise PlantParamsError(f'{where}: {lo} ({v[lo]:g}) must be below {hi} ({v[hi]:g})')

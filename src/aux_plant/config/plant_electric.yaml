@@ -22,6 +22,8 @@ retarder:
   heat_capacity_j_per_k: {value: 4.0e+4, source: "estimate (slack, Table 2): ~10 kg oil at 2 kJ/(kg K) + 40 kg steel/aluminium exchanger"}
   to_coolant_ua_w_per_k: {value: 1.5e+4, source: "estimate: 400 kW braking (physics.md retarder) through the oil-water exchanger at 27 K"}
   flow_resistance_pa_s2_per_m6: {value: 5.6e+8, source: "estimate: 20 kPa at 6 l/s"}
+  derate_start_degc: {value: 97.0, source: "estimate: physics.md retarder 'derated at the coolant limit' (limit 99-100 C)"}
+  derate_zero_degc: {value: 105.0, source: "estimate: no retarder braking left 5 K above the limit"}
 thermostat:
   locked_open: {value: true, source: "electric variant: the commanded pump speed replaces the thermostat (paper model (1) has no thermostat)"}
   opening_start_degc: {value: 84.0, source: "physics.md thermostat: starts to open at 82-90 C"}

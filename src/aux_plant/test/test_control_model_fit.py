@@ -61,11 +61,16 @@ def test_fit_reproduces_the_plant_on_an_unseen_route(fitted, validation):
     assert fit.nrmse(validation.x1_k, x1) < 0.5 * fit.nrmse(validation.x1_k, default)
 
 
-def test_shipped_constants_reproduce_the_plant(validation):
+def test_shipped_constants_reproduce_the_plant(validation, params):
     c = ControlModelParams.from_yaml(CONFIG)
     assert fit.nrmse(validation.x1_k, fit.simulate_x1(validation, c)) < 0.10
     soc = fit.simulate_x2(validation, c)
     assert np.max(np.abs(soc - validation.soc)) < 1e-3
+    # and on the validation route of the shipped fit (not used in it), with fresh excitation
+    name, amb, dur = fit.VALIDATION_ROUTES[0]
+    assert name not in [r[0] for r in fit.FIT_ROUTES]
+    run = fit.record_run(fit.route_trace(name, amb, dur), params, seed=7, ambient_temp_degc=amb)
+    assert fit.nrmse(run.x1_k, fit.simulate_x1(run, c)) < 0.10
 
 
 def test_nrmse_by_hand():

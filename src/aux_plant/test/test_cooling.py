@@ -34,8 +34,13 @@ def test_energy_balance_closes_over_a_route(variant, ambient):
     bal = energy_balance(r)
     assert bal['relative_error'] < 0.01
     # Heat in from the trace itself (piecewise constant over 1 s steps).
+    # Heat in from the trace itself (piecewise constant over 1 s steps), less what the retarder
+    # derating turned away (only when the coolant went above the derating start).
     heat_in = np.sum(trace.engine_heat_to_coolant_w + trace.retarder_heat_w) * trace.dt_s
-    assert bal['heat_in_j'] == pytest.approx(heat_in, rel=1e-9)
+    if r['coolant_temp_degc'].max() < plant.params['retarder.derate_start_degc']:
+        assert bal['heat_in_j'] == pytest.approx(heat_in, rel=1e-9)
+    else:
+        assert 0.9 * heat_in < bal['heat_in_j'] < heat_in
     # Stored heat from the end temperatures and the parameter file's masses, by hand.
     p = plant.params
     cp = p['coolant.specific_heat_j_per_kg_k']
@@ -230,3 +235,38 @@ def test_sample_from_a_vehicle_state_message():
     s = VehicleSample.from_message(msg)
     assert s.speed_mps == 22.0 and s.fuel_injected and s.retarder_heat_w == 5e3 and s.ambient_temp_degc == 31.0
     assert math.isnan(s.electrical_load_w)
+
+
+def test_retarder_derating_caps_the_temperature_on_a_steep_descent(mech):
+    segs = [(300.0, 85 * KMH, 0.0), (1200.0, 88 * KMH, -0.05)]  # ~340 kW of retarder braking asked
+    trace = synthetic_trace(segs, ambient_temp_degc=35.0)
+    r = simulate_plant(trace, plant=mech)
+    p = mech.params
+    assert r['coolant_temp_degc'].max() > p['retarder.derate_start_degc']
+    assert r['coolant_temp_degc'].max() < p['retarder.derate_zero_degc']
+    # accepted retarder heat = heat input - engine heat; less than asked at the end of the descent
+    accepted = r['heat_input_w'][-1] - trace.engine_heat_to_coolant_w[-1]
+    assert accepted < 0.8 * trace.retarder_heat_w[-1]
+
+
+def _bundled_routes():
+    try:
+        from aux_plant.routes import bundled_routes
+    except ImportError:  # the route module lives on the audit branch until merged
+        return []
+    return bundled_routes()
+
+
+@pytest.mark.parametrize('route', _bundled_routes())
+def test_energy_balance_and_band_on_each_bundled_route(route, mech):
+    from aux_plant.routes import load_route
+    from aux_plant.vehicle import simulate_route
+    trace = simulate_route(load_route(route), ambient_temp_degc=20.0)
+    r = simulate_plant(trace, plant=mech)
+    assert energy_balance(r)['relative_error'] < 0.01
+    t = r['coolant_temp_degc'][600:]          # after the first 10 min
+    # thermostat-regulated most of the time: 80-95 C for at least 85 % of the route, and always
+    # within the operating range of physics.md (normal 74-95 C, maximum about 99-100 C) with a
+    # little slack: motoring down long descents cools below the thermostat's opening.
+    assert np.mean((t >= 80.0) & (t <= 95.0)) > 0.85
+    assert 72.0 < t.min() and t.max() < 100.5
