@@ -3,7 +3,7 @@
 * Generator: electrical output up to ``generator.max_power_w`` (nothing below
   ``generator.min_engine_speed_rpm``), commanded as u3 = output / max; the mechanical power it takes
   from the engine is output / efficiency, the efficiency from a map over engine speed and output
-  fraction (``scipy.interpolate.RegularGridInterpolator``, clamped to the grid).
+  fraction (bilinear: ``scipy.interpolate.RectBivariateSpline`` of degree 1, clamped to the grid).
 * Buffer: usable energy ``buffer.capacity_j``, state of charge soc = stored / capacity within
   [soc_min, soc_max]. Terminal power P (positive = charging) changes the stored energy at
   dE/dt = P - k P^2 (k = ``buffer.loss_coefficient_per_w``, an I^2 R loss with I ~ P/U): the
@@ -26,7 +26,7 @@ import dataclasses
 import math
 
 import numpy as np
-from scipy.interpolate import RegularGridInterpolator
+from scipy.interpolate import RectBivariateSpline
 
 from .plant_params import PlantParams
 
@@ -56,8 +56,8 @@ class Generator:
         self.min_engine_speed_rad_per_s = v['generator.min_engine_speed_rpm'] * RPM
         self._speeds_rpm = np.asarray(v['generator.efficiency_speed_rpm'])
         self._fractions = np.asarray(v['generator.efficiency_power_fraction'])
-        self._map = RegularGridInterpolator((self._speeds_rpm, self._fractions),
-                                            np.asarray(v['generator.efficiency'], dtype=float))
+        self._map = RectBivariateSpline(self._speeds_rpm, self._fractions,
+                                        np.asarray(v['generator.efficiency'], dtype=float), kx=1, ky=1, s=0)
 
     def available_power_w(self, engine_speed_rad_per_s):
         n = np.asarray(engine_speed_rad_per_s, dtype=float)
@@ -68,7 +68,7 @@ class Generator:
         rpm = np.clip(np.asarray(engine_speed_rad_per_s, dtype=float) / RPM, self._speeds_rpm[0], self._speeds_rpm[-1])
         frac = np.clip(np.asarray(power_w, dtype=float) / self.max_power_w, self._fractions[0], self._fractions[-1])
         rpm, frac = np.broadcast_arrays(rpm, frac)
-        return self._map(np.column_stack([rpm.ravel(), frac.ravel()])).reshape(rpm.shape)
+        return self._map.ev(rpm, frac)
 
     def input_power_w(self, power_w, engine_speed_rad_per_s):
         """Mechanical power [W] taken from the engine for an electrical output."""

@@ -79,3 +79,16 @@ def test_efficiency_map_at_grid_points_and_input_power(elec):
             assert float(elec.generator.efficiency(power, w)) == pytest.approx(table[i][j])
             assert float(elec.generator.input_power_w(power, w)) == pytest.approx(power / table[i][j])
     assert float(elec.generator.input_power_w(0.0, 130.0)) == 0.0
+
+
+def test_efficiency_map_is_bilinear_between_grid_points(elec):
+    p = elec.params
+    table = np.asarray(p['generator.efficiency'])
+    n0, n1 = p['generator.efficiency_speed_rpm'][1:3]
+    f0, f1 = p['generator.efficiency_power_fraction'][1:3]
+    mid = 0.25 * (table[1, 1] + table[1, 2] + table[2, 1] + table[2, 2])
+    power = 0.5 * (f0 + f1) * elec.generator.max_power_w
+    assert float(elec.generator.efficiency(power, 0.5 * (n0 + n1) * np.pi / 30)) == pytest.approx(mid)
+    # clamped outside the grid
+    assert float(elec.generator.efficiency(power, 5000 * np.pi / 30)) == pytest.approx(
+        0.5 * (table[-1, 1] + table[-1, 2]))
