@@ -38,6 +38,10 @@ radiator-outlet temperatures [degC], thermostat opening and clutch engagement [-
 four accumulated energies [J] (heat in, heat rejected by the radiator, pump drive, fan drive)
 integrated by the same integrator, so the energy balance is bookkept consistently.
 
+Neglected: the pump's hydraulic work dissipated in the coolant (0.1-1 kW against 50-250 kW of
+heat), the clutch's slip heat (it goes to the air), coolant property changes with temperature,
+boiling, transport delays in the hoses (the control volumes are well mixed).
+
 The inputs are piecewise constant over a step; CasADi's fixed-step Runge-Kutta integrator ('rk')
 integrates the state, and the whole route is evaluated in one call with ``mapaccum``.
 """
@@ -107,6 +111,7 @@ class CoolingModel:
         self.rhs = ca.Function('cooling_rhs', [x, u], [dxdt])
         self.outputs = ca.Function('cooling_outputs', [x, u], [outputs])
         self._integrators: dict[int, ca.Function] = {}
+        self._step_outputs: dict[int, ca.Function] = {}
         self._accumulators: dict[tuple[int, int], tuple[ca.Function, ca.Function]] = {}
 
     # ----------------------------------------------------------------------------------------
@@ -234,6 +239,21 @@ class CoolingModel:
         for _ in range(chunks):
             xk = f(xk, u, dt_s / chunks)
         return np.asarray(xk, dtype=float).ravel()
+
+    def step_with_outputs(self, x: np.ndarray, u: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """``step`` and the algebraic outputs at the end of the step, in one CasADi call when the
+        step needs at most 8 sub-steps."""
+        n = self.substeps(dt_s)
+        if n > 8:
+            x_new = self.step(x, u, dt_s)
+            return x_new, np.asarray(self.outputs(x_new, u), dtype=float).ravel()
+        if n not in self._step_outputs:
+            f = self.integrator(n)
+            xs, us, dts = ca.MX.sym('x', N_STATE + N_ENERGY), ca.MX.sym('u', N_INPUT), ca.MX.sym('dt')
+            xf = f(xs, us, dts)
+            self._step_outputs[n] = ca.Function('cooling_step_outputs', [xs, us, dts], [xf, self.outputs(xf, us)])
+        xf, out = self._step_outputs[n](x, u, dt_s)
+        return np.asarray(xf, dtype=float).ravel(), np.asarray(out, dtype=float).ravel()
 
     def simulate(self, x0: np.ndarray, inputs: np.ndarray, dt_s: float):
         """Whole-route run with piecewise-constant inputs [n, N_INPUT] on a uniform step.

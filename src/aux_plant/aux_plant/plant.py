@@ -202,8 +202,7 @@ class Plant:
             sample = VehicleSample.from_mapping(sample)
         command = check_command(command)
         u = self.cooling_inputs(sample, command)
-        x_new = self.cooling.step(self.x, u, float(dt_s))
-        out = np.asarray(self.cooling.outputs(x_new, u), dtype=float).ravel()
+        x_new, out = self.cooling.step_with_outputs(self.x, u, float(dt_s))
         d_energy = x_new[6:] - self.x[6:]
         pump_w = d_energy[2] / dt_s
         fan_w = d_energy[3] / dt_s

@@ -270,3 +270,22 @@ def test_energy_balance_and_band_on_each_bundled_route(route, mech):
     # little slack: motoring down long descents cools below the thermostat's opening.
     assert np.mean((t >= 80.0) & (t <= 95.0)) > 0.85
     assert 72.0 < t.min() and t.max() < 100.5
+
+
+def test_mechanical_variant_uses_only_the_generator_command(mech):
+    p = mech.params
+    w = 130.0
+    s = VehicleSample(speed_mps=20.0, engine_speed_rad_per_s=w, engine_heat_to_coolant_w=60e3, fuel_injected=True)
+    mech.reset(coolant_temp_degc=85.0, soc=0.5)
+    out = mech.step(1.0, s, (1.0, 1.0, 0.5))
+    pump = p.pump()
+    assert out.pump_speed == pytest.approx(w * pump.drive_ratio / pump.max_speed_rad_per_s)
+    assert out.pump_power_w == pytest.approx(float(pump.shaft_power_w(w * pump.drive_ratio)), rel=1e-9)
+    assert out.generator_power_w == pytest.approx(0.5 * p['generator.max_power_w'])
+    # fan through the disengaged clutch: fan speed = engine x drive ratio x disengaged ratio;
+    # the engine pays the fan power over the speed ratio
+    fan, clutch = p.fan(), p.clutch()
+    n_fan = w * fan.drive_ratio * clutch.speed_ratio(out.fan_clutch_engagement)
+    assert out.fan_speed == pytest.approx(n_fan / fan.max_speed_rad_per_s, rel=1e-6)
+    assert out.aux_power_from_engine_w == pytest.approx(
+        out.pump_power_w + out.fan_power_w + out.generator_input_power_w, rel=1e-9)
