@@ -147,6 +147,21 @@ class PlantOutput:
     generator_overridden: bool = False
 
 
+# The aux_msgs/msg/PlantState fields (besides the header), in the message's order.
+PLANT_STATE_FIELDS = (
+    'drive_variant', 'coolant_temp_degc', 'soc', 'engine_block_temp_degc', 'retarder_temp_degc',
+    'radiator_temp_degc', 'thermostat_opening', 'coolant_flow_kg_per_s', 'radiator_coolant_flow_kg_per_s',
+    'air_flow_kg_per_s', 'heat_to_coolant_w', 'radiator_heat_w', 'pump_speed', 'fan_speed',
+    'fan_clutch_engagement', 'pump_power_w', 'fan_power_w', 'generator_power_w', 'generator_input_power_w',
+    'electrical_load_w', 'buffer_power_w', 'aux_power_from_engine_w', 'energy_from_engine_j',
+    'fallback_active', 'fallback_reason')
+
+
+def plant_state_fields(out: 'PlantOutput') -> dict:
+    """The PlantState message fields of an output (plain floats, bools and strings)."""
+    return {name: getattr(out, name) for name in PLANT_STATE_FIELDS}
+
+
 ARRAY_FIELDS = tuple(f.name for f in dataclasses.fields(PlantOutput) if f.name not in
                      ('drive_variant', 'fallback_reason'))
 

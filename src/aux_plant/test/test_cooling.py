@@ -289,3 +289,18 @@ def test_mechanical_variant_uses_only_the_generator_command(mech):
     assert out.fan_speed == pytest.approx(n_fan / fan.max_speed_rad_per_s, rel=1e-6)
     assert out.aux_power_from_engine_w == pytest.approx(
         out.pump_power_w + out.fan_power_w + out.generator_input_power_w, rel=1e-9)
+
+
+def test_output_carries_every_plant_state_message_field(elec):
+    import dataclasses
+    from aux_plant.bagio import make_header, typestore
+    from aux_plant.plant import plant_state_fields
+    store = typestore()
+    msg_type = store.types['aux_msgs/msg/PlantState']
+    names = [f.name for f in dataclasses.fields(msg_type) if f.name not in ('header', '__msgtype__')]
+    elec.reset()
+    out = elec.step(1.0, VehicleSample(speed_mps=10.0, engine_speed_rad_per_s=100.0), (0.3, 0.2, 0.1))
+    fields = plant_state_fields(out)
+    assert list(fields) == names
+    msg = msg_type(header=make_header(store, 0), **fields)   # the message accepts them as they are
+    store.serialize_cdr(msg, 'aux_msgs/msg/PlantState')
