@@ -3,15 +3,15 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 10385000000000
+    nanoseconds: 10387000000000
   files:
   - duration:
-      nanoseconds: 10385000000000
-    message_count: 41545
+      nanoseconds: 10387000000000
+    message_count: 41553
     path: koblenz_trier.mcap
     starting_time:
       nanoseconds_since_epoch: 1700000000000000000
-  message_count: 41545
+  message_count: 41553
   relative_file_paths:
   - koblenz_trier.mcap
   ros_distro: rosbags
@@ -19,7 +19,7 @@ rosbag2_bagfile_information:
     nanoseconds_since_epoch: 1700000000000000000
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 10386
+  - message_count: 10388
     topic_metadata:
       name: /clock
       offered_qos_profiles: []
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
       type: rosgraph_msgs/msg/Clock
       type_description_hash: 
         RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-  - message_count: 10386
+  - message_count: 10388
     topic_metadata:
       name: vehicle/state
       offered_qos_profiles: []
@@ -35,7 +35,7 @@ rosbag2_bagfile_information:
       type: aux_msgs/msg/VehicleState
       type_description_hash: 
         RIHS01_9ff7d300b259138a84228cd387cafd6681f08daa0b3da23551663f9f5d0fc87d
-  - message_count: 10386
+  - message_count: 10388
     topic_metadata:
       name: vehicle/external_variables
       offered_qos_profiles: []
@@ -43,7 +43,7 @@ rosbag2_bagfile_information:
       type: aux_msgs/msg/ExternalVariables
       type_description_hash: 
         RIHS01_4748193a228ad7907c5784abfa2681a7ec2c98e5c7349a3383066f15ff94b685
-  - message_count: 10386
+  - message_count: 10388
     topic_metadata:
       name: gps/fix
       offered_qos_profiles: []

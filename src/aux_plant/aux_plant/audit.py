@@ -15,8 +15,6 @@ seven at once.
 """
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from aux_plant.auxiliaries import AUX_NAMES, auxiliary_powers_w
@@ -135,9 +133,20 @@ def expand_aux_sets(aux_set: str) -> list[str]:
     return [aux_set]
 
 
-def run_audit(route_name_or_path: str | Route, aux_set: str = 'both', ambient_temp_degc: float = 20.0,
-              trace: VehicleTrace | None = None) -> list[dict]:
-    """Audit one route: a list with one Table-1 object per auxiliary set (``both`` = new and old)."""
+def run_audit(route_name_or_path: str | Route, aux_set: str = 'new', ambient_temp_degc: float = 20.0,
+              trace: VehicleTrace | None = None) -> dict | list[dict]:
+    """Audit one route with one auxiliary set: the Table-1 object of the JSON layout (a dict).
+
+    ``aux_set`` is ``new``, ``old`` or ``vecto`` (or a parameter YAML path); ``both`` gives the list
+    [new, old] as the JSON file holds it. A precomputed trace of the route may be passed.
+    """
+    results = run_audits(route_name_or_path, aux_set, ambient_temp_degc, trace)
+    return results if aux_set == 'both' else results[0]
+
+
+def run_audits(route_name_or_path: str | Route, aux_set: str = 'both', ambient_temp_degc: float = 20.0,
+               trace: VehicleTrace | None = None) -> list[dict]:
+    """Audit one route: always a list with one Table-1 object per auxiliary set (``both`` = new, old)."""
     route = route_name_or_path if isinstance(route_name_or_path, Route) else load_route(route_name_or_path)
     veh = load_vehicle()
     tr = trace if trace is not None else simulate_route(route, veh, ambient_temp_degc=ambient_temp_degc)
@@ -190,7 +199,3 @@ def route_figure(trace: VehicleTrace, path, title: str = '') -> None:
     plt.close(fig)
 
 
-def audit_wall_time_s(route_name: str, aux_set: str = 'both') -> float:
-    t0 = time.perf_counter()
-    run_audit(route_name, aux_set)
-    return time.perf_counter() - t0

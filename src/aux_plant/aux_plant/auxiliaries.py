@@ -57,7 +57,12 @@ def config_dir() -> pathlib.Path:
             return share
     except Exception:  # noqa: BLE001 - not installed: fall back to the source tree
         pass
-    return pathlib.Path(__file__).resolve().parent.parent / 'config'
+    here = pathlib.Path(__file__).resolve()
+    for parent in here.parents:
+        for candidate in (parent / 'config', parent / 'src' / 'aux_plant' / 'config', parent / 'share' / 'aux_plant' / 'config'):
+            if (candidate / 'auxiliaries_new.yaml').is_file():
+                return candidate
+    raise AuxParamsError('cannot find the auxiliary parameter files (config/auxiliaries_*.yaml)')
 
 
 def _values(node, path):

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import time
 
-from aux_plant.audit import run_audit
+from aux_plant.audit import run_audits
 from aux_plant.routes import bundled_routes, load_route
 from aux_plant.vehicle import load_vehicle, simulate_route
 
@@ -18,7 +18,7 @@ def bench_audit() -> dict:
         t0 = time.perf_counter()
         simulate_route(route)
         t1 = time.perf_counter()
-        run_audit(route, 'both')
+        run_audits(route, 'both')
         t2 = time.perf_counter()
         out[f'{name}_simulation_s'] = t1 - t0
         out[f'{name}_audit_s'] = t2 - t1

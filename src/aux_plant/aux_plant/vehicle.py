@@ -364,8 +364,8 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s) -> Ve
     crr, rho_cda = veh.rolling_resistance, 0.5 * veh.air_density_kg_per_m3 * veh.cda_m2
     idle = veh.idle_speed_rad_per_s
     wmax = veh.max_engine_speed_rad_per_s
-    fl_w, fl_t, dr_t = (list(map(float, a)) for a in (veh.full_load_speed_rad_per_s, veh.full_load_torque_nm,
-                                                       veh.drag_torque_nm))
+    fl_w, fl_t, dr_t = (np.ascontiguousarray(a, dtype=float) for a in (
+        veh.full_load_speed_rad_per_s, veh.full_load_torque_nm, veh.drag_torque_nm))
     ca = veh.axle_loss
     cgs = [gearbox_loss_coef(veh, g) for g in range(1, n_gears + 1)]
     rdc = veh.retarder_drag
@@ -377,10 +377,10 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s) -> Ve
     stops = list(zip(prof.stops_m.tolist(), prof.stops_s.tolist()))
     stops = [(sm, st) for sm, st in stops if sm > s0 + 1e-9 or (s0 == 0.0 and sm == 0.0)]
 
-    import bisect
+    _np_interp = np.interp
 
     def interp(x, xs, ys):
-        return float(np.interp(x, xs, ys))
+        return float(_np_interp(x, xs, ys))
 
     max_steps = int((duration_s if duration_s is not None else 20.0 * length / 5.0 + 36000.0) / dt_s) + 2
     rows = {name: [] for name in ('t', 's', 'v', 'a', 'grade', 'gear', 'we', 'te', 'pret', 'pbrake', 'pdrive', 'cut')}
@@ -436,7 +436,7 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s) -> Ve
         # Gear choice.
         w_wheel = v / r
         if t - last_shift_t >= SHIFT_HOLD_S or gear == 0:
-            best, best_power, best_power_gear = 0, -1.0, 1
+            best_power, best_power_gear = -1.0, 1
             need_wheel_t = max(f_cc, 0.0) * r
             chosen = 0
             for g in range(n_gears, 0, -1):
@@ -474,35 +474,44 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s) -> Ve
         # Engine torque that gives the cruise force.
         t_p_need = _input_for_output(ca, w_prop, f_cc * r / ia)
         t_e_need = _input_for_output(cg, w_gin, (t_p_need + rd) / ratio)
-        t_ret = 0.0
-        f_brake = 0.0
-        if t_e_need >= t_drag:
-            t_e = min(t_e_need, t_full)
-        else:
-            t_e = t_drag
-            # Retarder/brakes hold the brake reference.
-            a_b = max(min((v_br - v) / CRUISE_TAU_S, a_max), -1.5)
-            f_need = m_eff * a_b + f_road
+        slipping = w_gin < idle * 1.25 and gear <= 2
+        for _pass in range(2):
+            # Second pass only when full load binds: re-limit at the engine speed of the step's mean speed.
+            t_ret = 0.0
+            f_brake = 0.0
+            if t_e_need >= t_drag:
+                t_e = min(t_e_need, t_full)
+            else:
+                t_e = t_drag
+                # Retarder/brakes hold the brake reference.
+                a_b = max(min((v_br - v) / CRUISE_TAU_S, a_max), -1.5)
+                f_need = m_eff * a_b + f_road
+                t_go = (t_e - _loss(cg, w_gin, t_e)) * ratio
+                t_p0 = t_go - rd
+                f_free = (t_p0 - _loss(ca, w_prop, t_p0)) * ia / r
+                if f_need < f_free:
+                    t_p_need = _input_for_output(ca, w_prop, f_need * r / ia)
+                    t_ret_need = t_go - rd - t_p_need
+                    t_ret_cap = min(veh.retarder_max_torque_nm, veh.retarder_max_power_w / max(w_prop, 1e-6))
+                    t_ret = min(t_ret_need, t_ret_cap) if v > 2.0 else 0.0
+                    t_p = t_go - rd - t_ret
+                    f_after = (t_p - _loss(ca, w_prop, t_p)) * ia / r
+                    f_brake = max(f_after - f_need, 0.0)
             t_go = (t_e - _loss(cg, w_gin, t_e)) * ratio
-            t_p0 = t_go - rd
-            f_free = (t_p0 - _loss(ca, w_prop, t_p0)) * ia / r
-            if f_need < f_free:
-                t_p_need = _input_for_output(ca, w_prop, f_need * r / ia)
-                t_ret_need = t_go - rd - t_p_need
-                t_ret_cap = min(veh.retarder_max_torque_nm, veh.retarder_max_power_w / max(w_prop, 1e-6))
-                t_ret = min(t_ret_need, t_ret_cap) if v > 2.0 else 0.0
-                t_p = t_go - rd - t_ret
-                f_after = (t_p - _loss(ca, w_prop, t_p)) * ia / r
-                f_brake = max(f_after - f_need, 0.0)
-        t_go = (t_e - _loss(cg, w_gin, t_e)) * ratio
-        t_p = t_go - rd - t_ret
-        f_wheel = (t_p - _loss(ca, w_prop, t_p)) * ia / r - f_brake
-        a = (f_wheel - f_road) / m_eff
-        v_next = v + a * dt_s
-        step_dt = dt_s
-        if v_next < 0.0:  # stop within the step (braking or a climb beyond the engine)
-            v_next = 0.0
-        ds = 0.5 * (v + v_next) * step_dt
+            t_p = t_go - rd - t_ret
+            f_wheel = (t_p - _loss(ca, w_prop, t_p)) * ia / r - f_brake
+            a = (f_wheel - f_road) / m_eff
+            v_next = v + a * dt_s
+            step_dt = dt_s
+            if v_next < 0.0:  # stop within the step (braking or a climb beyond the engine)
+                v_next = 0.0
+            ds = 0.5 * (v + v_next) * step_dt
+            if slipping or v <= 0.0 or t_e < t_full - 1e-9:
+                break
+            t_full_mean = interp(min(w_gin * 0.5 * (v + v_next) / v, wmax), fl_w, fl_t)
+            if t_full_mean >= t_full - 1e-9:
+                break
+            t_full = t_full_mean
         extra_brake_j = 0.0
         s_next = s + ds
         if s_next >= next_stop - 1e-9:
@@ -516,7 +525,6 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s) -> Ve
                 stop_i += 1
                 last_stop_m = next_stop
         v_mean = ds / step_dt
-        slipping = w_gin < idle * 1.25 and gear <= 2
         if not slipping:  # engine speed at the step's mean speed: every power below is at v_mean
             w_e = min(max(w_prop * ratio * (v_mean / v if v > 0 else 1.0), 0.0), wmax)
         a_rep = (v_next - v) / step_dt

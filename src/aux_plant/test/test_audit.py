@@ -119,3 +119,13 @@ def test_cli_bad_input_one_line(capsys, tmp_path):
     bad.write_text('distance_m,altitude_m,speed_limit_kmh\n0,1,80\n10,nan,80\n')
     assert audit_main(['--route', str(bad)]) == 2
     assert 'line 3: altitude_m is nan' in capsys.readouterr().err
+
+
+def test_run_audit_single_set_and_both(traces):
+    tr = traces['sodertalje_norrkoping']
+    one = audit.run_audit('sodertalje_norrkoping', 'old', trace=tr)
+    assert isinstance(one, dict) and one['aux_set'] == 'old'
+    both = audit.run_audit('sodertalje_norrkoping', 'both', trace=tr)
+    assert [r['aux_set'] for r in both] == ['new', 'old'] and both[1] == one
+    with pytest.raises(ValueError, match='unknown auxiliary set'):
+        audit.run_audit('sodertalje_norrkoping', 'newest', trace=tr)
