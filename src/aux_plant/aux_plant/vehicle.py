@@ -17,6 +17,12 @@ Driver (the paper, section 2.1):
 * gears: the highest gear whose engine speed is at least 1000 rpm with 20 % torque reserve
   (VECTO ``TqReserve`` 20 %), otherwise the gear with the most full-load power; shifts held 3 s.
 
+Engine: fuel from the .vmap by bilinear interpolation between its speed lines on a regular grid
+(scipy RegularGridInterpolator; strictly increasing in torque), vectorised over the whole trace
+after the time loop; fuel is cut (0, ``fuel_injected`` false) when the engine is motored at its
+drag torque. Driveline: the VECTO gear and axle loss maps fitted as loss = c0 + c1 n + c2 |T|
+(least squares over the map points), the retarder's drag map as a quadratic in speed.
+
 Modelling choices: wheel and tyre inertia enter an effective mass (VECTO axle inertia 14.9 kg m^2
 per axle, 5 axles); engine and gearbox inertias and shift interruptions are neglected. Forces are
 evaluated at the start of each step, the step is integrated at constant acceleration, and all powers
