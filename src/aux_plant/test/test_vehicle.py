@@ -109,3 +109,15 @@ def test_fuel_map_increases_with_torque_everywhere():
         torque = np.linspace(float(v.drag_torque(w)) + 1.0, float(v.full_load_torque(w)), 300)
         fuel = v.fuel_rate_kg_per_s(np.full_like(torque, w), torque)
         assert np.all(np.diff(fuel) > 0.0), rpm
+
+
+def test_forecast_from_mid_route_matches_the_whole_run():
+    from aux_plant.routes import load_route
+    route = load_route('sodertalje_norrkoping')
+    full = simulate_route(route)
+    for k in (800, 3000):
+        fc = simulate_from(route, full.distance_m[k], full.speed_mps[k], 300.0)
+        ref = full.slice(k, k + 300)
+        assert np.sqrt(np.mean((fc.speed_mps - ref.speed_mps) ** 2)) < 0.5
+        assert abs(fc.distance_m[-1] - ref.distance_m[-1]) < 0.01 * (ref.distance_m[-1] - ref.distance_m[0])
+        np.testing.assert_allclose(np.mean(fc.engine_heat_to_coolant_w), np.mean(ref.engine_heat_to_coolant_w), rtol=0.05)
