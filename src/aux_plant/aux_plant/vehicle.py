@@ -17,6 +17,12 @@ Driver (the paper, section 2.1):
 * gears: the highest gear whose engine speed is at least 1000 rpm with 20 % torque reserve
   (VECTO ``TqReserve`` 20 %), otherwise the gear with the most full-load power; shifts held 3 s.
 
+Engine: fuel from the .vmap by bilinear interpolation between its speed lines on a regular grid
+(scipy RegularGridInterpolator; strictly increasing in torque), vectorised over the whole trace
+after the time loop; fuel is cut (0, ``fuel_injected`` false) when the engine is motored at its
+drag torque. Driveline: the VECTO gear and axle loss maps fitted as loss = c0 + c1 n + c2 |T|
+(least squares over the map points), the retarder's drag map as a quadratic in speed.
+
 Modelling choices: wheel and tyre inertia enter an effective mass (VECTO axle inertia 14.9 kg m^2
 per axle, 5 axles); engine and gearbox inertias and shift interruptions are neglected. Forces are
 evaluated at the start of each step, the step is integrated at constant acceleration, and all powers
@@ -42,7 +48,7 @@ import math
 import pathlib
 
 import numpy as np
-from scipy.interpolate import LinearNDInterpolator
+from scipy.interpolate import RegularGridInterpolator
 
 from aux_plant.routes import route_at
 from aux_plant.trace import TRACE_FIELDS, Route, VehicleTrace
@@ -118,25 +124,48 @@ class VehicleParams:
                 + 0.5 * self.air_density_kg_per_m3 * self.cda_m2 * np.asarray(speed_mps) ** 2)
 
     def fuel_rate_kg_per_s(self, speed_rad_per_s, torque_nm):
-        """Fuel mass flow [kg/s] from the map (linear on the Delaunay triangulation of the map points).
+        """Fuel mass flow [kg/s] from the map (bilinear between the map's speed lines, see _fuel_interpolator).
 
         Torque is clipped to [drag, full load]; at or below the drag torque the fuel is cut (0).
         """
         n = np.clip(np.asarray(speed_rad_per_s, dtype=float), self.fuel_map[:, 0].min(), self.fuel_map[:, 0].max())
         drag = self.drag_torque(n)
         t = np.clip(np.asarray(torque_nm, dtype=float), drag, self.full_load_torque(n))
-        fuel = _fuel_interpolator(self)(n, t)
+        n, t = np.broadcast_arrays(n, t)
+        fuel = _fuel_interpolator(self)(np.stack([n, t], axis=-1))
         fuel = np.where(np.isfinite(fuel), fuel, 0.0)
         return np.where(np.asarray(torque_nm) <= drag + 1e-6, 0.0, np.maximum(fuel, 0.0))
 
 
-_INTERPOLATORS: dict[int, LinearNDInterpolator] = {}
+_INTERPOLATORS: dict[int, RegularGridInterpolator] = {}
 
 
-def _fuel_interpolator(vehicle: VehicleParams) -> LinearNDInterpolator:
+def _fuel_interpolator(vehicle: VehicleParams) -> RegularGridInterpolator:
+    """Bilinear interpolator of the fuel map on a regular (speed line x torque) grid.
+
+    The .vmap holds torque points on a few engine-speed lines, each line up to its full-load
+    torque. Each line is resampled onto the union of the map's torques (linear, continued with the
+    line's last slope above its full load, 0 below its drag torque), and scipy's
+    RegularGridInterpolator interpolates bilinearly between lines. Unlike a Delaunay triangulation of
+    the scattered points, this keeps the fuel strictly increasing with torque at every speed.
+    """
     key = id(vehicle.fuel_map)
     if key not in _INTERPOLATORS:
-        _INTERPOLATORS[key] = LinearNDInterpolator(vehicle.fuel_map[:, :2], vehicle.fuel_map[:, 2])
+        fmap = vehicle.fuel_map
+        speeds = np.unique(fmap[:, 0])
+        torques = np.unique(fmap[:, 1])
+        grid = np.empty((len(speeds), len(torques)))
+        for i, w in enumerate(speeds):
+            line = fmap[np.isclose(fmap[:, 0], w)]
+            line = line[np.argsort(line[:, 1])]
+            t_line, f_line = line[:, 1], line[:, 2]
+            values = np.interp(torques, t_line, f_line)
+            slope = (f_line[-1] - f_line[-2]) / (t_line[-1] - t_line[-2])
+            above = torques > t_line[-1]
+            values[above] = f_line[-1] + slope * (torques[above] - t_line[-1])
+            values[torques < t_line[0]] = 0.0
+            grid[i] = values
+        _INTERPOLATORS[key] = RegularGridInterpolator((speeds, torques), grid, bounds_error=False, fill_value=None)
     return _INTERPOLATORS[key]
 
 
@@ -341,8 +370,8 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s) -> Ve
     crr, rho_cda = veh.rolling_resistance, 0.5 * veh.air_density_kg_per_m3 * veh.cda_m2
     idle = veh.idle_speed_rad_per_s
     wmax = veh.max_engine_speed_rad_per_s
-    fl_w, fl_t, dr_t = (list(map(float, a)) for a in (veh.full_load_speed_rad_per_s, veh.full_load_torque_nm,
-                                                       veh.drag_torque_nm))
+    fl_w, fl_t, dr_t = (np.ascontiguousarray(a, dtype=float) for a in (
+        veh.full_load_speed_rad_per_s, veh.full_load_torque_nm, veh.drag_torque_nm))
     ca = veh.axle_loss
     cgs = [gearbox_loss_coef(veh, g) for g in range(1, n_gears + 1)]
     rdc = veh.retarder_drag
@@ -354,10 +383,10 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s) -> Ve
     stops = list(zip(prof.stops_m.tolist(), prof.stops_s.tolist()))
     stops = [(sm, st) for sm, st in stops if sm > s0 + 1e-9 or (s0 == 0.0 and sm == 0.0)]
 
-    import bisect
+    _np_interp = np.interp
 
     def interp(x, xs, ys):
-        return float(np.interp(x, xs, ys))
+        return float(_np_interp(x, xs, ys))
 
     max_steps = int((duration_s if duration_s is not None else 20.0 * length / 5.0 + 36000.0) / dt_s) + 2
     rows = {name: [] for name in ('t', 's', 'v', 'a', 'grade', 'gear', 'we', 'te', 'pret', 'pbrake', 'pdrive', 'cut')}
@@ -413,7 +442,7 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s) -> Ve
         # Gear choice.
         w_wheel = v / r
         if t - last_shift_t >= SHIFT_HOLD_S or gear == 0:
-            best, best_power, best_power_gear = 0, -1.0, 1
+            best_power, best_power_gear = -1.0, 1
             need_wheel_t = max(f_cc, 0.0) * r
             chosen = 0
             for g in range(n_gears, 0, -1):
@@ -451,35 +480,44 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s) -> Ve
         # Engine torque that gives the cruise force.
         t_p_need = _input_for_output(ca, w_prop, f_cc * r / ia)
         t_e_need = _input_for_output(cg, w_gin, (t_p_need + rd) / ratio)
-        t_ret = 0.0
-        f_brake = 0.0
-        if t_e_need >= t_drag:
-            t_e = min(t_e_need, t_full)
-        else:
-            t_e = t_drag
-            # Retarder/brakes hold the brake reference.
-            a_b = max(min((v_br - v) / CRUISE_TAU_S, a_max), -1.5)
-            f_need = m_eff * a_b + f_road
+        slipping = w_gin < idle * 1.25 and gear <= 2
+        for _pass in range(2):
+            # Second pass only when full load binds: re-limit at the engine speed of the step's mean speed.
+            t_ret = 0.0
+            f_brake = 0.0
+            if t_e_need >= t_drag:
+                t_e = min(t_e_need, t_full)
+            else:
+                t_e = t_drag
+                # Retarder/brakes hold the brake reference.
+                a_b = max(min((v_br - v) / CRUISE_TAU_S, a_max), -1.5)
+                f_need = m_eff * a_b + f_road
+                t_go = (t_e - _loss(cg, w_gin, t_e)) * ratio
+                t_p0 = t_go - rd
+                f_free = (t_p0 - _loss(ca, w_prop, t_p0)) * ia / r
+                if f_need < f_free:
+                    t_p_need = _input_for_output(ca, w_prop, f_need * r / ia)
+                    t_ret_need = t_go - rd - t_p_need
+                    t_ret_cap = min(veh.retarder_max_torque_nm, veh.retarder_max_power_w / max(w_prop, 1e-6))
+                    t_ret = min(t_ret_need, t_ret_cap) if v > 2.0 else 0.0
+                    t_p = t_go - rd - t_ret
+                    f_after = (t_p - _loss(ca, w_prop, t_p)) * ia / r
+                    f_brake = max(f_after - f_need, 0.0)
             t_go = (t_e - _loss(cg, w_gin, t_e)) * ratio
-            t_p0 = t_go - rd
-            f_free = (t_p0 - _loss(ca, w_prop, t_p0)) * ia / r
-            if f_need < f_free:
-                t_p_need = _input_for_output(ca, w_prop, f_need * r / ia)
-                t_ret_need = t_go - rd - t_p_need
-                t_ret_cap = min(veh.retarder_max_torque_nm, veh.retarder_max_power_w / max(w_prop, 1e-6))
-                t_ret = min(t_ret_need, t_ret_cap) if v > 2.0 else 0.0
-                t_p = t_go - rd - t_ret
-                f_after = (t_p - _loss(ca, w_prop, t_p)) * ia / r
-                f_brake = max(f_after - f_need, 0.0)
-        t_go = (t_e - _loss(cg, w_gin, t_e)) * ratio
-        t_p = t_go - rd - t_ret
-        f_wheel = (t_p - _loss(ca, w_prop, t_p)) * ia / r - f_brake
-        a = (f_wheel - f_road) / m_eff
-        v_next = v + a * dt_s
-        step_dt = dt_s
-        if v_next < 0.0:  # stop within the step (braking or a climb beyond the engine)
-            v_next = 0.0
-        ds = 0.5 * (v + v_next) * step_dt
+            t_p = t_go - rd - t_ret
+            f_wheel = (t_p - _loss(ca, w_prop, t_p)) * ia / r - f_brake
+            a = (f_wheel - f_road) / m_eff
+            v_next = v + a * dt_s
+            step_dt = dt_s
+            if v_next < 0.0:  # stop within the step (braking or a climb beyond the engine)
+                v_next = 0.0
+            ds = 0.5 * (v + v_next) * step_dt
+            if slipping or v <= 0.0 or t_e < t_full - 1e-9:
+                break
+            t_full_mean = interp(min(w_gin * 0.5 * (v + v_next) / v, wmax), fl_w, fl_t)
+            if t_full_mean >= t_full - 1e-9:
+                break
+            t_full = t_full_mean
         extra_brake_j = 0.0
         s_next = s + ds
         if s_next >= next_stop - 1e-9:
@@ -493,7 +531,6 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s) -> Ve
                 stop_i += 1
                 last_stop_m = next_stop
         v_mean = ds / step_dt
-        slipping = w_gin < idle * 1.25 and gear <= 2
         if not slipping:  # engine speed at the step's mean speed: every power below is at v_mean
             w_e = min(max(w_prop * ratio * (v_mean / v if v > 0 else 1.0), 0.0), wmax)
         a_rep = (v_next - v) / step_dt
