@@ -58,3 +58,20 @@ def test_cli_writes_a_loadable_file_and_rejects_bad_input(bag, tmp_path, capsys)
     assert 'cannot be fitted' in capsys.readouterr().err
     assert calibrate_cli.main(['--bag', str(bag), '--params', 'fan.drive_ratio', '--base', 'mechanical']) == 1
     assert 'does not match' in capsys.readouterr().err
+
+
+def test_mechanical_bag_without_commands_recovers_the_engine_heat_capacity(tmp_path):
+    """The paper's Table 2 slack parameter: the engine heat capacitance, seen in a warm-up."""
+    from aux_plant.synthetic import synthetic_trace
+    kmh = 1 / 3.6
+    base = load_plant_params('mechanical')
+    truth = base.replace({'engine.metal_heat_capacity_j_per_k': 4.0e5}, source='truth for the test')
+    trace = synthetic_trace([(300, 85 * kmh, 0.0), (900, 60 * kmh, 0.04), (600, 88 * kmh, -0.02), (600, 85 * kmh, 0.0)],
+                            ambient_temp_degc=30.0)
+    r = simulate_plant(trace, truth, coolant_temp_degc=60.0)
+    write_plant_bag(tmp_path / 'mech', trace, r, 'mechanical', coolant_noise_k=0.2, seed=9)
+    rec = read_recording(tmp_path / 'mech')
+    assert rec.commands is None and rec.variant == 'mechanical'
+    result = calibrate(rec, base, ['engine.metal_heat_capacity_j_per_k'])
+    assert result.fitted_values['engine.metal_heat_capacity_j_per_k'] == pytest.approx(4.0e5, rel=0.03)
+    assert result.rmse_k < 0.25
