@@ -34,8 +34,13 @@ def test_energy_balance_closes_over_a_route(variant, ambient):
     bal = energy_balance(r)
     assert bal['relative_error'] < 0.01
     # Heat in from the trace itself (piecewise constant over 1 s steps).
+    # Heat in from the trace itself (piecewise constant over 1 s steps), less what the retarder
+    # derating turned away (only when the coolant went above the derating start).
     heat_in = np.sum(trace.engine_heat_to_coolant_w + trace.retarder_heat_w) * trace.dt_s
-    assert bal['heat_in_j'] == pytest.approx(heat_in, rel=1e-9)
+    if r['coolant_temp_degc'].max() < plant.params['retarder.derate_start_degc']:
+        assert bal['heat_in_j'] == pytest.approx(heat_in, rel=1e-9)
+    else:
+        assert 0.9 * heat_in < bal['heat_in_j'] < heat_in
     # Stored heat from the end temperatures and the parameter file's masses, by hand.
     p = plant.params
     cp = p['coolant.specific_heat_j_per_kg_k']
@@ -230,3 +235,72 @@ def test_sample_from_a_vehicle_state_message():
     s = VehicleSample.from_message(msg)
     assert s.speed_mps == 22.0 and s.fuel_injected and s.retarder_heat_w == 5e3 and s.ambient_temp_degc == 31.0
     assert math.isnan(s.electrical_load_w)
+
+
+def test_retarder_derating_caps_the_temperature_on_a_steep_descent(mech):
+    segs = [(300.0, 85 * KMH, 0.0), (1200.0, 88 * KMH, -0.05)]  # ~340 kW of retarder braking asked
+    trace = synthetic_trace(segs, ambient_temp_degc=35.0)
+    r = simulate_plant(trace, plant=mech)
+    p = mech.params
+    assert r['coolant_temp_degc'].max() > p['retarder.derate_start_degc']
+    assert r['coolant_temp_degc'].max() < p['retarder.derate_zero_degc']
+    # accepted retarder heat = heat input - engine heat; less than asked at the end of the descent
+    accepted = r['heat_input_w'][-1] - trace.engine_heat_to_coolant_w[-1]
+    assert accepted < 0.8 * trace.retarder_heat_w[-1]
+
+
+def _bundled_routes():
+    try:
+        from aux_plant.routes import bundled_routes
+    except ImportError:  # the route module lives on the audit branch until merged
+        return []
+    return bundled_routes()
+
+
+@pytest.mark.parametrize('route', _bundled_routes())
+def test_energy_balance_and_band_on_each_bundled_route(route, mech):
+    from aux_plant.routes import load_route
+    from aux_plant.vehicle import simulate_route
+    trace = simulate_route(load_route(route), ambient_temp_degc=20.0)
+    r = simulate_plant(trace, plant=mech)
+    assert energy_balance(r)['relative_error'] < 0.01
+    t = r['coolant_temp_degc'][600:]          # after the first 10 min
+    # thermostat-regulated most of the time: 80-95 C for at least 85 % of the route, and always
+    # within the operating range of physics.md (normal 74-95 C, maximum about 99-100 C) with a
+    # little slack: motoring down long descents cools below the thermostat's opening.
+    assert np.mean((t >= 80.0) & (t <= 95.0)) > 0.85
+    assert 72.0 < t.min() and t.max() < 100.5
+
+
+def test_mechanical_variant_uses_only_the_generator_command(mech):
+    p = mech.params
+    w = 130.0
+    s = VehicleSample(speed_mps=20.0, engine_speed_rad_per_s=w, engine_heat_to_coolant_w=60e3, fuel_injected=True)
+    mech.reset(coolant_temp_degc=85.0, soc=0.5)
+    out = mech.step(1.0, s, (1.0, 1.0, 0.5))
+    pump = p.pump()
+    assert out.pump_speed == pytest.approx(w * pump.drive_ratio / pump.max_speed_rad_per_s)
+    assert out.pump_power_w == pytest.approx(float(pump.shaft_power_w(w * pump.drive_ratio)), rel=1e-9)
+    assert out.generator_power_w == pytest.approx(0.5 * p['generator.max_power_w'])
+    # fan through the disengaged clutch: fan speed = engine x drive ratio x disengaged ratio;
+    # the engine pays the fan power over the speed ratio
+    fan, clutch = p.fan(), p.clutch()
+    n_fan = w * fan.drive_ratio * clutch.speed_ratio(out.fan_clutch_engagement)
+    assert out.fan_speed == pytest.approx(n_fan / fan.max_speed_rad_per_s, rel=1e-6)
+    assert out.aux_power_from_engine_w == pytest.approx(
+        out.pump_power_w + out.fan_power_w + out.generator_input_power_w, rel=1e-9)
+
+
+def test_output_carries_every_plant_state_message_field(elec):
+    import dataclasses
+    from aux_plant.bagio import make_header, typestore
+    from aux_plant.plant import plant_state_fields
+    store = typestore()
+    msg_type = store.types['aux_msgs/msg/PlantState']
+    names = [f.name for f in dataclasses.fields(msg_type) if f.name not in ('header', '__msgtype__')]
+    elec.reset()
+    out = elec.step(1.0, VehicleSample(speed_mps=10.0, engine_speed_rad_per_s=100.0), (0.3, 0.2, 0.1))
+    fields = plant_state_fields(out)
+    assert list(fields) == names
+    msg = msg_type(header=make_header(store, 0), **fields)   # the message accepts them as they are
+    store.serialize_cdr(msg, 'aux_msgs/msg/PlantState')
