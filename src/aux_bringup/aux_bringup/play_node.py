@@ -16,12 +16,21 @@ from aux_plant import bagio
 from aux_plant.node_util import QOS_LATCHED, QOS_STREAM, STAMPED_TYPES, msg_class, stamp_from_cdr
 
 
-class PlayError(Exception):
-    pass
+class PlayError(ValueError):
+    """A bag the player cannot play; the message names the bag and the problem."""
+
+
+# Road-bag streams whose header stamps must strictly increase (they drive the graph's time).
+STREAM_TOPICS = ('vehicle/state', 'vehicle/external_variables', 'gps/fix')
 
 
 def load_steps(path, topics=None):
-    """Read a bag into time steps: list of (t_ns, [(topic, raw), ...]) and the topic -> (type, latched) map."""
+    """Read a bag into time steps: list of (t_ns, [(topic, raw), ...]) and the topic -> (type, latched) map.
+
+    Refused with a PlayError naming the bag: no metadata.yaml, an unreadable (e.g. truncated) bag, a
+    graph topic with the wrong type, no vehicle/state when all topics are played, asked-for topics
+    missing, or header stamps that do not increase on a road-bag stream (``STREAM_TOPICS``).
+    """
     from rosbags.rosbag2 import Reader
     import pathlib
     path = pathlib.Path(path)
@@ -30,18 +39,33 @@ def load_steps(path, topics=None):
     try:
         with Reader(path) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            try:
+                bagio.check_topic_types(path, conns)
+            except bagio.BagError as exc:
+                raise PlayError(str(exc)) from None
             if topics is not None:
                 missing = sorted(set(topics) - {c.topic for c in conns})
                 if missing:
                     raise PlayError(f'{path}: topic(s) not in the bag: {", ".join(missing)}')
+            elif not any(c.topic.lstrip('/') == 'vehicle/state' for c in conns):
+                raise PlayError(f'{path}: no vehicle/state topic (is this a road bag?)')
             types = {}
             for c in conns:
                 latched = any(getattr(q, 'durability', None) is not None and q.durability.name == 'TRANSIENT_LOCAL'
                               for q in (c.ext.offered_qos_profiles or []))
                 types[c.topic] = (c.msgtype, latched)
             steps = []
+            last_stamp, count = {}, {}
             for conn, timestamp, raw in reader.messages(connections=conns):
                 raw = bytes(raw)
+                name = conn.topic.lstrip('/')
+                if name in STREAM_TOPICS:
+                    stamp = stamp_from_cdr(raw)
+                    count[name] = count.get(name, 0) + 1
+                    if stamp is not None and name in last_stamp and stamp <= last_stamp[name]:
+                        raise PlayError(f'{path}: {name} header stamps do not increase (message {count[name] - 1}: '
+                                        f'{stamp / 1e9:.9f} s after {last_stamp[name] / 1e9:.9f} s)')
+                    last_stamp[name] = stamp
                 if steps and steps[-1][0] == timestamp:
                     steps[-1][1].append((conn.topic, raw))
                 else:

@@ -17,8 +17,34 @@ AUX_MSG_TYPES = ('AuxCommand', 'ControllerStatus', 'ExternalVariables', 'PlantSt
                  'RouteProfile', 'VehicleState')
 
 
-class BagError(Exception):
+class BagError(ValueError):
     """A bag that cannot be read or written as asked; the message names the bag and the problem."""
+
+
+# The graph's topics and their types (TOPICS.md): a bag holding one of these names with another type
+# is refused by the readers. Names are relative; a leading '/' in a bag is ignored.
+TOPIC_TYPES = {
+    'vehicle/state': 'aux_msgs/msg/VehicleState',
+    'vehicle/external_variables': 'aux_msgs/msg/ExternalVariables',
+    'gps/fix': 'sensor_msgs/msg/NavSatFix',
+    'route/profile': 'aux_msgs/msg/RouteProfile',
+    'plant/state': 'aux_msgs/msg/PlantState',
+    'plant/external_variables': 'aux_msgs/msg/ExternalVariables',
+    'controller/command': 'aux_msgs/msg/AuxCommand',
+    'controller/status': 'aux_msgs/msg/ControllerStatus',
+    'predictor/prediction': 'aux_msgs/msg/Prediction',
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+}
+
+
+def check_topic_types(path, connections) -> None:
+    """Raise BagError when a bag's connection carries one of the graph's topic names with the wrong type."""
+    for conn in connections:
+        name = conn.topic if conn.topic in TOPIC_TYPES else conn.topic.lstrip('/')
+        expected = TOPIC_TYPES.get(name)
+        if expected is not None and conn.msgtype != expected:
+            raise BagError(f'{path}: topic {conn.topic} has type {conn.msgtype}, expected {expected}')
 
 
 def aux_msgs_dir() -> pathlib.Path:
@@ -121,6 +147,7 @@ def read_messages(path: str | os.PathLike, topics: list[str] | None = None) -> I
     try:
         with AnyReader([path], default_typestore=typestore()) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            check_topic_types(path, conns)
             for conn, timestamp, raw in reader.messages(connections=conns):
                 yield conn.topic, timestamp, reader.deserialize(raw, conn.msgtype)
     except BagError:

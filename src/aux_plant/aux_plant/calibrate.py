@@ -63,7 +63,11 @@ def read_recording(bag: str | pathlib.Path) -> Recording:
         raise CalibrationError(f'{bag}: needs at least 2 {VEHICLE_TOPIC} messages, found {len(vehicle)}')
     if not plant:
         raise CalibrationError(f'{bag}: no {PLANT_TOPIC} messages (the recorded coolant temperature)')
-    vehicle.sort(key=stamp_ns)
+    stamps = np.array([stamp_ns(m) for m in vehicle], dtype=np.int64)
+    if np.any(np.diff(stamps) <= 0):
+        k = int(np.argmax(np.diff(stamps) <= 0)) + 1
+        raise CalibrationError(f'{bag}: {VEHICLE_TOPIC} stamps do not increase (message {k}: '
+                               f'{stamps[k] * 1e-9:.9f} s after {stamps[k - 1] * 1e-9:.9f} s)')
     plant.sort(key=stamp_ns)
     t0 = stamp_ns(vehicle[0])
     t = np.array([(stamp_ns(m) - t0) * 1e-9 for m in vehicle])

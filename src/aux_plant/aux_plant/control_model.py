@@ -32,6 +32,10 @@ EXTERNAL_NAMES = ('v1_heat_to_coolant_w', 'v2_charge_air_heat_w', 'v3_vehicle_sp
 N_X, N_U, N_V = len(STATE_NAMES), len(INPUT_NAMES), len(EXTERNAL_NAMES)
 
 
+class ControlModelParamsError(ValueError):
+    """Control-model constants that cannot be used; the message names the file (or source) and constant."""
+
+
 @dataclasses.dataclass(frozen=True)
 class ControlModelParams:
     """Constants c1..c11 of model (1) with their units; defaults are engineering estimates.
@@ -56,36 +60,57 @@ class ControlModelParams:
     def __post_init__(self):
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise ValueError(f'control model constant {field.name} must be a finite number >= 0, got {value!r}')
+            if (isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value)
+                    or value < 0):
+                raise ControlModelParamsError(f'control model constant {field.name} must be a finite number >= 0, '
+                                              f'got {value!r}')
         if self.c1 <= 0 or self.c2 <= 0 or self.c8 <= 0:
-            raise ValueError('control model constants c1, c2 and c8 must be > 0')
+            raise ControlModelParamsError('control model constants c1, c2 and c8 must be > 0')
 
     def as_list(self) -> list[float]:
         return [getattr(self, f'c{i}') for i in range(1, 12)]
 
     @classmethod
-    def from_mapping(cls, values: dict[str, Any], source: str = 'mapping') -> 'ControlModelParams':
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - known)
+    def from_mapping(cls, values: dict[str, Any], source: str = 'mapping',
+                     require_all: bool = False) -> 'ControlModelParams':
+        """Constants by name (c1..c11); missing ones keep their defaults unless ``require_all``."""
+        known = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(values) - set(known), key=str)
         if unknown:
-            raise ValueError(f'{source}: unknown control model constant(s) {", ".join(unknown)}; expected c1..c11')
+            raise ControlModelParamsError(f'{source}: unknown control model constant(s) '
+                                          f'{", ".join(map(str, unknown))}; expected c1..c11')
+        missing = [k for k in known if k not in values]
+        if require_all and missing:
+            raise ControlModelParamsError(f'{source}: missing control model constant(s) {", ".join(missing)}')
+        converted = {}
+        for k, v in values.items():
+            # YAML 1.1 reads '2e-6' (no dot) as a string: numeric strings are accepted, as float() reads them
+            try:
+                if isinstance(v, bool) or not isinstance(v, (int, float, str)):
+                    raise ValueError
+                converted[k] = float(v)
+            except ValueError:
+                raise ControlModelParamsError(f'{source}: control model constant {k} must be a number, '
+                                              f'got {v!r}') from None
         try:
-            return cls(**{k: float(v) for k, v in values.items()})
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f'{source}: {exc}') from None
+            return cls(**converted)
+        except ControlModelParamsError as exc:
+            raise ControlModelParamsError(f'{source}: {exc}') from None
 
     @classmethod
     def from_yaml(cls, path: str | pathlib.Path) -> 'ControlModelParams':
         import yaml
         path = pathlib.Path(path)
         try:
-            data = yaml.safe_load(path.read_text())
-        except (OSError, yaml.YAMLError) as exc:
-            raise ValueError(f'{path}: cannot read control model constants: {exc}') from None
+            data = yaml.safe_load(path.read_text(encoding='utf-8'))
+        except OSError as exc:
+            raise ControlModelParamsError(f'{path}: cannot read control model constants: '
+                                          f'{exc.strerror or exc}') from None
+        except (yaml.YAMLError, UnicodeDecodeError) as exc:
+            raise ControlModelParamsError(f'{path}: not valid YAML: {str(exc).splitlines()[0]}') from None
         if not isinstance(data, dict) or not isinstance(data.get('constants'), dict):
-            raise ValueError(f"{path}: expected a mapping with a 'constants' mapping of c1..c11")
-        return cls.from_mapping(data['constants'], source=str(path))
+            raise ControlModelParamsError(f"{path}: expected a mapping with a 'constants' mapping of c1..c11")
+        return cls.from_mapping(data['constants'], source=str(path), require_all=True)
 
 
 def air_flow_equivalent(u2, v3, p: ControlModelParams):

@@ -26,9 +26,12 @@ Two input formats:
   ``longitude_deg``     no          WGS84 longitude [deg]
   ====================  ==========  ===================================================
 
-Rejected, with a :class:`RouteError` naming the file, the line and the problem: an empty file, a
-missing required column, a non-numeric or NaN value, a distance that does not increase, a grade
-beyond +/-25 %, a negative speed limit or stop time, a row with the wrong number of fields.
+Rejected, with a :class:`RouteError` naming the file, the line and the problem: a file larger than
+``MAX_ROUTE_BYTES`` (refused on its size, before reading), a binary file (a NUL byte in its first
+``SNIFF_BYTES``), text that is not UTF-8, an empty file, a missing required column, a non-numeric,
+NaN or infinite value, a distance that does not increase, a grade beyond +/-25 %, a negative speed
+limit or stop time, a speed limit of 0 on a segment (CSV) or a target speed of 0 without a stop
+time (``.vdri``), a speed above ``MAX_SPEED_LIMIT_KMH``, a row with the wrong number of fields.
 
 The bundled routes live in ``aux_plant/data/routes/`` with their provenance notes
 (``koblenz_trier``, ``sodertalje_gothenburg``, ``sodertalje_norrkoping``, ``vecto_long_haul``).
@@ -43,6 +46,13 @@ import numpy as np
 from aux_plant.trace import Route
 
 MAX_ABS_GRADE = 0.25  # [-] steepest grade accepted (+/-25 %)
+# [km/h] highest speed limit / target speed accepted: above any posted road limit (Europe's highest
+# motorway limits are 130-150 km/h; unlimited Autobahn sections hold a truck to 80-90 km/h anyway).
+MAX_SPEED_LIMIT_KMH = 160.0
+# [bytes] largest route file read: the longest bundled route is 215 kB; a 2000 km route at one row
+# per 10 m (~60 bytes a row) is 12 MB. Larger files are refused before reading them.
+MAX_ROUTE_BYTES = 64 * 1024 * 1024
+SNIFF_BYTES = 64 * 1024  # [bytes] head of the file searched for a NUL byte (binary content)
 ROUTES_DIR = pathlib.Path(__file__).resolve().parent / 'data' / 'routes'
 CSV_REQUIRED = ('distance_m', 'altitude_m', 'speed_limit_kmh')
 CSV_OPTIONAL = ('grade', 'stop_s', 'latitude_deg', 'longitude_deg')
@@ -64,6 +74,8 @@ def load_route(name_or_path: str) -> Route:
     text = str(name_or_path)
     path = pathlib.Path(text)
     if path.suffix.lower() in ('.vdri', '.csv') or path.exists():
+        if path.is_dir():
+            raise RouteError(f'{text}: is a directory, not a route file')
         if not path.is_file():
             raise RouteError(f'{text}: no such route file')
         return _load_path(path)
@@ -83,8 +95,18 @@ def _load_path(path: pathlib.Path) -> Route:
 
 
 def _read_lines(path: pathlib.Path) -> list[str]:
+    """The file's lines; size and binary content are checked on the first block, before reading it all."""
     try:
-        raw = path.read_bytes()
+        size = path.stat().st_size
+        if size > MAX_ROUTE_BYTES:
+            raise RouteError(f'{path}: {size} bytes, larger than the {MAX_ROUTE_BYTES // 2 ** 20} MB a route file '
+                             'may have (not a route?)')
+        with path.open('rb') as fh:
+            head = fh.read(SNIFF_BYTES)
+            nul = head.find(b'\x00')
+            if nul >= 0:
+                raise RouteError(f'{path}: binary file (NUL byte at offset {nul}), not a route')
+            raw = head + fh.read()
     except OSError as exc:
         raise RouteError(f'{path}: cannot read route file: {exc.strerror}') from None
     try:
@@ -158,6 +180,14 @@ def _check_grade(path, grade, lines, unit_scale=1.0, unit=''):
         raise RouteError(f'{path}, line {lines[k]}: grade {grade[k] * unit_scale:g}{unit} beyond +/-25 %')
 
 
+def _check_speed_max(path, values_kmh, lines, name):
+    bad = np.flatnonzero(values_kmh > MAX_SPEED_LIMIT_KMH)
+    if bad.size:
+        k = bad[0]
+        raise RouteError(f'{path}, line {lines[k]}: {name} {values_kmh[k]:g} km/h above the '
+                         f'{MAX_SPEED_LIMIT_KMH:g} km/h any road allows')
+
+
 def _check_nonnegative(path, values, lines, name):
     bad = np.flatnonzero(values < 0.0)
     if bad.size:
@@ -175,8 +205,13 @@ def load_vdri(path) -> Route:
     _check_grade(path, grade, lines, 100.0, ' %')
     speed_kmh = cols['<v>'].copy()
     _check_nonnegative(path, speed_kmh, lines, '<v>')
+    _check_speed_max(path, speed_kmh, lines, '<v>')
     stop = cols.get('<stop>', np.zeros_like(distance))
     _check_nonnegative(path, stop, lines, '<stop>')
+    bad = np.flatnonzero((speed_kmh[:-1] == 0.0) & (stop[:-1] <= 0.0))
+    if bad.size:
+        raise RouteError(f'{path}, line {lines[bad[0]]}: target speed 0 km/h without a stop time '
+                         '(a stop row needs <stop> > 0)')
     # A stop row carries v = 0; the segment after it is driven at the next row's target speed.
     for k in range(len(speed_kmh) - 2, -1, -1):
         if speed_kmh[k] == 0.0:
@@ -208,6 +243,7 @@ def load_route_csv(path) -> Route:
     _check_grade(path, grade, lines, 100.0, ' %')
     limit = cols['speed_limit_kmh']
     _check_nonnegative(path, limit, lines, 'speed_limit_kmh')
+    _check_speed_max(path, limit, lines, 'speed_limit_kmh')
     bad = np.flatnonzero(limit[:-1] == 0.0)
     if bad.size:
         raise RouteError(f'{path}, line {lines[bad[0]]}: speed_limit_kmh is 0 on a segment (use stop_s for a stop)')

@@ -1,0 +1,2 @@
+- mechanical
+- electric
