@@ -540,9 +540,9 @@ def test_params_control_model_valid_file_loads():
 AUX_NEW = pathlib.Path(default_params_path('mechanical')).parent / 'auxiliaries_new.yaml'
 AUX_CASES = [
     ('out-of-range-fraction', lambda t: _mutated_yaml(AUX_NEW, t / 'a.yaml', 'generator.efficiency', 1.5),
-     r'generator.efficiency = 1.5 is out of range \[0, 1\]'),
+     r'generator.efficiency = 1.5 is out of range \[0.05, 1\]'),
     ('negative-power', lambda t: _mutated_yaml(AUX_NEW, t / 'a.yaml', 'power_steering_pump.banking_w', -120.0),
-     r'power_steering_pump.banking_w = -120.0 is out of range \[0, inf\]'),
+     r'power_steering_pump.banking_w = -120.0 is out of range \[0, 100000\]'),
     ('temperature', lambda t: _mutated_yaml(AUX_NEW, t / 'a.yaml', 'ac_compressor.cab_setpoint_degc', 900.0),
      r'ac_compressor.cab_setpoint_degc = 900.0 is out of range \[-50, 150\]'),
     ('order', lambda t: _mutated_yaml(AUX_NEW, t / 'a.yaml', 'air_compressor.cut_out_bar', 7.0),
@@ -602,10 +602,10 @@ SAMPLE_CASES = ([(f, v) for f in FLOAT_FIELDS for v in (math.nan, math.inf, -mat
 
 
 def _sample_pattern(field, value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return rf'vehicle sample {field} must be a finite number.*got {re.escape(repr(value))}'
     if field == 'fuel_injected':
         return rf'vehicle sample fuel_injected must be true or false, got {re.escape(repr(value))}'
+    if isinstance(value, float) and not math.isfinite(value):
+        return rf'vehicle sample {field} must be a finite number.*got {re.escape(repr(value))}'
     if isinstance(value, str):
         return rf'vehicle sample {field} must be a finite number.*got {re.escape(repr(value))}'
     return rf'vehicle sample {field} must be >= 0, got {re.escape(repr(value))}'

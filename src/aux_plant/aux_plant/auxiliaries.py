@@ -45,7 +45,84 @@ REF_SPEED_RAD_PER_S = 1400.0 * RPM  # the paper's Figure 1 engine speed
 
 
 class AuxParamsError(ValueError):
-    """An auxiliary parameter file or set name that cannot be used."""
+    """An auxiliary parameter file or set name that cannot be used; the message names the file and key."""
+
+
+# Schema of a parameter set: dotted name -> (lower bound, upper bound), inclusive. The bounds are
+# plausibility limits (signs, fractions, temperatures a truck meets), not physical data; every set
+# must hold exactly these names (``cooling_fan.proxy.note`` is free text and is not read).
+_MACHINE = {'design_speed_rad_per_s': (1.0, 2000.0), 'design_flow_m3_per_s': (1e-5, 100.0),
+            'design_pressure_rise_pa': (1.0, 1e7), 'design_power_w': (1.0, 1e6),
+            'max_speed_rad_per_s': (1.0, 2000.0), 'drive_ratio': (0.1, 10.0), 'shutoff_flow_factor': (1.01, 10.0)}
+_TEMP = (-50.0, 150.0)
+AUX_SPEC: dict[str, tuple[float, float]] = {
+    'generator.base_load_w': (0.0, 1e5), 'generator.fridge_power_w': (0.0, 1e4), 'generator.fridge_duty': (0.0, 1.0),
+    'generator.fridge_period_s': (1.0, 1e5), 'generator.efficiency': (0.05, 1.0),
+    'generator.min_electrical_w': (0.0, 1e5), 'generator.max_electrical_w': (0.0, 1e5),
+    **{f'water_pump.machine.{k}': v for k, v in _MACHINE.items()},
+    **{f'cooling_fan.machine.{k}': v for k, v in _MACHINE.items()},
+    'cooling_fan.clutch.disengaged_speed_ratio': (0.01, 1.0), 'cooling_fan.clutch.engaged_speed_ratio': (0.01, 1.0),
+    'cooling_fan.clutch.engage_start_temp_degc': _TEMP, 'cooling_fan.clutch.engage_full_temp_degc': _TEMP,
+    'cooling_fan.clutch.time_constant_s': (0.1, 3600.0),
+    'cooling_fan.proxy.regulating_temp_degc': _TEMP, 'cooling_fan.proxy.heat_lag_s': (1.0, 1e5),
+    'cooling_fan.proxy.ram_ua_w_per_k': (0.0, 1e6), 'cooling_fan.proxy.ram_ref_speed_mps': (0.1, 100.0),
+    'cooling_fan.proxy.excess_w_per_k': (0.0, 1e6),
+    'air_compressor.delivery_nl_per_s_at_1400rpm': (0.0, 100.0),
+    'air_compressor.loaded_power_w_at_1400rpm': (0.0, 1e5), 'air_compressor.unloaded_power_w_at_1400rpm': (0.0, 1e5),
+    'air_compressor.cut_in_bar': (0.0, 30.0), 'air_compressor.cut_out_bar': (0.0, 30.0),
+    'air_compressor.tank_volume_l': (1.0, 5000.0), 'air_compressor.base_consumption_nl_per_s': (0.0, 100.0),
+    'air_compressor.brake_application_nl': (0.0, 1e4), 'air_compressor.initial_pressure_bar': (0.0, 30.0),
+    'ac_compressor.capacity_w_at_1400rpm': (0.0, 1e5), 'ac_compressor.cop': (0.1, 10.0),
+    'ac_compressor.cab_setpoint_degc': _TEMP, 'ac_compressor.cab_ua_w_per_k': (0.0, 1e4),
+    'ac_compressor.solar_w': (0.0, 1e5), 'ac_compressor.occupant_w': (0.0, 1e4),
+    'ac_compressor.hysteresis_j': (0.0, 1e9), 'ac_compressor.clutch_drag_w': (0.0, 1e4),
+    'oil_pump.displacement_m3_per_rev': (0.0, 1e-2), 'oil_pump.pressure_pa': (0.0, 1e7),
+    'oil_pump.efficiency': (0.05, 1.0), 'oil_pump.drive_ratio': (0.1, 10.0),
+    'power_steering_pump.unloaded_w_at_1400rpm': (0.0, 1e5), 'power_steering_pump.friction_w_at_1400rpm': (0.0, 1e5),
+    'power_steering_pump.banking_w': (0.0, 1e5), 'power_steering_pump.manoeuvre_w': (0.0, 1e5),
+    'power_steering_pump.manoeuvre_below_mps': (0.0, 100.0),
+}
+# (lower, upper): the first must be below the second
+_AUX_ORDER = (('generator.min_electrical_w', 'generator.max_electrical_w'),
+              ('water_pump.machine.design_speed_rad_per_s', 'water_pump.machine.max_speed_rad_per_s'),
+              ('cooling_fan.machine.design_speed_rad_per_s', 'cooling_fan.machine.max_speed_rad_per_s'),
+              ('cooling_fan.clutch.disengaged_speed_ratio', 'cooling_fan.clutch.engaged_speed_ratio'),
+              ('cooling_fan.clutch.engage_start_temp_degc', 'cooling_fan.clutch.engage_full_temp_degc'),
+              ('air_compressor.cut_in_bar', 'air_compressor.cut_out_bar'))
+_AUX_ORDER_EQUAL_OK = {('generator.min_electrical_w', 'generator.max_electrical_w'),
+                       ('water_pump.machine.design_speed_rad_per_s', 'water_pump.machine.max_speed_rad_per_s'),
+                       ('cooling_fan.machine.design_speed_rad_per_s', 'cooling_fan.machine.max_speed_rad_per_s')}
+
+
+def _flatten(tree: dict, prefix: str = '') -> dict:
+    out = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f'{prefix}{k}.'))
+        else:
+            out[f'{prefix}{k}'] = v
+    return out
+
+
+def check_aux_tree(tree: dict, where: str) -> None:
+    """Raise AuxParamsError unless the value tree holds exactly the AUX_SPEC names, each a finite number in range."""
+    flat = _flatten(tree)
+    unknown = sorted(set(flat) - set(AUX_SPEC))
+    if unknown:
+        raise AuxParamsError(f'{where}: unknown parameter(s) {", ".join(unknown)}')
+    missing = sorted(set(AUX_SPEC) - set(flat))
+    if missing:
+        raise AuxParamsError(f'{where}: missing parameter(s) {", ".join(missing)}')
+    for name, (lo, hi) in AUX_SPEC.items():
+        x = flat[name]
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise AuxParamsError(f'{where}: {name} must be a finite number, got {x!r}')
+        if not lo <= x <= hi:
+            raise AuxParamsError(f'{where}: {name} = {x!r} is out of range [{lo:g}, {hi:g}]')
+    for lo, hi in _AUX_ORDER:
+        ok = flat[lo] <= flat[hi] if (lo, hi) in _AUX_ORDER_EQUAL_OK else flat[lo] < flat[hi]
+        if not ok:
+            raise AuxParamsError(f'{where}: {lo} ({flat[lo]:g}) must be below {hi} ({flat[hi]:g})')
 
 
 def config_dir() -> pathlib.Path:
@@ -80,20 +157,23 @@ def load_aux_params(aux_set: str) -> dict:
     if key in _CACHE:
         return _CACHE[key]
     path = pathlib.Path(key)
-    if not path.suffix == '.yaml':
+    if path.suffix not in ('.yaml', '.yml'):
         if key not in AUX_SETS:
             raise AuxParamsError(f'unknown auxiliary set {key!r} (choose from {", ".join(AUX_SETS)} or a .yaml file)')
         path = config_dir() / f'auxiliaries_{key}.yaml'
     try:
         raw = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except (OSError, yaml.YAMLError) as exc:
-        raise AuxParamsError(f'{path}: cannot read auxiliary parameters: {exc}') from None
+    except OSError as exc:
+        raise AuxParamsError(f'{path}: cannot read auxiliary parameters: {exc.strerror or exc}') from None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise AuxParamsError(f'{path}: not valid YAML: {str(exc).splitlines()[0]}') from None
     if not isinstance(raw, dict):
         raise AuxParamsError(f'{path}: not a mapping')
-    tree = {k: _values(v, f'{path.name}:{k}') for k, v in raw.items() if k not in ('name', 'description')}
+    tree = {k: _values(v, f'{path}: {k}') for k, v in raw.items() if k not in ('name', 'description')}
     missing = [n for n in AUX_NAMES if n not in tree]
     if missing:
         raise AuxParamsError(f'{path}: missing auxiliaries {", ".join(missing)}')
+    check_aux_tree(tree, str(path))
     tree['name'] = raw.get('name', path.stem)
     _CACHE[key] = tree
     return tree

@@ -59,15 +59,22 @@ class VehicleSample:
 
     def __post_init__(self):
         for name in SAMPLE_FIELDS:
-            if name in ('fuel_injected', 'electrical_load_w'):
+            if name == 'fuel_injected':
                 continue
             value = getattr(self, name)
+            if name == 'electrical_load_w' and isinstance(value, (float, np.floating)) and math.isnan(value):
+                continue   # NaN: the default load (documented)
             if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value):
-                raise PlantInputError(f'vehicle sample {name} must be a finite number, got {value!r}')
+                raise PlantInputError(f'vehicle sample {name} must be a finite number'
+                                      f'{" (or NaN for the default)" if name == "electrical_load_w" else ""}, '
+                                      f'got {value!r}')
         for name in ('engine_heat_to_coolant_w', 'retarder_heat_w', 'charge_air_heat_w', 'engine_speed_rad_per_s',
-                     'speed_mps'):
+                     'speed_mps', 'electrical_load_w'):
             if getattr(self, name) < 0:
                 raise PlantInputError(f'vehicle sample {name} must be >= 0, got {getattr(self, name)!r}')
+        fuel = self.fuel_injected
+        if not (isinstance(fuel, (bool, np.bool_)) or (isinstance(fuel, (int, np.integer)) and fuel in (0, 1))):
+            raise PlantInputError(f'vehicle sample fuel_injected must be true or false, got {fuel!r}')
 
     @classmethod
     def from_trace(cls, trace: VehicleTrace, k: int) -> 'VehicleSample':
@@ -166,6 +173,12 @@ class Plant:
     def reset(self, coolant_temp_degc: float | None = None, soc: float | None = None,
               ambient_temp_degc: float = 20.0, time_s: float = 0.0) -> None:
         """Start again: all thermal masses at the coolant temperature, thermostat/clutch settled."""
+        for name, value in (('coolant_temp_degc', coolant_temp_degc), ('ambient_temp_degc', ambient_temp_degc),
+                            ('time_s', time_s)):
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float, np.floating,
+                                                                                       np.integer))
+                                      or not math.isfinite(value)):
+                raise PlantInputError(f'initial {name} must be a finite number, got {value!r}')
         t = self.params['initial.coolant_temp_degc'] if coolant_temp_degc is None else float(coolant_temp_degc)
         s = self.params['buffer.initial_soc'] if soc is None else float(soc)
         b = self.electrical.buffer
@@ -196,7 +209,8 @@ class Plant:
 
     def step(self, dt_s: float, sample: VehicleSample, command=None, fallback_reason: str = '') -> PlantOutput:
         """Advance dt_s [s] with the sample and command held; returns the state at the end."""
-        if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0):
+        if not (isinstance(dt_s, (int, float, np.floating, np.integer)) and not isinstance(dt_s, bool)
+                and math.isfinite(dt_s) and dt_s > 0):
             raise PlantInputError(f'dt_s must be a finite number > 0, got {dt_s!r}')
         if not isinstance(sample, VehicleSample):
             sample = VehicleSample.from_mapping(sample)
