@@ -102,6 +102,11 @@ ROUTE_CASES = [
     ('csv-speed-limit-0', 'speed_limit_0.csv', r'line 3: speed_limit_kmh is 0'),
     ('csv-speed-limit-500', 'speed_limit_500.csv', r'line 3: speed_limit_kmh 500 km/h above the 160 km/h'),
     ('csv-latin1', 'latin1.csv', r'not UTF-8 text \(byte 8\)'),
+    ('csv-ragged-row', 'ragged_row.csv', r'line 3: 2 fields, the header \(line 1\) has 3'),
+    ('csv-distance-not-from-0', 'distance_not_from_0.csv', r'line 2: distance must start at 0 m, starts at 100'),
+    ('csv-negative-stop', 'negative_stop.csv', r'line 3: stop_s -30 is negative'),
+    ('csv-latitude-without-longitude', 'latitude_without_longitude.csv',
+     r'latitude_deg and longitude_deg must come together'),
     ('csv-10GB', _huge, r'10737418240 bytes, larger than the \d+ MB'),
     ('csv-binary', _binary, r'binary file \(NUL byte at offset 8\)'),
     ('csv-directory', _directory, r'is a directory, not a route file'),
@@ -474,9 +479,13 @@ PLANT_CASES = [
      r'thermostat.opening_start_degc \(\d+\) must be below thermostat.full_open_degc \(60\)'),
     ('missing-file', lambda t: t / 'no_such_params.yaml', r'cannot read plant parameters: No such file or directory'),
     ('directory', lambda t: t, r'cannot read plant parameters: Is a directory'),
-    ('malformed-yaml', lambda t: PARAMS / 'plant_malformed.yaml', r'not valid YAML: '),
+    ('malformed-yaml', lambda t: PARAMS / 'plant_malformed.yaml', r'not valid YAML: line \d+, column \d+: '),
     ('not-a-mapping', lambda t: PARAMS / 'plant_not_a_mapping.yaml', r'expected a mapping with variant'),
     ('empty-file', lambda t: (t / 'e.yaml', (t / 'e.yaml').write_text(''))[0], r'expected a mapping with variant'),
+    ('binary', lambda t: _binary(t, '.yaml'), r'binary file \(NUL byte at offset 8\), not plant parameters'),
+    ('10GB', lambda t: _huge(t, '.yaml'), r'10737418240 bytes, too large for a file of plant parameters'),
+    ('latin1', lambda t: (t / 'l.yaml', (t / 'l.yaml').write_bytes('# Kühler\nvariant: mechanical\n'.encode('latin-1')))[0],
+     r'not UTF-8 text \(byte 3\)'),
 ]
 
 
@@ -513,7 +522,7 @@ CONTROL_CASES = [
     ('unknown-name', 'control_model_unknown_name.yaml', r'unknown control model constant\(s\) c12; expected c1..c11'),
     ('missing-constant', 'control_model_missing_constant.yaml', r'missing control model constant\(s\) c7'),
     ('no-constants-mapping', 'control_model_no_constants.yaml', r"expected a mapping with a 'constants' mapping"),
-    ('malformed-yaml', 'control_model_malformed.yaml', r'not valid YAML: '),
+    ('malformed-yaml', 'control_model_malformed.yaml', r'not valid YAML: line \d+, column \d+: '),
     ('missing-file', 'no_such_control_model.yaml', r'cannot read control model constants: No such file or directory'),
 ]
 
@@ -563,7 +572,7 @@ AUX_CASES = [
     ('no-source', lambda t: _mutated_yaml(AUX_NEW, t / 'a.yaml', 'generator.efficiency', {'value': 0.5, 'source': ''}),
      r'generator.efficiency: no source given'),
     ('missing-file', lambda t: t / 'no_such_aux.yaml', r'cannot read auxiliary parameters: No such file or directory'),
-    ('malformed-yaml', lambda t: PARAMS / 'aux_malformed.yaml', r'not valid YAML: '),
+    ('malformed-yaml', lambda t: PARAMS / 'aux_malformed.yaml', r'not valid YAML: line \d+, column \d+: '),
     ('not-a-mapping', lambda t: PARAMS / 'aux_not_a_mapping.yaml', r'not a mapping'),
 ]
 
@@ -587,6 +596,67 @@ def test_params_auxiliaries_unknown_set():
 def test_params_auxiliaries_shipped_sets_load():
     for name in ('new', 'old', 'vecto'):
         assert load_aux_params(name)['water_pump']['machine']['drive_ratio'] > 0
+
+
+# ------------------------------------------------------------------------------------------------
+# Command-line arguments and parameter files given to the tools
+
+def _cli_cases():
+    from aux_plant.audit_cli import main as audit
+    from aux_plant.calibrate_cli import main as calibrate
+    from aux_plant.fit_control_model_cli import main as fit
+    from aux_plant.road_bag import main as road_bag
+    valid = str(ROUTES / 'valid.csv')
+    ua = 'radiator.air_side_ua_design_w_per_k'
+    return [
+        # (id, main, argv builder(tmp, bag) -> argv, input named, message regex)
+        ('audit-ambient-nan', audit, lambda t, b: ['--route', valid, '--ambient-temp-degc', 'nan'],
+         'ambient_temp_degc', r'ambient_temp_degc must be in -50..60 degC, got nan'),
+        ('audit-ambient-400', audit, lambda t, b: ['--route', valid, '--ambient-temp-degc', '400'],
+         'ambient_temp_degc', r'ambient_temp_degc must be in -50..60 degC, got 400'),
+        ('road-bag-dt-0', road_bag, lambda t, b: ['--route', valid, '--output', str(t / 'o'), '--dt-s', '0'],
+         'dt_s', r'dt_s must be in \(0, 10\] s, got 0'),
+        ('road-bag-dt-nan', road_bag, lambda t, b: ['--route', valid, '--output', str(t / 'o'), '--dt-s', 'nan'],
+         'dt_s', r'dt_s must be in \(0, 10\] s, got nan'),
+        ('road-bag-output-exists', road_bag, lambda t, b: ['--route', valid, '--output', str(b)],
+         'bag', r'output bag already exists'),
+        ('calibrate-unknown-param', calibrate, lambda t, b: ['--bag', str(b), '--params', 'radiator.bogus'],
+         '--params', r"unknown plant parameter 'radiator.bogus'"),
+        ('calibrate-bool-param', calibrate, lambda t, b: ['--bag', str(b), '--params', 'thermostat.locked_open'],
+         '--params', r'thermostat.locked_open is not a single number'),
+        ('calibrate-no-param', calibrate, lambda t, b: ['--bag', str(b), '--params', ','],
+         '--params', r'name at least one parameter'),
+        ('calibrate-max-evaluations-0', calibrate, lambda t, b: ['--bag', str(b), '--params', ua,
+                                                                 '--max-evaluations', '0'],
+         '--max-evaluations', r'must be a positive integer, got 0'),
+        ('calibrate-base-missing', calibrate, lambda t, b: ['--bag', str(b), '--params', ua, '--base',
+                                                            str(t / 'none.yaml')],
+         'none.yaml', r'cannot read plant parameters: No such file or directory'),
+        ('calibrate-base-malformed', calibrate, lambda t, b: ['--bag', str(b), '--params', ua, '--base',
+                                                              str(PARAMS / 'plant_malformed.yaml')],
+         'plant_malformed.yaml', r'not valid YAML: line 4, column 1'),
+        ('calibrate-base-wrong-variant', calibrate, lambda t, b: ['--bag', str(b), '--params', ua, '--base', 'electric'],
+         'plant_electric.yaml', r'variant electric does not match the bag \(mechanical\)'),
+        ('fit-params-malformed', fit, lambda t, b: ['--output', str(t / 'c.yaml'), '--params',
+                                                    str(PARAMS / 'plant_malformed.yaml')],
+         'plant_malformed.yaml', r'not valid YAML: line 4, column 1'),
+        ('fit-params-mechanical', fit, lambda t, b: ['--output', str(t / 'c.yaml'), '--params', 'mechanical'],
+         'mechanical', r'fitted to the electric variant, got mechanical'),
+        ('fit-params-missing', fit, lambda t, b: ['--output', str(t / 'c.yaml'), '--params', str(t / 'none.yaml')],
+         'none.yaml', r'cannot read plant parameters: No such file or directory'),
+    ]
+
+
+CLI_CASE_IDS = [c[0] for c in _cli_cases()]
+
+
+@pytest.mark.parametrize('case_id', CLI_CASE_IDS)
+def test_cli_arguments(case_id, tmp_path, capsys):
+    _, main, argv, named, pattern = next(c for c in _cli_cases() if c[0] == case_id)
+    bag = _write_bag(tmp_path / 'bag', n=8)
+    rc, err = in_process_cli(main, argv(tmp_path, bag), capsys)
+    assert_one_line_error(rc, err, named, pattern)
+    assert not (tmp_path / 'c.yaml').exists() and not (tmp_path / 'o').exists()
 
 
 # ------------------------------------------------------------------------------------------------

@@ -32,11 +32,11 @@ import math
 import pathlib
 
 import numpy as np
-import yaml
 from scipy.signal import lfilter
 
 from aux_plant.components import RPM, Turbomachine, ViscousClutch
 from aux_plant.trace import VehicleTrace
+from aux_plant.yaml_util import read_yaml
 
 AUX_NAMES = ('generator', 'water_pump', 'cooling_fan', 'air_compressor', 'ac_compressor', 'oil_pump',
              'power_steering_pump')
@@ -161,12 +161,7 @@ def load_aux_params(aux_set: str) -> dict:
         if key not in AUX_SETS:
             raise AuxParamsError(f'unknown auxiliary set {key!r} (choose from {", ".join(AUX_SETS)} or a .yaml file)')
         path = config_dir() / f'auxiliaries_{key}.yaml'
-    try:
-        raw = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except OSError as exc:
-        raise AuxParamsError(f'{path}: cannot read auxiliary parameters: {exc.strerror or exc}') from None
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise AuxParamsError(f'{path}: not valid YAML: {str(exc).splitlines()[0]}') from None
+    raw = read_yaml(path, 'auxiliary parameters', AuxParamsError)
     if not isinstance(raw, dict):
         raise AuxParamsError(f'{path}: not a mapping')
     tree = {k: _values(v, f'{path}: {k}') for k, v in raw.items() if k not in ('name', 'description')}

@@ -26,6 +26,8 @@ def main(argv=None) -> int:
         from .calibrate import BagError, CalibrationError, calibrate, check_names, read_recording
         from .plant_params import PlantParamsError, load_plant_params
         names = check_names(args.params.split(','))
+        if args.max_evaluations < 1:
+            raise CalibrationError(f'--max-evaluations must be a positive integer, got {args.max_evaluations}')
         if not pathlib.Path(args.bag).exists():
             raise CalibrationError(f'{args.bag}: bag not found')
         rec = read_recording(args.bag)
@@ -36,8 +38,11 @@ def main(argv=None) -> int:
         result.params.to_yaml(out, header=f'Plant parameters calibrated by `calibrate` to {args.bag}\n'
                                           f'fitted: {", ".join(names)}; coolant RMSE {result.rmse_k:.3f} K, '
                                           f'max error {result.max_error_k:.3f} K')
-    except (CalibrationError, PlantParamsError, BagError, OSError, ValueError) as exc:
+    except (CalibrationError, PlantParamsError, BagError, ValueError) as exc:
         print(f'calibrate: {exc}', file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f'calibrate: {exc.filename or ""}: {exc.strerror or exc}', file=sys.stderr)
         return 1
     print(f'bag {args.bag}: {len(rec.trace)} vehicle samples, {len(rec.measured_coolant_degc)} coolant readings, '
           f'variant {rec.variant}')

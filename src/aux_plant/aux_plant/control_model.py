@@ -99,15 +99,9 @@ class ControlModelParams:
 
     @classmethod
     def from_yaml(cls, path: str | pathlib.Path) -> 'ControlModelParams':
-        import yaml
+        from .yaml_util import read_yaml
         path = pathlib.Path(path)
-        try:
-            data = yaml.safe_load(path.read_text(encoding='utf-8'))
-        except OSError as exc:
-            raise ControlModelParamsError(f'{path}: cannot read control model constants: '
-                                          f'{exc.strerror or exc}') from None
-        except (yaml.YAMLError, UnicodeDecodeError) as exc:
-            raise ControlModelParamsError(f'{path}: not valid YAML: {str(exc).splitlines()[0]}') from None
+        data = read_yaml(path, 'control model constants', ControlModelParamsError)
         if not isinstance(data, dict) or not isinstance(data.get('constants'), dict):
             raise ControlModelParamsError(f"{path}: expected a mapping with a 'constants' mapping of c1..c11")
         return cls.from_mapping(data['constants'], source=str(path), require_all=True)

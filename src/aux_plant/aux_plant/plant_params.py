@@ -261,17 +261,12 @@ def params_from_mapping(data: Any, where: str) -> PlantParams:
 
 def load_plant_params(path_or_variant: str | pathlib.Path = 'mechanical') -> PlantParams:
     """Load a parameter file, or the shipped default of a variant ('mechanical' or 'electric')."""
-    import yaml
+    from .yaml_util import read_yaml
     if str(path_or_variant) in VARIANTS:
         path = default_params_path(str(path_or_variant))
     else:
         path = pathlib.Path(path_or_variant)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise PlantParamsError(f'{path}: cannot read plant parameters: {exc.strerror or exc}') from None
-    except yaml.YAMLError as exc:
-        raise PlantParamsError(f'{path}: not valid YAML: {str(exc).splitlines()[0]}') from None
+    data = read_yaml(path, 'plant parameters', PlantParamsError)
     return params_from_mapping(data, str(path))
 
 
