@@ -225,7 +225,10 @@ EPOCH_NS = 1_700_000_000 * 1_000_000_000
 
 
 def _write_bag(path, n=30, vehicle_type='aux_msgs/msg/VehicleState', stamps_s=None, with_vehicle=True,
-               with_plant=True):
+               with_plant=True, bad_value=None, command=None):
+    """A small bag: vehicle/state, vehicle/external_variables, plant/state (and controller/command
+    when ``command`` = (u1, u2, u3) is given); ``bad_value`` = (k, topic, field, value) plants one
+    bad value in message k."""
     store = bagio.typestore()
     T = store.types
     stamps_s = list(range(n)) if stamps_s is None else stamps_s
@@ -235,6 +238,8 @@ def _write_bag(path, n=30, vehicle_type='aux_msgs/msg/VehicleState', stamps_s=No
         w.add_topic('vehicle/external_variables', 'aux_msgs/msg/ExternalVariables')
         if with_plant:
             w.add_topic('plant/state', 'aux_msgs/msg/PlantState')
+        if command is not None:
+            w.add_topic('controller/command', 'aux_msgs/msg/AuxCommand')
         for k, t_s in enumerate(stamps_s):
             log_ns = EPOCH_NS + k * 1_000_000_000       # log time always increases
             hdr = bagio.make_header(store, EPOCH_NS + int(t_s * 1e9), 'base_link')
@@ -251,8 +256,16 @@ def _write_bag(path, n=30, vehicle_type='aux_msgs/msg/VehicleState', stamps_s=No
                         ambient_temp_degc=20.0)
                 else:
                     msg = ext
+                if bad_value is not None and bad_value[:2] == (k, 'vehicle/state'):
+                    setattr(msg, bad_value[2], bad_value[3])
                 w.write('vehicle/state', log_ns, msg)
+            if bad_value is not None and bad_value[:2] == (k, 'vehicle/external_variables'):
+                setattr(ext, bad_value[2], bad_value[3])
             w.write('vehicle/external_variables', log_ns, ext)
+            if command is not None:
+                w.write('controller/command', log_ns, T['aux_msgs/msg/AuxCommand'](
+                    header=hdr, pump_speed=float(command[0]), fan_speed=float(command[1]),
+                    generator_power=float(command[2]), mode='test'))
             if with_plant:
                 w.write('plant/state', log_ns, _plant_state(T, hdr))
     return path
@@ -299,6 +312,26 @@ def _bag_stamps_repeat(tmp_path):
 
 def _bag_stamps_backwards(tmp_path):
     return _write_bag(tmp_path / 'bag', stamps_s=[0, 1, 2, 3, 2.5, 4, 5, 6])
+
+
+def _bag_nan_speed(tmp_path):
+    return _write_bag(tmp_path / 'bag', bad_value=(3, 'vehicle/state', 'speed_mps', math.nan))
+
+
+def _bag_inf_heat(tmp_path):
+    return _write_bag(tmp_path / 'bag', bad_value=(5, 'vehicle/state', 'engine_heat_to_coolant_w', math.inf))
+
+
+def _bag_inf_load(tmp_path):
+    return _write_bag(tmp_path / 'bag', bad_value=(2, 'vehicle/external_variables', 'v4_electrical_load_w', math.inf))
+
+
+def _bag_command_out_of_range(tmp_path):
+    return _write_bag(tmp_path / 'bag', command=(0.5, 1.5, 0.5))
+
+
+def _bag_command_nan(tmp_path):
+    return _write_bag(tmp_path / 'bag', command=(math.nan, 0.5, 0.5))
 
 
 def _bag_not_a_dir(tmp_path):
@@ -368,6 +401,27 @@ BAG_CASES = [
         'read_vehicle_trace': r'vehicle/state stamps do not increase \(message 4',
         'load_steps': r'vehicle/state header stamps do not increase \(message 4',
         'read_recording': r'vehicle/state stamps do not increase \(message 4'}),
+    ('nan-in-vehicle-state', _bag_nan_speed, {
+        'read_messages': None,   # values are the consumers' check
+        'read_vehicle_trace': r'vehicle/state message 3: speed_mps is nan \(NaN or infinite\)',
+        'load_steps': None,      # the player passes bytes on; the nodes reject the message at run time
+        'read_recording': r'vehicle/state message 3: speed_mps is nan \(NaN or infinite\)'}),
+    ('inf-in-vehicle-state', _bag_inf_heat, {
+        'read_messages': None,
+        'read_vehicle_trace': r'vehicle/state message 5: engine_heat_to_coolant_w is inf',
+        'load_steps': None,
+        'read_recording': r'vehicle/state message 5: engine_heat_to_coolant_w is inf'}),
+    ('inf-electrical-load', _bag_inf_load, {
+        'read_messages': None,
+        'read_vehicle_trace': r'vehicle/state message 2: electrical_load_w is inf',
+        'load_steps': None,
+        'read_recording': None}),   # calibration does not read v4 (the plant's default load)
+    ('command-out-of-range', _bag_command_out_of_range, {
+        'read_messages': None, 'read_vehicle_trace': None, 'load_steps': None,
+        'read_recording': r'controller/command message 0: command u2 fan must lie in \[0, 1\], got 1.5'}),
+    ('command-nan', _bag_command_nan, {
+        'read_messages': None, 'read_vehicle_trace': None, 'load_steps': None,
+        'read_recording': r'controller/command message 0: command u1 pump must lie in \[0, 1\], got nan'}),
 ]
 BAG_PARAMS = [(case, builder, target, expected[target])
               for case, builder, expected in BAG_CASES for target in BAG_TARGETS]
@@ -401,7 +455,8 @@ def test_bag_good_one_is_accepted(tmp_path):
     assert len(rec.trace) == 8 and rec.initial_coolant_degc == 85.0
 
 
-CALIBRATE_CASES = ['missing-metadata', 'truncated-mcap', 'no-vehicle-state', 'wrong-type', 'stamps-backwards']
+CALIBRATE_CASES = ['missing-metadata', 'truncated-mcap', 'no-vehicle-state', 'wrong-type', 'stamps-backwards',
+                   'nan-in-vehicle-state', 'command-out-of-range']
 
 
 @pytest.mark.parametrize('case_id', CALIBRATE_CASES)

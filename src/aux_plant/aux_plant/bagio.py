@@ -368,4 +368,18 @@ def read_vehicle_trace(path: str | os.PathLike):
             cols[field] = np.array([bool(m.fuel_injected) for m in states], dtype=float)
         else:
             cols[field] = np.array([getattr(m, field) for m in states], dtype=float)
+    check_finite_columns(path, 'vehicle/state', {f: v for f, v in cols.items() if f != 'brake_power_w'},
+                         allow_nan=('electrical_load_w',))
     return VehicleTrace(route_name=name, **cols), stamps
+
+
+def check_finite_columns(path, topic: str, columns: dict, allow_nan=()) -> None:
+    """Raise BagError naming the bag, topic, message index and field of the first NaN or infinite
+    value (``allow_nan``: fields where NaN means 'not given'; infinity is still refused)."""
+    import numpy as np
+    for field, values in columns.items():
+        values = np.asarray(values, dtype=float)
+        bad = np.isinf(values) if field in allow_nan else ~np.isfinite(values)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise BagError(f'{path}: {topic} message {k}: {field} is {values[k]} (NaN or infinite)')

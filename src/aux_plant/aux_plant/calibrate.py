@@ -27,8 +27,8 @@ from typing import Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
-from .bagio import BagError, BagWriter, make_header, read_messages, stamp_ns, typestore
-from .plant import Plant, simulate_plant
+from .bagio import BagError, BagWriter, check_finite_columns, make_header, read_messages, stamp_ns, typestore
+from .plant import Plant, PlantInputError, check_command, simulate_plant
 from .plant_params import SPEC, PlantParams, PlantParamsError, load_plant_params
 from .trace import TRACE_FIELDS, VehicleTrace
 
@@ -84,6 +84,7 @@ def read_recording(bag: str | pathlib.Path) -> Recording:
             fields[name] = np.zeros(len(t))          # not in VehicleState; not a plant input
         else:
             fields[name] = np.array([float(getattr(m, name)) for m in vehicle])
+    check_finite_columns(bag, VEHICLE_TOPIC, {n: v for n, v in fields.items() if n != 'electrical_load_w'})
     trace = VehicleTrace(route_name=str(bag), **fields)
     tm = np.array([(stamp_ns(m) - t0) * 1e-9 for m in plant])
     coolant = np.array([float(m.coolant_temp_degc) for m in plant])
@@ -96,9 +97,15 @@ def read_recording(bag: str | pathlib.Path) -> Recording:
     if command:
         command.sort(key=stamp_ns)
         tc = np.array([(stamp_ns(m) - t0) * 1e-9 for m in command])
-        uc = np.array([[m.pump_speed, m.fan_speed, m.generator_power] for m in command], dtype=float)
+        uc = []
+        for k, m in enumerate(command):
+            try:
+                uc.append(check_command((m.pump_speed, m.fan_speed, m.generator_power)))
+            except PlantInputError as exc:
+                raise CalibrationError(f'{bag}: {COMMAND_TOPIC} message {k}: {exc}') from None
+        uc = np.array(uc, dtype=float)
         idx = np.clip(np.searchsorted(tc, t + 1e-9, side='right') - 1, 0, len(tc) - 1)
-        commands = np.clip(uc[idx], 0.0, 1.0)
+        commands = uc[idx]
     return Recording(trace=trace, measured_time_s=tm[ok], measured_coolant_degc=coolant[ok],
                      initial_coolant_degc=float(coolant[ok][0]), initial_soc=soc, variant=variant,
                      commands=commands)
