@@ -455,6 +455,15 @@ def test_bag_good_one_is_accepted(tmp_path):
     assert len(rec.trace) == 8 and rec.initial_coolant_degc == 85.0
 
 
+@pytest.mark.parametrize('interval', [0.0, -1.0, math.nan, math.inf])
+def test_bag_segmented_writer_flush_interval(interval, tmp_path):
+    """A bad flush interval is refused before anything is created (a retry is not blocked by 'exists')."""
+    path = tmp_path / 'rec'
+    with pytest.raises(bagio.BagError, match=rf'{re.escape(str(path))}: flush interval must be a finite number > 0 s'):
+        bagio.SegmentedBagWriter(path, flush_interval_s=interval)
+    assert not path.exists()
+
+
 CALIBRATE_CASES = ['missing-metadata', 'truncated-mcap', 'no-vehicle-state', 'wrong-type', 'stamps-backwards',
                    'nan-in-vehicle-state', 'command-out-of-range']
 

@@ -183,13 +183,13 @@ class SegmentedBagWriter:
         import time
         self._time = time
         self.path = pathlib.Path(path)
+        if not flush_interval_s > 0 or flush_interval_s == float('inf'):
+            raise BagError(f'{self.path}: flush interval must be a finite number > 0 s, got {flush_interval_s}')
         if self.path.exists():
             if not overwrite:
                 raise BagError(f'{self.path}: output bag already exists (choose another --output or remove it)')
             shutil.rmtree(self.path)
         self.path.mkdir(parents=True)
-        if not flush_interval_s > 0:
-            raise BagError(f'flush interval must be > 0 s, got {flush_interval_s}')
         self.flush_interval_s = float(flush_interval_s)
         self.store = typestore()
         self._topics: dict[str, tuple[str, bool]] = {}
