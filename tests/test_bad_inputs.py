@@ -732,7 +732,10 @@ FLOAT_FIELDS = [k for k in GOOD_SAMPLE if k != 'fuel_injected']
 SAMPLE_CASES = ([(f, v) for f in FLOAT_FIELDS for v in (math.nan, math.inf, -math.inf)
                  if not (f == 'electrical_load_w' and v != v)]
                 + [('fuel_injected', math.nan), ('fuel_injected', 'yes'), ('speed_mps', '22'),
-                   ('engine_heat_to_coolant_w', -1.0), ('electrical_load_w', -10.0)])
+                   ('engine_heat_to_coolant_w', -1.0), ('electrical_load_w', -10.0),
+                   ('engine_heat_to_coolant_w', 1e30), ('engine_speed_rad_per_s', 1900.0),  # rpm given as rad/s
+                   ('ambient_temp_degc', 1e6), ('ambient_temp_degc', -100.0), ('speed_mps', 90.0),
+                   ('retarder_heat_w', 1e12), ('electrical_load_w', 1e12)])
 
 
 def _sample_pattern(field, value):
@@ -742,7 +745,9 @@ def _sample_pattern(field, value):
         return rf'vehicle sample {field} must be a finite number.*got {re.escape(repr(value))}'
     if isinstance(value, str):
         return rf'vehicle sample {field} must be a finite number.*got {re.escape(repr(value))}'
-    return rf'vehicle sample {field} must be >= 0, got {re.escape(repr(value))}'
+    if value < 0 and field != 'ambient_temp_degc':
+        return rf'vehicle sample {field} must be >= 0, got {re.escape(repr(value))}'
+    return rf'vehicle sample {field} = {re.escape(repr(value))} is outside the plausible range \['
 
 
 @pytest.mark.parametrize('field,value', SAMPLE_CASES, ids=[f'{f}={v!r}' for f, v in SAMPLE_CASES])
@@ -821,6 +826,29 @@ def _same_with_nan(a, b):
         if x != y:
             return False
     return True
+
+
+TRACE_CASES = [('speed_mps', 7, math.nan), ('ambient_temp_degc', 3, math.nan), ('electrical_load_w', 4, math.inf),
+               ('engine_heat_to_coolant_w', 0, -5.0), ('engine_speed_rad_per_s', 9, 1900.0)]
+
+
+@pytest.mark.parametrize('variant', ['mechanical', 'electric'])
+@pytest.mark.parametrize('field,k,value', TRACE_CASES, ids=[f'{f}[{k}]={v!r}' for f, k, v in TRACE_CASES])
+def test_plant_simulate_trace(variant, field, k, value):
+    """simulate_plant over a whole trace applies the same checks as VehicleSample, naming the sample."""
+    import dataclasses
+    from aux_plant.plant import simulate_plant
+    from aux_plant.trace import TRACE_FIELDS, VehicleTrace
+    n = 12
+    cols = {f: np.zeros(n) for f in TRACE_FIELDS}
+    cols['time_s'] = np.arange(n, dtype=float)
+    for f, v in GOOD_SAMPLE.items():
+        cols[f] = np.full(n, float(v))
+    trace = VehicleTrace(route_name='corpus', **cols)
+    simulate_plant(trace, variant)   # the good trace runs
+    bad = dataclasses.replace(trace, **{field: np.where(np.arange(n) == k, value, cols[field])})
+    with pytest.raises(PlantInputError, match=rf"trace 'corpus': {field} at sample {k} is {re.escape(repr(value))}"):
+        simulate_plant(bad, variant)
 
 
 RESET_CASES = [(dict(coolant_temp_degc=math.nan), r'initial coolant_temp_degc must be a finite number, got nan'),

@@ -42,6 +42,17 @@ class PlantInputError(ValueError):
 
 SAMPLE_FIELDS = ('speed_mps', 'engine_speed_rad_per_s', 'engine_heat_to_coolant_w', 'retarder_heat_w',
                  'charge_air_heat_w', 'fuel_injected', 'ambient_temp_degc', 'electrical_load_w')
+# Plausibility limits of a heavy truck's sample (estimates, generous): a value outside is a bad
+# input (a unit slip such as rpm for rad/s, or a corrupt message), not a state to simulate.
+SAMPLE_LIMITS = {
+    'speed_mps': (0.0, 70.0),                      # 252 km/h
+    'engine_speed_rad_per_s': (0.0, 500.0),        # 4775 rpm; truck diesels stop near 2500 rpm
+    'engine_heat_to_coolant_w': (0.0, 5e6),        # 10 x a 500 kW engine's coolant heat
+    'retarder_heat_w': (0.0, 5e6),                 # 8 x a 600 kW hydrodynamic retarder
+    'charge_air_heat_w': (0.0, 5e6),
+    'ambient_temp_degc': (-60.0, 60.0),            # beyond the recorded extremes of inhabited places
+    'electrical_load_w': (0.0, 1e6),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,10 +79,15 @@ class VehicleSample:
                 raise PlantInputError(f'vehicle sample {name} must be a finite number'
                                       f'{" (or NaN for the default)" if name == "electrical_load_w" else ""}, '
                                       f'got {value!r}')
-        for name in ('engine_heat_to_coolant_w', 'retarder_heat_w', 'charge_air_heat_w', 'engine_speed_rad_per_s',
-                     'speed_mps', 'electrical_load_w'):
-            if getattr(self, name) < 0:
-                raise PlantInputError(f'vehicle sample {name} must be >= 0, got {getattr(self, name)!r}')
+        for name, (lo, hi) in SAMPLE_LIMITS.items():
+            value = getattr(self, name)
+            if lo == 0.0 and value < 0:
+                raise PlantInputError(f'vehicle sample {name} must be >= 0, got {value!r}')
+            if not lo <= value <= hi:   # False for the NaN load, which means the default
+                if name == 'electrical_load_w' and math.isnan(value):
+                    continue
+                raise PlantInputError(f'vehicle sample {name} = {value!r} is outside the plausible range '
+                                      f'[{lo:g}, {hi:g}]')
         fuel = self.fuel_injected
         if not (isinstance(fuel, (bool, np.bool_)) or (isinstance(fuel, (int, np.integer)) and fuel in (0, 1))):
             raise PlantInputError(f'vehicle sample fuel_injected must be true or false, got {fuel!r}')
@@ -326,10 +342,15 @@ def _simulate_open_loop(plant: Plant, trace: VehicleTrace, commands, ambient_tem
         u[:, IN['pump_command']] = commands[:, 0]
         u[:, IN['fan_command']] = commands[:, 1]
         u[:, IN['commanded']] = 1.0
-    for name in ('speed_mps', 'engine_speed_rad_per_s', 'engine_heat_to_coolant_w', 'retarder_heat_w',
-                 'charge_air_heat_w'):
-        if not np.all(np.isfinite(ins[name])) or ins[name].min() < 0:
-            raise PlantInputError(f'trace {trace.route_name!r}: {name} must be finite and >= 0')
+    for name, (lo, hi) in SAMPLE_LIMITS.items():   # the VehicleSample checks, on whole arrays
+        values = ins[name]
+        bad = ~((values >= lo) & (values <= hi))
+        if name == 'electrical_load_w':
+            bad &= ~np.isnan(values)                  # NaN: the default load
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise PlantInputError(f'trace {trace.route_name!r}: {name} at sample {k} is {float(values[k])!r}, '
+                                  f'outside [{lo:g}, {hi:g}]')
     states, _, out_end = plant.cooling.simulate(plant.x, u, dt)
     x = states[1:]
     d_energy = np.diff(states[:, 6:], axis=0)
