@@ -102,6 +102,9 @@ ROUTE_CASES = [
     ('csv-speed-limit-0', 'speed_limit_0.csv', r'line 3: speed_limit_kmh is 0'),
     ('csv-speed-limit-500', 'speed_limit_500.csv', r'line 3: speed_limit_kmh 500 km/h above the 160 km/h'),
     ('csv-latin1', 'latin1.csv', r'not UTF-8 text \(byte 8\)'),
+    ('csv-semicolons', 'semicolons.csv', r'missing column\(s\) distance_m, altitude_m, speed_limit_kmh .*; '
+     r'the fields are separated by semicolons, expected commas'),
+    ('csv-repeated-column', 'repeated_column.csv', r'line 1: column\(s\) altitude_m appear more than once'),
     ('csv-ragged-row', 'ragged_row.csv', r'line 3: 2 fields, the header \(line 1\) has 3'),
     ('csv-distance-not-from-0', 'distance_not_from_0.csv', r'line 2: distance must start at 0 m, starts at 100'),
     ('csv-negative-stop', 'negative_stop.csv', r'line 3: stop_s -30 is negative'),

@@ -134,8 +134,13 @@ def _parse_table(path: pathlib.Path, required: tuple[str, ...], optional: tuple[
             header, header_line = fields, number
             missing = [c for c in required if c not in header]
             if missing:
+                sep = next((name for ch, name in ((';', 'semicolons'), ('\t', 'tabs')) if ch in stripped), None)
+                hint = f'; the fields are separated by {sep}, expected commas' if sep else ''
                 raise RouteError(f'{path}, line {number}: missing column(s) {", ".join(missing)} '
-                                 f'(header has {", ".join(header)})')
+                                 f'(header has {", ".join(header)}){hint}')
+            repeated = sorted({c for c in header if header.count(c) > 1})
+            if repeated:
+                raise RouteError(f'{path}, line {number}: column(s) {", ".join(repeated)} appear more than once')
             continue
         if len(fields) != len(header):
             raise RouteError(f'{path}, line {number}: {len(fields)} fields, the header (line {header_line}) has {len(header)}')
