@@ -194,6 +194,15 @@ def test_route_huge_file_refused_without_reading(tmp_path, monkeypatch):
     assert path not in opened
 
 
+@pytest.mark.parametrize('position', [math.nan, math.inf, -math.inf])
+def test_route_at_non_finite_position(position):
+    from aux_plant.routes import route_at
+    route = load_route(ROUTES / 'valid.csv')
+    with pytest.raises(RouteError, match=rf'route valid: position {position} m is NaN or infinite'):
+        route_at(route, [0.0, position])
+    assert route_at(route, [0.0, 700.0])['speed_limit_mps'][1] * 3.6 == pytest.approx(80.0)
+
+
 VALID_PAIRS = [('valid_bom.csv', 'valid.csv'), ('valid_crlf.csv', 'valid.csv'), ('valid_bom_crlf.csv', 'valid.csv'),
                ('valid_bom.vdri', 'valid.vdri'), ('valid_crlf.vdri', 'valid.vdri')]
 

@@ -272,9 +272,14 @@ def route_at(route: Route, distance_m) -> dict[str, np.ndarray]:
     Returns ``grade`` and ``speed_limit_mps`` of the segment holding each position (piecewise
     constant, as the formats define), ``altitude_m`` linearly interpolated between rows, and
     ``latitude_deg``/``longitude_deg`` interpolated (NaN when the route has none). Positions are
-    clipped to the route.
+    clipped to the route; a NaN or infinite position raises RouteError.
     """
-    s = np.clip(np.asarray(distance_m, dtype=float), 0.0, route.length_m)
+    s = np.asarray(distance_m, dtype=float)
+    bad = ~np.isfinite(s)
+    if bad.any():
+        raise RouteError(f'route {route.name}: position {s.ravel()[np.flatnonzero(bad.ravel())[0]]} m is NaN or '
+                         'infinite')
+    s = np.clip(s, 0.0, route.length_m)
     k = np.clip(np.searchsorted(route.distance_m, s, side='right') - 1, 0, len(route.distance_m) - 1)
     out = {
         'grade': route.grade[k],
