@@ -17,8 +17,34 @@ AUX_MSG_TYPES = ('AuxCommand', 'ControllerStatus', 'ExternalVariables', 'PlantSt
                  'RouteProfile', 'VehicleState')
 
 
-class BagError(Exception):
+class BagError(ValueError):
     """A bag that cannot be read or written as asked; the message names the bag and the problem."""
+
+
+# The graph's topics and their types (TOPICS.md): a bag holding one of these names with another type
+# is refused by the readers. Names are relative; a leading '/' in a bag is ignored.
+TOPIC_TYPES = {
+    'vehicle/state': 'aux_msgs/msg/VehicleState',
+    'vehicle/external_variables': 'aux_msgs/msg/ExternalVariables',
+    'gps/fix': 'sensor_msgs/msg/NavSatFix',
+    'route/profile': 'aux_msgs/msg/RouteProfile',
+    'plant/state': 'aux_msgs/msg/PlantState',
+    'plant/external_variables': 'aux_msgs/msg/ExternalVariables',
+    'controller/command': 'aux_msgs/msg/AuxCommand',
+    'controller/status': 'aux_msgs/msg/ControllerStatus',
+    'predictor/prediction': 'aux_msgs/msg/Prediction',
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+}
+
+
+def check_topic_types(path, connections) -> None:
+    """Raise BagError when a bag's connection carries one of the graph's topic names with the wrong type."""
+    for conn in connections:
+        name = conn.topic if conn.topic in TOPIC_TYPES else conn.topic.lstrip('/')
+        expected = TOPIC_TYPES.get(name)
+        if expected is not None and conn.msgtype != expected:
+            raise BagError(f'{path}: topic {conn.topic} has type {conn.msgtype}, expected {expected}')
 
 
 def aux_msgs_dir() -> pathlib.Path:
@@ -121,6 +147,7 @@ def read_messages(path: str | os.PathLike, topics: list[str] | None = None) -> I
     try:
         with AnyReader([path], default_typestore=typestore()) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            check_topic_types(path, conns)
             for conn, timestamp, raw in reader.messages(connections=conns):
                 yield conn.topic, timestamp, reader.deserialize(raw, conn.msgtype)
     except BagError:
@@ -156,13 +183,13 @@ class SegmentedBagWriter:
         import time
         self._time = time
         self.path = pathlib.Path(path)
+        if not flush_interval_s > 0 or flush_interval_s == float('inf'):
+            raise BagError(f'{self.path}: flush interval must be a finite number > 0 s, got {flush_interval_s}')
         if self.path.exists():
             if not overwrite:
                 raise BagError(f'{self.path}: output bag already exists (choose another --output or remove it)')
             shutil.rmtree(self.path)
         self.path.mkdir(parents=True)
-        if not flush_interval_s > 0:
-            raise BagError(f'flush interval must be > 0 s, got {flush_interval_s}')
         self.flush_interval_s = float(flush_interval_s)
         self.store = typestore()
         self._topics: dict[str, tuple[str, bool]] = {}
@@ -305,3 +332,54 @@ class SegmentedBagWriter:
     def __exit__(self, *exc):
         self.close()
 
+
+def read_vehicle_trace(path: str | os.PathLike):
+    """(VehicleTrace, header stamps [ns]) recorded in a road bag (`vehicle/state`, with v4 from
+    `vehicle/external_variables`).
+
+    Fields the message does not carry (brake_power_w) are NaN. Raises BagError naming the bag when
+    the vehicle-state topic is missing or its stamps do not increase.
+    """
+    import numpy as np
+    from .trace import TRACE_FIELDS, VehicleTrace
+    states, loads = [], {}
+    name = pathlib.Path(path).name
+    for topic, _, msg in read_messages(path, topics=None):
+        topic = topic.lstrip('/')
+        if topic == 'vehicle/state':
+            states.append(msg)
+        elif topic == 'vehicle/external_variables':
+            loads[stamp_ns(msg)] = msg.v4_electrical_load_w
+        elif topic == 'route/profile' and getattr(msg, 'name', ''):
+            name = msg.name
+    if not states:
+        raise BagError(f'{path}: no messages on vehicle/state (is this a road bag?)')
+    stamps = np.array([stamp_ns(m) for m in states], dtype=np.int64)
+    if np.any(np.diff(stamps) <= 0):
+        k = int(np.argmax(np.diff(stamps) <= 0)) + 1
+        raise BagError(f'{path}: vehicle/state stamps do not increase (message {k})')
+    cols = {}
+    for field in TRACE_FIELDS:
+        if field == 'electrical_load_w':
+            cols[field] = np.array([loads.get(int(s), np.nan) for s in stamps], dtype=float)
+        elif field == 'brake_power_w':
+            cols[field] = np.full(len(states), np.nan)
+        elif field == 'fuel_injected':
+            cols[field] = np.array([bool(m.fuel_injected) for m in states], dtype=float)
+        else:
+            cols[field] = np.array([getattr(m, field) for m in states], dtype=float)
+    check_finite_columns(path, 'vehicle/state', {f: v for f, v in cols.items() if f != 'brake_power_w'},
+                         allow_nan=('electrical_load_w',))
+    return VehicleTrace(route_name=name, **cols), stamps
+
+
+def check_finite_columns(path, topic: str, columns: dict, allow_nan=()) -> None:
+    """Raise BagError naming the bag, topic, message index and field of the first NaN or infinite
+    value (``allow_nan``: fields where NaN means 'not given'; infinity is still refused)."""
+    import numpy as np
+    for field, values in columns.items():
+        values = np.asarray(values, dtype=float)
+        bad = np.isinf(values) if field in allow_nan else ~np.isfinite(values)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise BagError(f'{path}: {topic} message {k}: {field} is {values[k]} (NaN or infinite)')
