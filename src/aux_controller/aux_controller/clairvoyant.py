@@ -3,8 +3,10 @@
 The same OCP as the receding-horizon controller (``NlpSolver``) over the full route length, on a
 coarser grid (default 5 s; external variables averaged over each coarse step, delta as the fraction
 of the step with fuel injected, which keeps J's weighting exact for a plan held over the step).
-The plan is then applied open loop, step by step. No causal controller on the same model can do
-better, up to the discretisation.
+On the control model itself the plan is applied open loop; against the truth plant the model
+mismatch would make an open-loop plan drift, so the whole remaining route is re-solved every
+``replan_s`` (default 600 s; shrinking horizon, warm-started from the previous plan) from the measured
+state. No causal controller on the same model can do better, up to the discretisation.
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ import numpy as np
 from aux_plant.control_model import ControlModelParams
 from aux_controller.baselines import Command, ControllerStatus, PlantSnapshot, RuleBasedController
 from aux_controller.ocp import HorizonData, NlpSolver
+from aux_controller.receding_horizon import clip_command
 from aux_controller.settings import ControllerSettings
 
 
@@ -32,41 +35,69 @@ class ClairvoyantController:
     name = 'clairvoyant'
 
     def __init__(self, route: HorizonData, settings: ControllerSettings | None = None,
-                 params: ControlModelParams | None = None, step_s: float = 5.0):
+                 params: ControlModelParams | None = None, step_s: float = 5.0, replan_s: float | None = 600.0):
         base = settings or ControllerSettings()
-        factor = max(1, int(round(step_s / base.step_s)))
-        self.coarse = coarsen(route, factor)
-        n = len(self.coarse)
-        self.step_s = factor * base.step_s
-        self.settings = base.replace(step_s=self.step_s, horizon_s=n * self.step_s,
-                                     control_horizon_s=n * self.step_s, max_iterations=max(base.max_iterations, 500))
+        self.base = base
+        self.factor = max(1, int(round(step_s / base.step_s)))
+        self.coarse = coarsen(route, self.factor)
+        self.step_s = self.factor * base.step_s
         self.params = params or ControlModelParams()
-        self.solver = NlpSolver(self.settings, self.params, n_steps=n)
+        self.replan_s = replan_s
         self.fallback = RuleBasedController(base, self.params)
-        self.result = None
-        self._status = ControllerStatus(controller=self.name, solver='nlp/fatrop', success=False)
+        self.solve_times_s: list[float] = []
+        self.reset()
+
+    def _solver(self, n: int) -> NlpSolver:
+        s = self.base.replace(step_s=self.step_s, horizon_s=n * self.step_s, control_horizon_s=n * self.step_s,
+                              max_iterations=max(self.base.max_iterations, 500))
+        return NlpSolver(s, self.params, n_steps=n)
 
     def reset(self) -> None:
         self.result = None
+        self._start_k = 0
+        self._next_s = 0.0
+        self._status = ControllerStatus(controller=self.name, solver='nlp/fatrop', success=False)
 
     def status(self) -> ControllerStatus:
         return self._status
 
     def update(self, t_s: float, state: PlantSnapshot, prediction=None) -> ControllerStatus:
-        if self.result is None:
-            x0 = np.array([state.coolant_temp_degc - self.coarse.ambient_degc, state.soc])
-            self.result = self.solver.solve_with_fallback(x0, self.coarse)
-            r = self.result
-            self._status = ControllerStatus(controller=self.name, solver=r.solver, status=r.status,
-                                            success=r.success, iterations=r.iterations, solve_time_s=r.solve_time_s,
-                                            predicted_cost_j=r.cost_j(self.settings.generator_max_power_w),
-                                            fallback_active=not r.success,
-                                            fallback_reason='' if r.success else f'solve failed: {r.status}')
+        if t_s + 1e-9 < self._next_s:
+            return self._status
+        k0 = int(t_s // self.step_s)
+        n = len(self.coarse) - k0
+        if n < 2:
+            self._next_s = float('inf')
+            return self._status
+        solver = self._solver(n)
+        x0 = np.array([state.coolant_temp_degc - self.coarse.ambient_degc, state.soc])
+        data = self.coarse.window(k0, n)
+        guess = None
+        if self.result is not None and self.result.success:
+            shift = k0 - self._start_k
+            from aux_controller.ocp import state_bounds
+            xg = self.result.x[shift:shift + n + 1].copy()
+            xg[0] = x0
+            guess = solver.pack(xg, self.result.u[shift:shift + n], state_bounds(solver.settings, data.ambient_degc))
+        r = solver.solve(x0, data, guess=guess)
+        if not r.success:
+            r2 = solver.solve(x0, data, backend='ipopt')
+            r2.solve_time_s += r.solve_time_s
+            r = r2
+        self.solve_times_s.append(r.solve_time_s)
+        if r.success or self.result is None:
+            self.result, self._start_k = r, k0
+        self._next_s = t_s + self.replan_s if self.replan_s else float('inf')
+        self._status = ControllerStatus(controller=self.name, solver=r.solver, status=r.status,
+                                        success=r.success, iterations=r.iterations, solve_time_s=r.solve_time_s,
+                                        predicted_cost_j=r.cost_j(self.base.generator_max_power_w),
+                                        fallback_active=not self.result.success,
+                                        fallback_reason='' if self.result.success else f'solve failed: {r.status}')
         return self._status
 
     def command_at(self, t_s: float, state: PlantSnapshot) -> Command:
         if self.result is None or not self.result.success:
             return self.fallback.command_at(t_s, state, mode='fallback')
-        k = min(int(t_s // self.step_s), len(self.result.u) - 1)
-        u = self.result.u[k]
-        return Command(float(u[0]), float(u[1]), float(u[2]), 'clairvoyant')
+        k = min(int(t_s // self.step_s) - self._start_k, len(self.result.u) - 1)
+        u = clip_command(self.result.u[max(k, 0)], self.base)
+        return Command(u[0], u[1], u[2], 'clairvoyant')

@@ -253,7 +253,7 @@ def truth_settings(settings: ControllerSettings) -> ControllerSettings:
 def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSettings,
                     params: ControlModelParams | None = None, predictor: str = 'oracle',
                     x0=None, fault: FaultInjection | None = None, clairvoyant_step_s: float = 5.0,
-                    record: bool = True, plant: str = 'model') -> dict:
+                    record: bool = True, plant: str = 'model', clairvoyant_replan_s: float | None = None) -> dict:
     """Simulate the route; returns {'summary': JSON dict, 'series': arrays, ...}.
 
     ``plant``: 'truth' (aux_plant.plant.Plant; params default to the fitted constants) or 'model'
@@ -280,7 +280,8 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
         ctrl = TraditionalController()
     elif controller_name == 'clairvoyant':
         from aux_controller.clairvoyant import ClairvoyantController
-        ctrl = ClairvoyantController(data, settings, params, step_s=clairvoyant_step_s)
+        replan = clairvoyant_replan_s if clairvoyant_replan_s is not None else (600.0 if plant == 'truth' else 0.0)
+        ctrl = ClairvoyantController(data, settings, params, step_s=clairvoyant_step_s, replan_s=replan or None)
     else:
         raise ValueError(f'unknown controller {controller_name!r}')
     variant = 'mechanical' if controller_name == 'traditional' else 'electric'
@@ -318,8 +319,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
             statuses.append(dataclasses.asdict(status))
     bounds_viol = ((cols['coolant_temp_degc'] < s.coolant_min_degc - 0.05) | (cols['coolant_temp_degc'] > s.coolant_max_degc + 0.05)
                    | (cols['soc'] < s.soc_min - 1e-4) | (cols['soc'] > s.soc_max + 1e-4))
-    solve_ms = np.array(getattr(ctrl, 'solve_times_s', []) or
-                        ([ctrl.status().solve_time_s] if controller_name == 'clairvoyant' else [])) * 1e3
+    solve_ms = np.array(getattr(ctrl, 'solve_times_s', [])) * 1e3
     fuel_kg = energy / (ENGINE_EFFICIENCY * DIESEL_LHV_J_PER_KG)
     summary = {
         'duration_s': float(n * h),

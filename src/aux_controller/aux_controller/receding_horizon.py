@@ -168,5 +168,11 @@ class OptimalController:
             return self.fallback.command_at(t_s, state, mode='fallback')
         k = int(math.floor((t_s - self._plan_start_s) / self.settings.step_s + 1e-9))
         k = min(max(k, 0), len(self._plan) - 1)
-        u = self._plan[k]
-        return Command(float(u[0]), float(u[1]), float(u[2]), 'optimal')
+        u = clip_command(self._plan[k], self.settings)
+        return Command(u[0], u[1], u[2], 'optimal')
+
+
+def clip_command(u, settings: ControllerSettings) -> tuple[float, float, float]:
+    """Solver output within its bounds up to the tolerance: clip it exactly into the input bounds."""
+    return (float(min(max(u[0], settings.pump_min), 1.0)), float(min(max(u[1], settings.fan_min), 1.0)),
+            float(min(max(u[2], 0.0), 1.0)))

@@ -15,7 +15,7 @@ from aux_controller.scenarios import route_profile, scenario
 from aux_controller.settings import ControllerSettings, SettingsError
 
 P = ControlModelParams()
-S = ControllerSettings()
+S = ControllerSettings(terminal='exact')   # the paper's problem (2)-(3) exactly
 
 
 @pytest.fixture(scope='module')
@@ -74,7 +74,7 @@ def test_zero_cost_when_no_fuel_is_injected(solvers):
 def test_hand_optimum_constant_soc():
     """delta = 1 everywhere, x at mid-band and held there by a constant v: SOC must stay constant,
     so u3 = (c9 v4 + psi_c(u1, u2)) / c8 exactly at every step (computed by hand from the nlp's u1, u2)."""
-    s = ControllerSettings(horizon_s=60.0, control_horizon_s=10.0, electrical_regularisation=0.0)
+    s = ControllerSettings(horizon_s=60.0, control_horizon_s=10.0, electrical_regularisation=0.0, terminal='exact')
     b = state_bounds(s, 25.0)
     x1 = b.x_mid[0]
     # The heat flow v1 for which u1 = u2 = 0.6 holds x1 at mid-band (f1 = 0): by hand from model (1).
