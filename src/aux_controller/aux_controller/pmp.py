@@ -16,7 +16,7 @@ Numerical choices (documented because the paper leaves them open):
   transcription (multiple shooting, same RK4 step as the ``nlp`` solver, fatrop) rather than by
   shooting on lambda1: the x1 constraint arcs (section 4.2.3, (7)-(9)) then come out of the solver's
   complementarity instead of a search over entry/exit times t1, t2 with H = 0 at the junctions. The
-  arcs are then identified in the solution (x1 within ``ARC_TOL_K`` of x1max) and their controls
+  arcs are then identified in the solution (x1 at both ends of a step within ``ARC_TOL_K`` of x1max) and their controls
   replaced by the paper's constrained-arc control g(x1max, v) (7), the cheapest (u1, u2) with
   f1(x1max, u1, u2, v) = 0, computed by ``constrained_arc_control`` (a 1-D bounded minimisation over u1
   with f1 = 0 solved for u2 by Brent's method). The replacement is reported (``extra['arc_steps']``).
@@ -25,7 +25,9 @@ Numerical choices (documented because the paper leaves them open):
   saturate with delta = 1, psi_c / c8 as in (5). (6) is written here divided by c8 so its unit is the
   same "seconds of full generator power" as J.
 * lambda2 is found with Brent's method on a = -c8 lambda2 (a = 1: SOC held while fuel is injected).
-  The SOC bounds are handled by clipping: when the SOC would leave [x2min, x2max] the generator holds
+  Where the single-lambda2 plan touches x2min, the horizon is split at the end of that stretch with
+  fuel injected (lambda2 jumps there, section 4.2.3 applied to x2): the first segment gets the
+  terminal condition x2 = x2min, the rest is solved recursively. The SOC bounds are handled by clipping: when the SOC would leave [x2min, x2max] the generator holds
   it on the bound (the constrained arc of x2, u3 with f2 = 0 on the bound); lambda2 is the value of
   the unconstrained arcs. When even a -> 0 leaves surplus free charge, the charging while delta = 0
   is scaled down to meet the terminal condition (the surplus has no value: lambda2 = 0).
@@ -46,7 +48,7 @@ from aux_controller.ocp import (HorizonData, OcpResult, Simulator, StateBounds, 
                                 state_bounds)
 from aux_controller.settings import ControllerSettings
 
-ARC_TOL_K = 0.05   # [K] x1 this close to x1max counts as a constrained arc
+ARC_TOL_K = 1e-5   # [K] x_k and x_k+1 this close to x1max: a step on the constrained arc
 
 
 def psi_for_rate(rate, c7):
@@ -303,9 +305,10 @@ class PmpSolver:
     def _solve_to(self, x2_0, psic, data, bounds, target):
         """solve_lambda2 with the terminal condition x2(t_end) = target instead of mid-band."""
         b = StateBounds(bounds.x1_min, bounds.x1_max, 2 * target - bounds.x2_max, bounds.x2_max)
-        # mid of (2 target - x2max, x2max) is target; the clipping bounds must stay the true ones:
+        # mid of (2 target - x2max, x2max) is target. Clipping: the true upper bound, but no lower clip:
+        # the segment must reach x2min exactly at its end on an unconstrained arc, not by holding it.
         old = self.soc_plan
-        true_bounds = bounds
+        true_bounds = StateBounds(bounds.x1_min, bounds.x1_max, -np.inf, bounds.x2_max)
 
         def plan(x2_0_, psic_, data_, _b, a=None, theta=1.0):
             return old(x2_0_, psic_, data_, true_bounds, a=a, theta=theta)

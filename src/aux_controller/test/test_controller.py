@@ -122,7 +122,7 @@ def test_constrained_arc_control_holds_temperature():
 
 
 # -- pmp against nlp ---------------------------------------------------------------------------------
-@pytest.mark.parametrize('name', ['flat', 'empty_buffer', 'coasting'])
+@pytest.mark.parametrize('name', ['flat', 'climb', 'empty_buffer', 'coasting'])
 def test_pmp_and_nlp_agree(solvers, name):
     nlp, pmp = solvers
     x0, data = scenario(name)
@@ -131,6 +131,8 @@ def test_pmp_and_nlp_agree(solvers, name):
     a, b = nlp.solve(x0, data), pmp.solve(x0, data)
     assert a.success and b.success, (a.status, b.status)
     assert abs(a.cost_s - b.cost_s) <= 0.01 * max(a.cost_s, 1e-6) + 1e-6
+    if name == 'climb':   # the temperature rides on x1max: the paper's arc control g (7) was applied
+        assert b.extra['arc_steps'] > 10
     bounds = state_bounds(S, data.ambient_degc)
     for r in (a, b):
         assert r.violation_s == 0.0
@@ -138,9 +140,9 @@ def test_pmp_and_nlp_agree(solvers, name):
         assert r.x[:, 1].min() >= bounds.x2_min - 1e-6
 
 
-@pytest.mark.xfail(reason='pmp: lambda2 iteration does not converge with an interior SOC contact '
-                          '(climb) or a saturated buffer (descent); see the report', strict=False)
-@pytest.mark.parametrize('name', ['climb', 'descent'])
+@pytest.mark.xfail(reason='pmp: the lambda2 iteration alternates when the buffer drains while the '
+                          'generator is saturated (descent with retarder heat); see the report', strict=False)
+@pytest.mark.parametrize('name', ['descent'])
 def test_pmp_and_nlp_agree_hard_cases(solvers, name):
     nlp, pmp = solvers
     x0, data = scenario(name)
