@@ -302,7 +302,9 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
         t = k * h
         temp, soc = pl.observe()
         snap = PlantSnapshot(t, temp, soc, amb, float(data.v[k, 3]))
-        pred = Prediction(t, data.window(k, s.n_steps), 'oracle') if controller_name == 'optimal' else None
+        # Oracle: the true future; past the end of the route fuel is assumed injected (delta = 1), so
+        # the controller cannot bank on free charging after arrival.
+        pred = Prediction(t, data.window(k, s.n_steps, pad_delta=1.0), 'oracle') if controller_name == 'optimal' else None
         status = ctrl.update(t, snap, pred)
         cmd = ctrl.command_at(t, snap)
         mode = 'traditional' if cmd is None else cmd.mode
@@ -321,6 +323,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
                    | (cols['soc'] < s.soc_min - 1e-4) | (cols['soc'] > s.soc_max + 1e-4))
     solve_ms = np.array(getattr(ctrl, 'solve_times_s', [])) * 1e3
     fuel_kg = energy / (ENGINE_EFFICIENCY * DIESEL_LHV_J_PER_KG)
+    buffer_j = pl.plant.params['buffer.capacity_j'] if plant == 'truth' else s.generator_max_power_w / params.c8
     summary = {
         'duration_s': float(n * h),
         'distance_km': float((road.distance_m[-1] - road.distance_m[0]) / 1e3),
@@ -328,6 +331,10 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
         'fuel_l': fuel_kg / DIESEL_DENSITY_KG_PER_L,
         'coolant_temp_c': {'min': float(cols['coolant_temp_degc'].min()), 'max': float(cols['coolant_temp_degc'].max())},
         'soc': {'min': float(cols['soc'].min()), 'max': float(cols['soc'].max())},
+        'soc_end': float(pl.observe()[1]),   # extra: the buffer's charge left at the end
+        # extra: energy_from_engine_kwh plus the engine energy to bring the buffer back to its initial charge
+        'energy_from_engine_soc_corrected_kwh': (energy + (soc0 - float(pl.observe()[1])) * buffer_j
+                                                 / s.generator_efficiency) / 3.6e6,
         'constraint_violation_s': float(np.count_nonzero(bounds_viol) * h),
         'fallback_s': float(np.count_nonzero(cols['fallback']) * h),
         'solve_time_ms': ({'median': float(np.median(solve_ms)), 'p99': float(np.percentile(solve_ms, 99)),

@@ -85,10 +85,14 @@ class HorizonData:
     def __len__(self) -> int:
         return self.v.shape[0]
 
-    def window(self, start: int, n: int) -> 'HorizonData':
-        """n samples from start; past the end the last sample is held."""
-        idx = np.minimum(np.arange(start, start + n), len(self) - 1)
-        return HorizonData(self.v[idx], self.delta[idx], self.ambient_degc)
+    def window(self, start: int, n: int, pad_delta: float | None = None) -> 'HorizonData':
+        """n samples from start; past the end the last sample is held (delta there = pad_delta if given)."""
+        raw = np.arange(start, start + n)
+        idx = np.minimum(raw, len(self) - 1)
+        delta = self.delta[idx].copy()
+        if pad_delta is not None:
+            delta[raw >= len(self)] = pad_delta
+        return HorizonData(self.v[idx], delta, self.ambient_degc)
 
 
 @dataclasses.dataclass(frozen=True)
