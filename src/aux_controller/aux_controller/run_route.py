@@ -27,6 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--figure', default=None, help='PNG of the run in the layout of the paper Figs. 14-15 '
                                                   '(default: <output>/run.png when --output is given)')
     ap.add_argument('--clairvoyant-step-s', type=float, default=5.0, help='grid step of the clairvoyant bound [s]')
+    ap.add_argument('--clairvoyant-replan-s', type=float, default=600.0,
+                    help='the clairvoyant re-solves the remaining route this often against the truth plant [s]')
     ap.add_argument('--horizon-study', action='store_true',
                     help='instead of one run: optimal for tp in 60,120,300,600,900 s, table (JSON) and figure')
     return ap
@@ -86,7 +88,8 @@ def _run(args) -> int:
             fig.savefig(args.figure, dpi=110)
         return 0
     run = run_closed_loop(road, args.controller, settings, predictor=args.predictor, plant=args.plant,
-                          clairvoyant_step_s=args.clairvoyant_step_s)
+                          clairvoyant_step_s=args.clairvoyant_step_s,
+                          clairvoyant_replan_s=args.clairvoyant_replan_s)
     if args.json:
         dump_json(run['summary'], args.json)
     else:

@@ -281,3 +281,15 @@ def test_run_route_cli_bad_input(tmp_path, capsys):
     assert main(['--bag', str(tmp_path / 'missing'), '--controller', 'optimal']) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'not found' in err[0]
+
+
+def test_clairvoyant_is_a_lower_bound_on_the_model(road_bag):
+    """On the control model itself (stand-in plant) the full-knowledge solve is no worse than the
+    receding-horizon controller (energies corrected for the charge left in the buffer)."""
+    from aux_controller.closed_loop import read_road_bag, run_closed_loop
+    s = ControllerSettings(horizon_s=300.0, control_horizon_s=50.0, terminal='exact')
+    road = read_road_bag(road_bag)
+    opt = run_closed_loop(road, 'optimal', s)['summary']
+    clv = run_closed_loop(road, 'clairvoyant', s, clairvoyant_step_s=1.0)['summary']
+    assert clv['soc_end'] == pytest.approx(0.55, abs=1e-3)   # terminal condition (3) at the route end
+    assert clv['energy_from_engine_soc_corrected_kwh'] <= opt['energy_from_engine_soc_corrected_kwh'] * 1.001
