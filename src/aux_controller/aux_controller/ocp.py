@@ -21,10 +21,14 @@ Choices, and why:
   cannot (buffer empty and generator saturated, the paper's Figure 14 at 1000 s) the violation is
   minimised and reported (``violation_s``, ``max_violation``) instead of an infeasible solve.
 * The terminal condition (3) is exact (``terminal='exact'``, an equality, as in the paper) or soft
-  (default: an L1 penalty on the residual, smoothed by sqrt(r^2 + eps^2) - eps, weight
-  ``terminal_penalty`` per band width, far above the multiplier of a feasible case, so it is met
-  whenever it can be). An exact terminal condition that cannot be met gives a failed solve with its
-  status reported, never an exception.
+  (the default: an L1 penalty on the residual r in band widths, smoothed as sqrt(r^2 + eps^2) - eps
+  with eps = 0.01 for conditioning, weight ``terminal_penalty`` = 1e3 per band width, above the
+  multipliers of a feasible case: about 140 s per SOC band, a few s per K). The smoothing leaves a
+  residual of order multiplier * eps / weight (about 1e-3 of the band) where exact would have none;
+  the tests that compare with the paper's problem use ``terminal='exact'``. Soft is the default
+  because against the truth plant the fitted model often cannot return to mid-band within tp (the
+  exact problem is then infeasible). An exact terminal condition that cannot be met gives a failed
+  solve with its status reported, never an exception; ``solve_with_fallback`` then tries the soft one.
 * Regularisation: the paper's cost (2) sees pump and fan power only through the buffer: when the
   buffer constraints are not binding (e.g. delta = 0 over the whole horizon), pump and fan are free
   and the optimum is not unique. A small term ``electrical_regularisation`` * psi_c(u1, u2) / c8 * h
