@@ -336,6 +336,7 @@ class PmpSolver:
         u3sat = np.ones(n)
         iters, status, ok_all, soc_status = 0, 'max outer iterations', True, ''
         history = []
+        self._shooting_split = None
         state = {'guess': guess, 'm': m, 'u3sat': u3sat}
 
         def inner(a_used):
@@ -368,23 +369,73 @@ class PmpSolver:
                 status = 'converged'
                 break
         else:
-            # Safeguard: the iteration alternates (bang-bang between buffer surplus and deficit). lambda2
-            # is then found by bracketing the fixed point a = T(a) with the cooling solve inside (Brent).
-            def gap(log_a):
-                inner(math.exp(log_a))   # first pass sets the saturation pattern
-                a_new_, *_ = inner(math.exp(log_a))
-                return math.log(max(float(a_new_[0]), 1e-8)) - log_a
-            lo, hi = math.log(1e-4), math.log(1e3)
-            g_lo, g_hi = gap(lo), gap(hi)
-            if g_lo * g_hi > 0:
-                a_star = float(np.median(a))   # no bracket: keep the last iterate, reported as not converged
+            # Safeguard: the iteration alternates (bang-bang between buffer surplus and deficit, or the
+            # SOC root is insensitive because u3 saturates everywhere). lambda2 is then found by
+            # shooting: one a = -c8 lambda2 for the horizon, the cooling problem (6) solved with it
+            # and u3 from (4) with it, and Brent's method on the terminal SOC residual (a numerical
+            # choice, not in the paper).
+            mid2 = bounds.x_mid[1]
+
+            def residual(log_a):
+                a_ = math.exp(log_a)
+                for _ in range(2):   # second pass with the updated saturation pattern
+                    inner(a_)
+                x1_, u12_ = self.cooling.unpack(state['guess'])
+                pc = psi_c(u12_[:, 0], u12_[:, 1], p)
+                x2_, _, _ = self.soc_plan(x0[1], pc, data, bounds, a=a_)
+                return float(x2_[-1] - mid2)
+            lo, hi = math.log(0.5), math.log(5.0)
+            r_lo, r_hi = residual(lo), residual(hi)
+            if r_lo * r_hi > 0:
+                a_star = math.exp(lo if abs(r_lo) < abs(r_hi) else hi)
                 ok_all = False
             else:
-                a_star = math.exp(optimize.brentq(gap, lo, hi, xtol=1e-6))
-            a_new, x1, u12, x2, u3, soc_status = inner(a_star)
-            history.append(float(np.max(a_new)))
-            a = a_new
-            status = 'converged (bracketed lambda2)'
+                a_star = math.exp(optimize.brentq(residual, lo, hi, xtol=1e-7))
+            inner(a_star)
+            x1, u12 = self.cooling.unpack(state['guess'])
+            psic = psi_c(u12[:, 0], u12[:, 1], p)
+            x2, u3, _ = self.soc_plan(x0[1], psic, data, bounds, a=a_star)
+            a = np.full(n, a_star)
+            self._shooting_a = a
+            if x2.min() < bounds.x2_min - 1e-6:
+                # The SOC dips below x2min: lambda2 jumps where it touches (section 4.2.3 for x2). Split
+                # at the delta transition nearest the SOC minimum; shoot a_A on [0, kj) through the
+                # cooling problem to x2(kj) = x2min, a_B on [kj, N) from the SOC root from x2min.
+                k_min = int(np.argmin(x2))
+                trans = np.flatnonzero(np.diff(data.delta) != 0) + 1
+                kj = int(trans[np.argmin(np.abs(trans - k_min))]) if len(trans) else k_min
+                kj = min(max(kj, 1), n - 1)
+                lower_free = StateBounds(bounds.x1_min, bounds.x1_max, -np.inf, bounds.x2_max)
+                seg_b = HorizonData(data.v[kj:], data.delta[kj:], data.ambient_degc)
+                ab = [a_star]
+
+                def residual_a(log_aa):
+                    aa = math.exp(log_aa)
+                    for _ in range(2):
+                        inner(np.concatenate([np.full(kj, aa), np.full(n - kj, ab[0])]))
+                        x1_, u12_ = self.cooling.unpack(state['guess'])
+                        pc = psi_c(u12_[:, 0], u12_[:, 1], p)
+                        ab[0], _, _, _ = self.solve_lambda2(bounds.x2_min, pc[kj:], seg_b, bounds)
+                        ab[0] = max(ab[0], 1e-6)
+                    x2a, _, _ = self.soc_plan(x0[1], pc[:kj], HorizonData(data.v[:kj], data.delta[:kj], data.ambient_degc),
+                                              lower_free, a=aa)
+                    return float(x2a[-1] - bounds.x2_min)
+                lo, hi = math.log(0.5), math.log(20.0)
+                r_lo, r_hi = residual_a(lo), residual_a(hi)
+                if r_lo * r_hi <= 0:
+                    aa = math.exp(optimize.brentq(residual_a, lo, hi, xtol=1e-7))
+                    residual_a(math.log(aa))
+                    a = np.concatenate([np.full(kj, aa), np.full(n - kj, ab[0])])
+                    x1, u12 = self.cooling.unpack(state['guess'])
+                    psic = psi_c(u12[:, 0], u12[:, 1], p)
+                    x2a, u3a, _ = self.soc_plan(x0[1], psic[:kj], HorizonData(data.v[:kj], data.delta[:kj],
+                                                data.ambient_degc), lower_free, a=aa)
+                    _, x2b, u3b, _ = self.solve_lambda2(x2a[-1], psic[kj:], seg_b, bounds)
+                    x2, u3 = np.concatenate([x2a, x2b[1:]]), np.concatenate([u3a, u3b])
+                    self._shooting_a = a
+                    self._shooting_split = kj
+            history.append(float(np.max(a)))
+            status = 'converged (lambda2 by shooting)'
         # Constrained arcs of x1 at x1max: the paper's g(x1max, v) (7).
         arc = np.flatnonzero(np.abs(x1[:n] - bounds.x1_max) < ARC_TOL_K) if n else []
         arc_steps = 0
@@ -397,7 +448,21 @@ class PmpSolver:
         u = np.column_stack([u12, u3])
         # Recompute the states with the final inputs (arc replacement and u3 re-planning consistent).
         psic = psi_c(u[:, 0], u[:, 1], p)
-        a_fin, x2, u3, soc_status = self.solve_lambda2_segmented(x0[1], psic, data, bounds)
+        if status == 'converged (lambda2 by shooting)':
+            a_fin = self._shooting_a
+            kj = getattr(self, '_shooting_split', None)
+            if kj is None:
+                x2, u3, _ = self.soc_plan(x0[1], psic, data, bounds, a=float(a_fin[0]))
+            else:
+                lower_free = StateBounds(bounds.x1_min, bounds.x1_max, -np.inf, bounds.x2_max)
+                x2a, u3a, _ = self.soc_plan(x0[1], psic[:kj], HorizonData(data.v[:kj], data.delta[:kj], data.ambient_degc),
+                                            lower_free, a=float(a_fin[0]))
+                _, x2b, u3b, _ = self.solve_lambda2(x2a[-1], psic[kj:], HorizonData(data.v[kj:], data.delta[kj:],
+                                                    data.ambient_degc), bounds)
+                x2, u3 = np.concatenate([x2a, x2b[1:]]), np.concatenate([u3a, u3b])
+            soc_status = 'ok' if abs(x2[-1] - bounds.x_mid[1]) < 1e-6 else 'SOC terminal condition missed'
+        else:
+            a_fin, x2, u3, soc_status = self.solve_lambda2_segmented(x0[1], psic, data, bounds)
         u[:, 2] = u3
         x = self.simulator.rollout(x0, u, data.v)
         x[:, 1] = x2   # identical up to round-off: f2 is constant over a step
