@@ -21,6 +21,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--predictor', choices=['oracle', 'map'], default='oracle')
     ap.add_argument('--horizon-s', type=float, default=None, help='prediction horizon tp [s] (default 600)')
     ap.add_argument('--control-horizon-s', type=float, default=None, help='control horizon tc [s] (default 100)')
+    ap.add_argument('--time-budget-s', type=float, default=None,
+                    help='wall-time budget per solve [s]; later solves switch to the fallback (default from config)')
     ap.add_argument('--config', default=None, help='controller YAML (default: the package config/controller.yaml)')
     ap.add_argument('--output', default=None, help='write the time series as a bag into this directory')
     ap.add_argument('--json', default=None, help='write the summary JSON to this file (default: stdout)')
@@ -53,6 +55,8 @@ def _run(args) -> int:
     changes = {}
     if args.solver:
         changes['solver'] = args.solver
+    if args.time_budget_s is not None:
+        changes['time_budget_s'] = args.time_budget_s
     if args.horizon_s is not None:
         changes['horizon_s'] = args.horizon_s
     if args.control_horizon_s is not None:
