@@ -40,10 +40,12 @@ def _opti_problem(settings: ControllerSettings, params: ControlModelParams, n: i
     B = opti.parameter(4)
     xs = np.array([settings.coolant_max_degc - settings.coolant_min_degc, settings.soc_max - settings.soc_min])
     rho = settings.state_penalty * xs[0]
+    eps_reg = settings.electrical_regularisation
     J = 0
     for k in range(n):
         opti.subject_to(X[:, k + 1] == F(X[:, k], U[:, k], V[:, k]))
-        J += h * (D[k] * U[2, k] + rho * (S[0, k] / xs[0] + S[1, k] / xs[1]))
+        J += h * (D[k] * U[2, k] + eps_reg * ((params.c10 * U[0, k] ** 3 + params.c11 * U[1, k] ** 3) / params.c8
+                                              + 0.1 * U[2, k] ** 2) + rho * (S[0, k] / xs[0] + S[1, k] / xs[1]))
     opti.subject_to(X[:, 0] == x0)
     opti.subject_to(opti.bounded(settings.pump_min, U[0, :], 1))
     opti.subject_to(opti.bounded(settings.fan_min, U[1, :], 1))
@@ -63,7 +65,8 @@ def _opti_problem(settings: ControllerSettings, params: ControlModelParams, n: i
 
 def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float = 10.0,
                      horizon_s: float = 600.0) -> dict:
-    settings = ControllerSettings(horizon_s=horizon_s, control_horizon_s=min(100.0, horizon_s))
+    # The paper's exact terminal condition in both formulations, so they solve the same problem.
+    settings = ControllerSettings(horizon_s=horizon_s, control_horizon_s=min(100.0, horizon_s), terminal='exact')
     params = ControlModelParams()
     n = settings.n_steps
     shift = int(round(shift_s / settings.step_s))
