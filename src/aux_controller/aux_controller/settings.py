@@ -3,8 +3,11 @@
 The ROS node reads its parameters into this dataclass; the pure code only ever sees the dataclass.
 Limits: coolant 70-95 degC (the paper's Figure 14 names 70 degC as x1min; 95 degC is the top of the
 normal band in physics.md, "coolant limits normal 74-95 C"), state of charge 0.2-0.9 (estimate: a
-usable window that spares the buffer), pump and fan minimum speed 0.1 (keeps model (1)'s f1 defined
-at standstill and the pump circulating; estimate).
+usable window that spares the buffer), fan minimum speed 0.1 (keeps model (1)'s f1 defined at
+standstill: u2 + c3 v3 > 0), pump minimum 0.02 (model (1) is defined for u1 -> 0; the electric plant
+has its thermostat locked open, so the pump must be able to throttle the flow the way a thermostat
+would: with 0.1 the coolant fell to 40 degC on the Koblenz-Trier descents, with 0.02 it stayed above
+73 degC under the rule-based controller).
 """
 from __future__ import annotations
 
@@ -32,7 +35,7 @@ class ControllerSettings:
     coolant_max_degc: float = 95.0          # [degC] x1max + ambient (physics.md, normal band top)
     soc_min: float = 0.2                    # [-] x2min (estimate)
     soc_max: float = 0.9                    # [-] x2max (estimate)
-    pump_min: float = 0.1                   # [-] u1min (estimate; > 0 keeps f1 defined)
+    pump_min: float = 0.02                  # [-] u1min (estimate; the pump replaces the thermostat)
     fan_min: float = 0.1                    # [-] u2min (estimate; > 0 keeps f1 defined at standstill)
     terminal: str = 'soft'                  # terminal condition (3): 'soft' (exact L1 penalty, default) or 'exact' (equality, the paper)
     time_budget_s: float = 1.0              # [s] wall-time budget per solve; a later solve triggers the fallback

@@ -10,7 +10,7 @@ controller:
     coolant_max_degc: 95.0      # [degC] physics.md, top of the normal band
     soc_min: 0.2                # [-] estimate
     soc_max: 0.9                # [-] estimate
-    pump_min: 0.1               # [-] estimate
+    pump_min: 0.02              # [-] estimate: the electric pump replaces the locked-open thermostat
     fan_min: 0.1                # [-] estimate
     terminal: soft              # soft (L1 penalty, meets (3) whenever it can be met) | exact (paper (3))
     time_budget_s: 1.0          # [s] per solve; later -> rule-based fallback
