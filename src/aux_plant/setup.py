@@ -9,6 +9,8 @@ PACKAGE = 'aux_plant'
 CONSOLE_SCRIPTS = [
     'calibrate = aux_plant.calibrate_cli:main',
     'fit_control_model = aux_plant.fit_control_model_cli:main',
+    'audit = aux_plant.audit_cli:main',
+    'make_road_bag = aux_plant.road_bag:main',
 ]
 
 setup(
