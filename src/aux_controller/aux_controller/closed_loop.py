@@ -227,6 +227,24 @@ class _TruthPlantAdapter:
                     generator_input_w=out.generator_input_power_w, engine_aux_w=out.aux_power_from_engine_w)
 
 
+def _map_prediction(forecaster, road: RoadData, k: int, t: float, grid, ambient: float) -> Prediction:
+    from aux_predictor.forecast import ForecastError, ForecastStart
+    speed = float(road.samples['speed_mps'][k]) if road.samples is not None else float(road.data.v[k, 2])
+    start = ForecastStart(stamp_s=t, distance_m=float(np.clip(road.distance_m[k], 0.0, forecaster.route.length_m)),
+                          speed_mps=max(speed, 0.0), ambient_temp_degc=ambient, time_s=float(road.time_s[k]))
+    try:
+        fc = forecaster.forecast(grid, start)
+    except ForecastError:
+        return None   # the controller reports 'no prediction' and falls back
+    v, delta = fc.external_variables()
+    n = len(grid)
+    if len(delta) < n:   # past the end of the route: hold, fuel assumed injected
+        pad = n - len(delta)
+        v = np.vstack([v, np.tile(v[-1], (pad, 1))])
+        delta = np.concatenate([delta, np.ones(pad)])
+    return Prediction(t, HorizonData(v[:n], delta[:n], ambient), 'map', float(fc.confidence))
+
+
 def fitted_control_model() -> ControlModelParams:
     """The control-model constants fitted to the truth plant (aux_plant config/control_model.yaml)."""
     candidates = []
@@ -253,7 +271,8 @@ def truth_settings(settings: ControllerSettings) -> ControllerSettings:
 def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSettings,
                     params: ControlModelParams | None = None, predictor: str = 'oracle',
                     x0=None, fault: FaultInjection | None = None, clairvoyant_step_s: float = 5.0,
-                    record: bool = True, plant: str = 'model', clairvoyant_replan_s: float | None = None) -> dict:
+                    record: bool = True, plant: str = 'model', clairvoyant_replan_s: float | None = None,
+                    map_route=None) -> dict:
     """Simulate the route; returns {'summary': JSON dict, 'series': arrays, ...}.
 
     ``plant``: 'truth' (aux_plant.plant.Plant; params default to the fitted constants) or 'model'
@@ -269,9 +288,17 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     h = settings.step_s
     if predictor not in ('oracle', 'map'):
         raise ValueError(f"predictor must be 'oracle' or 'map', got {predictor!r}")
+    forecaster = None
     if predictor == 'map':
-        # Hook: aux_predictor's map-based forecast gives a Prediction(stamp_s, HorizonData, 'map').
-        raise NotImplementedError('map prediction needs the aux_predictor package (not merged on this branch)')
+        # aux_predictor's map forecast (vehicle + driver simulation on the digital map) from the true
+        # position and speed (map matching of GPS fixes is the predictor node's business), made every
+        # prediction_max_age_s and used by the controller from its stamp on.
+        if map_route is None:
+            raise ValueError('--predictor map needs the route (the road bag\'s route/profile or --route)')
+        from aux_predictor.forecast import MapForecaster
+        forecaster = MapForecaster(map_route, dt_s=h)
+        grid = np.arange(settings.n_steps) * h
+        every = max(1, int(round(settings.prediction_max_age_s / h)))
     if controller_name == 'optimal':
         ctrl = OptimalController(settings, params, fault=fault)
     elif controller_name == 'rule_based':
@@ -304,7 +331,12 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
         snap = PlantSnapshot(t, temp, soc, amb, float(data.v[k, 3]))
         # Oracle: the true future; past the end of the route fuel is assumed injected (delta = 1), so
         # the controller cannot bank on free charging after arrival.
-        pred = Prediction(t, data.window(k, s.n_steps, pad_delta=1.0), 'oracle') if controller_name == 'optimal' else None
+        if controller_name != 'optimal':
+            pred = None
+        elif forecaster is None:
+            pred = Prediction(t, data.window(k, s.n_steps, pad_delta=1.0), 'oracle')
+        elif k % every == 0:
+            pred = _map_prediction(forecaster, road, k, t, grid, amb)
         status = ctrl.update(t, snap, pred)
         cmd = ctrl.command_at(t, snap)
         mode = 'traditional' if cmd is None else cmd.mode

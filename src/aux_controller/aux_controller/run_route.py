@@ -38,9 +38,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    from aux_plant.bagio import BagError
     try:
         return _run(args)
-    except (ValueError, NotImplementedError, OSError) as exc:
+    except (ValueError, NotImplementedError, OSError, BagError) as exc:
         print(f'run_route: error: {exc}', file=sys.stderr)
         return 2
 
@@ -64,13 +65,18 @@ def _run(args) -> int:
     elif args.horizon_s is not None and args.horizon_s < settings.control_horizon_s:
         changes['control_horizon_s'] = args.horizon_s
     settings = settings.replace(**changes) if changes else settings
-    if args.predictor == 'map':
-        raise ValueError('--predictor map needs the aux_predictor package (not available on this branch yet)')
+    map_route = None
     if args.bag:
         road = read_road_bag(args.bag, settings.step_s)
+        if args.predictor == 'map':
+            from aux_predictor.road_bag_io import read_road_bag as read_predictor_bag
+            map_route = read_predictor_bag(args.bag).route
     else:
         from aux_controller.closed_loop import road_from_route
         road = road_from_route(args.route, args.ambient_degc)
+        if args.predictor == 'map':
+            from aux_plant.routes import load_route
+            map_route = load_route(args.route)
     if args.horizon_study:
         rows = horizon_study(road, settings, plant=args.plant)
         text = json.dumps(rows, indent=2)
@@ -93,7 +99,7 @@ def _run(args) -> int:
         return 0
     run = run_closed_loop(road, args.controller, settings, predictor=args.predictor, plant=args.plant,
                           clairvoyant_step_s=args.clairvoyant_step_s,
-                          clairvoyant_replan_s=args.clairvoyant_replan_s)
+                          clairvoyant_replan_s=args.clairvoyant_replan_s, map_route=map_route)
     if args.json:
         dump_json(run['summary'], args.json)
     else:
