@@ -284,3 +284,25 @@ def test_clairvoyant_is_a_lower_bound_on_the_model(road_bag):
     clv = run_closed_loop(road, 'clairvoyant', s, clairvoyant_step_s=1.0)['summary']
     assert clv['soc_end'] == pytest.approx(0.55, abs=1e-3)   # terminal condition (3) at the route end
     assert clv['energy_from_engine_soc_corrected_kwh'] <= opt['energy_from_engine_soc_corrected_kwh'] * 1.001
+
+
+def test_map_prediction_drives_the_controller():
+    """The aux_predictor map forecast feeds the controller on the first 300 s of a bundled road bag
+    against the truth plant: no fallback, and the energy close to the oracle's (same route, the
+    forecast is the same vehicle model from the true position)."""
+    import pathlib
+    bag = pathlib.Path(__file__).resolve().parents[3] / 'bags' / 'sodertalje_norrkoping'
+    if not bag.is_dir():
+        pytest.skip('bundled road bag not present')
+    from aux_controller.closed_loop import RoadData, read_road_bag, run_closed_loop
+    from aux_predictor.road_bag_io import read_road_bag as read_predictor_bag
+    road = read_road_bag(bag)
+    n = 300
+    cut = RoadData(road.time_s[:n], HorizonData(road.data.v[:n], road.data.delta[:n], road.data.ambient_degc),
+                   road.engine_speed_rad_per_s[:n], road.distance_m[:n], road.ambient_degc[:n],
+                   {k: v[:n] for k, v in road.samples.items()})
+    s = ControllerSettings(horizon_s=120.0, control_horizon_s=30.0, time_budget_s=30.0)
+    runs = {p: run_closed_loop(cut, 'optimal', s, plant='truth', predictor=p,
+                               map_route=read_predictor_bag(bag).route)['summary'] for p in ('oracle', 'map')}
+    assert runs['map']['fallback_s'] == 0.0
+    assert runs['map']['energy_from_engine_kwh'] == pytest.approx(runs['oracle']['energy_from_engine_kwh'], rel=0.1)
