@@ -455,8 +455,11 @@ class PmpSolver:
                 x2, u3, _ = self.soc_plan(x0[1], psic, data, bounds, a=float(a_fin[0]))
             else:
                 lower_free = StateBounds(bounds.x1_min, bounds.x1_max, -np.inf, bounds.x2_max)
-                x2a, u3a, _ = self.soc_plan(x0[1], psic[:kj], HorizonData(data.v[:kj], data.delta[:kj], data.ambient_degc),
-                                            lower_free, a=float(a_fin[0]))
+                seg_a = HorizonData(data.v[:kj], data.delta[:kj], data.ambient_degc)
+                x2a, u3a, _ = self.soc_plan(x0[1], psic[:kj], seg_a, lower_free, a=float(a_fin[0]))
+                if x2a[-1] < bounds.x2_min:
+                    # the arc replacement changed psi_c a little: meet x2(kj) = x2min again (SOC root)
+                    _, x2a, u3a, _ = self._solve_to(x0[1], psic[:kj], seg_a, bounds, bounds.x2_min)
                 _, x2b, u3b, _ = self.solve_lambda2(x2a[-1], psic[kj:], HorizonData(data.v[kj:], data.delta[kj:],
                                                     data.ambient_degc), bounds)
                 x2, u3 = np.concatenate([x2a, x2b[1:]]), np.concatenate([u3a, u3b])
