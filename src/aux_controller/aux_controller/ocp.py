@@ -21,10 +21,14 @@ Choices, and why:
   cannot (buffer empty and generator saturated, the paper's Figure 14 at 1000 s) the violation is
   minimised and reported (``violation_s``, ``max_violation``) instead of an infeasible solve.
 * The terminal condition (3) is exact (``terminal='exact'``, an equality, as in the paper) or soft
-  (default: an L1 penalty on the residual, smoothed by sqrt(r^2 + eps^2) - eps, weight
-  ``terminal_penalty`` per band width, far above the multiplier of a feasible case, so it is met
-  whenever it can be). An exact terminal condition that cannot be met gives a failed solve with its
-  status reported, never an exception.
+  (the default: an L1 penalty on the residual r in band widths, smoothed as sqrt(r^2 + eps^2) - eps
+  with eps = 0.01 for conditioning, weight ``terminal_penalty`` = 1e3 per band width, above the
+  multipliers of a feasible case: about 140 s per SOC band, a few s per K). The smoothing leaves a
+  residual of order multiplier * eps / weight (about 1e-3 of the band) where exact would have none;
+  the tests that compare with the paper's problem use ``terminal='exact'``. Soft is the default
+  because against the truth plant the fitted model often cannot return to mid-band within tp (the
+  exact problem is then infeasible). An exact terminal condition that cannot be met gives a failed
+  solve with its status reported, never an exception; ``solve_with_fallback`` then tries the soft one.
 * Regularisation: the paper's cost (2) sees pump and fan power only through the buffer: when the
   buffer constraints are not binding (e.g. delta = 0 over the whole horizon), pump and fan are free
   and the optimum is not unique. A small term ``electrical_regularisation`` * psi_c(u1, u2) / c8 * h
@@ -85,10 +89,14 @@ class HorizonData:
     def __len__(self) -> int:
         return self.v.shape[0]
 
-    def window(self, start: int, n: int) -> 'HorizonData':
-        """n samples from start; past the end the last sample is held."""
-        idx = np.minimum(np.arange(start, start + n), len(self) - 1)
-        return HorizonData(self.v[idx], self.delta[idx], self.ambient_degc)
+    def window(self, start: int, n: int, pad_delta: float | None = None) -> 'HorizonData':
+        """n samples from start; past the end the last sample is held (delta there = pad_delta if given)."""
+        raw = np.arange(start, start + n)
+        idx = np.minimum(raw, len(self) - 1)
+        delta = self.delta[idx].copy()
+        if pad_delta is not None:
+            delta[raw >= len(self)] = pad_delta
+        return HorizonData(self.v[idx], delta, self.ambient_degc)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -16,7 +16,7 @@ Numerical choices (documented because the paper leaves them open):
   transcription (multiple shooting, same RK4 step as the ``nlp`` solver, fatrop) rather than by
   shooting on lambda1: the x1 constraint arcs (section 4.2.3, (7)-(9)) then come out of the solver's
   complementarity instead of a search over entry/exit times t1, t2 with H = 0 at the junctions. The
-  arcs are then identified in the solution (x1 within ``ARC_TOL_K`` of x1max) and their controls
+  arcs are then identified in the solution (x1 at both ends of a step within ``ARC_TOL_K`` of x1max) and their controls
   replaced by the paper's constrained-arc control g(x1max, v) (7), the cheapest (u1, u2) with
   f1(x1max, u1, u2, v) = 0, computed by ``constrained_arc_control`` (a 1-D bounded minimisation over u1
   with f1 = 0 solved for u2 by Brent's method). The replacement is reported (``extra['arc_steps']``).
@@ -25,7 +25,9 @@ Numerical choices (documented because the paper leaves them open):
   saturate with delta = 1, psi_c / c8 as in (5). (6) is written here divided by c8 so its unit is the
   same "seconds of full generator power" as J.
 * lambda2 is found with Brent's method on a = -c8 lambda2 (a = 1: SOC held while fuel is injected).
-  The SOC bounds are handled by clipping: when the SOC would leave [x2min, x2max] the generator holds
+  Where the single-lambda2 plan touches x2min, the horizon is split at the end of that stretch with
+  fuel injected (lambda2 jumps there, section 4.2.3 applied to x2): the first segment gets the
+  terminal condition x2 = x2min, the rest is solved recursively. The SOC bounds are handled by clipping: when the SOC would leave [x2min, x2max] the generator holds
   it on the bound (the constrained arc of x2, u3 with f2 = 0 on the bound); lambda2 is the value of
   the unconstrained arcs. When even a -> 0 leaves surplus free charge, the charging while delta = 0
   is scaled down to meet the terminal condition (the surplus has no value: lambda2 = 0).
@@ -46,7 +48,7 @@ from aux_controller.ocp import (HorizonData, OcpResult, Simulator, StateBounds, 
                                 state_bounds)
 from aux_controller.settings import ControllerSettings
 
-ARC_TOL_K = 0.05   # [K] x1 this close to x1max counts as a constrained arc
+ARC_TOL_K = 1e-5   # [K] x_k and x_k+1 this close to x1max: a step on the constrained arc
 
 
 def psi_for_rate(rate, c7):
@@ -303,9 +305,10 @@ class PmpSolver:
     def _solve_to(self, x2_0, psic, data, bounds, target):
         """solve_lambda2 with the terminal condition x2(t_end) = target instead of mid-band."""
         b = StateBounds(bounds.x1_min, bounds.x1_max, 2 * target - bounds.x2_max, bounds.x2_max)
-        # mid of (2 target - x2max, x2max) is target; the clipping bounds must stay the true ones:
+        # mid of (2 target - x2max, x2max) is target. Clipping: the true upper bound, but no lower clip:
+        # the segment must reach x2min exactly at its end on an unconstrained arc, not by holding it.
         old = self.soc_plan
-        true_bounds = bounds
+        true_bounds = StateBounds(bounds.x1_min, bounds.x1_max, -np.inf, bounds.x2_max)
 
         def plan(x2_0_, psic_, data_, _b, a=None, theta=1.0):
             return old(x2_0_, psic_, data_, true_bounds, a=a, theta=theta)
@@ -333,6 +336,7 @@ class PmpSolver:
         u3sat = np.ones(n)
         iters, status, ok_all, soc_status = 0, 'max outer iterations', True, ''
         history = []
+        self._shooting_split = None
         state = {'guess': guess, 'm': m, 'u3sat': u3sat}
 
         def inner(a_used):
@@ -365,23 +369,73 @@ class PmpSolver:
                 status = 'converged'
                 break
         else:
-            # Safeguard: the iteration alternates (bang-bang between buffer surplus and deficit). lambda2
-            # is then found by bracketing the fixed point a = T(a) with the cooling solve inside (Brent).
-            def gap(log_a):
-                inner(math.exp(log_a))   # first pass sets the saturation pattern
-                a_new_, *_ = inner(math.exp(log_a))
-                return math.log(max(float(a_new_[0]), 1e-8)) - log_a
-            lo, hi = math.log(1e-4), math.log(1e3)
-            g_lo, g_hi = gap(lo), gap(hi)
-            if g_lo * g_hi > 0:
-                a_star = float(np.median(a))   # no bracket: keep the last iterate, reported as not converged
+            # Safeguard: the iteration alternates (bang-bang between buffer surplus and deficit, or the
+            # SOC root is insensitive because u3 saturates everywhere). lambda2 is then found by
+            # shooting: one a = -c8 lambda2 for the horizon, the cooling problem (6) solved with it
+            # and u3 from (4) with it, and Brent's method on the terminal SOC residual (a numerical
+            # choice, not in the paper).
+            mid2 = bounds.x_mid[1]
+
+            def residual(log_a):
+                a_ = math.exp(log_a)
+                for _ in range(2):   # second pass with the updated saturation pattern
+                    inner(a_)
+                x1_, u12_ = self.cooling.unpack(state['guess'])
+                pc = psi_c(u12_[:, 0], u12_[:, 1], p)
+                x2_, _, _ = self.soc_plan(x0[1], pc, data, bounds, a=a_)
+                return float(x2_[-1] - mid2)
+            lo, hi = math.log(0.5), math.log(5.0)
+            r_lo, r_hi = residual(lo), residual(hi)
+            if r_lo * r_hi > 0:
+                a_star = math.exp(lo if abs(r_lo) < abs(r_hi) else hi)
                 ok_all = False
             else:
-                a_star = math.exp(optimize.brentq(gap, lo, hi, xtol=1e-6))
-            a_new, x1, u12, x2, u3, soc_status = inner(a_star)
-            history.append(float(np.max(a_new)))
-            a = a_new
-            status = 'converged (bracketed lambda2)'
+                a_star = math.exp(optimize.brentq(residual, lo, hi, xtol=1e-7))
+            inner(a_star)
+            x1, u12 = self.cooling.unpack(state['guess'])
+            psic = psi_c(u12[:, 0], u12[:, 1], p)
+            x2, u3, _ = self.soc_plan(x0[1], psic, data, bounds, a=a_star)
+            a = np.full(n, a_star)
+            self._shooting_a = a
+            if x2.min() < bounds.x2_min - 1e-6:
+                # The SOC dips below x2min: lambda2 jumps where it touches (section 4.2.3 for x2). Split
+                # at the delta transition nearest the SOC minimum; shoot a_A on [0, kj) through the
+                # cooling problem to x2(kj) = x2min, a_B on [kj, N) from the SOC root from x2min.
+                k_min = int(np.argmin(x2))
+                trans = np.flatnonzero(np.diff(data.delta) != 0) + 1
+                kj = int(trans[np.argmin(np.abs(trans - k_min))]) if len(trans) else k_min
+                kj = min(max(kj, 1), n - 1)
+                lower_free = StateBounds(bounds.x1_min, bounds.x1_max, -np.inf, bounds.x2_max)
+                seg_b = HorizonData(data.v[kj:], data.delta[kj:], data.ambient_degc)
+                ab = [a_star]
+
+                def residual_a(log_aa):
+                    aa = math.exp(log_aa)
+                    for _ in range(2):
+                        inner(np.concatenate([np.full(kj, aa), np.full(n - kj, ab[0])]))
+                        x1_, u12_ = self.cooling.unpack(state['guess'])
+                        pc = psi_c(u12_[:, 0], u12_[:, 1], p)
+                        ab[0], _, _, _ = self.solve_lambda2(bounds.x2_min, pc[kj:], seg_b, bounds)
+                        ab[0] = max(ab[0], 1e-6)
+                    x2a, _, _ = self.soc_plan(x0[1], pc[:kj], HorizonData(data.v[:kj], data.delta[:kj], data.ambient_degc),
+                                              lower_free, a=aa)
+                    return float(x2a[-1] - bounds.x2_min)
+                lo, hi = math.log(0.5), math.log(20.0)
+                r_lo, r_hi = residual_a(lo), residual_a(hi)
+                if r_lo * r_hi <= 0:
+                    aa = math.exp(optimize.brentq(residual_a, lo, hi, xtol=1e-7))
+                    residual_a(math.log(aa))
+                    a = np.concatenate([np.full(kj, aa), np.full(n - kj, ab[0])])
+                    x1, u12 = self.cooling.unpack(state['guess'])
+                    psic = psi_c(u12[:, 0], u12[:, 1], p)
+                    x2a, u3a, _ = self.soc_plan(x0[1], psic[:kj], HorizonData(data.v[:kj], data.delta[:kj],
+                                                data.ambient_degc), lower_free, a=aa)
+                    _, x2b, u3b, _ = self.solve_lambda2(x2a[-1], psic[kj:], seg_b, bounds)
+                    x2, u3 = np.concatenate([x2a, x2b[1:]]), np.concatenate([u3a, u3b])
+                    self._shooting_a = a
+                    self._shooting_split = kj
+            history.append(float(np.max(a)))
+            status = 'converged (lambda2 by shooting)'
         # Constrained arcs of x1 at x1max: the paper's g(x1max, v) (7).
         arc = np.flatnonzero(np.abs(x1[:n] - bounds.x1_max) < ARC_TOL_K) if n else []
         arc_steps = 0
@@ -394,7 +448,24 @@ class PmpSolver:
         u = np.column_stack([u12, u3])
         # Recompute the states with the final inputs (arc replacement and u3 re-planning consistent).
         psic = psi_c(u[:, 0], u[:, 1], p)
-        a_fin, x2, u3, soc_status = self.solve_lambda2_segmented(x0[1], psic, data, bounds)
+        if status == 'converged (lambda2 by shooting)':
+            a_fin = self._shooting_a
+            kj = getattr(self, '_shooting_split', None)
+            if kj is None:
+                x2, u3, _ = self.soc_plan(x0[1], psic, data, bounds, a=float(a_fin[0]))
+            else:
+                lower_free = StateBounds(bounds.x1_min, bounds.x1_max, -np.inf, bounds.x2_max)
+                seg_a = HorizonData(data.v[:kj], data.delta[:kj], data.ambient_degc)
+                x2a, u3a, _ = self.soc_plan(x0[1], psic[:kj], seg_a, lower_free, a=float(a_fin[0]))
+                if x2a[-1] < bounds.x2_min:
+                    # the arc replacement changed psi_c a little: meet x2(kj) = x2min again (SOC root)
+                    _, x2a, u3a, _ = self._solve_to(x0[1], psic[:kj], seg_a, bounds, bounds.x2_min)
+                _, x2b, u3b, _ = self.solve_lambda2(x2a[-1], psic[kj:], HorizonData(data.v[kj:], data.delta[kj:],
+                                                    data.ambient_degc), bounds)
+                x2, u3 = np.concatenate([x2a, x2b[1:]]), np.concatenate([u3a, u3b])
+            soc_status = 'ok' if abs(x2[-1] - bounds.x_mid[1]) < 1e-6 else 'SOC terminal condition missed'
+        else:
+            a_fin, x2, u3, soc_status = self.solve_lambda2_segmented(x0[1], psic, data, bounds)
         u[:, 2] = u3
         x = self.simulator.rollout(x0, u, data.v)
         x[:, 1] = x2   # identical up to round-off: f2 is constant over a step

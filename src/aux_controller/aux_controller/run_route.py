@@ -21,11 +21,16 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--predictor', choices=['oracle', 'map'], default='oracle')
     ap.add_argument('--horizon-s', type=float, default=None, help='prediction horizon tp [s] (default 600)')
     ap.add_argument('--control-horizon-s', type=float, default=None, help='control horizon tc [s] (default 100)')
+    ap.add_argument('--time-budget-s', type=float, default=None,
+                    help='wall-time budget per solve [s]; later solves switch to the fallback (default from config)')
     ap.add_argument('--config', default=None, help='controller YAML (default: the package config/controller.yaml)')
     ap.add_argument('--output', default=None, help='write the time series as a bag into this directory')
     ap.add_argument('--json', default=None, help='write the summary JSON to this file (default: stdout)')
     ap.add_argument('--figure', default=None, help='PNG of the run in the layout of the paper Figs. 14-15 '
                                                   '(default: <output>/run.png when --output is given)')
+    ap.add_argument('--clairvoyant-step-s', type=float, default=5.0, help='grid step of the clairvoyant bound [s]')
+    ap.add_argument('--clairvoyant-replan-s', type=float, default=600.0,
+                    help='the clairvoyant re-solves the remaining route this often against the truth plant [s]')
     ap.add_argument('--horizon-study', action='store_true',
                     help='instead of one run: optimal for tp in 60,120,300,600,900 s, table (JSON) and figure')
     return ap
@@ -33,9 +38,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    from aux_plant.bagio import BagError
     try:
         return _run(args)
-    except (ValueError, NotImplementedError, OSError) as exc:
+    except (ValueError, NotImplementedError, OSError, BagError) as exc:
         print(f'run_route: error: {exc}', file=sys.stderr)
         return 2
 
@@ -50,6 +56,8 @@ def _run(args) -> int:
     changes = {}
     if args.solver:
         changes['solver'] = args.solver
+    if args.time_budget_s is not None:
+        changes['time_budget_s'] = args.time_budget_s
     if args.horizon_s is not None:
         changes['horizon_s'] = args.horizon_s
     if args.control_horizon_s is not None:
@@ -57,13 +65,18 @@ def _run(args) -> int:
     elif args.horizon_s is not None and args.horizon_s < settings.control_horizon_s:
         changes['control_horizon_s'] = args.horizon_s
     settings = settings.replace(**changes) if changes else settings
-    if args.predictor == 'map':
-        raise ValueError('--predictor map needs the aux_predictor package (not available on this branch yet)')
+    map_route = None
     if args.bag:
         road = read_road_bag(args.bag, settings.step_s)
+        if args.predictor == 'map':
+            from aux_predictor.road_bag_io import read_road_bag as read_predictor_bag
+            map_route = read_predictor_bag(args.bag).route
     else:
         from aux_controller.closed_loop import road_from_route
         road = road_from_route(args.route, args.ambient_degc)
+        if args.predictor == 'map':
+            from aux_plant.routes import load_route
+            map_route = load_route(args.route)
     if args.horizon_study:
         rows = horizon_study(road, settings, plant=args.plant)
         text = json.dumps(rows, indent=2)
@@ -84,7 +97,9 @@ def _run(args) -> int:
             fig.tight_layout()
             fig.savefig(args.figure, dpi=110)
         return 0
-    run = run_closed_loop(road, args.controller, settings, predictor=args.predictor, plant=args.plant)
+    run = run_closed_loop(road, args.controller, settings, predictor=args.predictor, plant=args.plant,
+                          clairvoyant_step_s=args.clairvoyant_step_s,
+                          clairvoyant_replan_s=args.clairvoyant_replan_s, map_route=map_route)
     if args.json:
         dump_json(run['summary'], args.json)
     else:
