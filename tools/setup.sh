@@ -44,9 +44,9 @@ fi
 "$VENV/bin/python" tools/install_ros2_shim.py "$VENV"
 
 # --- build the workspace -----------------------------------------------------------------------
-src_hash=$( (find src colcon.meta -type f \( -name package.xml -o -name setup.py -o -name setup.cfg \
-   -o -name CMakeLists.txt -o -name '*.msg' -o -name colcon.meta -o -path '*/resource/*' \
-   -o -path '*/config/*' -o -path '*/launch/*' \) -print0 | sort -z | xargs -0 sha256sum; echo "$VENV") | sha256sum | cut -d' ' -f1)
+# Every source file counts (colcon copies Python sources into build/, so an edit needs a rebuild).
+src_hash=$( (find src colcon.meta -type f -not -path '*/__pycache__/*' -printf '%p %s %T@\n' | sort; echo "$VENV") \
+  | sha256sum | cut -d' ' -f1)
 if [ "$(cat "$ROOT/install/.aux-src-hash" 2>/dev/null)" != "$src_hash" ] || [ ! -f "$ROOT/install/setup.bash" ]; then
   say "building the workspace with colcon"
   mkdir -p "$ROOT/log"

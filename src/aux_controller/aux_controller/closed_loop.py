@@ -23,14 +23,12 @@ import numpy as np
 
 from aux_plant.components import ViscousClutch
 from aux_plant.control_model import ControlModelParams
+from aux_plant.run_summary import summarize_run
 from aux_controller.baselines import PlantSnapshot, RuleBasedController, TraditionalController
 from aux_controller.ocp import HorizonData, step_function
 from aux_controller.receding_horizon import FaultInjection, OptimalController, Prediction
 from aux_controller.settings import ControllerSettings
 
-ENGINE_EFFICIENCY = 0.40      # [-] diesel engine, fuel to shaft (physics.md: Remy white paper, 40 %)
-DIESEL_LHV_J_PER_KG = 42.8e6  # [J/kg] lower heating value (physics.md: 42.7-43 MJ/kg)
-DIESEL_DENSITY_KG_PER_L = 0.835  # [kg/l] (physics.md: 832-835 g/l)
 ENGINE_MAX_SPEED_RAD_PER_S = 2100 * 2 * math.pi / 60   # [rad/s] end of the VECTO fuel map (physics.md)
 PUMP_MAX_POWER_W = 2.0e3      # [W] consistent with ControlModelParams.c10 default (estimate)
 FAN_MAX_POWER_W = 12.0e3      # [W] consistent with ControlModelParams.c11 default (estimate)
@@ -337,7 +335,9 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
             pred = Prediction(t, data.window(k, s.n_steps, pad_delta=1.0), 'oracle')
         elif k % every == 0:
             pred = _map_prediction(forecaster, road, k, t, grid, amb)
+        n_solves = len(getattr(ctrl, 'solve_times_s', []))
         status = ctrl.update(t, snap, pred)
+        solved = len(getattr(ctrl, 'solve_times_s', [])) > n_solves
         cmd = ctrl.command_at(t, snap)
         mode = 'traditional' if cmd is None else cmd.mode
         out = pl.step(k, None if cmd is None else (cmd.pump_speed, cmd.fan_speed, cmd.generator_power))
@@ -350,33 +350,21 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
         cols['fallback'][k] = float(mode == 'fallback')
         if record:
             modes.append(mode)
-            statuses.append(dataclasses.asdict(status))
-    bounds_viol = ((cols['coolant_temp_degc'] < s.coolant_min_degc - 0.05) | (cols['coolant_temp_degc'] > s.coolant_max_degc + 0.05)
-                   | (cols['soc'] < s.soc_min - 1e-4) | (cols['soc'] > s.soc_max + 1e-4))
-    solve_ms = np.array(getattr(ctrl, 'solve_times_s', [])) * 1e3
-    fuel_kg = energy / (ENGINE_EFFICIENCY * DIESEL_LHV_J_PER_KG)
+            statuses.append(dict(dataclasses.asdict(status), solved=solved))
+    solve_times = list(getattr(ctrl, 'solve_times_s', []))
     buffer_j = pl.plant.params['buffer.capacity_j'] if plant == 'truth' else s.generator_max_power_w / params.c8
-    summary = {
-        'duration_s': float(n * h),
-        'distance_km': float((road.distance_m[-1] - road.distance_m[0]) / 1e3),
-        'energy_from_engine_kwh': energy / 3.6e6,
-        'fuel_l': fuel_kg / DIESEL_DENSITY_KG_PER_L,
-        'coolant_temp_c': {'min': float(cols['coolant_temp_degc'].min()), 'max': float(cols['coolant_temp_degc'].max())},
-        'soc': {'min': float(cols['soc'].min()), 'max': float(cols['soc'].max())},
-        'soc_end': float(pl.observe()[1]),   # extra: the buffer's charge left at the end
-        # extra: energy_from_engine_kwh plus the engine energy to bring the buffer back to its initial charge
-        'energy_from_engine_soc_corrected_kwh': (energy + (soc0 - float(pl.observe()[1])) * buffer_j
-                                                 / s.generator_efficiency) / 3.6e6,
-        'constraint_violation_s': float(np.count_nonzero(bounds_viol) * h),
-        'fallback_s': float(np.count_nonzero(cols['fallback']) * h),
-        'solve_time_ms': ({'median': float(np.median(solve_ms)), 'p99': float(np.percentile(solve_ms, 99)),
-                           'max': float(solve_ms.max())} if len(solve_ms) else {'median': None, 'p99': None, 'max': None}),
-        'inputs': {'controller': controller_name, 'solver': s.solver if controller_name == 'optimal' else None,
-                   'predictor': predictor if controller_name == 'optimal' else None,
-                   'horizon_s': s.horizon_s, 'control_horizon_s': s.control_horizon_s, 'step_s': h,
-                   'plant': pl.label, 'initial_coolant_temp_degc': coolant0, 'initial_soc': soc0,
-                   'settings': dataclasses.asdict(s), 'model_constants': dataclasses.asdict(params)},
-    }
+    inputs = {'controller': controller_name, 'solver': s.solver if controller_name == 'optimal' else None,
+              'predictor': predictor if controller_name == 'optimal' else None,
+              'horizon_s': s.horizon_s, 'control_horizon_s': s.control_horizon_s, 'step_s': h,
+              'plant': pl.label, 'initial_coolant_temp_degc': coolant0, 'initial_soc': soc0,
+              'settings': dataclasses.asdict(s), 'model_constants': dataclasses.asdict(params)}
+    summary = summarize_run(np.arange(n) * h, road.distance_m, cols['coolant_temp_degc'], cols['soc'], cols['energy_j'],
+                            cols['fallback'] > 0.5, solve_times, (s.coolant_min_degc, s.coolant_max_degc),
+                            (s.soc_min, s.soc_max), inputs)
+    summary['soc_end'] = float(pl.observe()[1])   # extra: the buffer's charge left at the end
+    # extra: energy_from_engine_kwh plus the engine energy to bring the buffer back to its initial charge
+    summary['energy_from_engine_soc_corrected_kwh'] = (energy + (soc0 - float(pl.observe()[1])) * buffer_j
+                                                       / s.generator_efficiency) / 3.6e6
     cols['time_s'] = np.arange(n) * h
     cols['delta'] = data.delta.copy()
     return {'summary': summary, 'series': cols, 'modes': modes, 'statuses': statuses, 'v': data.v, 'ambient': amb}
@@ -416,7 +404,7 @@ def write_results_bag(out_dir, run: dict) -> None:
             s = run['statuses'][k]
             bag.write('controller/status', t_ns, T['aux_msgs/msg/ControllerStatus'](
                 header=hdr, controller=s['controller'], solver=s['solver'], status=s['status'][:200],
-                success=bool(s['success']), iterations=int(s['iterations']), solve_time_s=float(s['solve_time_s']),
+                solved=bool(s.get('solved', False)), success=bool(s['success']), iterations=int(s['iterations']), solve_time_s=float(s['solve_time_s']),
                 predicted_cost_j=float(s['predicted_cost_j']), fallback_active=bool(s['fallback_active']),
                 fallback_reason=s['fallback_reason']))
             bag.write('plant/external_variables', t_ns, T['aux_msgs/msg/ExternalVariables'](

@@ -21,13 +21,14 @@ def fuel_l_for_engine_energy(energy_j: float) -> float:
 
 
 def summarize_run(time_s, distance_m, coolant_temp_degc, soc, energy_from_engine_j, fallback_active,
-                  solve_times_s=(), temp_limits_degc=(70.0, 95.0), soc_limits=(0.2, 0.9), inputs=None) -> dict:
+                  solve_times_s=(), temp_limits_degc=(70.0, 95.0), soc_limits=(0.2, 0.9), inputs=None,
+                  temp_tolerance_k=0.05, soc_tolerance=1e-4) -> dict:
     """Summary figures of one run from its time series (one row per plant step).
 
     energy_from_engine_j is the plant's accumulated pump + fan + generator energy taken from the
     engine while fuel is injected (delta = 1), counted alike for every controller.
     constraint_violation_s counts the time the coolant temperature or the state of charge is outside
-    its limits; fallback_s the time the fallback drove the auxiliaries.
+    its limits by more than the tolerances; fallback_s the time the fallback drove the auxiliaries.
     """
     t = np.asarray(time_s, dtype=float)
     if t.size < 2:
@@ -35,8 +36,8 @@ def summarize_run(time_s, distance_m, coolant_temp_degc, soc, energy_from_engine
     dt = np.diff(t, append=t[-1] + (t[-1] - t[-2]))
     temp = np.asarray(coolant_temp_degc, dtype=float)
     x2 = np.asarray(soc, dtype=float)
-    outside = (temp < temp_limits_degc[0] - 1e-9) | (temp > temp_limits_degc[1] + 1e-9) \
-        | (x2 < soc_limits[0] - 1e-9) | (x2 > soc_limits[1] + 1e-9)
+    outside = (temp < temp_limits_degc[0] - temp_tolerance_k) | (temp > temp_limits_degc[1] + temp_tolerance_k) \
+        | (x2 < soc_limits[0] - soc_tolerance) | (x2 > soc_limits[1] + soc_tolerance)
     energy_j = float(np.asarray(energy_from_engine_j, dtype=float)[-1])
     solve_ms = np.asarray(list(solve_times_s), dtype=float) * 1e3
     return {
