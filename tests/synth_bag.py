@@ -35,7 +35,7 @@ def write_synthetic_road_bag(path, n_steps=60, dt_s=1.0):
                 fuel_injected=injected, drive_power_w=150e3 if injected else -20e3,
                 retarder_power_w=0.0 if injected else 50e3, engine_heat_to_coolant_w=heat if injected else 5e3,
                 retarder_heat_w=0.0 if injected else 50e3, charge_air_heat_w=25e3 if injected else 0.0,
-                ambient_temp_degc=20.0))
+                ambient_temp_degc=20.0, electrical_load_w=1200.0))
             w.write('vehicle/external_variables', t_ns, T['aux_msgs/msg/ExternalVariables'](
                 header=hdr, v1_heat_to_coolant_w=heat if injected else 55e3, v2_charge_air_heat_w=25e3 if injected else 0.0,
                 v3_vehicle_speed_mps=speed, v4_electrical_load_w=1200.0, fuel_injected=injected, ambient_temp_degc=20.0))

@@ -265,7 +265,7 @@ def _write_bag(path, n=30, vehicle_type='aux_msgs/msg/VehicleState', stamps_s=No
                         grade=0.0, altitude_m=100.0, gear=12, engine_speed_rad_per_s=130.0, engine_torque_nm=1500.0,
                         fuel_rate_kg_per_s=0.012, fuel_injected=True, drive_power_w=150e3, retarder_power_w=0.0,
                         engine_heat_to_coolant_w=60e3, retarder_heat_w=0.0, charge_air_heat_w=20e3,
-                        ambient_temp_degc=20.0)
+                        ambient_temp_degc=20.0, electrical_load_w=1200.0)
                 else:
                     msg = ext
                 if bad_value is not None and bad_value[:2] == (k, 'vehicle/state'):

@@ -34,7 +34,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: aux_msgs/msg/VehicleState
       type_description_hash: 
-        RIHS01_9ff7d300b259138a84228cd387cafd6681f08daa0b3da23551663f9f5d0fc87d
+        RIHS01_8bbf6dd827e5af0c730aa243050341ddb8acf4bc5644a700f8884b3416ca75f9
   - message_count: 10388
     topic_metadata:
       name: vehicle/external_variables

@@ -22,7 +22,7 @@ def bench_graph(route: str = 'koblenz_trier') -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         args = argparse.Namespace(bag=str(bag), controller='optimal', solver='nlp', predictor='oracle',
                                   horizon_s=600.0, control_horizon_s=100.0, output=tmp, quiet=True,
-                                  initial_coolant_temp_degc=85.0, initial_soc=0.55)
+                                  initial_coolant_temp_degc=85.0, initial_soc=0.55, time_budget_s=None)
         t0 = time.perf_counter()
         summary = run_graph(args)
         wall = time.perf_counter() - t0

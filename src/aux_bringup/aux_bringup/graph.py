@@ -47,6 +47,8 @@ def node_commands(args, bag, out_bag):
                   '-p', f'solver:={args.solver}', '-p', f'horizon_s:={float(args.horizon_s)}',
                   '-p', f'control_horizon_s:={float(args.control_horizon_s)}', '-p', 'lockstep:=true',
                   '-p', 'prediction_period_s:=10.0']
+    if args.time_budget_s is not None:
+        controller += ['-p', f'time_budget_s:={float(args.time_budget_s)}']
     recorder = ['ros2', 'run', 'aux_bringup', 'record', '--output', str(out_bag), '--topics', *RESULT_TOPICS,
                 *ros]
     player = ['ros2', 'run', 'aux_bringup', 'play', str(bag), '--lockstep', '--progress',
@@ -119,7 +121,8 @@ def run_graph(args) -> dict:
     wall_s = time.monotonic() - t_start
     summary = summary_from_results(out_bag, inputs={
         'bag': str(bag), 'controller': args.controller, 'solver': args.solver, 'predictor': args.predictor,
-        'horizon_s': args.horizon_s, 'control_horizon_s': args.control_horizon_s, 'mode': 'graph'})
+        'horizon_s': args.horizon_s, 'control_horizon_s': args.control_horizon_s, 'time_budget_s': args.time_budget_s,
+        'mode': 'graph'})
     summary['wall_s'] = wall_s
     summary['results_bag'] = str(out_bag)
     return summary
@@ -133,6 +136,8 @@ def main(argv=None):
     parser.add_argument('--predictor', choices=['map', 'oracle'], default='oracle')
     parser.add_argument('--horizon-s', type=float, default=600.0, help='prediction horizon tp [s]')
     parser.add_argument('--control-horizon-s', type=float, default=100.0, help='control horizon tc [s]')
+    parser.add_argument('--time-budget-s', type=float, default=None,
+                        help='wall time per solve before the fallback [s] (default: the controller settings\' 1 s)')
     parser.add_argument('--initial-coolant-temp-degc', type=float, default=85.0,
                         help='coolant temperature at the start [degC] (default 85, as run_route)')
     parser.add_argument('--initial-soc', type=float, default=0.55, help='buffer state of charge at the start (default 0.55)')
@@ -142,6 +147,9 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if not args.horizon_s > args.control_horizon_s > 0:
         parser.error(f'need horizon > control horizon > 0, got {args.horizon_s} and {args.control_horizon_s}')
+    def on_term(_signum, _frame):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, on_term)
     try:
         summary = run_graph(args)
     except (GraphError, ValueError) as exc:

@@ -144,8 +144,10 @@ class Player(Node):
                 target = wall0 + (t_ns - t0) / 1e9 / self.rate
                 while time.monotonic() < target:
                     executor.spin_once(timeout_sec=min(0.05, max(0.0, target - time.monotonic())))
+            # /clock first, so nodes with use_sim_time see the step's time before its messages; the
+            # vehicle state next, since the plant's answer is on the critical path of a lockstep step.
             self.clock_pub.publish(self._Clock(clock=rclpy.time.Time(nanoseconds=t_ns).to_msg()))
-            for topic, raw in items:
+            for topic, raw in sorted(items, key=lambda item: item[0] != 'vehicle/state'):
                 if topic in self.pubs:
                     self.pubs[topic].publish(raw)
                     self.published[topic] += 1

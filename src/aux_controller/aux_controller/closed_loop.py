@@ -79,7 +79,8 @@ def read_road_bag(path, step_s: float = 1.0) -> RoadData:
     e = np.array(ext, dtype=float)
     e = e[np.argsort(e[:, 0], kind='stable')]
     t0 = e[0, 0]
-    grid = np.arange(t0, e[-1, 0] + 1e-9, step_s)
+    # (on relative times: at 1.7e9 s a 1e-9 margin is below float resolution and the last sample was lost)
+    grid = t0 + np.arange(0.0, e[-1, 0] - t0 + 0.5 * step_s, step_s)
     cols = [np.interp(grid, e[:, 0], e[:, i]) for i in range(1, 5)]
     # delta and ambient: zero-order hold (index of the last sample at or before each grid time).
     idx = np.clip(np.searchsorted(e[:, 0], grid, side='right') - 1, 0, len(e) - 1)

@@ -106,5 +106,6 @@ def write_synthetic_road_bag(path, duration_s: float = 1800.0, seed: int = 0, am
                 altitude_m=0.0, gear=12, engine_speed_rad_per_s=rpm * 2 * math.pi / 60, engine_torque_nm=float('nan'),
                 fuel_rate_kg_per_s=float('nan'), fuel_injected=fuel, drive_power_w=float('nan'),
                 retarder_power_w=0.0 if fuel else v1, engine_heat_to_coolant_w=v1 if fuel else 0.0,
-                retarder_heat_w=0.0 if fuel else v1, charge_air_heat_w=v2, ambient_temp_degc=ambient_degc))
+                retarder_heat_w=0.0 if fuel else v1, charge_air_heat_w=v2, ambient_temp_degc=ambient_degc,
+                electrical_load_w=v4))
             dist += v3

@@ -20,3 +20,4 @@ float64 engine_heat_to_coolant_w  # [W] heat emitted from combustion into the co
 float64 retarder_heat_w           # [W] heat from the retarder into the coolant (>= 0)
 float64 charge_air_heat_w         # [W] heat rejected in the charge-air cooler (>= 0)
 float64 ambient_temp_degc         # [degC] ambient air temperature
+float64 electrical_load_w         # [W] electrical consumers other than pump and fan (the paper's v4)

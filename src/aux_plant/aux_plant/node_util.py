@@ -116,7 +116,17 @@ def run(node_factory, args=None) -> int:
         node = node_factory()
         executor = make_executor()
         executor.add_node(node)
-        executor.spin()
+        import os
+        profile_dir = os.environ.get('AUX_PROFILE_DIR')
+        if profile_dir:  # developer aid: cProfile of the spin, one file per node
+            import cProfile
+            prof = cProfile.Profile()
+            try:
+                prof.runcall(executor.spin)
+            finally:
+                prof.dump_stats(os.path.join(profile_dir, f'{node.get_name()}.prof'))
+        else:
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:

@@ -37,6 +37,10 @@ class PlantNode(Node):
         self.declare_parameter('command_timeout_s', 1.5, ParameterDescriptor(
             description='[s] sim time after which a command is stale and the mechanical fallback takes over',
             floating_point_range=[FloatingPointRange(from_value=0.1, to_value=600.0)]))
+        self.declare_parameter('command_wait_s', 0.5, ParameterDescriptor(
+            description='[s] wall time a step waits for the command of its start while a controller is publishing '
+                        '(keeps lockstep runs repeatable whatever order DDS delivers in)',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0)]))
         self.declare_parameter('initial_coolant_temp_degc', math.nan, ParameterDescriptor(
             description='[degC] coolant temperature at the start (NaN: the parameter file\'s)', **ro))
         self.declare_parameter('initial_soc', math.nan, ParameterDescriptor(
@@ -67,6 +71,10 @@ class PlantNode(Node):
         self.create_subscription(AuxCommand, 'controller/command', self.on_command, QOS_STREAM)
         self._last_diag_ns = None
         self._last_fallback = None
+        self.deferred = None               # (sample, header, stamp) waiting for the command of its step
+        self._wait_timer = None
+        from rclpy.clock import Clock, ClockType
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.get_logger().info(f'plant ready: {variant} drive, command timeout '
                                f'{self.get_parameter("command_timeout_s").value} s')
 
@@ -85,6 +93,8 @@ class PlantNode(Node):
         stamp = time_to_ns(msg.header.stamp)
         if msg.mode == 'traditional':
             self.command, self.command_stamp_ns, self.command_mode = None, stamp, msg.mode
+            if self.deferred is not None and stamp >= self.last_stamp_ns:
+                self._step(*self.deferred)
             return
         try:
             command = self._check_command((msg.pump_speed, msg.fan_speed, msg.generator_power))
@@ -96,6 +106,8 @@ class PlantNode(Node):
                                    f'({self.last_stamp_ns / 1e9:.3f} s)')
             return
         self.command, self.command_stamp_ns, self.command_mode = command, stamp, msg.mode
+        if self.deferred is not None and stamp >= self.last_stamp_ns:
+            self._step(*self.deferred)
 
     def current_command(self, now_ns):
         """The command to hold over the coming step, or (None, reason) for the fallback."""
@@ -120,6 +132,8 @@ class PlantNode(Node):
         except self._InputError as exc:
             self.reject('vehicle state', str(exc))
             return
+        if self.deferred is not None:
+            self._step(*self.deferred)
         if self.last_stamp_ns is None:
             t0, soc0 = self._initial
             self.plant.reset(coolant_temp_degc=None if math.isnan(t0) else t0, soc=None if math.isnan(soc0) else soc0,
@@ -130,6 +144,24 @@ class PlantNode(Node):
         if stamp <= self.last_stamp_ns:
             self.reject('vehicle state', f'stamp {stamp / 1e9:.3f} s not after the previous {self.last_stamp_ns / 1e9:.3f} s')
             return
+        if (self.variant == 'electric' and (self.command_stamp_ns is None or self.command_stamp_ns < self.last_stamp_ns)
+                and self.count_publishers('controller/command') > 0):
+            # The command for this step's start is on its way (or queued behind this message): wait for it.
+            self.deferred = (sample, msg.header, stamp)
+            self._wait_timer = self.create_timer(self.get_parameter('command_wait_s').value, self._wait_expired,
+                                                 clock=self._wall)
+            return
+        self._step(sample, msg.header, stamp)
+
+    def _wait_expired(self):
+        if self.deferred is not None:
+            self._step(*self.deferred)
+
+    def _step(self, sample, header, stamp):
+        self.deferred = None
+        if self._wait_timer is not None:
+            self.destroy_timer(self._wait_timer)
+            self._wait_timer = None
         dt_s = (stamp - self.last_stamp_ns) / 1e9
         if self.variant == 'mechanical':
             command, reason = None, ''
@@ -139,7 +171,7 @@ class PlantNode(Node):
         # the in-process closed loop; the command is the one valid at the step's start.
         out = self.plant.step(dt_s, self.last_sample, command, fallback_reason=reason)
         self.last_stamp_ns, self.last_sample = stamp, sample
-        self.publish(out, sample, msg.header)
+        self.publish(out, sample, header)
 
     def publish_initial(self, sample, header):
         """The state at the first sample, before any step: temperatures and SOC; flows and powers NaN."""

@@ -110,6 +110,7 @@ def write_road_bag(route: Route, output_dir, trace: VehicleTrace | None = None, 
                 fuel_injected=bool(cols['fuel_injected'][k]), drive_power_w=cols['drive_power_w'][k],
                 retarder_power_w=cols['retarder_power_w'][k], engine_heat_to_coolant_w=cols['engine_heat_to_coolant_w'][k],
                 retarder_heat_w=cols['retarder_heat_w'][k], charge_air_heat_w=cols['charge_air_heat_w'][k],
+                electrical_load_w=vl[k][3],
                 ambient_temp_degc=cols['ambient_temp_degc'][k]))
             bag.write('vehicle/external_variables', t_ns, Ext(
                 header=header, v1_heat_to_coolant_w=vl[k][0], v2_charge_air_heat_w=vl[k][1], v3_vehicle_speed_mps=vl[k][2],

@@ -230,7 +230,8 @@ def test_sample_from_a_vehicle_state_message():
     msg_type = store.types['aux_msgs/msg/VehicleState']
     import dataclasses
     fields = {f.name: 0.0 for f in dataclasses.fields(msg_type) if f.name not in ('header', '__msgtype__')}
-    fields.update(gear=12, fuel_injected=True, speed_mps=22.0, retarder_heat_w=5e3, ambient_temp_degc=31.0)
+    fields.update(gear=12, fuel_injected=True, speed_mps=22.0, retarder_heat_w=5e3, ambient_temp_degc=31.0,
+                  electrical_load_w=math.nan)  # NaN: the plant's default load
     msg = msg_type(header=make_header(store, 0), **fields)
     s = VehicleSample.from_message(msg)
     assert s.speed_mps == 22.0 and s.fuel_injected and s.retarder_heat_w == 5e3 and s.ambient_temp_degc == 31.0

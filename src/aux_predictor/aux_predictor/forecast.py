@@ -136,12 +136,15 @@ def forecast_from_trace(source: str, trace: VehicleTrace, t0_s: float, grid: np.
     v1 = resample(rel, (np.asarray(trace.engine_heat_to_coolant_w, dtype=float)
                         + np.asarray(trace.retarder_heat_w, dtype=float))[keep], grid)
     distance = np.interp(grid, rel, np.asarray(trace.distance_m, dtype=float)[keep])
+    # Past the end of the trace fuel is taken as injected (delta = 1), as the controller's in-process
+    # oracle does: the controller must not bank on free charging after arrival.
+    delta = (field('fuel_injected') >= 0.5) | (grid > rel[-1] + 1e-9)
     return Forecast(
         source=source, stamp_s=float(start.stamp_s), confidence=float(start.confidence),
         distance_m=float(start.distance_m), time_from_stamp_s=grid.copy(), distance_ahead_m=distance,
         v1_heat_to_coolant_w=v1, v2_charge_air_heat_w=field('charge_air_heat_w'),
         v3_vehicle_speed_mps=field('speed_mps'), v4_electrical_load_w=field('electrical_load_w'),
-        fuel_injected=field('fuel_injected') >= 0.5, ambient_temp_degc=float(start.ambient_temp_degc),
+        fuel_injected=delta, ambient_temp_degc=float(start.ambient_temp_degc),
         drive_power_w=field('drive_power_w'), retarder_power_w=field('retarder_power_w'))
 
 

@@ -36,7 +36,7 @@ def write_bag(path, route, n=20, with_profile=True):
                 altitude_m=100.0, gear=12, engine_speed_rad_per_s=120.0, engine_torque_nm=900.0,
                 fuel_rate_kg_per_s=0.01, fuel_injected=bool(k % 3), drive_power_w=1e5, retarder_power_w=0.0,
                 engine_heat_to_coolant_w=1e3 * k, retarder_heat_w=5.0, charge_air_heat_w=2e4,
-                ambient_temp_degc=22.0))
+                ambient_temp_degc=22.0, electrical_load_w=900.0 + k))
             bag.write('vehicle/external_variables', ns, T['aux_msgs/msg/ExternalVariables'](
                 header=h, v1_heat_to_coolant_w=1e3 * k + 5.0, v2_charge_air_heat_w=2e4, v3_vehicle_speed_mps=20.0,
                 v4_electrical_load_w=900.0 + k, fuel_injected=bool(k % 3), ambient_temp_degc=22.0))

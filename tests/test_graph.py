@@ -1,0 +1,95 @@
+"""The whole graph as separate processes over real DDS (launch-free): every node through `ros2 run`,
+the results bag complete, the graph and the in-process closed loop in agreement, Ctrl-C safe."""
+import json
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from aux_bringup.results import load_results
+from short_route import write_short_road_bag
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope='module')
+def short_bag(tmp_path_factory):
+    return write_short_road_bag(tmp_path_factory.mktemp('road') / 'short_hill')
+
+
+@pytest.fixture(scope='module')
+def graph_run(short_bag, tmp_path_factory):
+    out = tmp_path_factory.mktemp('graph')
+    proc = subprocess.run(['ros2', 'run', 'aux_bringup', 'run_graph', '--bag', str(short_bag), '--controller', 'optimal',
+                           '--predictor', 'oracle', '--output', str(out), '--json', str(out / 'summary.json'),
+                           '--time-budget-s', '30', '--quiet'], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out, json.loads((out / 'summary.json').read_text())
+
+
+def bag_counts(path):
+    import yaml
+    meta = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    return {t['topic_metadata']['name'].lstrip('/'): t['message_count'] for t in meta['topics_with_message_count']}
+
+
+def test_results_bag_has_every_topic_with_the_expected_count(graph_run, short_bag):
+    out, summary = graph_run
+    road = bag_counts(short_bag)
+    n = road['vehicle/state']
+    counts = bag_counts(out / 'optimal_oracle')
+    assert counts['vehicle/state'] == n                 # the recorder took all the player published
+    assert counts['plant/state'] == n                   # one plant answer per vehicle state
+    assert counts['plant/external_variables'] == n
+    assert counts['controller/command'] == n            # one command per plant state
+    assert abs(counts['predictor/prediction'] - n / 10) <= 2   # every 10 s of sim time
+    assert counts['controller/status'] >= summary['duration_s'] / 100 - 1  # at least one per control horizon
+    assert counts['diagnostics'] > 0
+    log = (out / 'logs' / 'player.log').read_text()
+    assert f'in {n} steps, 0 late answers' in log
+
+
+def test_graph_agrees_with_the_in_process_closed_loop(graph_run, short_bag, tmp_path):
+    out, graph = graph_run
+    rr_json = tmp_path / 'rr.json'
+    proc = subprocess.run(['ros2', 'run', 'aux_controller', 'run_route', '--bag', str(short_bag), '--controller',
+                           'optimal', '--predictor', 'oracle', '--time-budget-s', '30', '--json', str(rr_json),
+                           '--output', str(tmp_path / 'rr_bag')],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    inproc = json.loads(rr_json.read_text())
+    e_graph, e_inproc = graph['energy_from_engine_kwh'], inproc['energy_from_engine_kwh']
+    assert e_inproc > 0
+    assert abs(e_graph - e_inproc) <= 0.01 * e_inproc, (e_graph, e_inproc)
+    # coolant temperature trajectories on the same stamps
+    g = load_results(out / 'optimal_oracle')['plant']
+    r = load_results(tmp_path / 'rr_bag')['plant']
+    tg, tr = g['t_s'] - g['t_s'][0], r['t_s'] - r['t_s'][0]
+    n = min(len(tg), len(tr))
+    assert np.allclose(tg[:n], tr[:n])
+    rms = float(np.sqrt(np.mean((g['coolant_temp_degc'][:n] - r['coolant_temp_degc'][:n]) ** 2)))
+    assert rms <= 0.5, f'coolant RMS difference {rms:.3f} K'
+
+
+def test_ctrl_c_during_a_graph_run_leaves_a_readable_bag(short_bag, tmp_path):
+    proc = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'run_graph', '--bag', str(short_bag), '--controller',
+                             'rule_based', '--output', str(tmp_path)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    bag = tmp_path / 'rule_based_oracle'
+    deadline = time.monotonic() + 120
+    # wait until the run is under way (the recorder has flushed plant states)
+    while time.monotonic() < deadline:
+        try:
+            if bag_counts(bag).get('plant/state', 0) > 50:
+                break
+        except (OSError, TypeError, KeyError):
+            pass
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode != 0 and 'interrupted' in err
+    res = load_results(bag)
+    assert len(res['plant']['t_s']) > 50
+    assert np.all(np.diff(res['plant']['t_s']) > 0)
