@@ -93,3 +93,29 @@ def test_ctrl_c_during_a_graph_run_leaves_a_readable_bag(short_bag, tmp_path):
     res = load_results(bag)
     assert len(res['plant']['t_s']) > 50
     assert np.all(np.diff(res['plant']['t_s']) > 0)
+
+
+def test_in_process_runs_are_bit_identical(short_bag, tmp_path):
+    digests = []
+    for k in range(2):
+        out = tmp_path / f'{k}' / 'run'   # the same bag name in both: MCAP records it
+        proc = subprocess.run(['ros2', 'run', 'aux_controller', 'run_route', '--bag', str(short_bag), '--controller',
+                               'optimal', '--time-budget-s', '30', '--output', str(out), '--json', str(tmp_path / f'{k}.json'),
+                               '--no-wall-times'],
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        import hashlib
+        digests.append(hashlib.sha256(b''.join(p.read_bytes() for p in sorted(out.glob('*.mcap')))).hexdigest())
+    assert digests[0] == digests[1]
+
+
+def test_graph_runs_in_lockstep_repeat_their_summary(graph_run, short_bag, tmp_path):
+    _, first = graph_run
+    proc = subprocess.run(['ros2', 'run', 'aux_bringup', 'run_graph', '--bag', str(short_bag), '--controller', 'optimal',
+                           '--predictor', 'oracle', '--output', str(tmp_path), '--json', str(tmp_path / 's.json'),
+                           '--time-budget-s', '30', '--quiet'], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    second = json.loads((tmp_path / 's.json').read_text())
+    for key in ('energy_from_engine_kwh', 'fuel_l', 'coolant_temp_c', 'soc', 'constraint_violation_s', 'fallback_s',
+                'duration_s', 'distance_km'):
+        assert first[key] == second[key], key

@@ -39,7 +39,8 @@ def node_commands(args, bag, out_bag):
     ros = ['--ros-args', '-p', 'use_sim_time:=true']
     variant = 'mechanical' if args.controller == 'traditional' else 'electric'
     plant = ['ros2', 'run', 'aux_plant', 'plant', *ros, '-p', f'drive_variant:={variant}',
-             '-p', f'initial_coolant_temp_degc:={args.initial_coolant_temp_degc}', '-p', f'initial_soc:={args.initial_soc}']
+             '-p', f'initial_coolant_temp_degc:={args.initial_coolant_temp_degc}', '-p', f'initial_soc:={args.initial_soc}',
+             '-p', 'lockstep:=true']
     predictor = ['ros2', 'run', 'aux_predictor', 'predictor', *ros, '-p', f'mode:={args.predictor}',
                  '-p', f'road_bag:={bag}', '-p', f'horizon_s:={float(args.horizon_s)}',
                  '-p', 'publish_period_s:=10.0']
@@ -54,7 +55,13 @@ def node_commands(args, bag, out_bag):
     player = ['ros2', 'run', 'aux_bringup', 'play', str(bag), '--lockstep', '--progress',
               '--answer-topics', 'plant/state', 'controller/command',
               '--wait-topics', 'vehicle/state', '--wait-subscribers', '2', '--wait-timeout-s', '120']
-    return {'recorder': recorder, 'plant': plant, 'predictor': predictor, 'controller': controller, 'player': player}
+    out = {'recorder': recorder, 'plant': plant, 'predictor': predictor, 'controller': controller, 'player': player}
+    for spec in getattr(args, 'param', None) or []:
+        node, _, assignment = spec.partition(':')
+        if node not in ('plant', 'predictor', 'controller') or ':=' not in assignment:
+            raise GraphError(f'--param {spec!r}: expected NODE:NAME:=VALUE with NODE plant, predictor or controller')
+        out[node] += ['-p', assignment]
+    return out
 
 
 def stop(procs, names, timeout_s=30.0):
@@ -136,6 +143,8 @@ def main(argv=None):
     parser.add_argument('--predictor', choices=['map', 'oracle'], default='oracle')
     parser.add_argument('--horizon-s', type=float, default=600.0, help='prediction horizon tp [s]')
     parser.add_argument('--control-horizon-s', type=float, default=100.0, help='control horizon tc [s]')
+    parser.add_argument('--param', action='append', metavar='NODE:NAME:=VALUE',
+                        help='extra ROS parameter for one node, e.g. controller:solver:=pmp (repeatable)')
     parser.add_argument('--time-budget-s', type=float, default=None,
                         help='wall time per solve before the fallback [s] (default: the controller settings\' 1 s)')
     parser.add_argument('--initial-coolant-temp-degc', type=float, default=85.0,

@@ -371,8 +371,11 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     return {'summary': summary, 'series': cols, 'modes': modes, 'statuses': statuses, 'v': data.v, 'ambient': amb}
 
 
-def write_results_bag(out_dir, run: dict) -> None:
-    """Time series as a bag: plant/state, controller/command, controller/status, plant/external_variables."""
+def write_results_bag(out_dir, run: dict, wall_times: bool = True) -> None:
+    """Time series as a bag: plant/state, controller/command, controller/status, plant/external_variables.
+
+    With wall_times False the measured solve times are written as NaN, so the same inputs give a
+    bit-identical bag (the solve times are the only wall-clock quantity in it)."""
     from aux_plant.bagio import BagWriter, make_header
     out = pathlib.Path(out_dir)
     with BagWriter(out, overwrite=True) as bag:
@@ -405,7 +408,7 @@ def write_results_bag(out_dir, run: dict) -> None:
             s = run['statuses'][k]
             bag.write('controller/status', t_ns, T['aux_msgs/msg/ControllerStatus'](
                 header=hdr, controller=s['controller'], solver=s['solver'], status=s['status'][:200],
-                solved=bool(s.get('solved', False)), success=bool(s['success']), iterations=int(s['iterations']), solve_time_s=float(s['solve_time_s']),
+                solved=bool(s.get('solved', False)), success=bool(s['success']), iterations=int(s['iterations']), solve_time_s=float(s['solve_time_s']) if wall_times else nan,
                 predicted_cost_j=float(s['predicted_cost_j']), fallback_active=bool(s['fallback_active']),
                 fallback_reason=s['fallback_reason']))
             bag.write('plant/external_variables', t_ns, T['aux_msgs/msg/ExternalVariables'](

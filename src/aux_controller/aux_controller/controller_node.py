@@ -23,7 +23,7 @@ from rclpy.node import Node
 from aux_msgs.msg import AuxCommand, ControllerStatus, ExternalVariables, PlantState, Prediction
 from diagnostic_msgs.msg import DiagnosticArray
 
-from aux_plant.node_util import QOS_STATUS, QOS_STREAM, diagnostic_array, run, time_to_ns
+from aux_plant.node_util import QOS_STATUS, QOS_STREAM, declare_fault_parameters, diagnostic_array, lossy, run, time_to_ns
 
 CONTROLLERS = ('optimal', 'rule_based', 'traditional')
 
@@ -46,8 +46,8 @@ class ControllerNode(Node):
         d('control_horizon_s', math.nan, ParameterDescriptor(description='[s] control horizon tc (NaN: settings file)',
                                                              **ro))
         d('time_budget_s', math.nan, ParameterDescriptor(description='[s] wall time per solve before the fallback (NaN: settings file)'))
-        d('prediction_max_age_s', 15.0, ParameterDescriptor(
-            description='[s] sim time after which a prediction is stale; must exceed the predictor\'s publish period',
+        d('prediction_max_age_s', 25.0, ParameterDescriptor(
+            description='[s] sim time after which a prediction is stale; above twice the predictor\'s publish period, so one lost prediction is tolerated',
             floating_point_range=_range(0.1, 3600.0)))
         d('lockstep', False, ParameterDescriptor(description='wait for the prediction of a due solve (graph lockstep runs)', **ro))
         d('lockstep_wait_s', 5.0, ParameterDescriptor(description='[s] wall time a due solve waits for its prediction',
@@ -85,8 +85,10 @@ class ControllerNode(Node):
         self.cmd_pub = self.create_publisher(AuxCommand, 'controller/command', QOS_STREAM)
         self.status_pub = self.create_publisher(ControllerStatus, 'controller/status', QOS_STATUS)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', QOS_STATUS)
-        self.create_subscription(PlantState, 'plant/state', self.on_state, QOS_STREAM)
-        self.create_subscription(Prediction, 'predictor/prediction', self.on_prediction, QOS_STREAM)
+        declare_fault_parameters(self)
+        self.create_subscription(PlantState, 'plant/state', lossy(self, 'plant/state', self.on_state), QOS_STREAM)
+        self.create_subscription(Prediction, 'predictor/prediction', lossy(self, 'predictor/prediction', self.on_prediction),
+                                 QOS_STREAM)
         self.create_subscription(ExternalVariables, 'plant/external_variables', self.on_external, QOS_STREAM)
         self.ambient_degc = 20.0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -170,8 +172,11 @@ class ControllerNode(Node):
             self._process(*self.pending)
         if self.t0_ns is None:
             self.t0_ns = stamp
-        if (self.kind == 'optimal' and self.get_parameter('lockstep').value and self._solve_due(stamp)
-                and (self.prediction_ns is None or self.prediction_ns < self.expected_prediction_ns(stamp))):
+        # Lockstep: the predictor is not paced by the player, so wait (bounded) for the latest prediction
+        # it publishes at or before this stamp, before solving or judging the prediction stale.
+        if (self.kind == 'optimal' and self.get_parameter('lockstep').value
+                and (self.prediction_ns is None or self.prediction_ns < self.expected_prediction_ns(stamp))
+                and self.count_publishers('predictor/prediction') > 0):
             self.pending = (msg, stamp)
             self._wait_timer = self.create_timer(self.get_parameter('lockstep_wait_s').value, self._wait_expired,
                                                  clock=self._wall)
@@ -184,10 +189,6 @@ class ControllerNode(Node):
             return stamp_ns
         period = int(round(self.get_parameter('prediction_period_s').value * 1e9))
         return self.first_prediction_ns + ((stamp_ns - self.first_prediction_ns) // period) * period
-
-    def _solve_due(self, stamp_ns):
-        due = getattr(self.ctrl, 'solve_due', None)
-        return True if due is None else due(self.rel_s(stamp_ns))
 
     def _wait_expired(self):
         if self.pending is not None:

@@ -163,10 +163,6 @@ class OptimalController:
             self._fallback_reason = ''
         return self._status
 
-    def solve_due(self, t_s: float) -> bool:
-        """True when update(t_s, ...) would solve (control horizon elapsed, or no usable plan)."""
-        return self._input_fault or self._plan is None or t_s + 1e-9 >= self._next_solve_s
-
     def command_at(self, t_s: float, state: PlantSnapshot) -> Command:
         if self._status.fallback_active or self._plan is None:
             return self.fallback.command_at(t_s, state, mode='fallback')

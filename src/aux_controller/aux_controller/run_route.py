@@ -25,6 +25,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help='wall-time budget per solve [s]; later solves switch to the fallback (default from config)')
     ap.add_argument('--config', default=None, help='controller YAML (default: the package config/controller.yaml)')
     ap.add_argument('--output', default=None, help='write the time series as a bag into this directory')
+    ap.add_argument('--no-wall-times', action='store_true',
+                    help='write solve times as NaN in the --output bag, so repeated runs give bit-identical bags')
     ap.add_argument('--json', default=None, help='write the summary JSON to this file (default: stdout)')
     ap.add_argument('--figure', default=None, help='PNG of the run in the layout of the paper Figs. 14-15 '
                                                   '(default: <output>/run.png when --output is given)')
@@ -105,7 +107,7 @@ def _run(args) -> int:
     else:
         print(json.dumps(run['summary'], indent=2, default=float))
     if args.output:
-        write_results_bag(args.output, run)
+        write_results_bag(args.output, run, wall_times=not args.no_wall_times)
     figure = args.figure or (str(pathlib.Path(args.output).with_suffix('.png')) if args.output else None)
     if figure:
         ref = None

@@ -139,3 +139,36 @@ def run(node_factory, args=None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return rc
+
+
+def declare_fault_parameters(node) -> None:
+    """Fault injection for tests of the running graph: drop incoming messages at random.
+
+    fault_drop_probability (0..1) applies to the topics listed in fault_drop_topics; the drops are
+    drawn from a generator seeded with fault_drop_seed, so a run can be repeated.
+    """
+    from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+    import random
+    node.declare_parameter('fault_drop_probability', 0.0, ParameterDescriptor(
+        description='[-] fault injection: probability of dropping an incoming message on fault_drop_topics',
+        floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0)], read_only=True))
+    node.declare_parameter('fault_drop_topics', ['none'], ParameterDescriptor(
+        description='fault injection: subscribed topics whose messages may be dropped', read_only=True))
+    node.declare_parameter('fault_drop_seed', 0, ParameterDescriptor(
+        description='fault injection: seed of the drop generator', read_only=True))
+    node._fault_rng = random.Random(node.get_parameter('fault_drop_seed').value)
+    node.dropped_messages = 0
+
+
+def lossy(node, topic: str, callback):
+    """callback, or a wrapper dropping messages as the node's fault parameters say."""
+    p = node.get_parameter('fault_drop_probability').value
+    if p <= 0.0 or topic not in node.get_parameter('fault_drop_topics').value:
+        return callback
+
+    def maybe(msg):
+        if node._fault_rng.random() < p:
+            node.dropped_messages += 1
+            return None
+        return callback(msg)
+    return maybe

@@ -18,7 +18,8 @@ from rclpy.node import Node
 from aux_msgs.msg import AuxCommand, ExternalVariables, PlantState, VehicleState
 from diagnostic_msgs.msg import DiagnosticArray
 
-from aux_plant.node_util import QOS_STATUS, QOS_STREAM, diagnostic_array, float_fields, finite_fields, run, time_to_ns
+from aux_plant.node_util import (QOS_STATUS, QOS_STREAM, declare_fault_parameters, diagnostic_array, float_fields,
+                                 finite_fields, lossy, run, time_to_ns)
 
 PLANT_STATE_FIELDS = [f for f in PlantState.get_fields_and_field_types() if f != 'header']
 
@@ -37,6 +38,8 @@ class PlantNode(Node):
         self.declare_parameter('command_timeout_s', 1.5, ParameterDescriptor(
             description='[s] sim time after which a command is stale and the mechanical fallback takes over',
             floating_point_range=[FloatingPointRange(from_value=0.1, to_value=600.0)]))
+        self.declare_parameter('lockstep', False, ParameterDescriptor(
+            description='graph runs in lockstep: a step waits (command_wait_s) for the command of its start', **ro))
         self.declare_parameter('command_wait_s', 0.5, ParameterDescriptor(
             description='[s] wall time a step waits for the command of its start while a controller is publishing '
                         '(keeps lockstep runs repeatable whatever order DDS delivers in)',
@@ -67,8 +70,10 @@ class PlantNode(Node):
         self.state_pub = self.create_publisher(PlantState, 'plant/state', QOS_STREAM)
         self.ext_pub = self.create_publisher(ExternalVariables, 'plant/external_variables', QOS_STREAM)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', QOS_STATUS)
-        self.create_subscription(VehicleState, 'vehicle/state', self.on_vehicle, QOS_STREAM)
-        self.create_subscription(AuxCommand, 'controller/command', self.on_command, QOS_STREAM)
+        declare_fault_parameters(self)
+        self.create_subscription(VehicleState, 'vehicle/state', lossy(self, 'vehicle/state', self.on_vehicle), QOS_STREAM)
+        self.create_subscription(AuxCommand, 'controller/command', lossy(self, 'controller/command', self.on_command),
+                                 QOS_STREAM)
         self._last_diag_ns = None
         self._last_fallback = None
         self.deferred = None               # (sample, header, stamp) waiting for the command of its step
@@ -144,7 +149,8 @@ class PlantNode(Node):
         if stamp <= self.last_stamp_ns:
             self.reject('vehicle state', f'stamp {stamp / 1e9:.3f} s not after the previous {self.last_stamp_ns / 1e9:.3f} s')
             return
-        if (self.variant == 'electric' and (self.command_stamp_ns is None or self.command_stamp_ns < self.last_stamp_ns)
+        if (self.variant == 'electric' and self.get_parameter('lockstep').value
+                and (self.command_stamp_ns is None or self.command_stamp_ns < self.last_stamp_ns)
                 and self.count_publishers('controller/command') > 0):
             # The command for this step's start is on its way (or queued behind this message): wait for it.
             self.deferred = (sample, msg.header, stamp)

@@ -20,7 +20,8 @@ from aux_msgs.msg import Prediction, RouteProfile, VehicleState
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import NavSatFix
 
-from aux_plant.node_util import QOS_LATCHED, QOS_STATUS, QOS_STREAM, diagnostic_array, run, time_to_ns
+from aux_plant.node_util import (QOS_LATCHED, QOS_STATUS, QOS_STREAM, declare_fault_parameters, diagnostic_array, lossy,
+                                 run, time_to_ns)
 
 
 class PredictorNode(Node):
@@ -72,8 +73,9 @@ class PredictorNode(Node):
         self.pub = self.create_publisher(Prediction, 'predictor/prediction', QOS_STREAM)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', QOS_STATUS)
         self.create_subscription(RouteProfile, 'route/profile', self.on_route, QOS_LATCHED)
-        self.create_subscription(NavSatFix, 'gps/fix', self.on_fix, QOS_STREAM)
-        self.create_subscription(VehicleState, 'vehicle/state', self.on_vehicle, QOS_STREAM)
+        declare_fault_parameters(self)
+        self.create_subscription(NavSatFix, 'gps/fix', lossy(self, 'gps/fix', self.on_fix), QOS_STREAM)
+        self.create_subscription(VehicleState, 'vehicle/state', lossy(self, 'vehicle/state', self.on_vehicle), QOS_STREAM)
         self.get_logger().info(f'predictor ready: mode {mode}, horizon {horizon} s on a {step} s grid')
 
     def _load_oracle(self, road_bag):
