@@ -30,3 +30,19 @@ def bench_graph(route: str = 'koblenz_trier') -> dict:
     return {'route': route, 'sim_time_s': summary['duration_s'], 'graph_wall_s': wall,
             'graph_speedup_over_real_time': ratio, 'graph_speedup_target': 200.0,
             'graph_speedup_met': ratio >= 200.0}
+
+
+def bench_in_process(route: str = 'koblenz_trier') -> dict:
+    """Wall time of the in-process closed loop (run_route's loop: truth plant, optimal nlp, oracle)."""
+    from aux_controller.closed_loop import read_road_bag, run_closed_loop
+    from aux_controller.settings import ControllerSettings, default_config_path
+    settings = ControllerSettings.from_yaml(default_config_path()).replace(time_budget_s=30.0)
+    road = read_road_bag(_bag(route), settings.step_s)
+    t0 = time.perf_counter()
+    run = run_closed_loop(road, 'optimal', settings, plant='truth', record=False)
+    wall = time.perf_counter() - t0
+    ratio = run['summary']['duration_s'] / wall
+    return {'route': route, 'sim_time_s': run['summary']['duration_s'], 'in_process_wall_s': wall,
+            'in_process_speedup_over_real_time': ratio, 'in_process_speedup_target': 2000.0,
+            'in_process_speedup_met': ratio >= 2000.0,
+            'energy_from_engine_kwh': run['summary']['energy_from_engine_kwh']}

@@ -46,9 +46,9 @@ class ControllerNode(Node):
         d('control_horizon_s', math.nan, ParameterDescriptor(description='[s] control horizon tc (NaN: settings file)',
                                                              **ro))
         d('time_budget_s', math.nan, ParameterDescriptor(description='[s] wall time per solve before the fallback (NaN: settings file)'))
-        d('prediction_max_age_s', 25.0, ParameterDescriptor(
-            description='[s] sim time after which a prediction is stale; above twice the predictor\'s publish period, so one lost prediction is tolerated',
-            floating_point_range=_range(0.1, 3600.0)))
+        d('prediction_max_age_s', math.nan, ParameterDescriptor(
+            description='[s] sim time after which a prediction is stale (NaN: settings file, 25 s: above twice the '
+                        'predictor\'s publish period, so one lost prediction is bridged)'))
         d('lockstep', False, ParameterDescriptor(description='wait for the prediction of a due solve (graph lockstep runs)', **ro))
         d('lockstep_wait_s', 5.0, ParameterDescriptor(description='[s] wall time a due solve waits for its prediction',
                                                       floating_point_range=_range(0.0, 60.0)))
@@ -65,10 +65,10 @@ class ControllerNode(Node):
         try:
             path = gp('settings_file') or default_config_path()
             settings = ControllerSettings.from_yaml(path)
-            changes = {k: gp(k) for k in ('horizon_s', 'control_horizon_s', 'time_budget_s') if not math.isnan(gp(k))}
+            changes = {k: gp(k) for k in ('horizon_s', 'control_horizon_s', 'time_budget_s', 'prediction_max_age_s')
+                       if not math.isnan(gp(k))}
             if gp('solver'):
                 changes['solver'] = gp('solver')
-            changes['prediction_max_age_s'] = gp('prediction_max_age_s')
             settings = settings.replace(**changes)
             self.ctrl = self._build(settings)
         except (SettingsError, ValueError) as exc:

@@ -14,7 +14,7 @@ controller:
     fan_min: 0.1                # [-] estimate
     terminal: soft              # soft (L1 penalty, meets (3) whenever it can be met) | exact (paper (3))
     time_budget_s: 1.0          # [s] per solve; later -> rule-based fallback
-    prediction_max_age_s: 5.0   # [s]
+    prediction_max_age_s: 25.0  # [s] above twice the predictor's 10 s publish period: one lost prediction is bridged
     max_iterations: 200
     state_penalty: 100.0        # [1/(K s)] L1 weight of state-bound violations
     terminal_penalty: 1000.0    # [s per band width] (terminal: soft only)
