@@ -24,4 +24,4 @@ def test_launch_files_parse_and_name_real_executables():
             kw = {k.arg: k.value for k in call.keywords}
             pkg, exe = kw['package'].value, kw['executable'].value
             assert (ROOT / 'src' / pkg).is_dir(), f'{path.name}: unknown package {pkg}'
-            assert exe in declared(pkg) or pkg != 'aux_bringup', f'{path.name}: {pkg} has no executable {exe}'
+            assert exe in declared(pkg), f'{path.name}: {pkg} has no executable {exe}'

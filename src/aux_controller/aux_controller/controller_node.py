@@ -239,16 +239,8 @@ class ControllerNode(Node):
 
 
 def main(argv=None):
-    import argparse
-    import rclpy
-    argv = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:]
-    parser = argparse.ArgumentParser(prog='ros2 run aux_controller controller', description=__doc__.split('\n\n')[0],
-                                     epilog='Parameters (--ros-args -p NAME:=VALUE): controller, solver, settings_file, '
-                                            'horizon_s, control_horizon_s, time_budget_s, prediction_max_age_s, '
-                                            'lockstep, lockstep_wait_s, fault_kind, fault_from_s, fault_until_s, '
-                                            'use_sim_time.')
-    parser.parse_args(argv)
-    return run(ControllerNode)
+    from aux_plant.node_util import node_main
+    return node_main(ControllerNode, 'ros2 run aux_controller controller', __doc__, argv)
 
 
 if __name__ == '__main__':

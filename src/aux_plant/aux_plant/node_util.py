@@ -172,3 +172,16 @@ def lossy(node, topic: str, callback):
             return None
         return callback(msg)
     return maybe
+
+
+def node_main(node_class, prog: str, doc: str, argv=None) -> int:
+    """main() of a node executable: `--help` describes the node; otherwise the node runs until
+    Ctrl-C / SIGTERM. Its parameters are declared in the node with their units and meaning."""
+    import argparse
+    import sys
+    argv = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:]
+    parser = argparse.ArgumentParser(prog=prog, description=doc.split('\n\n')[0],
+                                     epilog='Parameters: --ros-args -p NAME:=VALUE (or --params-file FILE); '
+                                            'each is declared with its unit and meaning, see the package config/.')
+    parser.parse_args(argv)
+    return run(node_class)

@@ -222,14 +222,8 @@ class PlantNode(Node):
 
 
 def main(argv=None):
-    import argparse
-    import rclpy
-    argv = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:]
-    parser = argparse.ArgumentParser(prog='ros2 run aux_plant plant', description=__doc__.split('\n\n')[0],
-                                     epilog='Parameters (--ros-args -p NAME:=VALUE): drive_variant, params_file, '
-                                            'command_timeout_s, initial_coolant_temp_degc, initial_soc, use_sim_time.')
-    parser.parse_args(argv)
-    return run(PlantNode)
+    from aux_plant.node_util import node_main
+    return node_main(PlantNode, 'ros2 run aux_plant plant', __doc__, argv)
 
 
 if __name__ == '__main__':

@@ -148,14 +148,8 @@ class PredictorNode(Node):
 
 
 def main(argv=None):
-    import argparse
-    import rclpy
-    argv = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:]
-    parser = argparse.ArgumentParser(prog='ros2 run aux_predictor predictor', description=__doc__.split('\n\n')[0],
-                                     epilog='Parameters (--ros-args -p NAME:=VALUE): mode, road_bag, route, horizon_s, '
-                                            'grid_step_s, publish_period_s, use_sim_time.')
-    parser.parse_args(argv)
-    return run(PredictorNode)
+    from aux_plant.node_util import node_main
+    return node_main(PredictorNode, 'ros2 run aux_predictor predictor', __doc__, argv)
 
 
 if __name__ == '__main__':
