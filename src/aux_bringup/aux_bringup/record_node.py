@@ -12,7 +12,8 @@ import rclpy
 from rclpy.node import Node
 
 from aux_plant import bagio
-from aux_plant.node_util import GRAPH_TOPICS, QOS_LATCHED, QOS_STREAM, STAMPED_TYPES, msg_class, run, stamp_from_cdr
+from aux_plant.node_util import (GRAPH_TOPICS, QOS_LATCHED, QOS_PREDICTION, QOS_STREAM, STAMPED_TYPES, msg_class, run,
+                                 stamp_from_cdr)
 
 DEFAULT_TOPICS = [t for t in GRAPH_TOPICS if t != '/clock']
 
@@ -44,8 +45,8 @@ class Recorder(Node):
                 t_ns = self.get_clock().now().nanoseconds
             self.writer.write_raw(_topic, t_ns, raw)
 
-        self._subs.append(self.create_subscription(msg_class(msgtype), topic, on_raw,
-                                                   QOS_LATCHED if latched else QOS_STREAM, raw=True))
+        qos = QOS_LATCHED if latched else QOS_PREDICTION if msgtype == 'aux_msgs/msg/Prediction' else QOS_STREAM
+        self._subs.append(self.create_subscription(msg_class(msgtype), topic, on_raw, qos, raw=True))
 
     def _discover(self):
         known = dict(self.get_topic_names_and_types())

@@ -23,7 +23,7 @@ from rclpy.node import Node
 from aux_msgs.msg import AuxCommand, ControllerStatus, ExternalVariables, PlantState, Prediction
 from diagnostic_msgs.msg import DiagnosticArray
 
-from aux_plant.node_util import QOS_STATUS, QOS_STREAM, declare_fault_parameters, diagnostic_array, lossy, run, time_to_ns
+from aux_plant.node_util import QOS_PREDICTION, QOS_STATUS, QOS_STREAM, declare_fault_parameters, diagnostic_array, lossy, run, time_to_ns
 
 CONTROLLERS = ('optimal', 'rule_based', 'traditional')
 
@@ -88,7 +88,7 @@ class ControllerNode(Node):
         declare_fault_parameters(self)
         self.create_subscription(PlantState, 'plant/state', lossy(self, 'plant/state', self.on_state), QOS_STREAM)
         self.create_subscription(Prediction, 'predictor/prediction', lossy(self, 'predictor/prediction', self.on_prediction),
-                                 QOS_STREAM)
+                                 QOS_PREDICTION)
         self.create_subscription(ExternalVariables, 'plant/external_variables', self.on_external, QOS_STREAM)
         self.ambient_degc = 20.0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)

@@ -288,7 +288,8 @@ class SegmentedBagWriter:
             info['relative_file_paths'] = [p for m in self._closed for p in m['relative_file_paths']]
             info['files'] = [f for m in self._closed for f in m.get('files', [])]
         tmp = self.path / '.metadata.yaml.tmp'
-        tmp.write_text(yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False))
+        dumper = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)   # libyaml: this runs every flush
+        tmp.write_text(yaml.dump({'rosbag2_bagfile_information': info}, Dumper=dumper, sort_keys=False))
         tmp.replace(self.path / 'metadata.yaml')
 
     def close(self, consolidate: bool = True) -> None:

@@ -15,9 +15,13 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 # Latest value, late joiners get it (the route map).
 QOS_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# State and commands of a simulation that must be deterministic: reliable with a deep queue.
-QOS_STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+# State and commands of a simulation that must be deterministic: reliable with a deep queue (10000
+# samples: about a minute of a lockstep run, so a recorder busy flushing loses nothing).
+QOS_STREAM = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         durability=DurabilityPolicy.VOLATILE)
+# Predictions are large (a 600-step horizon is about 30 kB) and come every 10 s of sim time.
+QOS_PREDICTION = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                            durability=DurabilityPolicy.VOLATILE)
 QOS_STATUS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         durability=DurabilityPolicy.VOLATILE)
 

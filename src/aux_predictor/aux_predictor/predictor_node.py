@@ -20,7 +20,7 @@ from aux_msgs.msg import Prediction, RouteProfile, VehicleState
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import NavSatFix
 
-from aux_plant.node_util import (QOS_LATCHED, QOS_STATUS, QOS_STREAM, declare_fault_parameters, diagnostic_array, lossy,
+from aux_plant.node_util import (QOS_LATCHED, QOS_PREDICTION, QOS_STATUS, QOS_STREAM, declare_fault_parameters, diagnostic_array, lossy,
                                  run, time_to_ns)
 
 
@@ -70,7 +70,7 @@ class PredictorNode(Node):
         self.first_stamp_ns = None
         self.last_pub_ns = None
         self.last_diag_ns = None
-        self.pub = self.create_publisher(Prediction, 'predictor/prediction', QOS_STREAM)
+        self.pub = self.create_publisher(Prediction, 'predictor/prediction', QOS_PREDICTION)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', QOS_STATUS)
         self.create_subscription(RouteProfile, 'route/profile', self.on_route, QOS_LATCHED)
         declare_fault_parameters(self)
