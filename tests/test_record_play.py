@@ -1,5 +1,7 @@
 """play and record as separate processes started through `ros2 run`, over real DDS."""
 import signal
+
+import pytest
 import subprocess
 import time
 
@@ -52,7 +54,8 @@ def test_recorder_gets_every_played_message_byte_for_byte(tmp_path):
         assert [t for t, _ in got[topic]] == [t for t, _ in want[topic]], topic  # stamps as log time
 
 
-def test_ctrl_c_mid_run_leaves_a_readable_bag(tmp_path):
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_ctrl_c_or_sigterm_mid_run_leaves_a_readable_bag(tmp_path, sig):
     src = tmp_path / 'road'
     write_synthetic_road_bag(src, n_steps=200)
     rec = start_recorder(tmp_path / 'rec', '--flush-interval-s', '0.2')
@@ -61,12 +64,13 @@ def test_ctrl_c_mid_run_leaves_a_readable_bag(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         time.sleep(4.0)
-        rec.send_signal(signal.SIGINT)
+        rec.send_signal(sig)
         out, _ = rec.communicate(timeout=20)
     finally:
         play.send_signal(signal.SIGINT)
         play.communicate(timeout=20)
     assert rec.returncode == 0, out
+    assert '[record]' in out  # its shutdown report: the bag was closed, not abandoned
     got, want = raw_messages(tmp_path / 'rec'), raw_messages(src)
     n = len(got['vehicle/state'])
     assert 10 < n < 200, f'{n} vehicle states recorded'
