@@ -100,7 +100,9 @@ class Player(Node):
                 self.answered[topic] = -1
                 cls = msg_class({'plant/state': 'aux_msgs/msg/PlantState',
                                  'controller/command': 'aux_msgs/msg/AuxCommand',
-                                 'predictor/prediction': 'aux_msgs/msg/Prediction'}.get(topic, 'aux_msgs/msg/PlantState'))
+                                 'predictor/prediction': 'aux_msgs/msg/Prediction',
+                                 'recorder/progress': 'std_msgs/msg/Header',
+                                 'predictor/progress': 'std_msgs/msg/Header'}.get(topic, 'aux_msgs/msg/PlantState'))
                 self._subs.append(self.create_subscription(cls, topic, self._make_answer(topic), QOS_STREAM, raw=True))
         self.wait_topics, self.wait_count, self.wait_timeout_s = wait_topics, wait_count, wait_timeout_s
         self.published = {t: 0 for t in self.pubs}

@@ -31,7 +31,15 @@ class Recorder(Node):
                 self._pending.append(topic)
         if self._pending:
             self._discovery = self.create_timer(0.5, self._discover)
-        self._flusher = self.create_timer(flush_interval_s, self.writer.flush)
+        # Wall-clock flushes: on the node's clock (sim time with use_sim_time) a lockstep run would
+        # flush every step.
+        from rclpy.clock import Clock, ClockType
+        self._flusher = self.create_timer(flush_interval_s, self.writer.flush,
+                                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # Lockstep progress: the stamp of the last vehicle state written (the player can wait for it).
+        from std_msgs.msg import Header
+        self._Header = Header
+        self.progress_pub = self.create_publisher(Header, 'recorder/progress', QOS_STREAM)
         self.get_logger().info(f'recording {len(topics)} topics into {output}')
 
     def _subscribe(self, topic, msgtype, latched):
@@ -44,6 +52,8 @@ class Recorder(Node):
             if t_ns is None:
                 t_ns = self.get_clock().now().nanoseconds
             self.writer.write_raw(_topic, t_ns, raw)
+            if _topic == '/vehicle/state':
+                self.progress_pub.publish(self._Header(stamp=rclpy.time.Time(nanoseconds=t_ns).to_msg()))
 
         qos = QOS_LATCHED if latched else QOS_PREDICTION if msgtype == 'aux_msgs/msg/Prediction' else QOS_STREAM
         self._subs.append(self.create_subscription(msg_class(msgtype), topic, on_raw, qos, raw=True))

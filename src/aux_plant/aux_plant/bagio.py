@@ -248,7 +248,8 @@ class SegmentedBagWriter:
         self._writer.close()
         self._writer = None
         seg_dir = self.path / f'.segment_{self._segment_index:05d}'
-        meta = yaml.safe_load((seg_dir / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+        loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+        meta = yaml.load((seg_dir / 'metadata.yaml').read_text(), Loader=loader)['rosbag2_bagfile_information']
         (src,) = meta['relative_file_paths']
         name = f'{self.path.name}_{self._segment_index}.mcap'
         (seg_dir / src).rename(self.path / name)
@@ -262,7 +263,6 @@ class SegmentedBagWriter:
         self._write_metadata()
 
     def _write_metadata(self) -> None:
-        import yaml
         if not self._closed:
             info = {'version': 9, 'storage_identifier': 'mcap', 'duration': {'nanoseconds': 0},
                     'starting_time': {'nanoseconds_since_epoch': 0}, 'message_count': 0,
@@ -288,8 +288,10 @@ class SegmentedBagWriter:
             info['relative_file_paths'] = [p for m in self._closed for p in m['relative_file_paths']]
             info['files'] = [f for m in self._closed for f in m.get('files', [])]
         tmp = self.path / '.metadata.yaml.tmp'
-        dumper = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)   # libyaml: this runs every flush
-        tmp.write_text(yaml.dump({'rosbag2_bagfile_information': info}, Dumper=dumper, sort_keys=False))
+        # JSON is YAML (1.2), and json's C encoder keeps this cheap although it runs every flush and
+        # lists every closed segment; the consolidated bag gets rosbags' own metadata.yaml at close.
+        import json
+        tmp.write_text(json.dumps({'rosbag2_bagfile_information': info}, indent=1))
         tmp.replace(self.path / 'metadata.yaml')
 
     def close(self, consolidate: bool = True) -> None:

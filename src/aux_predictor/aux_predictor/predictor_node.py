@@ -71,6 +71,8 @@ class PredictorNode(Node):
         self.last_pub_ns = None
         self.last_diag_ns = None
         self.pub = self.create_publisher(Prediction, 'predictor/prediction', QOS_PREDICTION)
+        from std_msgs.msg import Header
+        self.progress_pub = self.create_publisher(Header, 'predictor/progress', QOS_STREAM)  # lockstep pacing
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', QOS_STATUS)
         self.create_subscription(RouteProfile, 'route/profile', self.on_route, QOS_LATCHED)
         declare_fault_parameters(self)
@@ -140,6 +142,7 @@ class PredictorNode(Node):
                         value = float(value)
                     setattr(out, name, value)
                 self.pub.publish(out)
+        self.progress_pub.publish(msg.header)
         if self.last_diag_ns is None or stamp - self.last_diag_ns >= 5_000_000_000:
             self.last_diag_ns = stamp
             st = self.predictor.status(stamp / 1e9)
