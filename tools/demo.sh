@@ -6,7 +6,7 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BAG=${DEMO_BAG:-$ROOT/bags/koblenz_trier}
 OUT=${DEMO_OUT:-$ROOT/results/demo}
-PREDICTOR=${DEMO_PREDICTOR:-map}
+PREDICTOR=${DEMO_PREDICTOR:-oracle}
 rm -rf "$OUT" && mkdir -p "$OUT"
 echo "[demo] road bag: $BAG"
 for controller in optimal traditional; do
