@@ -143,6 +143,12 @@ class OcpResult:
 
 VIOLATION_TOL = {'x1_k': 0.05, 'x2': 1e-4}
 
+# fatrop's convergence tolerance (its scaled KKT error; settings.solver_tolerance, default 1e-4). At 1e-6, 4 of 101 warm solves on
+# koblenz_trier ran into the iteration limit: the cost had settled within 1e-7 by iteration 20, but the
+# dual infeasibility crawled down at about 1e-4 with inertia corrections every step (a nearly singular
+# reduced Hessian where pump and fan are almost free). At 1e-4 the same problems converge in about
+# 20 iterations to the same cost (within 1e-3 relative). IPOPT, the fallback, keeps 1e-6 (or tighter).
+
 
 def evaluate(x: np.ndarray, u: np.ndarray, data: HorizonData, bounds: StateBounds, step_s: float) -> dict:
     """Paper cost, bound violations and terminal residual of a trajectory (states at the grid points)."""
@@ -203,6 +209,7 @@ class NlpSolver:
         self._build()
         self._solvers: dict[str, Any] = {}
         self._warm: dict[str, np.ndarray] | None = None
+        self._warm_started = False      # did the last solve start from the stored (shifted) solution?
 
     # -- construction ---------------------------------------------------------------------------
     def _build(self):
@@ -258,20 +265,24 @@ class NlpSolver:
     def _solver(self, backend: str):
         if backend not in self._solvers:
             s = self.settings
-            if backend == 'fatrop':
+            if backend in ('fatrop', 'fatrop_warm'):
+                # Two instances of the same NLP: a warm-started attempt with a short iteration limit
+                # (a shifted plan that is a poor start is cheaper to abandon than to finish) and the
+                # cold one with the full limit.
                 equality = [bool(k in ('init', 'dyn', 'term')) for k in self._g_kind]
+                limit = s.warm_max_iterations if backend == 'fatrop_warm' else s.max_iterations
                 opts = {'expand': True, 'structure_detection': 'auto', 'equality': equality,
                         'print_time': False, 'debug': False,
-                        'fatrop': {'print_level': 0, 'max_iter': s.max_iterations, 'tol': 1e-6,
-                                   'mu_init': 1e-2}}
+                        'fatrop': {'print_level': 0, 'max_iter': limit, 'tol': s.solver_tolerance, 'mu_init': 1e-2}}
             elif backend == 'ipopt':
                 opts = {'expand': True, 'print_time': False,
-                        'ipopt': {'print_level': 0, 'max_iter': s.max_iterations, 'tol': 1e-6,
+                        'ipopt': {'print_level': 0, 'max_iter': s.max_iterations, 'tol': min(s.solver_tolerance, 1e-6),
                                   'sb': 'yes', 'warm_start_init_point': 'yes', 'mu_init': 1e-2,
                                   'warm_start_bound_push': 1e-6, 'warm_start_mult_bound_push': 1e-6}}
             else:
                 raise ValueError(f'unknown NLP backend {backend!r}')
-            self._solvers[backend] = ca.nlpsol(f'ocp_{backend}', backend, self._nlp, opts)
+            plugin = 'fatrop' if backend == 'fatrop_warm' else backend
+            self._solvers[backend] = ca.nlpsol(f'ocp_{backend}', plugin, self._nlp, opts)
         return self._solvers[backend]
 
     # -- bounds and guesses ---------------------------------------------------------------------
@@ -361,6 +372,7 @@ class NlpSolver:
         pvals = np.concatenate([x0, data.v.T.ravel(order='F'), data.delta,
                                 [bounds.x1_min, bounds.x1_max, bounds.x2_min, bounds.x2_max]])
         args = {'p': pvals, 'lbx': lbx, 'ubx': ubx, 'lbg': lbg, 'ubg': ubg}
+        self._warm_started = guess is None and self._warm is not None
         if guess is not None:
             args['x0'] = guess
         elif self._warm is not None:
@@ -371,9 +383,12 @@ class NlpSolver:
         else:
             args['x0'] = self.initial_guess(x0, data, bounds)
         solver_name = f'nlp/{backend}'
+        instance = backend
+        if backend == 'fatrop' and self._warm_started and self.settings.warm_max_iterations < self.settings.max_iterations:
+            instance = 'fatrop_warm'
         t0 = time.perf_counter()
         try:
-            solver = self._solver(backend)
+            solver = self._solver(instance)
             sol = solver(**args)
             stats = solver.stats()
             status = str(stats.get('return_status', stats.get('unified_return_status', '')))
@@ -401,6 +416,8 @@ class NlpSolver:
     def prepare(self) -> None:
         """Construct the solvers now (construction is not part of any solve time)."""
         self._solver(self.backend)
+        if self.backend == 'fatrop':
+            self._solver('fatrop_warm')
         if self.settings.terminal == 'exact' and getattr(self, '_soft', None) is None:
             self._soft = NlpSolver(self.settings.replace(terminal='soft'), self.params, self.n, self.backend)
             self._soft._solver(self.backend)
@@ -411,6 +428,14 @@ class NlpSolver:
         names the solver that produced it and carries the total wall time of all attempts."""
         attempts = []
         result = self.solve(x0, data)
+        if not result.success and self._warm_started:
+            # A shifted plan can be a poor start for the interior-point iteration (measured: 3 of 101
+            # warm fatrop solves on koblenz_trier ran into the iteration limit, the same problems from
+            # the feedback rollout converge in 30-80 iterations): retry cold before changing solver.
+            attempts.append(result)
+            self._warm = None
+            result = self.solve(x0, data)
+            result.solver += ' (cold start)'
         if not result.success and self.backend != 'ipopt':
             attempts.append(result)
             result = self.solve(x0, data, backend='ipopt')

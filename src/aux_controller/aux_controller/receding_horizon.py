@@ -151,12 +151,18 @@ class OptimalController:
                                         success=result.success, iterations=result.iterations,
                                         solve_time_s=elapsed,
                                         predicted_cost_j=result.cost_j(s.generator_max_power_w))
-        if not result.success:
-            self._set_fallback(f'solve failed: {result.status}')
+        if not result.success or elapsed > s.time_budget_s:
+            self._set_fallback(f'solve failed: {result.status}' if not result.success else
+                               f'solve late: {elapsed * 1e3:.0f} ms > budget {s.time_budget_s * 1e3:.0f} ms')
             self._plan = None
-        elif elapsed > s.time_budget_s:
-            self._set_fallback(f'solve late: {elapsed * 1e3:.0f} ms > budget {s.time_budget_s * 1e3:.0f} ms')
-            self._plan = None
+            # Try again at the next step, not a whole control horizon later: the fallback lasts as
+            # short as the solver allows. A failed solve restarts cold; a late one keeps its solution
+            # as the warm start (shifted from now on).
+            self._next_solve_s = t_s + s.step_s
+            if result.success:
+                self._plan_start_s = t_s
+            else:
+                self.solver.reset()
         else:
             self._plan = result.u.copy()
             self._plan_start_s = t_s

@@ -41,6 +41,8 @@ class ControllerSettings:
     time_budget_s: float = 1.0              # [s] wall-time budget per solve; a later solve triggers the fallback
     prediction_max_age_s: float = 5.0       # [s] a prediction older than this is stale
     max_iterations: int = 200               # solver iteration limit
+    solver_tolerance: float = 1e-4          # [-] fatrop's convergence tolerance (scaled KKT error); IPOPT, the fallback, uses min(this, 1e-6)
+    warm_max_iterations: int = 60           # iteration limit of a warm-started fatrop solve; beyond it, a cold start (measured: 90 % of warm solves need < 50)
     state_penalty: float = 100.0            # [1/(K s)] and scaled for SOC: L1 weight of state-bound violations
     terminal_penalty: float = 1.0e3         # [s per band width] L1 weight of the terminal residual (> its multiplier: ~140 s per SOC band, a few s per K)
     electrical_regularisation: float = 1e-3  # [-] weight of pump+fan electrical energy in generator-seconds
@@ -59,7 +61,7 @@ class ControllerSettings:
         for name in ('horizon_s', 'control_horizon_s', 'step_s', 'time_budget_s', 'prediction_max_age_s',
                      'state_penalty', 'terminal_penalty', 'generator_max_power_w', 'coolant_min_degc',
                      'coolant_max_degc', 'soc_min', 'soc_max', 'pump_min', 'fan_min', 'generator_efficiency',
-                     'electrical_regularisation'):
+                     'electrical_regularisation', 'solver_tolerance'):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 bad(name, 'must be a finite number')
@@ -67,6 +69,8 @@ class ControllerSettings:
                      'state_penalty', 'terminal_penalty', 'generator_max_power_w'):
             if getattr(self, name) <= 0:
                 bad(name, 'must be > 0')
+        if not 1e-12 <= self.solver_tolerance <= 1e-1:
+            bad('solver_tolerance', 'must be in [1e-12, 0.1]')
         if self.electrical_regularisation < 0:
             bad('electrical_regularisation', 'must be >= 0')
         if not 0 < self.generator_efficiency <= 1:
@@ -86,8 +90,10 @@ class ControllerSettings:
         for name in ('pump_min', 'fan_min'):
             if not 0 < getattr(self, name) < 1:
                 bad(name, 'must be in (0, 1): a zero minimum leaves model (1) undefined at standstill')
-        if not isinstance(self.max_iterations, int) or self.max_iterations < 1:
-            bad('max_iterations', 'must be an integer >= 1')
+        for name in ('max_iterations', 'warm_max_iterations'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                bad(name, 'must be an integer >= 1')
 
     @property
     def n_steps(self) -> int:

@@ -15,7 +15,7 @@ from aux_controller.scenarios import route_profile, scenario
 from aux_controller.settings import ControllerSettings, SettingsError
 
 P = ControlModelParams()
-S = ControllerSettings(terminal='exact')   # the paper's problem (2)-(3) exactly
+S = ControllerSettings(terminal='exact', solver_tolerance=1e-6)   # the paper's problem (2)-(3) exactly, solved tightly
 
 
 @pytest.fixture(scope='module')
@@ -74,7 +74,8 @@ def test_zero_cost_when_no_fuel_is_injected(solvers):
 def test_hand_optimum_constant_soc():
     """delta = 1 everywhere, x at mid-band and held there by a constant v: SOC must stay constant,
     so u3 = (c9 v4 + psi_c(u1, u2)) / c8 exactly at every step (computed by hand from the nlp's u1, u2)."""
-    s = ControllerSettings(horizon_s=60.0, control_horizon_s=10.0, electrical_regularisation=0.0, terminal='exact')
+    s = ControllerSettings(horizon_s=60.0, control_horizon_s=10.0, electrical_regularisation=0.0, terminal='exact',
+                           solver_tolerance=1e-6)   # a hand optimum to 1e-6 needs a tighter KKT tolerance
     b = state_bounds(s, 25.0)
     x1 = b.x_mid[0]
     # The heat flow v1 for which u1 = u2 = 0.6 holds x1 at mid-band (f1 = 0): by hand from model (1).
@@ -182,15 +183,46 @@ def _snap(t, temp=85.0, soc=0.55):
 def test_fallback_on_fault_and_recovery():
     s = ControllerSettings(horizon_s=120.0, control_horizon_s=20.0)
     route = route_profile(400.0, 1.0, seed=3)
-    ctrl = OptimalController(s, P, fault=FaultInjection('fail', from_s=20.0, until_s=40.0))
-    modes = {}
+    ctrl = OptimalController(s, P, fault=FaultInjection('fail', from_s=20.0, until_s=33.0))
+    modes, solves = {}, {}
     for t in range(0, 80):
+        n = len(ctrl.solve_times_s)
         st = ctrl.update(float(t), _snap(t), Prediction(float(t), route.window(t, s.n_steps)))
         modes[t] = (ctrl.command_at(float(t), _snap(t)).mode, st.fallback_active, st.fallback_reason)
+        solves[t] = len(ctrl.solve_times_s) > n
     assert modes[0][0] == 'optimal'
     assert modes[20][0] == 'fallback' and 'fault injected' in modes[20][2]
-    assert modes[39][0] == 'fallback'
-    assert modes[40][0] == 'optimal' and not modes[40][1]
+    assert modes[32][0] == 'fallback'
+    # a failed solve is retried at every step, so optimal control is back at the first step after the
+    # fault (33 s), not a control horizon (20 s) after the last failed solve
+    assert all(solves[t] for t in range(20, 34))
+    assert modes[33][0] == 'optimal' and not modes[33][1]
+    assert not any(solves[t] for t in range(34, 53)) and solves[53]   # then every tc again
+
+
+def test_poor_warm_start_is_abandoned_for_a_cold_start():
+    """A warm start from another problem's solution with a 3-iteration limit fails; solve_with_fallback
+    restarts fatrop cold (not IPOPT) and reaches the optimum of a cold solve."""
+    s = ControllerSettings(horizon_s=120.0, control_horizon_s=20.0, warm_max_iterations=3)
+    nlp = NlpSolver(s, P)
+    other = route_profile(400.0, 1.0, seed=5)
+    nlp.solve(np.array([b_mid := state_bounds(s, 25.0).x_mid[0] + 8.0, 0.85]), other.window(200, s.n_steps))
+    route = route_profile(400.0, 1.0, seed=3)
+    x0 = np.array([b_mid - 15.0, 0.3])
+    r = nlp.solve_with_fallback(x0, route.window(0, s.n_steps))
+    assert r.success and r.solver == 'nlp/fatrop (cold start)', (r.solver, r.status)
+    assert r.extra['attempts'][0][0] == 'nlp/fatrop' and r.extra['attempts'][0][1] != '0'
+    ref = NlpSolver(s, P).solve(x0, route.window(0, s.n_steps))
+    assert ref.success and r.cost_s == pytest.approx(ref.cost_s, rel=1e-6, abs=1e-9)
+
+
+def test_default_tolerance_costs_within_a_thousandth_of_a_tight_solve():
+    route = route_profile(700.0, 1.0, seed=4)
+    for x0 in ([60.0, 0.3], [70.0, 0.75]):
+        loose = NlpSolver(ControllerSettings(), P).solve(np.array(x0), route.window(0, 600))
+        tight = NlpSolver(ControllerSettings(solver_tolerance=1e-6, max_iterations=1000), P).solve(np.array(x0), route.window(0, 600))
+        assert loose.success and tight.success
+        assert loose.cost_s == pytest.approx(tight.cost_s, rel=1e-3, abs=1e-3 * 600)
 
 
 def test_fallback_on_slow_stale_and_bad_state():

@@ -9,6 +9,7 @@ import math
 import struct
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -133,6 +134,11 @@ def run(node_factory, args=None) -> int:
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # A signal shut the context down between the executor's ok() check and its wait set
+        # (seen with SIGTERM under load): a clean stop, not a failure. Anything else is re-raised.
+        if rclpy.ok():
+            raise
     except SystemExit as exc:
         rc = int(exc.code or 0)
     finally:
