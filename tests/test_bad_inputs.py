@@ -277,7 +277,8 @@ def _write_bag(path, n=30, vehicle_type='aux_msgs/msg/VehicleState', stamps_s=No
             if command is not None:
                 w.write('controller/command', log_ns, T['aux_msgs/msg/AuxCommand'](
                     header=hdr, pump_speed=float(command[0]), fan_speed=float(command[1]),
-                    generator_power=float(command[2]), mode='test'))
+                    generator_power=float(command[2]), mode='test', plan_step_s=0.0,
+                    plan_pump_speed=np.zeros(0), plan_fan_speed=np.zeros(0), plan_generator_power=np.zeros(0)))
             if with_plant:
                 w.write('plant/state', log_ns, _plant_state(T, hdr))
     return path

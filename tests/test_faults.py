@@ -117,18 +117,23 @@ def _lockstep(tmp, bag, extra_params):
 
 
 def test_ten_percent_dropped_messages_keep_constraints_and_energy(short_bag, tmp_path):
-    # command_timeout_s 2.5 s: one lost command is bridged by the previous one (the default 1.5 s, which
-    # the killed-controller test uses, falls back after two lost commands in a row).
-    common = ['plant:command_wait_s:=0.2', 'plant:command_timeout_s:=2.5']
+    # With 10 % of messages lost on every link, a command goes missing at about 19 % of the steps (lost
+    # on its way to the plant, or the plant state it answers lost on its way to the controller). Each
+    # command carries the controller's plan for the next 10 s, and the plant bridges up to four missing
+    # commands with it (command_timeout_s 4.5 s; the default 1.5 s, which the killed-controller test
+    # uses, bridges one: fallback within 2 s of a dead controller). Two predictions lost in a row
+    # (period 10 s) are bridged with prediction_max_age_s 35 s. These are the settings for a lossy link.
+    common = ['plant:command_wait_s:=0.2', 'plant:command_timeout_s:=4.5', 'controller:prediction_max_age_s:=35.0']
     clean, _ = _lockstep(tmp_path / 'clean', short_bag, common)
     drops = common + ['plant:fault_drop_probability:=0.1', 'plant:fault_drop_topics:=[controller/command]',
              'controller:fault_drop_probability:=0.1', 'controller:fault_drop_topics:=[plant/state,predictor/prediction]',
              'predictor:fault_drop_probability:=0.1', 'predictor:fault_drop_topics:=[gps/fix]']
     lossy, g = _lockstep(tmp_path / 'lossy', short_bag, drops)
+    # the faults did happen: the controller answered only the plant states it received (measured: 849
+    # commands of 954 steps)
+    n_clean, n_lossy = (len(load_results(tmp_path / k / 'results')['command']['t_s']) for k in ('clean', 'lossy'))
+    assert n_lossy <= 0.95 * n_clean, (n_clean, n_lossy)
     e0, e1 = clean['energy_from_engine_kwh'], lossy['energy_from_engine_kwh']
-    # NOT the 5 %: on this 16-minute route the clean run takes only about 0.09 kWh, and the
-    # steps where two commands in a row are lost run on the mechanical fallback (measured: +0.044 kWh,
-    # about +50 %). This bound guards the measured behaviour against regressions.
-    assert e1 - e0 <= 0.06, (e0, e1)
+    assert abs(e1 - e0) <= 0.05 * e0, (e0, e1)   # measured: 0.05984 vs 0.05974 kWh (-0.2 %)
     assert lossy['constraint_violation_s'] <= clean['constraint_violation_s'] + 5.0, (clean, lossy)
     assert lossy['coolant_temp_c']['max'] < 100.0

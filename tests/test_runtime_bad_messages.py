@@ -97,14 +97,20 @@ def test_plant_rejects_bad_vehicle_states_and_commands_and_goes_on(probe):
         pub_c.publish(stamp(AuxCommand(pump_speed=1.5, fan_speed=0.5, generator_power=0.2, mode='optimal'), 0))
         pub_c.publish(stamp(AuxCommand(pump_speed=math.nan, fan_speed=0.5, generator_power=0.2, mode='optimal'), 0))
         pub_c.publish(stamp(AuxCommand(pump_speed=0.5, fan_speed=0.5, generator_power=0.2, mode='optimal'), 500))
+        pub_c.publish(stamp(AuxCommand(pump_speed=0.5, fan_speed=0.5, generator_power=0.2, mode='optimal',
+                                       plan_step_s=1.0, plan_pump_speed=[0.5, math.nan], plan_fan_speed=[0.5, 0.5],
+                                       plan_generator_power=[0.2, 0.2]), 0))
+        pub_c.publish(stamp(AuxCommand(pump_speed=0.5, fan_speed=0.5, generator_power=0.2, mode='optimal',
+                                       plan_step_s=1.0, plan_pump_speed=[0.5, 0.5], plan_fan_speed=[0.5],
+                                       plan_generator_power=[0.2, 0.2]), 0))
         pub_v.publish(vehicle(4)); good += 1
         pub_v.publish(vehicle(3.5)); good += 0   # stamp going backwards
         pub_v.publish(vehicle(5)); good += 1
-        assert probe.until(lambda: len(probe.states) >= good and len(probe.errors()) >= 7), \
+        assert probe.until(lambda: len(probe.states) >= good and len(probe.errors()) >= 9), \
             (len(probe.states), probe.errors())
         errors = ' | '.join(probe.errors())
         for word in ('speed_mps', 'engine_heat_to_coolant_w', 'ambient_temp_degc', 'u1 pump', 'future',
-                     'not after the previous'):
+                     'not after the previous', 'plan: command u1 pump', 'three arrays of equal length'):
             assert word in errors, (word, errors)
         assert [s.header.stamp.sec - EPOCH for s in probe.states] == [0, 4, 5]   # only the good ones answered
         assert all(math.isfinite(s.coolant_temp_degc) for s in probe.states)

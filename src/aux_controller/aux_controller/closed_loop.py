@@ -404,7 +404,8 @@ def write_results_bag(out_dir, run: dict, wall_times: bool = True) -> None:
                 energy_from_engine_j=float(c['energy_j'][k]), fallback_active=False, fallback_reason=''))
             bag.write('controller/command', t_ns, T['aux_msgs/msg/AuxCommand'](
                 header=hdr, pump_speed=float(c['u1'][k]), fan_speed=float(c['u2'][k]),
-                generator_power=float(c['u3'][k]), mode=run['modes'][k]))
+                generator_power=float(c['u3'][k]), mode=run['modes'][k], plan_step_s=0.0,
+                plan_pump_speed=np.zeros(0), plan_fan_speed=np.zeros(0), plan_generator_power=np.zeros(0)))
             s = run['statuses'][k]
             bag.write('controller/status', t_ns, T['aux_msgs/msg/ControllerStatus'](
                 header=hdr, controller=s['controller'], solver=s['solver'], status=s['status'][:200],

@@ -20,6 +20,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from aux_controller.receding_horizon import plan_ahead
 from aux_msgs.msg import AuxCommand, ControllerStatus, ExternalVariables, PlantState, Prediction
 from diagnostic_msgs.msg import DiagnosticArray
 
@@ -55,6 +56,9 @@ class ControllerNode(Node):
         d('prediction_period_s', 10.0, ParameterDescriptor(
             description='[s] the predictor\'s publish period (lockstep: a due solve waits for the latest expected prediction)',
             floating_point_range=_range(0.1, 3600.0), **ro))
+        d('plan_ahead_s', 10.0, ParameterDescriptor(
+            description='[s] length of the plan sent with each command, so the plant bridges lost commands '
+                        '(0: no plan)', floating_point_range=_range(0.0, 600.0), **ro))
         d('fault_kind', 'none', ParameterDescriptor(description='fault injection for tests: none | fail | slow', **ro))
         d('fault_from_s', 0.0, ParameterDescriptor(description='[s] route time the injected fault starts', **ro))
         d('fault_until_s', math.inf, ParameterDescriptor(description='[s] route time the injected fault ends', **ro))
@@ -74,6 +78,7 @@ class ControllerNode(Node):
         except (SettingsError, ValueError) as exc:
             raise SystemExit(self._fatal(str(exc)))
         self.settings = self.ctrl_settings = getattr(self.ctrl, 'settings', settings)
+        self.plan_steps = int(round(gp('plan_ahead_s') / self.settings.step_s))
         self.t0_ns = None
         self.prediction = None            # the latest Prediction converted, with its stamp [ns]
         self.prediction_ns = None
@@ -215,6 +220,11 @@ class ControllerNode(Node):
             out.pump_speed, out.fan_speed, out.generator_power = float(cmd.pump_speed), float(cmd.fan_speed), \
                 float(cmd.generator_power)
             out.mode = cmd.mode
+            plan = plan_ahead(self.ctrl, t, self.plan_steps)
+            if plan:
+                out.plan_step_s = float(self.settings.step_s)
+                out.plan_pump_speed, out.plan_fan_speed, out.plan_generator_power = (
+                    [float(u[i]) for u in plan] for i in range(3))
         self.cmd_pub.publish(out)
         solved = len(getattr(self.ctrl, 'solve_times_s', [])) > n_solves
         if solved or status.fallback_active != self.last_fallback:

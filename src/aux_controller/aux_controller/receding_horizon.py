@@ -178,6 +178,17 @@ class OptimalController:
         return Command(u[0], u[1], u[2], 'optimal')
 
 
+def plan_ahead(ctrl, t_s: float, n: int) -> list[tuple[float, float, float]]:
+    """The next n commands of an optimal controller's current plan from t_s on (grid step_s), clipped
+    into the input bounds; [] when it has none (fallback, or another controller)."""
+    plan = getattr(ctrl, '_plan', None)
+    if plan is None or n <= 0 or ctrl.status().fallback_active:
+        return []
+    s = ctrl.settings
+    k0 = int(math.floor((t_s - ctrl._plan_start_s) / s.step_s + 1e-9))
+    return [clip_command(plan[k], s) for k in range(max(k0, 0), min(k0 + n, len(plan)))]
+
+
 def clip_command(u, settings: ControllerSettings) -> tuple[float, float, float]:
     """Solver output within its bounds up to the tolerance: clip it exactly into the input bounds."""
     return (float(min(max(u[0], settings.pump_min), 1.0)), float(min(max(u[1], settings.fan_min), 1.0)),

@@ -5,3 +5,10 @@ float64 pump_speed                # [-] u1: water pump speed, 0..1 of its maximu
 float64 fan_speed                 # [-] u2: cooling fan speed, 0..1 of its maximum
 float64 generator_power           # [-] u3: generator electrical power, 0..1 of its maximum
 string mode                       # what produced it: "optimal", "rule_based", "traditional", "fallback", ...
+
+# The plan ahead, so that a lost command is bridged by what the controller meant for that time
+# (within the plant's command timeout), instead of holding the previous value.
+float64 plan_step_s               # [s] grid step of the plan arrays; 0 when there is no plan (rule-based)
+float64[] plan_pump_speed         # [-] u1 planned at stamp + i * plan_step_s (element 0 = pump_speed)
+float64[] plan_fan_speed          # [-] u2, same grid
+float64[] plan_generator_power    # [-] u3, same grid

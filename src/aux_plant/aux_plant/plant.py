@@ -128,6 +128,24 @@ def check_command(command) -> tuple[float, float, float] | None:
     return tuple(min(max(c, 0.0), 1.0) for c in u)
 
 
+def command_for_step(age_s: float, timeout_s: float, command, plan=None):
+    """The command a plant applies over a step that starts age_s after the latest command it holds.
+
+    Returns (command, reason, bridged): past timeout_s, (None, why, False): the reference fallback.
+    Otherwise the latest command, or, where it came with a plan (step_s, [u, ...]) and is at least
+    one plan step old (the newer commands were lost or are late), the plan's entry for this time:
+    what the controller meant for it rather than a held value.
+    """
+    if age_s > timeout_s:
+        return None, f'command stale: age {age_s:.1f} s > timeout {timeout_s:.1f} s', False
+    if plan is not None and age_s > 0:
+        step_s, values = plan
+        k = int(math.floor(age_s / step_s + 1e-9))
+        if 0 < k < len(values):
+            return values[k], '', True
+    return command, '', False
+
+
 @dataclasses.dataclass(frozen=True)
 class PlantOutput:
     """Plant state after a step: the PlantState message fields plus bookkeeping extras."""

@@ -27,7 +27,8 @@ PLANT_STATE_FIELDS = [f for f in PlantState.get_fields_and_field_types() if f !=
 class PlantNode(Node):
     def __init__(self, **kwargs):
         super().__init__('plant', **kwargs)
-        from aux_plant.plant import Plant, PlantInputError, VehicleSample, check_command
+        from aux_plant.plant import Plant, PlantInputError, VehicleSample, check_command, command_for_step
+        self._command_for_step = command_for_step
         from aux_plant.plant_params import load_plant_params
         self._VehicleSample, self._check_command, self._InputError = VehicleSample, check_command, PlantInputError
         ro = dict(read_only=True)
@@ -65,6 +66,8 @@ class PlantNode(Node):
         self.command = None            # (u1, u2, u3) or None
         self.command_stamp_ns = None
         self.command_mode = ''
+        self.command_plan = None       # (step_s, [(u1, u2, u3), ...]) sent with the command, or None
+        self.bridged_steps = 0         # steps run on a plan because the newer command did not arrive
         self.rejected = 0
         self.last_error = ''
         self.state_pub = self.create_publisher(PlantState, 'plant/state', QOS_STREAM)
@@ -98,6 +101,7 @@ class PlantNode(Node):
         stamp = time_to_ns(msg.header.stamp)
         if msg.mode == 'traditional':
             self.command, self.command_stamp_ns, self.command_mode = None, stamp, msg.mode
+            self.command_plan = None
             if self.deferred is not None and stamp >= self.last_stamp_ns:
                 self._step(*self.deferred)
             return
@@ -110,19 +114,42 @@ class PlantNode(Node):
             self.reject('command', f'stamp {stamp / 1e9:.3f} s lies in the future of the plant '
                                    f'({self.last_stamp_ns / 1e9:.3f} s)')
             return
+        plan = self._check_plan(msg)
+        if plan is False:
+            return
         self.command, self.command_stamp_ns, self.command_mode = command, stamp, msg.mode
+        self.command_plan = plan
         if self.deferred is not None and stamp >= self.last_stamp_ns:
             self._step(*self.deferred)
 
+    def _check_plan(self, msg):
+        """The command's plan ahead as (step_s, [(u1, u2, u3), ...]), None without one, False if rejected."""
+        arrays = (msg.plan_pump_speed, msg.plan_fan_speed, msg.plan_generator_power)
+        n = len(arrays[0])
+        if n == 0 and len(arrays[1]) == 0 and len(arrays[2]) == 0:
+            return None
+        if not (math.isfinite(msg.plan_step_s) and msg.plan_step_s > 0) or any(len(a) != n for a in arrays):
+            self.reject('command', f'plan with step {msg.plan_step_s!r} s and lengths {[len(a) for a in arrays]}: '
+                                   'needs a positive step and three arrays of equal length')
+            return False
+        try:
+            plan = [self._check_command(u) for u in zip(*arrays)]
+        except self._InputError as exc:
+            self.reject('command', f'plan: {exc}')
+            return False
+        return float(msg.plan_step_s), plan
+
     def current_command(self, now_ns):
-        """The command to hold over the coming step, or (None, reason) for the fallback."""
+        """The command to hold over the coming step, or (None, reason) for the fallback: the latest
+        command, or where it is older than a step and came with a plan, the plan's value for now (a lost
+        command is bridged by what the controller meant), up to command_timeout_s."""
         if self.command_stamp_ns is None:
             return None, 'no command received yet'
-        age_s = (now_ns - self.command_stamp_ns) / 1e9
-        timeout = self.get_parameter('command_timeout_s').value
-        if age_s > timeout:
-            return None, f'command stale: age {age_s:.1f} s > timeout {timeout:.1f} s'
-        return self.command, ''
+        command, reason, bridged = self._command_for_step((now_ns - self.command_stamp_ns) / 1e9,
+                                                          self.get_parameter('command_timeout_s').value,
+                                                          self.command, self.command_plan)
+        self.bridged_steps += bridged
+        return command, reason
 
     def on_vehicle(self, msg: VehicleState):
         stamp = time_to_ns(msg.header.stamp)
@@ -218,7 +245,7 @@ class PlantNode(Node):
             self.diag_pub.publish(diagnostic_array(self, 'aux_plant: plant', level, text, {
                 'coolant_temp_degc': f'{out.coolant_temp_degc:.2f}', 'soc': f'{out.soc:.3f}',
                 'fallback_active': out.fallback_active, 'rejected_inputs': self.rejected,
-                'command_mode': self.command_mode}))
+                'command_mode': self.command_mode, 'bridged_steps': self.bridged_steps}))
 
 
 def main(argv=None):

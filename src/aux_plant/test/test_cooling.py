@@ -305,3 +305,21 @@ def test_output_carries_every_plant_state_message_field(elec):
     assert list(fields) == names
     msg = msg_type(header=make_header(store, 0), **fields)   # the message accepts them as they are
     store.serialize_cdr(msg, 'aux_msgs/msg/PlantState')
+
+
+def test_command_for_step_bridges_lost_commands_with_the_plan_until_the_timeout():
+    from aux_plant.plant import command_for_step
+    held = (0.5, 0.4, 0.3)
+    plan = (1.0, [held, (0.6, 0.5, 0.0), (0.7, 0.6, 1.0)])
+    # fresh command: itself, plan or not
+    assert command_for_step(0.0, 1.5, held, plan) == (held, '', False)
+    # one step old (the newer command lost): the plan's entry for now, not the held value
+    assert command_for_step(1.0, 1.5, held, plan) == ((0.6, 0.5, 0.0), '', True)
+    # past the timeout: the fallback, with the age in the reason
+    cmd, reason, bridged = command_for_step(2.0, 1.5, held, plan)
+    assert cmd is None and 'age 2.0 s > timeout 1.5 s' in reason and not bridged
+    # a longer timeout bridges further; beyond the plan's end the last command is held
+    assert command_for_step(2.0, 2.5, held, plan)[0] == (0.7, 0.6, 1.0)
+    assert command_for_step(3.0, 5.0, held, plan) == (held, '', False)
+    # without a plan (rule-based), the held command
+    assert command_for_step(1.0, 1.5, held, None) == (held, '', False)
