@@ -112,8 +112,11 @@ class StateBounds:
 
 
 def state_bounds(settings: ControllerSettings, ambient_degc: float) -> StateBounds:
-    return StateBounds(settings.coolant_min_degc - ambient_degc, settings.coolant_max_degc - ambient_degc,
-                       settings.soc_min, settings.soc_max)
+    """The bounds the plan keeps: the limits tightened by the margins (a back-off for the control
+    model's error against the plant; the run summaries judge against the limits themselves)."""
+    m1, m2 = settings.coolant_margin_k, settings.soc_margin
+    return StateBounds(settings.coolant_min_degc + m1 - ambient_degc, settings.coolant_max_degc - m1 - ambient_degc,
+                       settings.soc_min + m2, settings.soc_max - m2)
 
 
 @dataclasses.dataclass

@@ -90,6 +90,9 @@ class OptimalController:
     def reset(self) -> None:
         self.solver.reset()
         self._plan: np.ndarray | None = None
+        self._plan_x: np.ndarray | None = None     # the states the plan predicts (x1 = coolant - ambient, soc)
+        self._plan_ambient_degc = math.nan
+        self.early_solves = 0                      # solves before tc because the plant left the plan
         self._plan_start_s = -math.inf
         self._next_solve_s = -math.inf
         self._fallback_reason = 'no plan yet'
@@ -128,7 +131,7 @@ class OptimalController:
             self._set_fallback(reason)
             self._input_fault = True
             return self._status
-        if not self._input_fault and t_s + 1e-9 < self._next_solve_s:
+        if not self._input_fault and t_s + 1e-9 < self._next_solve_s and not self._off_plan(t_s, state):
             return self._status
         self._input_fault = False
         # Solve.
@@ -165,9 +168,28 @@ class OptimalController:
                 self.solver.reset()
         else:
             self._plan = result.u.copy()
+            self._plan_x = result.x.copy()
+            self._plan_ambient_degc = data.ambient_degc
             self._plan_start_s = t_s
             self._fallback_reason = ''
         return self._status
+
+    def _off_plan(self, t_s: float, state: PlantSnapshot) -> bool:
+        """Has the measured state left the plan's predicted trajectory (model error, a disturbance the
+        prediction missed)? Then the plan is re-optimised from the measurement now: the feedback that a
+        fixed control horizon lacks between solves."""
+        if self._plan is None or self._plan_x is None:
+            return False
+        s = self.settings
+        k = int(round((t_s - self._plan_start_s) / s.step_s))
+        if not 0 <= k < len(self._plan_x):
+            return False
+        temp_err = state.coolant_temp_degc - self._plan_ambient_degc - self._plan_x[k, 0]
+        soc_err = state.soc - self._plan_x[k, 1]
+        if abs(temp_err) > s.resolve_coolant_error_k or abs(soc_err) > s.resolve_soc_error:
+            self.early_solves += 1
+            return True
+        return False
 
     def command_at(self, t_s: float, state: PlantSnapshot) -> Command:
         if self._status.fallback_active or self._plan is None:

@@ -42,6 +42,10 @@ class ControllerSettings:
     prediction_max_age_s: float = 5.0       # [s] a prediction older than this is stale
     max_iterations: int = 200               # solver iteration limit
     solver_tolerance: float = 1e-4          # [-] fatrop's convergence tolerance (scaled KKT error); IPOPT, the fallback, uses min(this, 1e-6)
+    coolant_margin_k: float = 1.0           # [K] the plan keeps this far inside the coolant limits (back-off for the model error; fitted on koblenz_trier)
+    soc_margin: float = 0.0                 # [-] the same for the state of charge
+    resolve_coolant_error_k: float = 1.0    # [K] measured coolant this far from the plan's prediction -> solve now, not at tc (inf: the paper's fixed tc)
+    resolve_soc_error: float = 0.02         # [-] the same for the state of charge
     warm_max_iterations: int = 60           # iteration limit of a warm-started fatrop solve; beyond it, a cold start (measured: 90 % of warm solves need < 50)
     state_penalty: float = 100.0            # [1/(K s)] and scaled for SOC: L1 weight of state-bound violations
     terminal_penalty: float = 1.0e3         # [s per band width] L1 weight of the terminal residual (> its multiplier: ~140 s per SOC band, a few s per K)
@@ -69,6 +73,10 @@ class ControllerSettings:
                      'state_penalty', 'terminal_penalty', 'generator_max_power_w'):
             if getattr(self, name) <= 0:
                 bad(name, 'must be > 0')
+        for name in ('resolve_coolant_error_k', 'resolve_soc_error'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) or value <= 0:
+                bad(name, 'must be a number > 0 (inf: never re-solve early)')
         if not 1e-12 <= self.solver_tolerance <= 1e-1:
             bad('solver_tolerance', 'must be in [1e-12, 0.1]')
         if self.electrical_regularisation < 0:
@@ -87,6 +95,10 @@ class ControllerSettings:
             bad('coolant_min_degc', f'must be below coolant_max_degc ({self.coolant_max_degc})')
         if not 0 <= self.soc_min < self.soc_max <= 1:
             bad('soc_min', f'need 0 <= soc_min < soc_max <= 1 (soc_max={self.soc_max})')
+        if not (math.isfinite(self.coolant_margin_k) and 0 <= 2 * self.coolant_margin_k < self.coolant_max_degc - self.coolant_min_degc):
+            bad('coolant_margin_k', 'must be >= 0 and leave a band between the tightened limits')
+        if not (math.isfinite(self.soc_margin) and 0 <= 2 * self.soc_margin < self.soc_max - self.soc_min):
+            bad('soc_margin', 'must be >= 0 and leave a band between the tightened limits')
         for name in ('pump_min', 'fan_min'):
             if not 0 < getattr(self, name) < 1:
                 bad(name, 'must be in (0, 1): a zero minimum leaves model (1) undefined at standstill')

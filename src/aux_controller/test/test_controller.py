@@ -15,7 +15,7 @@ from aux_controller.scenarios import route_profile, scenario
 from aux_controller.settings import ControllerSettings, SettingsError
 
 P = ControlModelParams()
-S = ControllerSettings(terminal='exact', solver_tolerance=1e-6)   # the paper's problem (2)-(3) exactly, solved tightly
+S = ControllerSettings(terminal='exact', solver_tolerance=1e-6, coolant_margin_k=0.0)   # the paper's problem (2)-(3) exactly (no back-off), solved tightly
 
 
 @pytest.fixture(scope='module')
