@@ -53,7 +53,8 @@ def node_commands(args, bag, out_bag):
     recorder = ['ros2', 'run', 'aux_bringup', 'record', '--output', str(out_bag), '--topics', *RESULT_TOPICS,
                 *ros]
     player = ['ros2', 'run', 'aux_bringup', 'play', str(bag), '--lockstep', '--progress',
-              '--answer-topics', 'plant/state', 'controller/command', 'predictor/progress', 'recorder/progress',
+              '--answer-topics', 'plant/state', 'controller/command',
+              '--lagging-topics', 'predictor/progress', 'recorder/progress', '--max-lag-steps', '200',
               '--wait-topics', 'vehicle/state', '--wait-subscribers', '2', '--wait-timeout-s', '120']
     out = {'recorder': recorder, 'plant': plant, 'predictor': predictor, 'controller': controller, 'player': player}
     for spec in getattr(args, 'param', None) or []:

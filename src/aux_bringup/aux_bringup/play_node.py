@@ -81,7 +81,7 @@ def load_steps(path, topics=None):
 
 class Player(Node):
     def __init__(self, steps, types, rate, lockstep, answer_topics, wait_topics, wait_count, wait_timeout_s,
-                 answer_timeout_s, **kwargs):
+                 answer_timeout_s, lagging_topics=(), max_lag_steps=0, **kwargs):
         super().__init__('player', **kwargs)
         from rosgraph_msgs.msg import Clock
         self._Clock = Clock
@@ -94,9 +94,12 @@ class Player(Node):
                 continue
             self.pubs[topic] = self.create_publisher(msg_class(msgtype), topic, QOS_LATCHED if latched else QOS_STREAM)
         self.answered = {}
+        # Topics off the critical path (the recorder, the predictor between the controller's solves) may
+        # answer up to max_lag_steps behind; their queues (depth 10000) hold the difference.
+        self.lag = {t: int(max_lag_steps) for t in lagging_topics}
         self._subs = []
         if lockstep:
-            for topic in answer_topics:
+            for topic in list(answer_topics) + [t for t in lagging_topics if t not in answer_topics]:
                 self.answered[topic] = -1
                 cls = msg_class({'plant/state': 'aux_msgs/msg/PlantState',
                                  'controller/command': 'aux_msgs/msg/AuxCommand',
@@ -154,21 +157,29 @@ class Player(Node):
                     self.pubs[topic].publish(raw)
                     self.published[topic] += 1
             if self.lockstep:
-                deadline = time.monotonic() + self.answer_timeout_s
-                while any(v < t_ns for v in self.answered.values()):
-                    if time.monotonic() > deadline:
-                        self.late_answers += 1
-                        self.get_logger().warning(
-                            f'lockstep: no answer on {[k for k, v in self.answered.items() if v < t_ns]} '
-                            f'for t={t_ns / 1e9:.1f} s within {self.answer_timeout_s} s; going on',
-                            throttle_duration_sec=5.0)
-                        break
-                    executor.spin_once(timeout_sec=0.01)
+                self._await(executor, {k: self.steps[max(i - self.lag.get(k, 0), 0)][0] for k in self.answered})
             else:
                 executor.spin_once(timeout_sec=0.0)
             if progress is not None:
                 progress(i + 1, len(self.steps), t_ns - t0)
+        if self.lockstep and self.lag:   # the lagging topics catch up with the last step
+            self._await(executor, {k: self.steps[-1][0] for k in self.answered}, 10.0 * self.answer_timeout_s)
         self.spin_for(executor, 0.2)
+
+    def _await(self, executor, due_ns: dict, timeout_s: float | None = None):
+        """Spin until every answer topic has answered at or past its due stamp, or the timeout."""
+        wait_s = self.answer_timeout_s if timeout_s is None else timeout_s
+        deadline = time.monotonic() + wait_s
+        while any(self.answered[k] < t for k, t in due_ns.items()):
+            if time.monotonic() > deadline:
+                self.late_answers += 1
+                late = [k for k, t in due_ns.items() if self.answered[k] < t]
+                self.get_logger().warning(
+                    f'lockstep: no answer on {late} for t={max(due_ns.values()) / 1e9:.1f} s within '
+                    f'{wait_s:.1f} s; going on',
+                    throttle_duration_sec=5.0)
+                return
+            executor.spin_once(timeout_sec=0.01)
 
 
 def main(argv=None):
@@ -187,6 +198,10 @@ def main(argv=None):
                         help='subscribers to wait for on each --wait-topics topic before playing (default 0: do not wait)')
     parser.add_argument('--wait-timeout-s', type=float, default=60.0, help='give up waiting after this long [s]')
     parser.add_argument('--answer-timeout-s', type=float, default=5.0, help='lockstep: wait this long per step [s]')
+    parser.add_argument('--lagging-topics', nargs='+', default=[],
+                        help='lockstep: answer topics that may lag behind by up to --max-lag-steps (e.g. recorder/progress)')
+    parser.add_argument('--max-lag-steps', type=int, default=200,
+                        help='lockstep: how many steps the --lagging-topics may fall behind (default 200)')
     parser.add_argument('--progress', action='store_true', help='print progress lines')
     args = parser.parse_args(argv)
     if not args.lockstep and not args.rate > 0:
@@ -202,7 +217,8 @@ def main(argv=None):
     try:
         from aux_plant.node_util import make_executor
         node = Player(steps, types, args.rate, args.lockstep, args.answer_topics, args.wait_topics,
-                      args.wait_subscribers, args.wait_timeout_s, args.answer_timeout_s)
+                      args.wait_subscribers, args.wait_timeout_s, args.answer_timeout_s,
+                      args.lagging_topics, max(args.max_lag_steps, 0))
         executor = make_executor()
         executor.add_node(node)
         if not node.wait_for_graph(executor):

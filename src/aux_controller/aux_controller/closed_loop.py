@@ -271,7 +271,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
                     params: ControlModelParams | None = None, predictor: str = 'oracle',
                     x0=None, fault: FaultInjection | None = None, clairvoyant_step_s: float = 5.0,
                     record: bool = True, plant: str = 'model', clairvoyant_replan_s: float | None = None,
-                    map_route=None) -> dict:
+                    map_route=None, prediction_period_s: float = 10.0) -> dict:
     """Simulate the route; returns {'summary': JSON dict, 'series': arrays, ...}.
 
     ``plant``: 'truth' (aux_plant.plant.Plant; params default to the fitted constants) or 'model'
@@ -291,13 +291,15 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     if predictor == 'map':
         # aux_predictor's map forecast (vehicle + driver simulation on the digital map) from the true
         # position and speed (map matching of GPS fixes is the predictor node's business), made every
-        # prediction_max_age_s and used by the controller from its stamp on.
+        # prediction_period_s and used by the controller from its stamp on.
         if map_route is None:
             raise ValueError('--predictor map needs the route (the road bag\'s route/profile or --route)')
         from aux_predictor.forecast import MapForecaster
         forecaster = MapForecaster(map_route, dt_s=h)
         grid = np.arange(settings.n_steps) * h
-        every = max(1, int(round(settings.prediction_max_age_s / h)))
+    # A new prediction every prediction_period_s (the predictor node's publish period, 10 s), used
+    # from its stamp on, as the controller node sees them in the graph.
+    every = max(1, int(round(prediction_period_s / h)))
     if controller_name == 'optimal':
         ctrl = OptimalController(settings, params, fault=fault)
     elif controller_name == 'rule_based':
@@ -332,9 +334,11 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
         # the controller cannot bank on free charging after arrival.
         if controller_name != 'optimal':
             pred = None
+        elif k % every != 0:
+            pass
         elif forecaster is None:
             pred = Prediction(t, data.window(k, s.n_steps, pad_delta=1.0), 'oracle')
-        elif k % every == 0:
+        else:
             pred = _map_prediction(forecaster, road, k, t, grid, amb)
         n_solves = len(getattr(ctrl, 'solve_times_s', []))
         status = ctrl.update(t, snap, pred)

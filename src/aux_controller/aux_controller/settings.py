@@ -39,7 +39,7 @@ class ControllerSettings:
     fan_min: float = 0.1                    # [-] u2min (estimate; > 0 keeps f1 defined at standstill)
     terminal: str = 'soft'                  # terminal condition (3): 'soft' (exact L1 penalty, default) or 'exact' (equality, the paper)
     time_budget_s: float = 1.0              # [s] wall-time budget per solve; a later solve triggers the fallback
-    prediction_max_age_s: float = 5.0       # [s] a prediction older than this is stale
+    prediction_max_age_s: float = 25.0      # [s] a prediction older than this is stale (above twice the predictor's 10 s period)
     max_iterations: int = 200               # solver iteration limit
     solver_tolerance: float = 1e-4          # [-] fatrop's convergence tolerance (scaled KKT error); IPOPT, the fallback, uses min(this, 1e-6)
     coolant_margin_k: float = 1.0           # [K] the plan keeps this far inside the coolant limits (back-off for the model error; fitted on koblenz_trier)

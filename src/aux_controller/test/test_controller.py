@@ -226,7 +226,7 @@ def test_default_tolerance_costs_within_a_thousandth_of_a_tight_solve():
 
 
 def test_fallback_on_slow_stale_and_bad_state():
-    s = ControllerSettings(horizon_s=120.0, control_horizon_s=20.0, time_budget_s=0.5)
+    s = ControllerSettings(horizon_s=120.0, control_horizon_s=20.0, time_budget_s=0.5, prediction_max_age_s=5.0)
     route = route_profile(400.0, 1.0, seed=3)
     ctrl = OptimalController(s, P, fault=FaultInjection('slow', from_s=0.0, until_s=1.0, delay_s=5.0))
     st = ctrl.update(0.0, _snap(0), Prediction(0.0, route.window(0, s.n_steps)))
