@@ -275,10 +275,7 @@ def _write_bag(path, n=30, vehicle_type='aux_msgs/msg/VehicleState', stamps_s=No
                 setattr(ext, bad_value[2], bad_value[3])
             w.write('vehicle/external_variables', log_ns, ext)
             if command is not None:
-                w.write('controller/command', log_ns, T['aux_msgs/msg/AuxCommand'](
-                    header=hdr, pump_speed=float(command[0]), fan_speed=float(command[1]),
-                    generator_power=float(command[2]), mode='test', plan_step_s=0.0,
-                    plan_pump_speed=np.zeros(0), plan_fan_speed=np.zeros(0), plan_generator_power=np.zeros(0)))
+                w.write('controller/command', log_ns, bagio.aux_command(store, hdr, *command[:3], 'test'))
             if with_plant:
                 w.write('plant/state', log_ns, _plant_state(T, hdr))
     return path

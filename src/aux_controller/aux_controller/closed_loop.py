@@ -380,6 +380,7 @@ def write_results_bag(out_dir, run: dict, wall_times: bool = True) -> None:
 
     With wall_times False the measured solve times are written as NaN, so the same inputs give a
     bit-identical bag (the solve times are the only wall-clock quantity in it)."""
+    from aux_plant import bagio
     from aux_plant.bagio import BagWriter, make_header
     out = pathlib.Path(out_dir)
     with BagWriter(out, overwrite=True) as bag:
@@ -406,10 +407,8 @@ def write_results_bag(out_dir, run: dict, wall_times: bool = True) -> None:
                 generator_power_w=float(c['generator_w'][k]), generator_input_power_w=float(c['generator_input_w'][k]),
                 electrical_load_w=float(v[3]), buffer_power_w=nan, aux_power_from_engine_w=float(c['engine_aux_w'][k]),
                 energy_from_engine_j=float(c['energy_j'][k]), fallback_active=False, fallback_reason=''))
-            bag.write('controller/command', t_ns, T['aux_msgs/msg/AuxCommand'](
-                header=hdr, pump_speed=float(c['u1'][k]), fan_speed=float(c['u2'][k]),
-                generator_power=float(c['u3'][k]), mode=run['modes'][k], plan_step_s=0.0,
-                plan_pump_speed=np.zeros(0), plan_fan_speed=np.zeros(0), plan_generator_power=np.zeros(0)))
+            bag.write('controller/command', t_ns, bagio.aux_command(st, hdr, c['u1'][k], c['u2'][k], c['u3'][k],
+                                                                    run['modes'][k]))
             s = run['statuses'][k]
             bag.write('controller/status', t_ns, T['aux_msgs/msg/ControllerStatus'](
                 header=hdr, controller=s['controller'], solver=s['solver'], status=s['status'][:200],

@@ -167,6 +167,17 @@ def make_header(store, t_ns: int, frame_id: str = ''):
     return Header(stamp=Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000)), frame_id=frame_id)
 
 
+def aux_command(store, header, pump_speed: float, fan_speed: float, generator_power: float, mode: str, plan=None):
+    """An aux_msgs/AuxCommand for a bag; plan = (step_s, [(u1, u2, u3), ...]) or None (no plan)."""
+    import numpy as np
+    step_s, values = plan if plan else (0.0, [])
+    u = np.asarray(values, dtype=float).reshape(-1, 3)
+    return store.types['aux_msgs/msg/AuxCommand'](
+        header=header, pump_speed=float(pump_speed), fan_speed=float(fan_speed), generator_power=float(generator_power),
+        mode=mode, plan_step_s=float(step_s), plan_pump_speed=u[:, 0].copy(), plan_fan_speed=u[:, 1].copy(),
+        plan_generator_power=u[:, 2].copy())
+
+
 class SegmentedBagWriter:
     """A rosbag2 MCAP bag written as a series of closed files, so a crash loses little.
 

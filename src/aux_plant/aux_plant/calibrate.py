@@ -27,6 +27,7 @@ from typing import Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
+from . import bagio
 from .bagio import BagError, BagWriter, check_finite_columns, make_header, read_messages, stamp_ns, typestore
 from .plant import Plant, PlantInputError, check_command, simulate_plant
 from .plant_params import SPEC, PlantParams, PlantParamsError, load_plant_params
@@ -196,7 +197,6 @@ def write_plant_bag(path: str | pathlib.Path, trace: VehicleTrace, result: dict,
     store = typestore()
     vs = store.types['aux_msgs/msg/VehicleState']
     ps = store.types['aux_msgs/msg/PlantState']
-    ac = store.types['aux_msgs/msg/AuxCommand']
     rng = np.random.default_rng(seed)
     noise = rng.normal(0.0, coolant_noise_k, len(trace)) if coolant_noise_k > 0 else np.zeros(len(trace))
     ps_fields = [f.name for f in dataclasses.fields(ps) if f.name not in ('header', '__msgtype__')]
@@ -215,9 +215,7 @@ def write_plant_bag(path: str | pathlib.Path, trace: VehicleTrace, result: dict,
                 vals[f.name] = bool(x > 0.5) if f.name == 'fuel_injected' else (int(x) if f.name == 'gear' else float(x))
             w.write(VEHICLE_TOPIC, t_ns, vs(header=make_header(store, t_ns), **vals))
             if commands is not None:
-                w.write(COMMAND_TOPIC, t_ns, ac(header=make_header(store, t_ns), pump_speed=float(commands[k, 0]),
-                                                fan_speed=float(commands[k, 1]),
-                                                generator_power=float(commands[k, 2]), mode='test'))
+                w.write(COMMAND_TOPIC, t_ns, bagio.aux_command(store, make_header(store, t_ns), *commands[k, :3], 'test'))
             t_end = int(round(result['time_s'][k] * 1e9))
             pv = {}
             for name in ps_fields:
