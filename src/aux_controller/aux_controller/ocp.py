@@ -22,13 +22,16 @@ Choices, and why:
   minimised and reported (``violation_s``, ``max_violation``) instead of an infeasible solve.
 * The terminal condition (3) is exact (``terminal='exact'``, an equality, as in the paper) or soft
   (the default: an L1 penalty on the residual r in band widths, smoothed as sqrt(r^2 + eps^2) - eps
-  with eps = 0.01 for conditioning, weight ``terminal_penalty`` = 1e3 per band width, above the
-  multipliers of a feasible case: about 140 s per SOC band, a few s per K). The smoothing leaves a
-  residual of order multiplier * eps / weight (about 1e-3 of the band) where exact would have none;
-  the tests that compare with the paper's problem use ``terminal='exact'``. Soft is the default
-  because against the truth plant the fitted model often cannot return to mid-band within tp (the
-  exact problem is then infeasible). An exact terminal condition that cannot be met gives a failed
-  solve with its status reported, never an exception; ``solve_with_fallback`` then tries the soft one.
+  with eps = 0.01 for conditioning, weight ``terminal_penalty`` per band width). A weight above the
+  multipliers of a feasible case (about 140 s per SOC band: recharging a band at full generator power
+  while fuel is injected; a few s per K) reproduces (3) whenever it can be met, up to a residual of
+  order multiplier * eps / weight. The default, 70 s per band, is below that on purpose: an
+  economic terminal cost that prices charge missing at the horizon's end at about half of a
+  full-price recharge, since part of any recharge comes free on the next descent. Fitted on
+  koblenz_trier against the clairvoyant bound on the control model (gap 16.7 % at 1000, 3.5 % at 70;
+  see the closing note of the controller issue); the tests that compare with the paper's problem use
+  ``terminal='exact'``. An exact terminal condition that cannot be met gives a failed solve with its
+  status reported, never an exception; ``solve_with_fallback`` then tries the soft one.
 * Regularisation: the paper's cost (2) sees pump and fan power only through the buffer: when the
   buffer constraints are not binding (e.g. delta = 0 over the whole horizon), pump and fan are free
   and the optimum is not unique. A small term ``electrical_regularisation`` * psi_c(u1, u2) / c8 * h

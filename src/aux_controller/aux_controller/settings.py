@@ -48,7 +48,7 @@ class ControllerSettings:
     resolve_soc_error: float = 0.02         # [-] the same for the state of charge
     warm_max_iterations: int = 60           # iteration limit of a warm-started fatrop solve; beyond it, a cold start (measured: 90 % of warm solves need < 50)
     state_penalty: float = 100.0            # [1/(K s)] and scaled for SOC: L1 weight of state-bound violations
-    terminal_penalty: float = 1.0e3         # [s per band width] L1 weight of the terminal residual (> its multiplier: ~140 s per SOC band, a few s per K)
+    terminal_penalty: float = 70.0          # [s per band width] L1 weight of the terminal residual: an economic terminal cost, half a full-price SOC-band recharge (140 s); fitted, see ocp.py
     electrical_regularisation: float = 1e-3  # [-] weight of pump+fan electrical energy in generator-seconds
     generator_max_power_w: float = 10e3     # [W] u3 = 1 (estimate consistent with ControlModelParams.c8 default)
     generator_efficiency: float = 0.7       # [-] mechanical -> electrical (VECTO ALT-Tech, physics.md)

@@ -21,7 +21,7 @@ controller:
     resolve_soc_error: 0.02     # [-] the same for the state of charge
     warm_max_iterations: 60     # a warm-started fatrop solve that needs more restarts cold
     state_penalty: 100.0        # [1/(K s)] L1 weight of state-bound violations
-    terminal_penalty: 1000.0    # [s per band width] (terminal: soft only)
+    terminal_penalty: 70.0      # [s per band width] (terminal: soft only): half a full-price SOC-band recharge (140 s), fitted
     electrical_regularisation: 0.001
     generator_max_power_w: 10000.0  # [W] estimate, consistent with c8 default
     generator_efficiency: 0.7   # [-] VECTO ALT-Tech (physics.md)
