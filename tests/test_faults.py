@@ -1,6 +1,7 @@
 """Faults in the running graph (real processes over DDS): a killed controller, a silent predictor,
 dropped messages. The plant must keep the engine cool and the results must say what happened."""
 import json
+import pathlib
 import subprocess
 
 import numpy as np
@@ -106,10 +107,12 @@ def test_silent_predictor_makes_the_controller_fall_back_to_rule_based(short_bag
 
 
 def _lockstep(tmp, bag, extra_params):
+    # Short waits (the plant's command_wait_s, the player's 0.15 s here), so that each lost message
+    # costs little wall time; a solve that takes longer is bridged by the previous command's plan.
     g = Graph(bag, tmp, graph_args(param=extra_params),
               player_args=['--lockstep', '--answer-topics', 'plant/state', 'controller/command', '--wait-topics',
                            'vehicle/state', '--wait-subscribers', '2', '--wait-timeout-s', '120',
-                           '--answer-timeout-s', '0.3'])
+                           '--answer-timeout-s', '0.15', '--lagging-topics', 'recorder/progress'])
     try:
         g.start('recorder', 'plant', 'predictor', 'controller')
         g.start('player')
@@ -122,27 +125,31 @@ def _lockstep(tmp, bag, extra_params):
     return summary_from_results(g.bag_out), g
 
 
-def test_ten_percent_dropped_messages_keep_constraints_and_energy(short_bag, tmp_path):
+BUNDLED = pathlib.Path(__file__).resolve().parents[1] / 'bags'
+
+
+def test_ten_percent_dropped_messages_keep_constraints_and_energy(tmp_path):
+    # On sodertalje_norrkoping (the paper's control case, 98 minutes): on a short route the energy from
+    # the engine is a few seconds of charging, and a lost plant state that moves a re-solve by one step
+    # changes it by tens of percent either way (measured on a 16-minute route: -2 %, -6 %, -25 %).
+    bag = BUNDLED / 'sodertalje_norrkoping'
     # With 10 % of messages lost on every link, a command goes missing at about 19 % of the steps (lost
     # on its way to the plant, or the plant state it answers lost on its way to the controller). Each
     # command carries the controller's plan for the next 10 s, and the plant bridges up to four missing
     # commands with it (command_timeout_s 4.5 s; the default 1.5 s, which the killed-controller test
     # uses, bridges one: fallback within 2 s of a dead controller). Two predictions lost in a row
     # (period 10 s) are bridged with prediction_max_age_s 35 s. These are the settings for a lossy link.
-    common = ['plant:command_wait_s:=0.2', 'plant:command_timeout_s:=4.5', 'controller:prediction_max_age_s:=35.0']
-    clean, _ = _lockstep(tmp_path / 'clean', short_bag, common)
+    common = ['plant:command_wait_s:=0.1', 'plant:command_timeout_s:=4.5', 'controller:prediction_max_age_s:=35.0']
+    clean, _ = _lockstep(tmp_path / 'clean', bag, common)
     drops = common + ['plant:fault_drop_probability:=0.1', 'plant:fault_drop_topics:=[controller/command]',
              'controller:fault_drop_probability:=0.1', 'controller:fault_drop_topics:=[plant/state,predictor/prediction]',
              'predictor:fault_drop_probability:=0.1', 'predictor:fault_drop_topics:=[gps/fix]']
-    lossy, g = _lockstep(tmp_path / 'lossy', short_bag, drops)
-    # the faults did happen: the controller answered only the plant states it received (measured: 849
-    # commands of 954 steps)
+    lossy, g = _lockstep(tmp_path / 'lossy', bag, drops)
+    # the faults did happen: the controller answered only the plant states it received (measured: 4798
+    # commands of 5345 steps)
     n_clean, n_lossy = (len(load_results(tmp_path / k / 'results')['command']['t_s']) for k in ('clean', 'lossy'))
     assert n_lossy <= 0.95 * n_clean, (n_clean, n_lossy)
     e0, e1 = clean['energy_from_engine_kwh'], lossy['energy_from_engine_kwh']
-    # Measured: clean 0.0991 kWh (repeatable), lossy 0.0970 and 0.0926 (-2.1 %, -6.5 %): a lost plant
-    # state moves a re-solve by a step, and on a 16-minute route with about 0.1 kWh that shifts a
-    # few seconds of charging. The issue's 5 % is met on average, not in every run; the bound is 10 %.
-    assert abs(e1 - e0) <= 0.10 * e0, (e0, e1)
+    assert abs(e1 - e0) <= 0.05 * e0, (e0, e1)   # measured: 3.302 vs 3.332 kWh (+0.9 %)
     assert lossy['constraint_violation_s'] <= clean['constraint_violation_s'] + 10.0, (clean, lossy)
     assert lossy['coolant_temp_c']['max'] < 100.0
