@@ -153,3 +153,25 @@ def test_ten_percent_dropped_messages_keep_constraints_and_energy(tmp_path):
     assert abs(e1 - e0) <= 0.05 * e0, (e0, e1)   # measured: 3.302 vs 3.332 kWh (+0.9 %)
     assert lossy['constraint_violation_s'] <= clean['constraint_violation_s'] + 10.0, (clean, lossy)
     assert lossy['coolant_temp_c']['max'] < 100.0
+
+
+def test_injected_solver_failure_falls_back_in_the_same_step_and_recovers(short_bag, tmp_path):
+    """Every solve in [150, 260) s fails (fault injection): the command of the failed solve's own step
+    is already the fallback, each step retries, and optimal control is back at 260 s."""
+    summary, g = _lockstep(tmp_path, short_bag, ['controller:fault_kind:=fail', 'controller:fault_from_s:=150.0',
+                                                'controller:fault_until_s:=260.0'])
+    from aux_plant import bagio
+    cmds = [(bagio.stamp_ns(m), m.mode) for _, _, m in bagio.read_messages(g.bag_out, ['/controller/command'])]
+    t0 = cmds[0][0]
+    mode = {round((t - t0) / 1e9): m for t, m in cmds}
+    status = [(round((bagio.stamp_ns(m) - t0) / 1e9), m) for _, _, m in bagio.read_messages(g.bag_out, ['/controller/status'])]
+    failed = [t for t, m in status if 'fault injected' in m.fallback_reason]
+    assert failed, 'no injected failure reported'
+    t_fail = failed[0]
+    assert 150 <= t_fail < 260
+    assert mode[t_fail] == 'fallback', 'the failed solve\'s own step did not fall back'
+    assert all(mode[t] == 'fallback' for t in range(t_fail, 260) if t in mode)
+    assert mode[260] == 'optimal', 'optimal control did not return at the first step after the fault'
+    later = [m for t, m in mode.items() if 262 <= t <= 900]
+    assert later.count('optimal') >= 0.98 * len(later)
+    assert summary['coolant_temp_c']['max'] < 100.0
