@@ -197,7 +197,7 @@ class OptimalController:
         k = int(math.floor((t_s - self._plan_start_s) / self.settings.step_s + 1e-9))
         k = min(max(k, 0), len(self._plan) - 1)
         u = clip_command(self._plan[k], self.settings)
-        return Command(u[0], u[1], u[2], 'optimal')
+        return Command(*guard_command(u, state.coolant_temp_degc, self.settings), 'optimal')
 
 
 def plan_ahead(ctrl, t_s: float, n: int) -> list[tuple[float, float, float]]:
@@ -209,6 +209,17 @@ def plan_ahead(ctrl, t_s: float, n: int) -> list[tuple[float, float, float]]:
     s = ctrl.settings
     k0 = int(math.floor((t_s - ctrl._plan_start_s) / s.step_s + 1e-9))
     return [clip_command(plan[k], s) for k in range(max(k0, 0), min(k0 + n, len(plan)))]
+
+
+def guard_command(u, coolant_temp_degc: float, settings: ControllerSettings) -> tuple[float, float, float]:
+    """The plan's (u1, u2, u3), overridden where the measured coolant is within guard_band_k of a limit:
+    full pump and fan at the top, the least at the bottom (the plan came from a model that can be off)."""
+    g = settings.guard_band_k
+    if g > 0 and coolant_temp_degc >= settings.coolant_max_degc - g:
+        return 1.0, 1.0, u[2]
+    if g > 0 and coolant_temp_degc <= settings.coolant_min_degc + g:
+        return settings.pump_min, settings.fan_min, u[2]
+    return u[0], u[1], u[2]
 
 
 def clip_command(u, settings: ControllerSettings) -> tuple[float, float, float]:

@@ -44,6 +44,7 @@ class ControllerSettings:
     solver_tolerance: float = 1e-4          # [-] fatrop's convergence tolerance (scaled KKT error); IPOPT, the fallback, uses min(this, 1e-6)
     coolant_margin_k: float = 1.0           # [K] the plan keeps this far inside the coolant limits (back-off for the model error; fitted on koblenz_trier)
     soc_margin: float = 0.0                 # [-] the same for the state of charge
+    guard_band_k: float = 0.5               # [K] measured coolant this close to a limit overrides the plan: full cooling at the top, least at the bottom (0: off)
     resolve_coolant_error_k: float = 1.0    # [K] measured coolant this far from the plan's prediction -> solve now, not at tc (inf: the paper's fixed tc)
     resolve_soc_error: float = 0.02         # [-] the same for the state of charge
     warm_max_iterations: int = 60           # iteration limit of a warm-started fatrop solve; beyond it, a cold start (measured: 90 % of warm solves need < 50)
@@ -73,6 +74,8 @@ class ControllerSettings:
                      'state_penalty', 'terminal_penalty', 'generator_max_power_w'):
             if getattr(self, name) <= 0:
                 bad(name, 'must be > 0')
+        if not (math.isfinite(self.guard_band_k) and 0 <= 2 * self.guard_band_k < self.coolant_max_degc - self.coolant_min_degc):
+            bad('guard_band_k', 'must be >= 0 (0: no guard) and below half the coolant band')
         for name in ('resolve_coolant_error_k', 'resolve_soc_error'):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) or value <= 0:

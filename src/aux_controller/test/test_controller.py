@@ -246,6 +246,17 @@ def test_fallback_on_slow_stale_and_bad_state():
     assert not st.fallback_active   # back as soon as the inputs are good and the solve succeeds
 
 
+def test_guard_overrides_the_plan_only_near_the_coolant_limits():
+    from aux_controller.receding_horizon import guard_command
+    s = ControllerSettings()   # limits 70 / 95 degC, guard band 0.5 K
+    u = (0.3, 0.4, 0.7)
+    assert guard_command(u, 90.0, s) == u
+    assert guard_command(u, 94.4, s) == u
+    assert guard_command(u, 94.6, s) == (1.0, 1.0, 0.7)          # full cooling, generator as planned
+    assert guard_command(u, 70.4, s) == (s.pump_min, s.fan_min, 0.7)
+    assert guard_command(u, 99.0, s.replace(guard_band_k=0.0)) == u  # 0: off
+
+
 def test_rule_based_holds_soc_set_point():
     rb = RuleBasedController(S, P)
     cmd = rb.command_at(0.0, _snap(0, temp=90.0, soc=0.55))
