@@ -13,7 +13,12 @@ import rclpy
 from rclpy.node import Node
 
 from aux_plant import bagio
-from aux_plant.node_util import QOS_LATCHED, QOS_STREAM, STAMPED_TYPES, msg_class, stamp_from_cdr
+from aux_plant.node_util import GRAPH_TOPICS, QOS_LATCHED, QOS_STREAM, STAMPED_TYPES, msg_class, stamp_from_cdr
+
+# Types of the topics a lockstep step can wait for: the graph's, and the progress headers of the
+# predictor and the recorder (not recorded, so not in GRAPH_TOPICS).
+ANSWER_TYPES = {topic: msgtype for topic, (msgtype, _) in GRAPH_TOPICS.items()} | {
+    'recorder/progress': 'std_msgs/msg/Header', 'predictor/progress': 'std_msgs/msg/Header'}
 
 
 class PlayError(ValueError):
@@ -101,11 +106,7 @@ class Player(Node):
         if lockstep:
             for topic in list(answer_topics) + [t for t in lagging_topics if t not in answer_topics]:
                 self.answered[topic] = -1
-                cls = msg_class({'plant/state': 'aux_msgs/msg/PlantState',
-                                 'controller/command': 'aux_msgs/msg/AuxCommand',
-                                 'predictor/prediction': 'aux_msgs/msg/Prediction',
-                                 'recorder/progress': 'std_msgs/msg/Header',
-                                 'predictor/progress': 'std_msgs/msg/Header'}.get(topic, 'aux_msgs/msg/PlantState'))
+                cls = msg_class(ANSWER_TYPES.get(topic, 'aux_msgs/msg/PlantState'))
                 self._subs.append(self.create_subscription(cls, topic, self._make_answer(topic), QOS_STREAM, raw=True))
         self.wait_topics, self.wait_count, self.wait_timeout_s = wait_topics, wait_count, wait_timeout_s
         self.published = {t: 0 for t in self.pubs}

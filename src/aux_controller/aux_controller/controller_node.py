@@ -20,7 +20,6 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from aux_controller.receding_horizon import plan_ahead
 from aux_msgs.msg import AuxCommand, ControllerStatus, ExternalVariables, PlantState, Prediction
 from diagnostic_msgs.msg import DiagnosticArray
 
@@ -220,7 +219,7 @@ class ControllerNode(Node):
             out.pump_speed, out.fan_speed, out.generator_power = float(cmd.pump_speed), float(cmd.fan_speed), \
                 float(cmd.generator_power)
             out.mode = cmd.mode
-            plan = plan_ahead(self.ctrl, t, self.plan_steps)
+            plan = self.ctrl.plan_ahead(t, self.plan_steps) if hasattr(self.ctrl, 'plan_ahead') else []
             if plan:
                 out.plan_step_s = float(self.settings.step_s)
                 out.plan_pump_speed, out.plan_fan_speed, out.plan_generator_power = (

@@ -92,7 +92,6 @@ class OptimalController:
         self._plan: np.ndarray | None = None
         self._plan_x: np.ndarray | None = None     # the states the plan predicts (x1 = coolant - ambient, soc)
         self._plan_ambient_degc = math.nan
-        self.early_solves = 0                      # solves before tc because the plant left the plan
         self._plan_start_s = -math.inf
         self._next_solve_s = -math.inf
         self._fallback_reason = 'no plan yet'
@@ -186,29 +185,26 @@ class OptimalController:
             return False
         temp_err = state.coolant_temp_degc - self._plan_ambient_degc - self._plan_x[k, 0]
         soc_err = state.soc - self._plan_x[k, 1]
-        if abs(temp_err) > s.resolve_coolant_error_k or abs(soc_err) > s.resolve_soc_error:
-            self.early_solves += 1
-            return True
-        return False
+        return abs(temp_err) > s.resolve_coolant_error_k or abs(soc_err) > s.resolve_soc_error
+
+    def _plan_index(self, t_s: float) -> int:
+        """The plan's stage that holds at t_s."""
+        return max(int(math.floor((t_s - self._plan_start_s) / self.settings.step_s + 1e-9)), 0)
 
     def command_at(self, t_s: float, state: PlantSnapshot) -> Command:
         if self._status.fallback_active or self._plan is None:
             return self.fallback.command_at(t_s, state, mode='fallback')
-        k = int(math.floor((t_s - self._plan_start_s) / self.settings.step_s + 1e-9))
-        k = min(max(k, 0), len(self._plan) - 1)
+        k = min(self._plan_index(t_s), len(self._plan) - 1)
         u = clip_command(self._plan[k], self.settings)
         return Command(*guard_command(u, state.coolant_temp_degc, self.settings), 'optimal')
 
-
-def plan_ahead(ctrl, t_s: float, n: int) -> list[tuple[float, float, float]]:
-    """The next n commands of an optimal controller's current plan from t_s on (grid step_s), clipped
-    into the input bounds; [] when it has none (fallback, or another controller)."""
-    plan = getattr(ctrl, '_plan', None)
-    if plan is None or n <= 0 or ctrl.status().fallback_active:
-        return []
-    s = ctrl.settings
-    k0 = int(math.floor((t_s - ctrl._plan_start_s) / s.step_s + 1e-9))
-    return [clip_command(plan[k], s) for k in range(max(k0, 0), min(k0 + n, len(plan)))]
+    def plan_ahead(self, t_s: float, n: int) -> list[tuple[float, float, float]]:
+        """The next n commands of the current plan from t_s on (grid step_s), clipped into the input
+        bounds, without the guard band (it acts on the measured state); [] in the fallback."""
+        if self._plan is None or n <= 0 or self._status.fallback_active:
+            return []
+        k0 = self._plan_index(t_s)
+        return [clip_command(self._plan[k], self.settings) for k in range(k0, min(k0 + n, len(self._plan)))]
 
 
 def guard_command(u, coolant_temp_degc: float, settings: ControllerSettings) -> tuple[float, float, float]:

@@ -66,7 +66,7 @@ class ControllerSettings:
         for name in ('horizon_s', 'control_horizon_s', 'step_s', 'time_budget_s', 'prediction_max_age_s',
                      'state_penalty', 'terminal_penalty', 'generator_max_power_w', 'coolant_min_degc',
                      'coolant_max_degc', 'soc_min', 'soc_max', 'pump_min', 'fan_min', 'generator_efficiency',
-                     'electrical_regularisation', 'solver_tolerance'):
+                     'electrical_regularisation', 'solver_tolerance', 'coolant_margin_k', 'soc_margin', 'guard_band_k'):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 bad(name, 'must be a finite number')
@@ -74,8 +74,6 @@ class ControllerSettings:
                      'state_penalty', 'terminal_penalty', 'generator_max_power_w'):
             if getattr(self, name) <= 0:
                 bad(name, 'must be > 0')
-        if not (math.isfinite(self.guard_band_k) and 0 <= 2 * self.guard_band_k < self.coolant_max_degc - self.coolant_min_degc):
-            bad('guard_band_k', 'must be >= 0 (0: no guard) and below half the coolant band')
         for name in ('resolve_coolant_error_k', 'resolve_soc_error'):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) or value <= 0:
@@ -98,10 +96,12 @@ class ControllerSettings:
             bad('coolant_min_degc', f'must be below coolant_max_degc ({self.coolant_max_degc})')
         if not 0 <= self.soc_min < self.soc_max <= 1:
             bad('soc_min', f'need 0 <= soc_min < soc_max <= 1 (soc_max={self.soc_max})')
-        if not (math.isfinite(self.coolant_margin_k) and 0 <= 2 * self.coolant_margin_k < self.coolant_max_degc - self.coolant_min_degc):
+        if not 0 <= 2 * self.coolant_margin_k < self.coolant_max_degc - self.coolant_min_degc:
             bad('coolant_margin_k', 'must be >= 0 and leave a band between the tightened limits')
-        if not (math.isfinite(self.soc_margin) and 0 <= 2 * self.soc_margin < self.soc_max - self.soc_min):
+        if not 0 <= 2 * self.soc_margin < self.soc_max - self.soc_min:
             bad('soc_margin', 'must be >= 0 and leave a band between the tightened limits')
+        if not 0 <= 2 * self.guard_band_k < self.coolant_max_degc - self.coolant_min_degc:
+            bad('guard_band_k', 'must be >= 0 (0: no guard) and below half the coolant band')
         for name in ('pump_min', 'fan_min'):
             if not 0 < getattr(self, name) < 1:
                 bad(name, 'must be in (0, 1): a zero minimum leaves model (1) undefined at standstill')

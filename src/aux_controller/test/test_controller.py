@@ -246,6 +246,20 @@ def test_fallback_on_slow_stale_and_bad_state():
     assert not st.fallback_active   # back as soon as the inputs are good and the solve succeeds
 
 
+def test_plan_ahead_is_the_plan_the_commands_follow():
+    s = ControllerSettings(horizon_s=120.0, control_horizon_s=20.0, guard_band_k=0.0, time_budget_s=30.0)
+    route = route_profile(400.0, 1.0, seed=3)
+    ctrl = OptimalController(s, P)
+    assert ctrl.plan_ahead(0.0, 5) == []                   # no plan yet
+    ctrl.update(0.0, _snap(0), Prediction(0.0, route.window(0, s.n_steps)))
+    ahead = ctrl.plan_ahead(3.0, 5)
+    assert len(ahead) == 5
+    for i, u in enumerate(ahead):
+        c = ctrl.command_at(3.0 + i, _snap(3 + i))
+        assert u == (c.pump_speed, c.fan_speed, c.generator_power)
+    assert len(ctrl.plan_ahead(117.0, 10)) == 3          # cut at the plan's end
+
+
 def test_guard_overrides_the_plan_only_near_the_coolant_limits():
     from aux_controller.receding_horizon import guard_command
     s = ControllerSettings()   # limits 70 / 95 degC, guard band 0.5 K
