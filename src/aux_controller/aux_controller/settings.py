@@ -149,12 +149,9 @@ class ControllerSettings:
     @classmethod
     def from_yaml(cls, path: str | pathlib.Path) -> 'ControllerSettings':
         """Load from a YAML file: either a flat mapping or the ROS form {node: {ros__parameters: {...}}}."""
-        import yaml
+        from aux_plant.yaml_util import read_yaml
         path = pathlib.Path(path)
-        try:
-            data = yaml.safe_load(path.read_text())
-        except (OSError, yaml.YAMLError) as exc:
-            raise SettingsError(f'{path}: cannot read controller settings: {exc}') from None
+        data = read_yaml(path, 'controller settings', SettingsError)
         if not isinstance(data, dict):
             raise SettingsError(f'{path}: expected a mapping of controller settings')
         if len(data) == 1:

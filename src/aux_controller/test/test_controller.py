@@ -46,6 +46,20 @@ def test_settings_yaml_round_trip(tmp_path):
         ControllerSettings.from_yaml(path)
 
 
+@pytest.mark.parametrize('content, words', [
+    (None, 'cannot read controller settings'),
+    (b'controller: {ros__parameters: [1, 2\n', 'not valid YAML: line'),
+    (b'\x00\x01', 'binary file'),
+])
+def test_settings_yaml_errors_name_the_file(tmp_path, content, words):
+    path = tmp_path / 'bad.yaml'
+    if content is not None:
+        path.write_bytes(content)
+    with pytest.raises(SettingsError) as info:
+        ControllerSettings.from_yaml(path)
+    assert str(info.value).startswith(str(path)) and words in str(info.value), str(info.value)
+
+
 def test_package_config_loads():
     from aux_controller.settings import default_config_path
     assert ControllerSettings.from_yaml(default_config_path()).horizon_s == 600.0

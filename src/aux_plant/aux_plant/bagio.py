@@ -13,6 +13,8 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from aux_plant.topics import GRAPH_TOPICS
+
 AUX_MSG_TYPES = ('AuxCommand', 'ControllerStatus', 'ExternalVariables', 'PlantState', 'Prediction',
                  'RouteProfile', 'VehicleState')
 
@@ -23,19 +25,7 @@ class BagError(ValueError):
 
 # The graph's topics and their types (TOPICS.md): a bag holding one of these names with another type
 # is refused by the readers. Names are relative; a leading '/' in a bag is ignored.
-TOPIC_TYPES = {
-    'vehicle/state': 'aux_msgs/msg/VehicleState',
-    'vehicle/external_variables': 'aux_msgs/msg/ExternalVariables',
-    'gps/fix': 'sensor_msgs/msg/NavSatFix',
-    'route/profile': 'aux_msgs/msg/RouteProfile',
-    'plant/state': 'aux_msgs/msg/PlantState',
-    'plant/external_variables': 'aux_msgs/msg/ExternalVariables',
-    'controller/command': 'aux_msgs/msg/AuxCommand',
-    'controller/status': 'aux_msgs/msg/ControllerStatus',
-    'predictor/prediction': 'aux_msgs/msg/Prediction',
-    '/clock': 'rosgraph_msgs/msg/Clock',
-    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-}
+TOPIC_TYPES = {topic: msgtype for topic, (msgtype, _) in GRAPH_TOPICS.items()}
 
 
 def check_topic_types(path, connections) -> None:

@@ -13,6 +13,8 @@ from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from aux_plant.topics import GRAPH_TOPICS  # noqa: F401 - topic -> (type, latched), re-exported for the nodes
+
 # Latest value, late joiners get it (the route map).
 QOS_LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -26,20 +28,6 @@ QOS_PREDICTION = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE, h
 QOS_STATUS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         durability=DurabilityPolicy.VOLATILE)
 
-# topic -> (type, latched); see TOPICS.md
-GRAPH_TOPICS = {
-    '/clock': ('rosgraph_msgs/msg/Clock', False),
-    'vehicle/state': ('aux_msgs/msg/VehicleState', False),
-    'vehicle/external_variables': ('aux_msgs/msg/ExternalVariables', False),
-    'gps/fix': ('sensor_msgs/msg/NavSatFix', False),
-    'route/profile': ('aux_msgs/msg/RouteProfile', True),
-    'plant/state': ('aux_msgs/msg/PlantState', False),
-    'plant/external_variables': ('aux_msgs/msg/ExternalVariables', False),
-    'controller/command': ('aux_msgs/msg/AuxCommand', False),
-    'controller/status': ('aux_msgs/msg/ControllerStatus', False),
-    'predictor/prediction': ('aux_msgs/msg/Prediction', False),
-    '/diagnostics': ('diagnostic_msgs/msg/DiagnosticArray', False),
-}
 
 # Types whose CDR payload starts with std_msgs/Header (stamp = int32 sec, uint32 nanosec after the
 # 4-byte encapsulation header), and rosgraph_msgs/Clock, which starts with its time.
