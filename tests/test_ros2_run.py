@@ -72,3 +72,46 @@ def test_arguments_pass_through_and_sigint_is_forwarded(tmp_path):
     text, _ = proc.communicate(timeout=20)
     assert proc.returncode == 0, text
     assert '[record] 0 messages' in text  # its clean-shutdown report: the signal reached the child
+
+
+def test_a_killed_shim_takes_its_child_with_it(tmp_path):
+    """A node that ignores SIGINT and SIGTERM is not orphaned when `ros2 run` itself is killed (the
+    graph runner's last resort): the shim's child gets the parent-death signal."""
+    ros2 = shutil.which('ros2')
+    if 'AUX-STACK-ROS2-SHIM' not in pathlib.Path(ros2).read_text(errors='ignore')[:400]:
+        pytest.skip('a real ros2cli is installed')
+    pid_file = tmp_path / 'child.pid'
+    stubborn = tmp_path / 'stubborn.py'
+    stubborn.write_text('import os, signal, sys, time\n'
+                        'signal.signal(signal.SIGINT, signal.SIG_IGN)\n'
+                        'signal.signal(signal.SIGTERM, signal.SIG_IGN)\n'
+                        f'open({str(pid_file)!r}, "w").write(str(os.getpid()))\n'
+                        'time.sleep(120)\n')
+    proc = subprocess.Popen(['ros2', 'run', '--prefix', f'{sys.executable} {stubborn}', 'aux_bringup', 'record'],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 20
+    while not (pid_file.exists() and pid_file.read_text()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    child = int(pid_file.read_text())
+    proc.send_signal(signal.SIGTERM)       # forwarded, and ignored by the child
+    time.sleep(0.5)
+    assert proc.poll() is None, 'the shim must wait for its child'
+    proc.kill()
+    proc.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        if not _alive(child):
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(child, signal.SIGKILL)
+        pytest.fail(f'child {child} outlived the killed shim')
+
+
+def _alive(pid: int) -> bool:
+    """Running (a zombie waiting for whoever adopted it to reap it counts as gone)."""
+    try:
+        fields = pathlib.Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return fields[0] != 'Z'

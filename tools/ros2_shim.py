@@ -33,6 +33,15 @@ def executables_of(package):
     return prefix, names
 
 
+def _die_with_parent():
+    """In the child before exec: SIGKILL when this shim dies (prctl PR_SET_PDEATHSIG, Linux only)."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 def cmd_run(args):
     try:
         prefix, names = executables_of(args.package_name)
@@ -44,8 +53,10 @@ def cmd_run(args):
     cmd = [path] + list(args.argv)
     if args.prefix:
         cmd = args.prefix.split() + cmd
-    # The child gets its own process group, so a terminal's Ctrl-C reaches it exactly once (from us).
-    child = subprocess.Popen(cmd, process_group=0)
+    # The child gets its own process group, so a terminal's Ctrl-C reaches it exactly once (from us),
+    # and dies with us: were we killed (SIGKILL after a stop that timed out), it would otherwise be
+    # orphaned, still running (Linux: the parent-death signal; elsewhere nothing is set).
+    child = subprocess.Popen(cmd, process_group=0, preexec_fn=_die_with_parent)
 
     def forward(signum, _frame):
         try:

@@ -65,15 +65,22 @@ def node_commands(args, bag, out_bag):
     return out
 
 
-def stop(procs, names, timeout_s=30.0):
+def stop(procs, names, timeout_s=30.0, term_timeout_s=5.0):
+    """Stop in order: SIGINT (a clean shutdown; the recorder closes its bag), then SIGTERM, then
+    SIGKILL of `ros2 run`, whose child dies with it (the shim's parent-death signal)."""
     for name in names:
         proc = procs.get(name)
         if proc is None or proc.poll() is not None:
             continue
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
+        for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGTERM, term_timeout_s)):
+            proc.send_signal(sig)
+            try:
+                proc.wait(timeout=wait_s)
+                break
+            except subprocess.TimeoutExpired:
+                continue
+        else:
+            print(f'run_graph: {name} did not stop on SIGINT and SIGTERM; killed', file=sys.stderr)
             proc.kill()
             proc.wait()
 

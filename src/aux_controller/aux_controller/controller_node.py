@@ -17,13 +17,12 @@ import sys
 
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from aux_msgs.msg import AuxCommand, ControllerStatus, ExternalVariables, PlantState, Prediction
 from diagnostic_msgs.msg import DiagnosticArray
 
-from aux_plant.node_util import QOS_PREDICTION, QOS_STATUS, QOS_STREAM, declare_fault_parameters, diagnostic_array, lossy, run, time_to_ns
+from aux_plant.node_util import DeferredWait, QOS_PREDICTION, QOS_STATUS, QOS_STREAM, declare_fault_parameters, diagnostic_array, lossy, run, time_to_ns
 
 CONTROLLERS = ('optimal', 'rule_based', 'traditional')
 
@@ -95,8 +94,7 @@ class ControllerNode(Node):
                                  QOS_PREDICTION)
         self.create_subscription(ExternalVariables, 'plant/external_variables', self.on_external, QOS_STREAM)
         self.ambient_degc = 20.0
-        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self._wait_timer = None
+        self._wait = DeferredWait(self, self._wait_expired)
         self.get_logger().info(f'controller ready: {self.kind}'
                                + (f', solver {self.settings.solver}, tp {self.settings.horizon_s} s, '
                                   f'tc {self.settings.control_horizon_s} s' if self.kind == 'optimal' else ''))
@@ -182,8 +180,7 @@ class ControllerNode(Node):
                 and (self.prediction_ns is None or self.prediction_ns < self.expected_prediction_ns(stamp))
                 and self.count_publishers('predictor/prediction') > 0):
             self.pending = (msg, stamp)
-            self._wait_timer = self.create_timer(self.get_parameter('lockstep_wait_s').value, self._wait_expired,
-                                                 clock=self._wall)
+            self._wait.arm(self.get_parameter('lockstep_wait_s').value)
             return
         self._process(msg, stamp)
 
@@ -202,9 +199,7 @@ class ControllerNode(Node):
     def _process(self, msg, stamp):
         from aux_controller.baselines import PlantSnapshot
         self.pending = None
-        if self._wait_timer is not None:
-            self.destroy_timer(self._wait_timer)
-            self._wait_timer = None
+        self._wait.disarm()
         t = self.rel_s(stamp)
         load = msg.electrical_load_w if math.isfinite(msg.electrical_load_w) else 1200.0
         snap = PlantSnapshot(t, float(msg.coolant_temp_degc), float(msg.soc), self.ambient_degc, float(load))

@@ -86,6 +86,42 @@ def diagnostic_array(node, name: str, level: int, message: str, values: dict | N
     return arr
 
 
+class DeferredWait:
+    """A one-shot wall-clock wait, created once and re-armed per use.
+
+    The lockstep nodes wait (bounded) for a message that is on its way every step. Creating and
+    destroying a timer per step rebuilds the executor's entities every step; this keeps one timer,
+    cancelled while idle, and reset() when armed (a new period recreates it, the parameter may change).
+    """
+
+    def __init__(self, node, callback):
+        from rclpy.clock import Clock, ClockType
+        self._node, self._callback = node, callback
+        self._clock = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = None
+        self.armed = False
+
+    def arm(self, period_s: float) -> None:
+        period_ns = max(int(round(period_s * 1e9)), 1)
+        if self._timer is None or self._timer.timer_period_ns != period_ns:
+            if self._timer is not None:
+                self._node.destroy_timer(self._timer)
+            self._timer = self._node.create_timer(period_ns / 1e9, self._fire, clock=self._clock, autostart=False)
+        self._timer.reset()
+        self.armed = True
+
+    def disarm(self) -> None:
+        if self.armed and self._timer is not None:
+            self._timer.cancel()
+        self.armed = False
+
+    def _fire(self) -> None:
+        was_armed = self.armed
+        self.disarm()
+        if was_armed:
+            self._callback()
+
+
 def make_executor():
     """The SingleThreadedExecutor; AUX_EXECUTOR=events selects rclpy's experimental EventsExecutor
     (faster in toolchain.md's two-node test, but in this graph it stalled lockstep runs after about

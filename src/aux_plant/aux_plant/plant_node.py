@@ -18,7 +18,7 @@ from rclpy.node import Node
 from aux_msgs.msg import AuxCommand, ExternalVariables, PlantState, VehicleState
 from diagnostic_msgs.msg import DiagnosticArray
 
-from aux_plant.node_util import (QOS_STATUS, QOS_STREAM, declare_fault_parameters, diagnostic_array, float_fields,
+from aux_plant.node_util import (QOS_STATUS, DeferredWait, QOS_STREAM, declare_fault_parameters, diagnostic_array, float_fields,
                                  finite_fields, lossy, run, time_to_ns)
 
 PLANT_STATE_FIELDS = [f for f in PlantState.get_fields_and_field_types() if f != 'header']
@@ -80,9 +80,7 @@ class PlantNode(Node):
         self._last_diag_ns = None
         self._last_fallback = None
         self.deferred = None               # (sample, header, stamp) waiting for the command of its step
-        self._wait_timer = None
-        from rclpy.clock import Clock, ClockType
-        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._wait = DeferredWait(self, self._wait_expired)
         self.get_logger().info(f'plant ready: {variant} drive, command timeout '
                                f'{self.get_parameter("command_timeout_s").value} s')
 
@@ -181,8 +179,7 @@ class PlantNode(Node):
                 and self.count_publishers('controller/command') > 0):
             # The command for this step's start is on its way (or queued behind this message): wait for it.
             self.deferred = (sample, msg.header, stamp)
-            self._wait_timer = self.create_timer(self.get_parameter('command_wait_s').value, self._wait_expired,
-                                                 clock=self._wall)
+            self._wait.arm(self.get_parameter('command_wait_s').value)
             return
         self._step(sample, msg.header, stamp)
 
@@ -192,9 +189,7 @@ class PlantNode(Node):
 
     def _step(self, sample, header, stamp):
         self.deferred = None
-        if self._wait_timer is not None:
-            self.destroy_timer(self._wait_timer)
-            self._wait_timer = None
+        self._wait.disarm()
         dt_s = (stamp - self.last_stamp_ns) / 1e9
         if self.variant == 'mechanical':
             command, reason = None, ''
