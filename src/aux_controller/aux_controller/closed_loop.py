@@ -464,17 +464,29 @@ def plot_run(run: dict, path, reference: dict | None = None, settings: Controlle
 def horizon_study(road: RoadData, settings: ControllerSettings, params: ControlModelParams | None = None,
                   horizons_s=(60, 120, 300, 600, 900), plant: str = 'model') -> list[dict]:
     """Energy from the engine of optimal control for several prediction horizons, and the savings
-    against traditional and rule_based."""
-    base = {name: run_closed_loop(road, name, settings, params, plant=plant)['summary']['energy_from_engine_kwh']
+    against traditional and rule_based: as counted (energy_from_engine_kwh) and corrected for the
+    charge left in the buffer at the end (energy_from_engine_soc_corrected_kwh). The corrected figures
+    compare horizons fairly: a longer horizon sees the route's last descents and ends fuller (koblenz_trier:
+    SOC 0.90 at tp 900 s against 0.78 at 600 s), which the raw count books as cost and never as credit."""
+    def figures(summary):
+        return summary['energy_from_engine_kwh'], summary['energy_from_engine_soc_corrected_kwh'], summary['soc_end']
+
+    def saving(e, base):
+        return 1 - e / base if base else float('nan')
+
+    base = {name: figures(run_closed_loop(road, name, settings, params, plant=plant)['summary'])
             for name in ('traditional', 'rule_based')}
     rows = []
     for tp in horizons_s:
         tc = min(settings.control_horizon_s, float(tp))
         s = settings.replace(horizon_s=float(tp), control_horizon_s=tc)
-        e = run_closed_loop(road, 'optimal', s, params, plant=plant)['summary']['energy_from_engine_kwh']
+        e, e_corr, soc_end = figures(run_closed_loop(road, 'optimal', s, params, plant=plant)['summary'])
         rows.append({'horizon_s': float(tp), 'energy_from_engine_kwh': e,
-                     'saving_vs_traditional': 1 - e / base['traditional'] if base['traditional'] else float('nan'),
-                     'saving_vs_rule_based': 1 - e / base['rule_based'] if base['rule_based'] else float('nan')})
+                     'energy_from_engine_soc_corrected_kwh': e_corr, 'soc_end': soc_end,
+                     'saving_vs_traditional': saving(e, base['traditional'][0]),
+                     'saving_vs_rule_based': saving(e, base['rule_based'][0]),
+                     'saving_vs_traditional_soc_corrected': saving(e_corr, base['traditional'][1]),
+                     'saving_vs_rule_based_soc_corrected': saving(e_corr, base['rule_based'][1])})
     return rows
 
 

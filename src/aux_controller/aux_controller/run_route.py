@@ -91,11 +91,15 @@ def _run(args) -> int:
             matplotlib.use('Agg')
             import matplotlib.pyplot as plt
             fig, ax = plt.subplots(figsize=(6, 4))
-            ax.plot([r['horizon_s'] for r in rows], [100 * r['saving_vs_traditional'] for r in rows], 'o-', label='vs traditional')
-            ax.plot([r['horizon_s'] for r in rows], [100 * r['saving_vs_rule_based'] for r in rows], 's-', label='vs rule_based')
+            tps = [r['horizon_s'] for r in rows]
+            for key, marker, label in (('saving_vs_traditional', 'o', 'vs traditional'),
+                                       ('saving_vs_rule_based', 's', 'vs rule_based')):
+                line, = ax.plot(tps, [100 * r[key] for r in rows], marker + '-', label=label)
+                ax.plot(tps, [100 * r[key + '_soc_corrected'] for r in rows], marker + '--', color=line.get_color(),
+                        mfc='none', label=label + ', end SOC corrected')
             ax.set_xlabel('prediction horizon tp [s]')
             ax.set_ylabel('saving in energy from engine [%]')
-            ax.legend()
+            ax.legend(fontsize=8)
             fig.tight_layout()
             fig.savefig(args.figure, dpi=110)
         return 0

@@ -321,6 +321,23 @@ def test_closed_loop_energy_accounting_and_order(road_bag, tmp_path):
     assert share['optimal'] > 2 * share['rule_based']
 
 
+def test_horizon_study_counts_the_charge_left_at_the_end(road_bag):
+    from aux_controller.closed_loop import horizon_study, read_road_bag, run_closed_loop
+    s = ControllerSettings(horizon_s=300.0, control_horizon_s=50.0)
+    road = read_road_bag(road_bag)
+    rows = {r['horizon_s']: r for r in horizon_study(road, s, horizons_s=(60, 300))}
+    own = run_closed_loop(road, 'optimal', s)['summary']
+    trad = run_closed_loop(road, 'traditional', s)['summary']
+    r = rows[300.0]
+    assert r['energy_from_engine_kwh'] == pytest.approx(own['energy_from_engine_kwh'], rel=1e-9)
+    assert r['energy_from_engine_soc_corrected_kwh'] == pytest.approx(own['energy_from_engine_soc_corrected_kwh'], rel=1e-9)
+    assert r['soc_end'] == pytest.approx(own['soc_end'], abs=1e-12)
+    assert r['saving_vs_traditional_soc_corrected'] == pytest.approx(
+        1 - own['energy_from_engine_soc_corrected_kwh'] / trad['energy_from_engine_soc_corrected_kwh'], rel=1e-9)
+    # the longer horizon sees the descents coming: less energy, also with the end charge counted
+    assert rows[300.0]['energy_from_engine_soc_corrected_kwh'] < rows[60.0]['energy_from_engine_soc_corrected_kwh']
+
+
 def test_run_route_cli(road_bag, tmp_path):
     from aux_controller.run_route import main
     out = tmp_path / 'out.json'
