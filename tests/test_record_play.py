@@ -117,3 +117,32 @@ def test_sigkill_keeps_everything_flushed(tmp_path):
     n = len(got['vehicle/state'])
     assert n >= flushed, f'{n} vehicle states readable after SIGKILL, {flushed} had been flushed'
     assert same_payload([r for _, r in got['vehicle/state']], [r for _, r in want['vehicle/state']][:n])
+
+
+def test_signals_during_flushes_never_break_the_bag(tmp_path):
+    """SIGINT or SIGTERM landing while the recorder closes a segment (flushing every 2 ms here, so
+    most signals land in or near one) still gives exit code 0 and a readable bag with every message
+    the recorder reported. Before the nodes' own signal handling, a KeyboardInterrupt raised inside a
+    flush left a half-closed segment that the final close could not finish (seen in CI)."""
+    src = tmp_path / 'road'
+    write_synthetic_road_bag(src, n_steps=2000)
+    for k, sig in enumerate([signal.SIGINT, signal.SIGTERM] * 3):
+        out = tmp_path / f'rec{k}'
+        rec = start_recorder(out, '--flush-interval-s', '0.002')
+        play = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'play', str(src), '--rate', '400',
+                                 '--wait-topics', *TOPICS, '--wait-subscribers', '1'],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            deadline = time.monotonic() + 30
+            while len(list(out.glob('*.mcap'))) < 5 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            time.sleep(0.013 * k)
+            rec.send_signal(sig)
+            text, _ = rec.communicate(timeout=30)
+        finally:
+            play.send_signal(signal.SIGINT)
+            play.communicate(timeout=20)
+        assert rec.returncode == 0, text
+        got = raw_messages(out)
+        reported = text.split('[record] ')[-1]
+        assert f"/vehicle/state={len(got['vehicle/state'])}" in reported, (reported, {t: len(v) for t, v in got.items()})

@@ -138,41 +138,67 @@ def make_executor():
 
 
 def run(node_factory, args=None) -> int:
-    """The Jazzy form of main(): init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown."""
-    rclpy.init(args=args)
+    """The Jazzy form of main(): init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown.
+
+    Ctrl-C and SIGTERM only set a flag that ends the spin between two callbacks; rclpy's own signal
+    handlers are off. They raised KeyboardInterrupt wherever the node happened to be - once inside
+    the recorder's flush, half-way through closing a bag segment, which then could not be closed
+    (CI) - and shut the context down under a running executor (an RCLError on its wait set). A second
+    signal while a long callback still runs interrupts it at once (KeyboardInterrupt).
+    """
+    import os
+    import signal
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop_requests: list[int] = []
+
+    def request_stop(signum, _frame):
+        if stop_requests:
+            raise KeyboardInterrupt
+        stop_requests.append(signum)
+
+    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     rc = 0
     try:
         node = node_factory()
         executor = make_executor()
         executor.add_node(node)
-        import os
+
+        def spin():
+            while not stop_requests and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+
         profile_dir = os.environ.get('AUX_PROFILE_DIR')
         if profile_dir:  # developer aid: cProfile of the spin, one file per node
             import cProfile
             prof = cProfile.Profile()
             try:
-                prof.runcall(executor.spin)
+                prof.runcall(spin)
             finally:
                 prof.dump_stats(os.path.join(profile_dir, f'{node.get_name()}.prof'))
         else:
-            executor.spin()
+            spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:
-        # A signal shut the context down between the executor's ok() check and its wait set
-        # (seen with SIGTERM under load): a clean stop, not a failure. Anything else is re-raised.
+        # The context was shut down under the executor (an external shutdown): a clean stop, not a
+        # failure. Anything else is re-raised.
         if rclpy.ok():
             raise
     except SystemExit as exc:
         rc = int(exc.code or 0)
     finally:
-        if node is not None:
-            closer = getattr(node, 'close', None)
-            if closer is not None:
-                closer()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            if node is not None:
+                closer = getattr(node, 'close', None)
+                if closer is not None:
+                    closer()
+                node.destroy_node()
+        finally:
+            rclpy.try_shutdown()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     return rc
 
 
