@@ -26,6 +26,18 @@ def same_payload(got, want):
                                          for g, w in zip(got, want))
 
 
+def start_player(src, rate):
+    """play the road bag at a rate once the recorder has subscribed to every topic."""
+    return subprocess.Popen(['ros2', 'run', 'aux_bringup', 'play', str(src), '--rate', str(rate),
+                             '--wait-topics', *TOPICS, '--wait-subscribers', '1'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def stop_player(play):
+    play.send_signal(signal.SIGINT)
+    play.communicate(timeout=20)
+
+
 def start_recorder(out, *extra):
     proc = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'record', '--output', str(out), '--topics', *TOPICS, *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -59,16 +71,13 @@ def test_ctrl_c_or_sigterm_mid_run_leaves_a_readable_bag(tmp_path, sig):
     src = tmp_path / 'road'
     write_synthetic_road_bag(src, n_steps=200)
     rec = start_recorder(tmp_path / 'rec', '--flush-interval-s', '0.2')
-    play = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'play', str(src), '--rate', '40',
-                             '--wait-topics', *TOPICS, '--wait-subscribers', '1'],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    play = start_player(src, 40)
     try:
         time.sleep(4.0)
         rec.send_signal(sig)
         out, _ = rec.communicate(timeout=20)
     finally:
-        play.send_signal(signal.SIGINT)
-        play.communicate(timeout=20)
+        stop_player(play)
     assert rec.returncode == 0, out
     assert '[record]' in out  # its shutdown report: the bag was closed, not abandoned
     got, want = raw_messages(tmp_path / 'rec'), raw_messages(src)
@@ -94,9 +103,7 @@ def test_sigkill_keeps_everything_flushed(tmp_path):
     write_synthetic_road_bag(src, n_steps=400)
     out = tmp_path / 'rec'
     rec = start_recorder(out, '--flush-interval-s', '0.5')
-    play = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'play', str(src), '--rate', '50',
-                             '--wait-topics', *TOPICS, '--wait-subscribers', '1'],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    play = start_player(src, 50)
     try:
         deadline = time.monotonic() + 60
         while _flushed_count(out) < 60 and time.monotonic() < deadline:
@@ -111,8 +118,7 @@ def test_sigkill_keeps_everything_flushed(tmp_path):
                 pass
         rec.wait(timeout=10)
     finally:
-        play.send_signal(signal.SIGINT)
-        play.communicate(timeout=20)
+        stop_player(play)
     got, want = raw_messages(out), raw_messages(src)
     n = len(got['vehicle/state'])
     assert n >= flushed, f'{n} vehicle states readable after SIGKILL, {flushed} had been flushed'
@@ -129,9 +135,7 @@ def test_signals_during_flushes_never_break_the_bag(tmp_path):
     for k, sig in enumerate([signal.SIGINT, signal.SIGTERM] * 3):
         out = tmp_path / f'rec{k}'
         rec = start_recorder(out, '--flush-interval-s', '0.002')
-        play = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'play', str(src), '--rate', '400',
-                                 '--wait-topics', *TOPICS, '--wait-subscribers', '1'],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        play = start_player(src, 400)
         try:
             deadline = time.monotonic() + 30
             while len(list(out.glob('*.mcap'))) < 5 and time.monotonic() < deadline:
@@ -140,8 +144,7 @@ def test_signals_during_flushes_never_break_the_bag(tmp_path):
             rec.send_signal(sig)
             text, _ = rec.communicate(timeout=30)
         finally:
-            play.send_signal(signal.SIGINT)
-            play.communicate(timeout=20)
+            stop_player(play)
         assert rec.returncode == 0, text
         got = raw_messages(out)
         reported = text.split('[record] ')[-1]

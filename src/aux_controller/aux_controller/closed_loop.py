@@ -468,25 +468,23 @@ def horizon_study(road: RoadData, settings: ControllerSettings, params: ControlM
     charge left in the buffer at the end (energy_from_engine_soc_corrected_kwh). The corrected figures
     compare horizons fairly: a longer horizon sees the route's last descents and ends fuller (koblenz_trier:
     SOC 0.90 at tp 900 s against 0.78 at 600 s), which the raw count books as cost and never as credit."""
-    def figures(summary):
-        return summary['energy_from_engine_kwh'], summary['energy_from_engine_soc_corrected_kwh'], summary['soc_end']
+    raw, corrected = 'energy_from_engine_kwh', 'energy_from_engine_soc_corrected_kwh'
 
-    def saving(e, base):
-        return 1 - e / base if base else float('nan')
+    def saving(summary, base, key):
+        return 1 - summary[key] / base[key] if base[key] else float('nan')
 
-    base = {name: figures(run_closed_loop(road, name, settings, params, plant=plant)['summary'])
+    base = {name: run_closed_loop(road, name, settings, params, plant=plant)['summary']
             for name in ('traditional', 'rule_based')}
     rows = []
     for tp in horizons_s:
         tc = min(settings.control_horizon_s, float(tp))
         s = settings.replace(horizon_s=float(tp), control_horizon_s=tc)
-        e, e_corr, soc_end = figures(run_closed_loop(road, 'optimal', s, params, plant=plant)['summary'])
-        rows.append({'horizon_s': float(tp), 'energy_from_engine_kwh': e,
-                     'energy_from_engine_soc_corrected_kwh': e_corr, 'soc_end': soc_end,
-                     'saving_vs_traditional': saving(e, base['traditional'][0]),
-                     'saving_vs_rule_based': saving(e, base['rule_based'][0]),
-                     'saving_vs_traditional_soc_corrected': saving(e_corr, base['traditional'][1]),
-                     'saving_vs_rule_based_soc_corrected': saving(e_corr, base['rule_based'][1])})
+        opt = run_closed_loop(road, 'optimal', s, params, plant=plant)['summary']
+        rows.append({'horizon_s': float(tp), raw: opt[raw], corrected: opt[corrected], 'soc_end': opt['soc_end'],
+                     'saving_vs_traditional': saving(opt, base['traditional'], raw),
+                     'saving_vs_rule_based': saving(opt, base['rule_based'], raw),
+                     'saving_vs_traditional_soc_corrected': saving(opt, base['traditional'], corrected),
+                     'saving_vs_rule_based_soc_corrected': saving(opt, base['rule_based'], corrected)})
     return rows
 
 

@@ -111,7 +111,7 @@ class DeferredWait:
         self.armed = True
 
     def disarm(self) -> None:
-        if self.armed and self._timer is not None:
+        if self.armed:
             self._timer.cancel()
         self.armed = False
 
