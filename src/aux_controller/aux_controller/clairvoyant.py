@@ -6,7 +6,12 @@ of the step with fuel injected, which keeps J's weighting exact for a plan held 
 On the control model itself the plan is applied open loop; against the truth plant the model
 mismatch would make an open-loop plan drift, so the whole remaining route is re-solved every
 ``replan_s`` (default 600 s; shrinking horizon, warm-started from the previous plan) from the measured
-state. No causal controller on the same model can do better, up to the discretisation.
+state. No causal controller on the same model can do better, up to the discretisation. Against the
+truth plant it is a reference, not a strict bound: its plan comes from the control model on a 5 s
+grid, and it carries the optimal controller's ``CoolantGuard`` (without it the open 600 s stretches
+left koblenz_trier's coolant at 65.0-102.1 degC, 1184 s outside the limits, for 3.932 kWh; with it
+0 s, 4.008 kWh), so the receding-horizon controller, re-solving on 1 s from every measurement, can
+come out slightly below it (koblenz_trier 3.911 kWh, -2.4 %).
 """
 from __future__ import annotations
 
@@ -17,7 +22,7 @@ import numpy as np
 from aux_plant.control_model import ControlModelParams
 from aux_controller.baselines import Command, ControllerStatus, PlantSnapshot, RuleBasedController
 from aux_controller.ocp import HorizonData, NlpSolver
-from aux_controller.receding_horizon import clip_command
+from aux_controller.receding_horizon import CoolantGuard, clip_command
 from aux_controller.settings import ControllerSettings
 
 
@@ -44,6 +49,7 @@ class ClairvoyantController:
         self.params = params or ControlModelParams()
         self.replan_s = replan_s
         self.fallback = RuleBasedController(base, self.params)
+        self.guard = CoolantGuard(base, self.params)   # the same safety layer as the optimal controller
         self.solve_times_s: list[float] = []
         self.reset()
 
@@ -54,6 +60,7 @@ class ClairvoyantController:
 
     def reset(self) -> None:
         self.result = None
+        self.guard.reset()
         self._start_k = 0
         self._next_s = 0.0
         self._status = ControllerStatus(controller=self.name, solver='nlp/fatrop', success=False)
@@ -97,7 +104,9 @@ class ClairvoyantController:
 
     def command_at(self, t_s: float, state: PlantSnapshot) -> Command:
         if self.result is None or not self.result.success:
-            return self.fallback.command_at(t_s, state, mode='fallback')
+            cmd = self.fallback.command_at(t_s, state, mode='fallback')
+            self.guard.observe(t_s, state.coolant_temp_degc, (cmd.pump_speed, cmd.fan_speed))
+            return cmd
         k = min(int(t_s // self.step_s) - self._start_k, len(self.result.u) - 1)
         u = clip_command(self.result.u[max(k, 0)], self.base)
-        return Command(u[0], u[1], u[2], 'clairvoyant')
+        return Command(*self.guard.apply(t_s, state.coolant_temp_degc, u), 'clairvoyant')

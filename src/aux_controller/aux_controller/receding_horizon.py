@@ -4,7 +4,9 @@ Every control horizon tc the problem (2)-(3) is solved over the prediction horiz
 measured state with the predicted external variables; the first tc of the plan is applied. A failed
 solve, a solve later than the time budget, a missing or stale prediction, or a measured state outside
 the model's range switches to the ``rule_based`` controller at once (reported in the status) and the
-next successful solve returns to optimal control.
+next successful solve returns to optimal control. Between solves the measured coolant temperature
+has the last word near its limits (``CoolantGuard``: a blend towards full or least cooling, engaged at
+once, released slowly, and a rate limit on pump and fan rises near the bottom limit).
 
 Interface shared by all controllers: ``reset()``, ``update(t_s, state, prediction) -> ControllerStatus``,
 ``command_at(t_s, state) -> Command | None``, ``status()``.
@@ -17,7 +19,7 @@ from typing import Protocol
 
 import numpy as np
 
-from aux_plant.control_model import ControlModelParams
+from aux_plant.control_model import ControlModelParams, psi_c
 from aux_controller.baselines import Command, ControllerStatus, PlantSnapshot, RuleBasedController
 from aux_controller.ocp import HorizonData, NlpSolver, OcpResult
 from aux_controller.settings import ControllerSettings
@@ -84,11 +86,13 @@ class OptimalController:
             self.solver = NlpSolver(self.settings, self.params)
             self.solver.prepare()
         self.fallback = RuleBasedController(self.settings, self.params)
+        self.guard = CoolantGuard(self.settings, self.params)
         self.solve_times_s: list[float] = []
         self.reset()
 
     def reset(self) -> None:
         self.solver.reset()
+        self.guard.reset()
         self._plan: np.ndarray | None = None
         self._plan_x: np.ndarray | None = None     # the states the plan predicts (x1 = coolant - ambient, soc)
         self._plan_ambient_degc = math.nan
@@ -193,10 +197,12 @@ class OptimalController:
 
     def command_at(self, t_s: float, state: PlantSnapshot) -> Command:
         if self._status.fallback_active or self._plan is None:
-            return self.fallback.command_at(t_s, state, mode='fallback')
+            cmd = self.fallback.command_at(t_s, state, mode='fallback')
+            self.guard.observe(t_s, state.coolant_temp_degc, (cmd.pump_speed, cmd.fan_speed))
+            return cmd
         k = min(self._plan_index(t_s), len(self._plan) - 1)
         u = clip_command(self._plan[k], self.settings)
-        return Command(*guard_command(u, state.coolant_temp_degc, self.settings), 'optimal')
+        return Command(*self.guard.apply(t_s, state.coolant_temp_degc, u), 'optimal')
 
     def plan_ahead(self, t_s: float, n: int) -> list[tuple[float, float, float]]:
         """The next n commands of the current plan from t_s on (grid step_s), clipped into the input
@@ -207,15 +213,95 @@ class OptimalController:
         return [clip_command(self._plan[k], self.settings) for k in range(k0, min(k0 + n, len(self._plan)))]
 
 
-def guard_command(u, coolant_temp_degc: float, settings: ControllerSettings) -> tuple[float, float, float]:
-    """The plan's (u1, u2, u3), overridden where the measured coolant is within guard_band_k of a limit:
-    full pump and fan at the top, the least at the bottom (the plan came from a model that can be off)."""
+def guard_weights(coolant_temp_degc: float, settings: ControllerSettings,
+                  coolant_next_degc: float | None = None) -> tuple[float, float]:
+    """How far the measured coolant (or its one-step extrapolation ``coolant_next_degc``, whichever is
+    closer to the limit) has gone into the guard zone at the top and at the bottom, 0..1: nothing at
+    2 g from a limit (the plan's own bound with the default 1 K margin), all at g (g = guard_band_k)."""
     g = settings.guard_band_k
-    if g > 0 and coolant_temp_degc >= settings.coolant_max_degc - g:
-        return 1.0, 1.0, u[2]
-    if g > 0 and coolant_temp_degc <= settings.coolant_min_degc + g:
-        return settings.pump_min, settings.fan_min, u[2]
-    return u[0], u[1], u[2]
+    if g <= 0:
+        return 0.0, 0.0
+    t_next = coolant_temp_degc if coolant_next_degc is None else coolant_next_degc
+    hot = max(coolant_temp_degc, t_next)
+    cold = min(coolant_temp_degc, t_next)
+    return (min(max((hot - (settings.coolant_max_degc - 2 * g)) / g, 0.0), 1.0),
+            min(max(((settings.coolant_min_degc + 2 * g) - cold) / g, 0.0), 1.0))
+
+
+def blend_command(u, w_hot: float, w_cold: float, settings: ControllerSettings) -> tuple[float, float, float]:
+    """Pump and fan moved the fraction w_hot towards full cooling, or w_cold towards the least."""
+    if w_hot >= w_cold:
+        w, target = w_hot, (1.0, 1.0)
+    else:
+        w, target = w_cold, (settings.pump_min, settings.fan_min)
+    if w <= 0.0:
+        return u[0], u[1], u[2]
+    return (1.0 - w) * u[0] + w * target[0], (1.0 - w) * u[1] + w * target[1], u[2]
+
+
+def guard_command(u, coolant_temp_degc: float, settings: ControllerSettings,
+                  coolant_next_degc: float | None = None) -> tuple[float, float, float]:
+    """The plan's (u1, u2, u3) with pump and fan blended by ``guard_weights`` (no memory; the
+    controller uses ``CoolantGuard``, which adds a slow release). The generator stays as planned."""
+    return blend_command(u, *guard_weights(coolant_temp_degc, settings, coolant_next_degc), settings)
+
+
+class CoolantGuard:
+    """The measured coolant temperature's say over the plan (the plan comes from a model that can be
+    off). Near a limit pump and fan are blended towards full or least cooling (``guard_weights``, with
+    the one-step extrapolation of the measured rate, so a rise of more than a kelvin per step is met
+    before it crosses the limit); the blend engages at once and is released slowly (``release_per_s``).
+    A switch at one temperature made pump and fan chatter between the plan and full cooling every
+    second on koblenz_trier: the engine-outlet temperature answers pump flow within a step, by up to
+    2 K, so any memoryless rule with a narrow band cycles with a period of two steps.
+    Near the bottom limit the rise of pump and fan is rate-limited: the control model has no radiator
+    state, and a pump step from its minimum to 0.8 after a long cool stretch flushed the cold
+    radiator coolant into the engine and dropped the outlet temperature by 4.4 K in one second
+    (koblenz_trier at 3271 s, entering a retarder descent), below the limit the plan had kept.
+    What the guard adds to pump and fan power the generator adds too, so the buffer follows the plan
+    (without it the extra cooling drew koblenz_trier's buffer below its limit at 6221 s)."""
+
+    release_per_s = 0.1        # [1/s] how fast an engaged blend is let go (10 s from full)
+    slew_zone_k = 3.0          # [K] above the bottom limit where the rise of pump and fan is limited
+    slew_per_s = 0.1           # [1/s] largest rise of pump and fan speed per second there
+
+    def __init__(self, settings: ControllerSettings, params: ControlModelParams | None = None):
+        self.settings = settings
+        self.params = params or ControlModelParams()
+        self.reset()
+
+    def reset(self) -> None:
+        self._t_s = None
+        self._temp_degc = math.nan
+        self._u = None
+        self._w = (0.0, 0.0)
+
+    def observe(self, t_s: float, coolant_temp_degc: float, u12, w=(0.0, 0.0)) -> None:
+        """Remember what was measured and applied (also while another controller commands)."""
+        self._t_s, self._temp_degc = t_s, coolant_temp_degc
+        self._u, self._w = (float(u12[0]), float(u12[1])), w
+
+    def apply(self, t_s: float, coolant_temp_degc: float, u) -> tuple[float, float, float]:
+        s = self.settings
+        h = s.step_s
+        dt = None if self._t_s is None else t_s - self._t_s
+        fresh = dt is not None and 0.0 < dt <= 2.0 * h and math.isfinite(self._temp_degc)
+        t_next = (coolant_temp_degc + (coolant_temp_degc - self._temp_degc) / dt * h) if fresh else None
+        w_hot, w_cold = guard_weights(coolant_temp_degc, s, t_next)
+        if fresh:
+            w_hot = max(w_hot, self._w[0] - self.release_per_s * dt)
+            w_cold = max(w_cold, self._w[1] - self.release_per_s * dt)
+        u1, u2, u3 = blend_command(u, w_hot, w_cold, s)
+        if fresh and s.guard_band_k > 0 and coolant_temp_degc < s.coolant_min_degc + self.slew_zone_k:
+            rise = self.slew_per_s * dt
+            u1 = min(u1, max(self._u[0] + rise, s.pump_min))
+            u2 = min(u2, max(self._u[1] + rise, s.fan_min))
+        self.observe(t_s, coolant_temp_degc, (u1, u2), (w_hot, w_cold))
+        p = self.params
+        extra = (psi_c(u1, u2, p) - psi_c(u[0], u[1], p)) / p.c8
+        if extra > 0:
+            u3 = min(u3 + extra, 1.0)
+        return u1, u2, u3
 
 
 def clip_command(u, settings: ControllerSettings) -> tuple[float, float, float]:

@@ -44,7 +44,7 @@ class ControllerSettings:
     solver_tolerance: float = 1e-4          # [-] fatrop's convergence tolerance (scaled KKT error); IPOPT, the fallback, uses min(this, 1e-6)
     coolant_margin_k: float = 1.0           # [K] the plan keeps this far inside the coolant limits (back-off for the model error; fitted on koblenz_trier)
     soc_margin: float = 0.0                 # [-] the same for the state of charge
-    guard_band_k: float = 0.5               # [K] measured coolant this close to a limit overrides the plan: full cooling at the top, least at the bottom (0: off)
+    guard_band_k: float = 0.5               # [K] g: from 2 g to g off a coolant limit the plan's pump and fan are blended towards full cooling (top) or the least (bottom), measured and one step extrapolated, released slowly (receding_horizon.CoolantGuard; 0: off)
     resolve_coolant_error_k: float = 1.0    # [K] measured coolant this far from the plan's prediction -> solve now, not at tc (inf: the paper's fixed tc)
     resolve_soc_error: float = 0.02         # [-] the same for the state of charge
     warm_max_iterations: int = 60           # iteration limit of a warm-started fatrop solve; beyond it, a cold start (measured: 90 % of warm solves need < 50)

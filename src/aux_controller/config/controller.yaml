@@ -17,7 +17,7 @@ controller:
     prediction_max_age_s: 25.0  # [s] above twice the predictor's 10 s publish period: one lost prediction is bridged
     max_iterations: 200
     solver_tolerance: 1.0e-4    # fatrop's KKT tolerance (1e-6 stalls on nearly free pump/fan, see ocp.py)
-    guard_band_k: 0.5           # [K] near a limit the measured coolant overrides the plan (full / least cooling)
+    guard_band_k: 0.5           # [K] g: from 2 g to g off a limit the plan's pump and fan blend towards full / least cooling (CoolantGuard)
     resolve_coolant_error_k: 1.0  # [K] re-solve before tc when the plant leaves the plan's prediction by this much
     resolve_soc_error: 0.02     # [-] the same for the state of charge
     warm_max_iterations: 60     # a warm-started fatrop solve that needs more restarts cold

@@ -274,15 +274,63 @@ def test_plan_ahead_is_the_plan_the_commands_follow():
     assert len(ctrl.plan_ahead(117.0, 10)) == 3          # cut at the plan's end
 
 
-def test_guard_overrides_the_plan_only_near_the_coolant_limits():
+def test_guard_blends_towards_full_or_least_cooling_only_near_the_coolant_limits():
     from aux_controller.receding_horizon import guard_command
-    s = ControllerSettings()   # limits 70 / 95 degC, guard band 0.5 K
+    s = ControllerSettings()   # limits 70 / 95 degC, guard band g = 0.5 K: blend from 94.0 / 71.0 on
     u = (0.3, 0.4, 0.7)
     assert guard_command(u, 90.0, s) == u
-    assert guard_command(u, 94.4, s) == u
-    assert guard_command(u, 94.6, s) == (1.0, 1.0, 0.7)          # full cooling, generator as planned
+    assert guard_command(u, 94.0, s) == u                          # the plan's own bound: untouched
+    # Half-way into the zone: half-way to full cooling (by hand: 0.3 + 0.5 * 0.7, 0.4 + 0.5 * 0.6).
+    assert guard_command(u, 94.25, s) == pytest.approx((0.3 + 0.5 * 0.7, 0.4 + 0.5 * 0.6, 0.7))
+    assert guard_command(u, 94.6, s) == (1.0, 1.0, 0.7)            # past g from the limit: full, generator as planned
     assert guard_command(u, 70.4, s) == (s.pump_min, s.fan_min, 0.7)
+    assert guard_command(u, 70.75, s) == pytest.approx((0.3 - 0.5 * (0.3 - s.pump_min), 0.4 - 0.5 * (0.4 - s.fan_min), 0.7))
+    # The one-step extrapolation counts: at 93.9 degC rising to 94.5 next step: full.
+    assert guard_command(u, 93.9, s, coolant_next_degc=94.5) == (1.0, 1.0, 0.7)
+    assert guard_command(u, 93.9, s, coolant_next_degc=93.0) == u  # falling: the measurement decides
     assert guard_command(u, 99.0, s.replace(guard_band_k=0.0)) == u  # 0: off
+
+
+def test_coolant_guard_engages_at_once_and_releases_slowly():
+    from aux_controller.receding_horizon import CoolantGuard
+    s = ControllerSettings()
+    g = CoolantGuard(s, P)
+    u = (0.2, 0.1, 0.0)
+    assert g.apply(0.0, 93.0, u)[:2] == (0.2, 0.1)
+    assert g.apply(1.0, 94.6, u)[:2] == (1.0, 1.0)                # rose 1.6 K: full at once
+    # Back at 93 degC (outside the zone): released by 0.1 per second, not dropped.
+    u1, u2, _ = g.apply(2.0, 93.0, u)
+    assert (u1, u2) == pytest.approx((0.2 + 0.9 * 0.8, 0.1 + 0.9 * 0.9))
+    for k in range(3, 12):
+        u1, u2, _ = g.apply(float(k), 93.0, u)
+    assert (u1, u2) == pytest.approx((0.2, 0.1), abs=1e-9)        # fully released after 10 s
+    g.reset()
+    assert g.apply(20.0, 93.0, u)[:2] == (0.2, 0.1)
+
+
+def test_coolant_guard_limits_the_rise_of_pump_and_fan_near_the_bottom_limit():
+    from aux_controller.receding_horizon import CoolantGuard
+    s = ControllerSettings()
+    g = CoolantGuard(s, P)
+    assert g.apply(0.0, 72.0, (0.05, 0.1, 0.0))[:2] == (0.05, 0.1)
+    u1, u2, _ = g.apply(1.0, 72.0, (0.9, 0.6, 0.0))                 # the plan steps up: 0.1 per second
+    assert (u1, u2) == pytest.approx((0.15, 0.2))
+    u1, u2, _ = g.apply(2.0, 72.0, (0.9, 0.6, 0.0))
+    assert (u1, u2) == pytest.approx((0.25, 0.3))
+    assert g.apply(3.0, 80.0, (0.9, 0.6, 0.0))[:2] == (0.9, 0.6)    # away from the limit: no limit
+
+
+def test_coolant_guard_generator_pays_for_the_extra_cooling():
+    """What the guard adds to pump and fan power the generator adds, so the buffer's rate f2 is the
+    plan's (hand check: psi_c(guarded) - psi_c(plan) = c8 * extra u3)."""
+    from aux_controller.receding_horizon import CoolantGuard
+    s = ControllerSettings()
+    g = CoolantGuard(s, P)
+    plan = (0.3, 0.2, 0.1)
+    u = g.apply(0.0, 94.25, plan)
+    assert u[0] > plan[0] and u[1] > plan[1]
+    assert f2(*u, 1200.0, P) == pytest.approx(f2(*plan, 1200.0, P), abs=1e-12)
+    assert g.apply(1.0, 70.6, plan)[2] == plan[2]                  # less cooling: the generator as planned
 
 
 def test_rule_based_holds_soc_set_point():
@@ -398,3 +446,30 @@ def test_map_prediction_drives_the_controller():
     assert runs['map']['energy_from_engine_kwh'] == pytest.approx(runs['oracle']['energy_from_engine_kwh'],
                                                                   rel=0.1, abs=1e-3)
     assert runs['map']['constraint_violation_s'] <= runs['oracle']['constraint_violation_s']
+
+
+@pytest.mark.parametrize('start_s, end_s, x0', [(3150, 3450, (76.0, 0.23)),    # cold radiator flush at a retarder descent
+                                                (7050, 7300, (85.0, 0.50))])   # long climb at the top limit
+def test_guard_holds_the_coolant_limits_without_chatter_on_koblenz_trier(start_s, end_s, x0):
+    """Two stretches of the bundled koblenz_trier against the truth plant where the plan (from the
+    control model) meets what the model lacks: the engine-outlet temperature answering pump flow within
+    a step. The memoryless guard before CoolantGuard left these at 6 s and 3 s outside the limits
+    (67.1 and 95.3 degC) with the pump flipping by more than 0.3 up and down 15-16 times."""
+    import pathlib
+    bag = pathlib.Path(__file__).resolve().parents[3] / 'bags' / 'koblenz_trier'
+    if not bag.is_dir():
+        pytest.skip('bundled road bag not present')
+    from aux_controller.closed_loop import RoadData, read_road_bag, run_closed_loop
+    from aux_controller.settings import default_config_path
+    road = read_road_bag(bag)
+    sl = slice(start_s, end_s)
+    cut = RoadData(road.time_s[sl] - road.time_s[start_s],
+                   HorizonData(road.data.v[sl], road.data.delta[sl], road.data.ambient_degc),
+                   road.engine_speed_rad_per_s[sl], road.distance_m[sl] - road.distance_m[start_s],
+                   road.ambient_degc[sl], {k: v[sl] for k, v in road.samples.items()})
+    s = ControllerSettings.from_yaml(default_config_path()).replace(time_budget_s=30.0)
+    run = run_closed_loop(cut, 'optimal', s, plant='truth', x0=x0)
+    assert run['summary']['constraint_violation_s'] == 0.0, run['summary']['coolant_temp_c']
+    d = np.diff(run['series']['u1'])
+    flips = np.sum((np.abs(d[1:]) > 0.3) & (np.abs(d[:-1]) > 0.3) & (np.sign(d[1:]) != np.sign(d[:-1])))
+    assert flips <= 2
