@@ -10,8 +10,8 @@ state. No causal controller on the same model can do better, up to the discretis
 truth plant it is a reference, not a strict bound: its plan comes from the control model on a 5 s
 grid, and it carries the optimal controller's ``CoolantGuard`` (without it the open 600 s stretches
 left koblenz_trier's coolant at 65.0-102.1 degC, 1184 s outside the limits, for 3.932 kWh; with it
-0 s, 4.008 kWh), so the receding-horizon controller, re-solving on 1 s from every measurement, can
-come out slightly below it (koblenz_trier 3.911 kWh, -2.4 %).
+1 s, 3.989 kWh), so the receding-horizon controller, re-solving on 1 s from every measurement, can
+come out slightly below it (koblenz_trier 3.884 kWh, -2.6 %).
 """
 from __future__ import annotations
 

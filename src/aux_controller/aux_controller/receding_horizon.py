@@ -254,16 +254,19 @@ class CoolantGuard:
     A switch at one temperature made pump and fan chatter between the plan and full cooling every
     second on koblenz_trier: the engine-outlet temperature answers pump flow within a step, by up to
     2 K, so any memoryless rule with a narrow band cycles with a period of two steps.
-    Near the bottom limit the rise of pump and fan is rate-limited: the control model has no radiator
-    state, and a pump step from its minimum to 0.8 after a long cool stretch flushed the cold
-    radiator coolant into the engine and dropped the outlet temperature by 4.4 K in one second
-    (koblenz_trier at 3271 s, entering a retarder descent), below the limit the plan had kept.
+    Near the bottom limit the rise of pump and fan is rate-limited, near the top their fall: the
+    control model has no radiator state and no transport delay, while the plant's engine-outlet
+    temperature answers a flow step at once. A pump step from its minimum to 0.8 after a long cool
+    stretch flushed the cold radiator coolant into the engine and dropped the outlet temperature by
+    4.4 K in one second (koblenz_trier at 3271 s, entering a retarder descent); a pump step from 1.0
+    to 0.2 with 337 kW of retarder heat still coming raised it by 2.4 K in one second (3388 s, map
+    prediction), each past the limit the plan had kept.
     What the guard adds to pump and fan power the generator adds too, so the buffer follows the plan
     (without it the extra cooling drew koblenz_trier's buffer below its limit at 6221 s)."""
 
     release_per_s = 0.1        # [1/s] how fast an engaged blend is let go (10 s from full)
-    slew_zone_k = 3.0          # [K] above the bottom limit where the rise of pump and fan is limited
-    slew_per_s = 0.1           # [1/s] largest rise of pump and fan speed per second there
+    slew_zone_k = 3.0          # [K] off a limit where pump and fan may move towards it only slowly
+    slew_per_s = 0.1           # [1/s] their largest change per second there (rise at the bottom, fall at the top)
 
     def __init__(self, settings: ControllerSettings, params: ControlModelParams | None = None):
         self.settings = settings
@@ -292,10 +295,14 @@ class CoolantGuard:
             w_hot = max(w_hot, self._w[0] - self.release_per_s * dt)
             w_cold = max(w_cold, self._w[1] - self.release_per_s * dt)
         u1, u2, u3 = blend_command(u, w_hot, w_cold, s)
-        if fresh and s.guard_band_k > 0 and coolant_temp_degc < s.coolant_min_degc + self.slew_zone_k:
-            rise = self.slew_per_s * dt
-            u1 = min(u1, max(self._u[0] + rise, s.pump_min))
-            u2 = min(u2, max(self._u[1] + rise, s.fan_min))
+        if fresh and s.guard_band_k > 0:
+            step = self.slew_per_s * dt
+            if coolant_temp_degc < s.coolant_min_degc + self.slew_zone_k:
+                u1 = min(u1, max(self._u[0] + step, s.pump_min))
+                u2 = min(u2, max(self._u[1] + step, s.fan_min))
+            elif coolant_temp_degc > s.coolant_max_degc - self.slew_zone_k:
+                u1 = max(u1, min(self._u[0] - step, 1.0))
+                u2 = max(u2, min(self._u[1] - step, 1.0))
         self.observe(t_s, coolant_temp_degc, (u1, u2), (w_hot, w_cold))
         p = self.params
         extra = (psi_c(u1, u2, p) - psi_c(u[0], u[1], p)) / p.c8

@@ -317,7 +317,18 @@ def test_coolant_guard_limits_the_rise_of_pump_and_fan_near_the_bottom_limit():
     assert (u1, u2) == pytest.approx((0.15, 0.2))
     u1, u2, _ = g.apply(2.0, 72.0, (0.9, 0.6, 0.0))
     assert (u1, u2) == pytest.approx((0.25, 0.3))
-    assert g.apply(3.0, 80.0, (0.9, 0.6, 0.0))[:2] == (0.9, 0.6)    # away from the limit: no limit
+    assert g.apply(3.0, 80.0, (0.9, 0.6, 0.0))[:2] == (0.9, 0.6)    # away from the limits: no limit
+    assert g.apply(4.0, 80.0, (0.2, 0.1, 0.0))[:2] == (0.2, 0.1)
+
+
+def test_coolant_guard_limits_the_fall_of_pump_and_fan_near_the_top_limit():
+    from aux_controller.receding_horizon import CoolantGuard
+    s = ControllerSettings()
+    g = CoolantGuard(s, P)
+    assert g.apply(0.0, 92.8, (1.0, 0.7, 0.0))[:2] == (1.0, 0.7)
+    u1, u2, _ = g.apply(1.0, 92.8, (0.2, 0.1, 0.0))                 # the plan steps down: 0.1 per second
+    assert (u1, u2) == pytest.approx((0.9, 0.6))
+    assert g.apply(2.0, 92.8, (1.0, 1.0, 0.0))[:2] == (1.0, 1.0)    # towards more cooling: free
 
 
 def test_coolant_guard_generator_pays_for_the_extra_cooling():
