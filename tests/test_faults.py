@@ -77,7 +77,7 @@ def load_reasons(bag):
 def test_silent_predictor_makes_the_controller_fall_back_to_rule_based(short_bag, tmp_path):
     import time
     g = Graph(short_bag, tmp_path, graph_args(param=['controller:prediction_max_age_s:=15.0']),  # 15 s: a short test
-              player_args=['--lockstep', '--answer-topics', 'plant/state', 'controller/command',
+              player_args=['--lockstep', '--progress', '--answer-topics', 'plant/state', 'controller/command',
                            '--wait-topics', 'vehicle/state', '--wait-subscribers', '2', '--wait-timeout-s', '120',
                            '--answer-timeout-s', '10'])
     try:
@@ -85,8 +85,14 @@ def test_silent_predictor_makes_the_controller_fall_back_to_rule_based(short_bag
         g.start('player')
         import re
         from graph_harness import wait_until
-        assert wait_until(lambda: 'optimal' in g.log('controller') or True, 5)
-        time.sleep(10.0)
+
+        def played_s():
+            done = re.findall(r'\[play\] \d+/\d+ steps, t=(\d+) s', g.log('player'))
+            return float(done[-1]) if done else -1.0
+        # Stop the predictor once the route is under way (by the player's progress, about one line per
+        # wall second: a fixed wall-clock wait raced the run, which can finish the 900 s route in 5 s).
+        assert wait_until(lambda: played_s() >= 60.0, 120), g.log('player')[-2000:]
+        assert played_s() < 600.0, 'the route was nearly over before the predictor could be stopped'
         g.procs['predictor'].send_signal(2)  # the predictor stops publishing
         g.wait('predictor', 30)
         g.wait('player', 300)
