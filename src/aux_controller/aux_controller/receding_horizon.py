@@ -250,7 +250,7 @@ class CoolantGuard:
     """The measured coolant temperature's say over the plan (the plan comes from a model that can be
     off). Near a limit pump and fan are blended towards full or least cooling (``guard_weights``, with
     the one-step extrapolation of the measured rate, so a rise of more than a kelvin per step is met
-    before it crosses the limit); the blend engages at once and is released slowly (``release_per_s``).
+    before it crosses the limit); the blend engages at once and is released slowly (``guard_release_per_s``).
     A switch at one temperature made pump and fan chatter between the plan and full cooling every
     second on koblenz_trier: the engine-outlet temperature answers pump flow within a step, by up to
     2 K, so any memoryless rule with a narrow band cycles with a period of two steps.
@@ -262,11 +262,8 @@ class CoolantGuard:
     to 0.2 with 337 kW of retarder heat still coming raised it by 2.4 K in one second (3388 s, map
     prediction), each past the limit the plan had kept.
     What the guard adds to pump and fan power the generator adds too, so the buffer follows the plan
-    (without it the extra cooling drew koblenz_trier's buffer below its limit at 6221 s)."""
-
-    release_per_s = 0.1        # [1/s] how fast an engaged blend is let go (10 s from full)
-    slew_zone_k = 3.0          # [K] off a limit where pump and fan may move towards it only slowly
-    slew_per_s = 0.1           # [1/s] their largest change per second there (rise at the bottom, fall at the top)
+    (without it the extra cooling drew koblenz_trier's buffer below its limit at 6221 s).
+    Its constants are settings: guard_band_k, guard_release_per_s, guard_slew_zone_k, guard_slew_per_s."""
 
     def __init__(self, settings: ControllerSettings, params: ControlModelParams | None = None):
         self.settings = settings
@@ -292,15 +289,15 @@ class CoolantGuard:
         t_next = (coolant_temp_degc + (coolant_temp_degc - self._temp_degc) / dt * h) if fresh else None
         w_hot, w_cold = guard_weights(coolant_temp_degc, s, t_next)
         if fresh:
-            w_hot = max(w_hot, self._w[0] - self.release_per_s * dt)
-            w_cold = max(w_cold, self._w[1] - self.release_per_s * dt)
+            w_hot = max(w_hot, self._w[0] - s.guard_release_per_s * dt)
+            w_cold = max(w_cold, self._w[1] - s.guard_release_per_s * dt)
         u1, u2, u3 = blend_command(u, w_hot, w_cold, s)
-        if fresh and s.guard_band_k > 0:
-            step = self.slew_per_s * dt
-            if coolant_temp_degc < s.coolant_min_degc + self.slew_zone_k:
+        if fresh and s.guard_band_k > 0 and s.guard_slew_zone_k > 0:
+            step = s.guard_slew_per_s * dt
+            if coolant_temp_degc < s.coolant_min_degc + s.guard_slew_zone_k:
                 u1 = min(u1, max(self._u[0] + step, s.pump_min))
                 u2 = min(u2, max(self._u[1] + step, s.fan_min))
-            elif coolant_temp_degc > s.coolant_max_degc - self.slew_zone_k:
+            elif coolant_temp_degc > s.coolant_max_degc - s.guard_slew_zone_k:
                 u1 = max(u1, min(self._u[0] - step, 1.0))
                 u2 = max(u2, min(self._u[1] - step, 1.0))
         self.observe(t_s, coolant_temp_degc, (u1, u2), (w_hot, w_cold))

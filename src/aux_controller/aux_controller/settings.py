@@ -45,6 +45,9 @@ class ControllerSettings:
     coolant_margin_k: float = 1.0           # [K] the plan keeps this far inside the coolant limits (back-off for the model error; fitted on koblenz_trier)
     soc_margin: float = 0.0                 # [-] the same for the state of charge
     guard_band_k: float = 0.5               # [K] g: from 2 g to g off a coolant limit the plan's pump and fan are blended towards full cooling (top) or the least (bottom), measured and one step extrapolated, released slowly (receding_horizon.CoolantGuard; 0: off)
+    guard_release_per_s: float = 0.1        # [1/s] how fast an engaged guard blend is let go (10 s from full; chosen on koblenz_trier, not fitted)
+    guard_slew_zone_k: float = 3.0          # [K] this close to a coolant limit pump and fan move towards it only slowly (0: never; chosen on koblenz_trier)
+    guard_slew_per_s: float = 0.1           # [1/s] their largest change per second there: rise at the bottom, fall at the top (chosen on koblenz_trier)
     resolve_coolant_error_k: float = 1.0    # [K] measured coolant this far from the plan's prediction -> solve now, not at tc (inf: the paper's fixed tc)
     resolve_soc_error: float = 0.02         # [-] the same for the state of charge
     warm_max_iterations: int = 60           # iteration limit of a warm-started fatrop solve; beyond it, a cold start (measured: 90 % of warm solves need < 50)
@@ -66,7 +69,8 @@ class ControllerSettings:
         for name in ('horizon_s', 'control_horizon_s', 'step_s', 'time_budget_s', 'prediction_max_age_s',
                      'state_penalty', 'terminal_penalty', 'generator_max_power_w', 'coolant_min_degc',
                      'coolant_max_degc', 'soc_min', 'soc_max', 'pump_min', 'fan_min', 'generator_efficiency',
-                     'electrical_regularisation', 'solver_tolerance', 'coolant_margin_k', 'soc_margin', 'guard_band_k'):
+                     'electrical_regularisation', 'solver_tolerance', 'coolant_margin_k', 'soc_margin', 'guard_band_k',
+                     'guard_release_per_s', 'guard_slew_zone_k', 'guard_slew_per_s'):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 bad(name, 'must be a finite number')
@@ -102,6 +106,11 @@ class ControllerSettings:
             bad('soc_margin', 'must be >= 0 and leave a band between the tightened limits')
         if not 0 <= 2 * self.guard_band_k < self.coolant_max_degc - self.coolant_min_degc:
             bad('guard_band_k', 'must be >= 0 (0: no guard) and below half the coolant band')
+        for name in ('guard_release_per_s', 'guard_slew_per_s'):
+            if getattr(self, name) <= 0:
+                bad(name, 'must be > 0')
+        if not 0 <= 2 * self.guard_slew_zone_k < self.coolant_max_degc - self.coolant_min_degc:
+            bad('guard_slew_zone_k', 'must be >= 0 (0: no rate limit) and below half the coolant band')
         for name in ('pump_min', 'fan_min'):
             if not 0 < getattr(self, name) < 1:
                 bad(name, 'must be in (0, 1): a zero minimum leaves model (1) undefined at standstill')

@@ -18,6 +18,9 @@ controller:
     max_iterations: 200
     solver_tolerance: 1.0e-4    # fatrop's KKT tolerance (1e-6 stalls on nearly free pump/fan, see ocp.py)
     guard_band_k: 0.5           # [K] g: from 2 g to g off a limit the plan's pump and fan blend towards full / least cooling (CoolantGuard)
+    guard_release_per_s: 0.1    # [1/s] an engaged guard blend is let go this fast (chosen on koblenz_trier, not fitted)
+    guard_slew_zone_k: 3.0      # [K] this close to a limit pump and fan move towards it at most guard_slew_per_s (0: off; chosen on koblenz_trier)
+    guard_slew_per_s: 0.1       # [1/s] (chosen on koblenz_trier)
     resolve_coolant_error_k: 1.0  # [K] re-solve before tc when the plant leaves the plan's prediction by this much
     resolve_soc_error: 0.02     # [-] the same for the state of charge
     warm_max_iterations: 60     # a warm-started fatrop solve that needs more restarts cold

@@ -29,6 +29,9 @@ def solvers():
     ({'solver': 'magic'}, 'solver'),
     ({'soc_min': 0.95}, 'soc_min'),
     ({'pump_min': 0.0}, 'pump_min'),
+    ({'guard_release_per_s': 0.0}, 'guard_release_per_s'),
+    ({'guard_slew_zone_k': 20.0}, 'guard_slew_zone_k'),
+    ({'guard_slew_per_s': float('nan')}, 'guard_slew_per_s'),
     ({'horizon_s': 600.5}, 'horizon_s'),
 ])
 def test_settings_rejects_bad_values(changes, word):
@@ -319,6 +322,9 @@ def test_coolant_guard_limits_the_rise_of_pump_and_fan_near_the_bottom_limit():
     assert (u1, u2) == pytest.approx((0.25, 0.3))
     assert g.apply(3.0, 80.0, (0.9, 0.6, 0.0))[:2] == (0.9, 0.6)    # away from the limits: no limit
     assert g.apply(4.0, 80.0, (0.2, 0.1, 0.0))[:2] == (0.2, 0.1)
+    g = CoolantGuard(s.replace(guard_slew_zone_k=0.0), P)               # 0: no rate limit
+    g.apply(0.0, 72.0, (0.05, 0.1, 0.0))
+    assert g.apply(1.0, 72.0, (0.9, 0.6, 0.0))[:2] == (0.9, 0.6)
 
 
 def test_coolant_guard_limits_the_fall_of_pump_and_fan_near_the_top_limit():
