@@ -15,25 +15,35 @@ def _bag(name):
     raise FileNotFoundError(f'bags/{name} not found above {root}')
 
 
-def bench_graph(route: str = 'koblenz_trier') -> dict:
-    """Wall time of the whole graph in lockstep over a bundled road bag, and its ratio to sim time."""
+def _graph_run(bag, controller):
     from aux_bringup.graph import run_graph
-    bag = _bag(route)
     with tempfile.TemporaryDirectory() as tmp:
-        args = argparse.Namespace(bag=str(bag), controller='optimal', solver='nlp', predictor='oracle',
+        args = argparse.Namespace(bag=str(bag), controller=controller, solver='nlp', predictor='oracle',
                                   horizon_s=600.0, control_horizon_s=100.0, output=tmp, quiet=True,
                                   initial_coolant_temp_degc=85.0, initial_soc=0.55, time_budget_s=None)
         t0 = time.perf_counter()
         summary = run_graph(args)
-        wall = time.perf_counter() - t0
+        return summary, time.perf_counter() - t0
+
+
+def bench_graph(route: str = 'koblenz_trier') -> dict:
+    """Wall time of the whole graph in lockstep over a bundled road bag, and its ratio to sim time;
+    and the same with the rule_based controller, which solves nothing: the floor set by the five
+    processes and DDS alone."""
+    bag = _bag(route)
+    summary, wall = _graph_run(bag, 'optimal')
     ratio = summary['duration_s'] / wall
+    _, wall_rb = _graph_run(bag, 'rule_based')
     return {'route': route, 'sim_time_s': summary['duration_s'], 'graph_wall_s': wall,
             'graph_speedup_over_real_time': ratio, 'graph_speedup_target': 200.0,
-            'graph_speedup_met': ratio >= 200.0}
+            'graph_speedup_met': ratio >= 200.0,
+            'graph_rule_based_wall_s': wall_rb,
+            'graph_rule_based_speedup_over_real_time': summary['duration_s'] / wall_rb}
 
 
 def bench_in_process(route: str = 'koblenz_trier') -> dict:
-    """Wall time of the in-process closed loop (run_route's loop: truth plant, optimal nlp, oracle)."""
+    """Wall time of the in-process closed loop (run_route's loop: truth plant, optimal nlp, oracle),
+    with the controller's construction, and how much of it the solves took."""
     from aux_controller.closed_loop import read_road_bag, run_closed_loop
     from aux_controller.settings import ControllerSettings, default_config_path
     settings = ControllerSettings.from_yaml(default_config_path()).replace(time_budget_s=30.0)
@@ -42,7 +52,10 @@ def bench_in_process(route: str = 'koblenz_trier') -> dict:
     run = run_closed_loop(road, 'optimal', settings, plant='truth', record=False)
     wall = time.perf_counter() - t0
     ratio = run['summary']['duration_s'] / wall
+    solves = run['solve_times_s']
     return {'route': route, 'sim_time_s': run['summary']['duration_s'], 'in_process_wall_s': wall,
             'in_process_speedup_over_real_time': ratio, 'in_process_speedup_target': 2000.0,
             'in_process_speedup_met': ratio >= 2000.0,
+            'in_process_solves': len(solves), 'in_process_solve_total_s': float(sum(solves)),
+            'in_process_wall_without_solves_s': wall - float(sum(solves)),
             'energy_from_engine_kwh': run['summary']['energy_from_engine_kwh']}

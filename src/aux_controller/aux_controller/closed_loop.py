@@ -372,7 +372,8 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
                                                        / s.generator_efficiency) / 3.6e6
     cols['time_s'] = np.arange(n) * h
     cols['delta'] = data.delta.copy()
-    return {'summary': summary, 'series': cols, 'modes': modes, 'statuses': statuses, 'v': data.v, 'ambient': amb}
+    return {'summary': summary, 'series': cols, 'modes': modes, 'statuses': statuses, 'v': data.v, 'ambient': amb,
+            'solve_times_s': solve_times}
 
 
 def write_results_bag(out_dir, run: dict, wall_times: bool = True) -> None:
