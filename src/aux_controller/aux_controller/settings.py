@@ -48,7 +48,7 @@ class ControllerSettings:
     guard_release_per_s: float = 0.1        # [1/s] how fast an engaged guard blend is let go (10 s from full; chosen on koblenz_trier, not fitted)
     guard_slew_zone_k: float = 3.0          # [K] this close to a coolant limit pump and fan move towards it only slowly (0: never; chosen on koblenz_trier)
     guard_slew_per_s: float = 0.1           # [1/s] their largest change per second there: rise at the bottom, fall at the top (chosen on koblenz_trier)
-    resolve_coolant_error_k: float = 1.0    # [K] measured coolant this far from the plan's prediction -> solve now, not at tc (inf: the paper's fixed tc)
+    resolve_coolant_error_k: float = 1.5    # [K] measured coolant this far from the plan's prediction -> solve now, not at tc (inf: the paper's fixed tc; chosen on koblenz_trier, see the YAML)
     resolve_soc_error: float = 0.02         # [-] the same for the state of charge
     warm_max_iterations: int = 60           # iteration limit of a warm-started fatrop solve; beyond it, a cold start (measured: 90 % of warm solves need < 50)
     state_penalty: float = 100.0            # [1/(K s)] and scaled for SOC: L1 weight of state-bound violations

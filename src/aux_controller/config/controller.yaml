@@ -21,7 +21,7 @@ controller:
     guard_release_per_s: 0.1    # [1/s] an engaged guard blend is let go this fast (chosen on koblenz_trier, not fitted)
     guard_slew_zone_k: 3.0      # [K] this close to a limit pump and fan move towards it at most guard_slew_per_s (0: off; chosen on koblenz_trier)
     guard_slew_per_s: 0.1       # [1/s] (chosen on koblenz_trier)
-    resolve_coolant_error_k: 1.0  # [K] re-solve before tc when the plant leaves the plan's prediction by this much
+    resolve_coolant_error_k: 1.5  # [K] re-solve before tc when the plant leaves the plan's prediction by this much (1.0 K: 215 solves on koblenz_trier, 1.5 K: 161, same energy within 0.4 %, 0 s outside the limits)
     resolve_soc_error: 0.02     # [-] the same for the state of charge
     warm_max_iterations: 60     # a warm-started fatrop solve that needs more restarts cold
     state_penalty: 100.0        # [1/(K s)] L1 weight of state-bound violations
