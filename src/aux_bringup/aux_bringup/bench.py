@@ -53,9 +53,10 @@ def bench_in_process(route: str = 'koblenz_trier') -> dict:
     wall = time.perf_counter() - t0
     ratio = run['summary']['duration_s'] / wall
     solves = run['solve_times_s']
+    solve_total_s = float(sum(solves))
     return {'route': route, 'sim_time_s': run['summary']['duration_s'], 'in_process_wall_s': wall,
             'in_process_speedup_over_real_time': ratio, 'in_process_speedup_target': 2000.0,
             'in_process_speedup_met': ratio >= 2000.0,
-            'in_process_solves': len(solves), 'in_process_solve_total_s': float(sum(solves)),
-            'in_process_wall_without_solves_s': wall - float(sum(solves)),
+            'in_process_solves': len(solves), 'in_process_solve_total_s': solve_total_s,
+            'in_process_wall_without_solves_s': wall - solve_total_s,
             'energy_from_engine_kwh': run['summary']['energy_from_engine_kwh']}

@@ -11,7 +11,7 @@ truth plant it is a reference, not a strict bound: its plan comes from the contr
 grid, and it carries the optimal controller's ``CoolantGuard`` (without it the open 600 s stretches
 left koblenz_trier's coolant at 65.0-102.1 degC, 1184 s outside the limits, for 3.932 kWh; with it
 1 s, 3.989 kWh), so the receding-horizon controller, re-solving on 1 s from every measurement, can
-come out slightly below it (koblenz_trier 3.884 kWh, -2.6 %).
+come out slightly below it (koblenz_trier 3.869 kWh, -3.0 %).
 """
 from __future__ import annotations
 
@@ -104,9 +104,8 @@ class ClairvoyantController:
 
     def command_at(self, t_s: float, state: PlantSnapshot) -> Command:
         if self.result is None or not self.result.success:
-            cmd = self.fallback.command_at(t_s, state, mode='fallback')
-            self.guard.observe(t_s, state.coolant_temp_degc, (cmd.pump_speed, cmd.fan_speed))
-            return cmd
+            return self.guard.pass_through(t_s, state.coolant_temp_degc,
+                                           self.fallback.command_at(t_s, state, mode='fallback'))
         k = min(int(t_s // self.step_s) - self._start_k, len(self.result.u) - 1)
         u = clip_command(self.result.u[max(k, 0)], self.base)
         return Command(*self.guard.apply(t_s, state.coolant_temp_degc, u), 'clairvoyant')

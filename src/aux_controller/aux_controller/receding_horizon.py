@@ -6,7 +6,7 @@ solve, a solve later than the time budget, a missing or stale prediction, or a m
 the model's range switches to the ``rule_based`` controller at once (reported in the status) and the
 next successful solve returns to optimal control. Between solves the measured coolant temperature
 has the last word near its limits (``CoolantGuard``: a blend towards full or least cooling, engaged at
-once, released slowly, and a rate limit on pump and fan rises near the bottom limit).
+once, released slowly, and near a limit a rate limit on pump and fan moving towards it).
 
 Interface shared by all controllers: ``reset()``, ``update(t_s, state, prediction) -> ControllerStatus``,
 ``command_at(t_s, state) -> Command | None``, ``status()``.
@@ -197,9 +197,8 @@ class OptimalController:
 
     def command_at(self, t_s: float, state: PlantSnapshot) -> Command:
         if self._status.fallback_active or self._plan is None:
-            cmd = self.fallback.command_at(t_s, state, mode='fallback')
-            self.guard.observe(t_s, state.coolant_temp_degc, (cmd.pump_speed, cmd.fan_speed))
-            return cmd
+            return self.guard.pass_through(t_s, state.coolant_temp_degc,
+                                           self.fallback.command_at(t_s, state, mode='fallback'))
         k = min(self._plan_index(t_s), len(self._plan) - 1)
         u = clip_command(self._plan[k], self.settings)
         return Command(*self.guard.apply(t_s, state.coolant_temp_degc, u), 'optimal')
@@ -239,13 +238,6 @@ def blend_command(u, w_hot: float, w_cold: float, settings: ControllerSettings) 
     return (1.0 - w) * u[0] + w * target[0], (1.0 - w) * u[1] + w * target[1], u[2]
 
 
-def guard_command(u, coolant_temp_degc: float, settings: ControllerSettings,
-                  coolant_next_degc: float | None = None) -> tuple[float, float, float]:
-    """The plan's (u1, u2, u3) with pump and fan blended by ``guard_weights`` (no memory; the
-    controller uses ``CoolantGuard``, which adds a slow release). The generator stays as planned."""
-    return blend_command(u, *guard_weights(coolant_temp_degc, settings, coolant_next_degc), settings)
-
-
 class CoolantGuard:
     """The measured coolant temperature's say over the plan (the plan comes from a model that can be
     off). Near a limit pump and fan are blended towards full or least cooling (``guard_weights``, with
@@ -280,6 +272,11 @@ class CoolantGuard:
         """Remember what was measured and applied (also while another controller commands)."""
         self._t_s, self._temp_degc = t_s, coolant_temp_degc
         self._u, self._w = (float(u12[0]), float(u12[1])), w
+
+    def pass_through(self, t_s: float, coolant_temp_degc: float, cmd: Command) -> Command:
+        """``cmd`` unchanged (another controller's, e.g. the fallback), remembered as applied."""
+        self.observe(t_s, coolant_temp_degc, (cmd.pump_speed, cmd.fan_speed))
+        return cmd
 
     def apply(self, t_s: float, coolant_temp_degc: float, u) -> tuple[float, float, float]:
         s = self.settings

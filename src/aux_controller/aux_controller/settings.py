@@ -75,7 +75,8 @@ class ControllerSettings:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 bad(name, 'must be a finite number')
         for name in ('horizon_s', 'control_horizon_s', 'step_s', 'time_budget_s', 'prediction_max_age_s',
-                     'state_penalty', 'terminal_penalty', 'generator_max_power_w'):
+                     'state_penalty', 'terminal_penalty', 'generator_max_power_w', 'guard_release_per_s',
+                     'guard_slew_per_s'):
             if getattr(self, name) <= 0:
                 bad(name, 'must be > 0')
         for name in ('resolve_coolant_error_k', 'resolve_soc_error'):
@@ -106,9 +107,6 @@ class ControllerSettings:
             bad('soc_margin', 'must be >= 0 and leave a band between the tightened limits')
         if not 0 <= 2 * self.guard_band_k < self.coolant_max_degc - self.coolant_min_degc:
             bad('guard_band_k', 'must be >= 0 (0: no guard) and below half the coolant band')
-        for name in ('guard_release_per_s', 'guard_slew_per_s'):
-            if getattr(self, name) <= 0:
-                bad(name, 'must be > 0')
         if not 0 <= 2 * self.guard_slew_zone_k < self.coolant_max_degc - self.coolant_min_degc:
             bad('guard_slew_zone_k', 'must be >= 0 (0: no rate limit) and below half the coolant band')
         for name in ('pump_min', 'fan_min'):

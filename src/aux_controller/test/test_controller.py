@@ -278,7 +278,10 @@ def test_plan_ahead_is_the_plan_the_commands_follow():
 
 
 def test_guard_blends_towards_full_or_least_cooling_only_near_the_coolant_limits():
-    from aux_controller.receding_horizon import guard_command
+    from aux_controller.receding_horizon import blend_command, guard_weights
+
+    def guard_command(u, temp, s, coolant_next_degc=None):   # CoolantGuard's blend, without its memory
+        return blend_command(u, *guard_weights(temp, s, coolant_next_degc), s)
     s = ControllerSettings()   # limits 70 / 95 degC, guard band g = 0.5 K: blend from 94.0 / 71.0 on
     u = (0.3, 0.4, 0.7)
     assert guard_command(u, 90.0, s) == u
