@@ -2,8 +2,10 @@
 
 ``bench_controller()``: warm-started solve time of the 600 s horizon on a 1 s grid (600 stages),
 receding along a synthetic route (shift of ``shift_s`` between solves), with the structure-exploiting
-``nlp`` solver (fatrop, SX, built once), and the same problem written with CasADi Opti, IPOPT and MX
-functions (no expand), warm-started from its previous solution, measured in the same run.
+``nlp`` solver (fatrop, SX, built once) called as the controller calls it (``solve_with_fallback``: the
+hard-state problem first, the soft one if that fails; the count of soft solves is reported), and the
+same problem written with CasADi Opti, IPOPT and MX functions (no expand; hard state bounds as well),
+warm-started from its previous solution, measured in the same run.
 """
 from __future__ import annotations
 
@@ -18,8 +20,9 @@ from aux_controller.scenarios import route_profile
 from aux_controller.settings import ControllerSettings
 
 
-def _opti_problem(settings: ControllerSettings, params: ControlModelParams, n: int):
-    """(2)-(3) in Opti with MX functions: same dynamics (RK4 one step), same bounds, exact terminal."""
+def _opti_problem(settings: ControllerSettings, params: ControlModelParams, n: int, hard: bool):
+    """(2)-(3) in Opti with MX functions: same dynamics (RK4 one step), same bounds, exact terminal,
+    the state bounds hard (on x_1..x_N) or L1-soft as in the NlpSolver of the same kind."""
     h = settings.step_s
     x = ca.MX.sym('x', N_X)
     u = ca.MX.sym('u', N_U)
@@ -33,7 +36,7 @@ def _opti_problem(settings: ControllerSettings, params: ControlModelParams, n: i
     opti = ca.Opti()
     X = opti.variable(N_X, n + 1)
     U = opti.variable(N_U, n)
-    S = opti.variable(2, n)
+    S = opti.variable(2, n) if not hard else ca.DM.zeros(2, n)
     x0 = opti.parameter(N_X)
     V = opti.parameter(4, n)
     D = opti.parameter(1, n)
@@ -50,11 +53,15 @@ def _opti_problem(settings: ControllerSettings, params: ControlModelParams, n: i
     opti.subject_to(opti.bounded(settings.pump_min, U[0, :], 1))
     opti.subject_to(opti.bounded(settings.fan_min, U[1, :], 1))
     opti.subject_to(opti.bounded(0, U[2, :], 1))
-    opti.subject_to(ca.vec(S) >= 0)
-    opti.subject_to(X[0, :n] + S[0, :] >= B[0])
-    opti.subject_to(X[0, :n] - S[0, :] <= B[1])
-    opti.subject_to(X[1, :n] + S[1, :] >= B[2])
-    opti.subject_to(X[1, :n] - S[1, :] <= B[3])
+    if hard:
+        opti.subject_to(opti.bounded(B[0], X[0, 1:], B[1]))
+        opti.subject_to(opti.bounded(B[2], X[1, 1:], B[3]))
+    else:
+        opti.subject_to(ca.vec(S) >= 0)
+        opti.subject_to(X[0, :n] + S[0, :] >= B[0])
+        opti.subject_to(X[0, :n] - S[0, :] <= B[1])
+        opti.subject_to(X[1, :n] + S[1, :] >= B[2])
+        opti.subject_to(X[1, :n] - S[1, :] <= B[3])
     opti.subject_to(X[0, n] == (B[0] + B[1]) / 2)
     opti.subject_to(X[1, n] == (B[2] + B[3]) / 2)
     opti.minimize(J)
@@ -77,19 +84,21 @@ def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float 
     solver.prepare()
     x = np.array([60.0, 0.55])
     times, iters, fails = [], [], 0
-    first = solver.solve(x, route.window(0, n))
+    first = solver.solve_with_fallback(x, route.window(0, n))
+    soft = 0
     for i in range(1, n_solves + 1):
         if first.success:
             x = first.x[shift]
         solver.shift_warm_start(shift)
-        r = solver.solve(x, route.window(i * shift, n))
+        r = solver.solve_with_fallback(x, route.window(i * shift, n))   # what the controller calls
         times.append(r.solve_time_s)
         iters.append(r.iterations)
         fails += not r.success
+        soft += 'soft state bounds' in r.solver
         first = r
     t = np.array(times) * 1e3
 
-    opti, (X, U, S, x0p, Vp, Dp, Bp) = _opti_problem(settings, params, n)
+    opti, (X, U, S, x0p, Vp, Dp, Bp) = _opti_problem(settings, params, n, hard=solver.hard)
     x = np.array([60.0, 0.55])
     opti_times = []
     prev = None
@@ -122,6 +131,7 @@ def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float 
         'nlp_fatrop_median_ms': float(np.median(t)), 'nlp_fatrop_p99_ms': float(np.percentile(t, 99)),
         'nlp_fatrop_max_ms': float(t.max()), 'nlp_fatrop_median_iterations': float(np.median(iters)),
         'nlp_fatrop_failed_solves': int(fails), 'nlp_fatrop_solves': len(t),
+        'nlp_state_constraints': settings.state_constraints, 'nlp_fatrop_soft_state_solves': int(soft),
         'opti_ipopt_mx_median_ms': float(np.median(ot)), 'opti_ipopt_mx_solves': len(ot),
         'ratio_opti_over_nlp_median': float(np.median(ot) / np.median(t)),
         'targets': {'median_ms': 20.0, 'p99_ms': 100.0, 'ratio': 10.0},

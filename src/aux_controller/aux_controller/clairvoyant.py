@@ -54,8 +54,12 @@ class ClairvoyantController:
         self.reset()
 
     def _solver(self, n: int) -> NlpSolver:
+        # The L1-soft state bounds (the whole route has stretches where the limits cannot be held) and
+        # fatrop's mu_init 1e-2 of the runs its figures come from; one solve per re-plan, so the cheaper
+        # hard-first problem of the receding-horizon controller would buy nothing here.
         s = self.base.replace(step_s=self.step_s, horizon_s=n * self.step_s, control_horizon_s=n * self.step_s,
-                              max_iterations=max(self.base.max_iterations, 500))
+                              max_iterations=max(self.base.max_iterations, 500), state_constraints='soft',
+                              barrier_init=1e-2)
         return NlpSolver(s, self.params, n_steps=n)
 
     def reset(self) -> None:

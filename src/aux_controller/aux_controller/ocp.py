@@ -15,11 +15,17 @@ temperature limits in degC minus the ambient temperature of the horizon.
 
 Choices, and why:
 
-* State constraints are soft: slack variables s1, s2 >= 0 per stage with x1min - s1 <= x1 <= x1max + s1
-  (the same for x2) and an L1 penalty rho h s in the cost. An L1 penalty is exact: when the constraints
-  can be met and rho exceeds their multipliers, the optimum is the one of the hard problem; when they
-  cannot (buffer empty and generator saturated, the paper's Figure 14 at 1000 s) the violation is
-  minimised and reported (``violation_s``, ``max_violation``) instead of an infeasible solve.
+* State constraints, two formulations of the same bounds. Soft: slack variables s1, s2 >= 0 per stage
+  with x1min - s1 <= x1 <= x1max + s1 (the same for x2) and an L1 penalty rho h s in the cost. An L1
+  penalty is exact: when the constraints can be met and rho exceeds their multipliers, the optimum is
+  the one of the hard problem; when they cannot (buffer empty and generator saturated, the paper's
+  Figure 14 at 1000 s) the violation is minimised and reported (``violation_s``, ``max_violation``)
+  instead of an infeasible solve. Hard: the bounds on the decision states x_1..x_N themselves, three
+  controls per stage instead of five and no inequality rows: the warm-started bench solve takes 6
+  fatrop iterations and about 16 ms instead of 9 and 30 ms (with mu_init 1e-3 instead of 1e-2). The
+  controller's default (``state_constraints='hard_first'``) solves the hard problem and falls back to
+  the soft one when x0 is already outside the bounds or the hard solve fails; on koblenz_trier 2-4 of
+  about 170 solves took the soft problem.
 * The terminal condition (3) is exact (``terminal='exact'``, an equality, as in the paper) or soft
   (the default: an L1 penalty on the residual r in band widths, smoothed as sqrt(r^2 + eps^2) - eps
   with eps = 0.01 for conditioning, weight ``terminal_penalty`` per band width). A weight above the
@@ -44,7 +50,8 @@ The NLP is built once per (settings, model constants) as a function of parameter
 external variables v1..v4 and delta over the horizon; the bounds enter through lbg/ubg), with SX
 expressions (``expand``) and variables in stage order (x0, u0, x1, u1, ..., xN) so fatrop detects
 the optimal-control structure; IPOPT on the same NLP is the fallback. Controls per stage are
-(u1, u2, u3, s1, s2).
+(u1, u2, u3) (hard) or (u1, u2, u3, s1, s2) (soft). fatrop takes no multiplier guesses (the same
+iterates with them zeroed), so a warm start is the shifted primal solution alone.
 """
 from __future__ import annotations
 
@@ -199,23 +206,38 @@ class Simulator:
 
 
 class NlpSolver:
-    """Direct multiple shooting of (2)-(3), built once, solved with new parameters every update."""
+    """Direct multiple shooting of (2)-(3), built once, solved with new parameters every update.
 
-    N_W = 5  # controls per stage: u1, u2, u3, s1, s2
+    ``state_constraints='soft'``: controls (u1, u2, u3, s1, s2), the L1-penalised state bounds.
+    ``'hard'``: controls (u1, u2, u3), the state bounds as bounds on the decision states x_1..x_N; the
+    cheaper problem (three controls instead of five and no inequality rows per stage: about 40 % less
+    solve time in the bench), and the same optimum whenever the bounds can be met, since the L1
+    penalty is exact. ``solve_with_fallback`` of a hard solver falls back to its soft twin when the
+    hard problem fails (infeasible) or the initial state is already outside the bounds.
+    """
+
     terminal_smoothing = 1e-2   # [band widths] smoothing of the soft terminal L1 penalty
 
     def __init__(self, settings: ControllerSettings, params: ControlModelParams | None = None,
-                 n_steps: int | None = None, backend: str | None = None):
+                 n_steps: int | None = None, backend: str | None = None, state_constraints: str | None = None):
         self.settings = settings
         self.params = params or ControlModelParams()
         self.n = int(n_steps if n_steps is not None else settings.n_steps)
         self.h = float(settings.step_s)
         self.backend = backend or settings.nlp_backend
+        if state_constraints is None:
+            state_constraints = 'hard' if settings.state_constraints == 'hard_first' else 'soft'
+        if state_constraints not in ('hard', 'soft'):
+            raise ValueError(f"state_constraints must be 'hard' or 'soft', got {state_constraints!r}")
+        self.hard = state_constraints == 'hard'
+        self.N_W = N_U if self.hard else N_U + 2     # controls per stage (slacks s1, s2 only when soft)
         self.simulator = Simulator(self.params, self.h)
         self._build()
         self._solvers: dict[str, Any] = {}
         self._warm: dict[str, np.ndarray] | None = None
         self._warm_started = False      # did the last solve start from the stored (shifted) solution?
+        self._soft_states: NlpSolver | None = None   # a hard solver's soft twin (its fallback)
+        self._soft: NlpSolver | None = None          # an exact-terminal solver's soft-terminal twin
 
     # -- construction ---------------------------------------------------------------------------
     def _build(self):
@@ -239,14 +261,15 @@ class NlpSolver:
         for k in range(n):
             w += [X[k], W[k]]
             u = W[k][:N_U]
-            s1, s2 = W[k][3], W[k][4]
             g.append(X[k + 1] - F(X[k] * xs, u, V[:, k]) / xs)   # gap closing first (fatrop's convention)
             self._g_kind += ['dyn'] * N_X
-            g += [X[k][0] + s1, X[k][0] - s1, X[k][1] + s2, X[k][1] - s2]
-            self._g_kind += ['x1_lo', 'x1_hi', 'x2_lo', 'x2_hi']
             J_paper += h * D[k] * u[2]
-            J += h * (D[k] * u[2] + eps_reg * (psi_c(u[0], u[1], p) / p.c8 + 0.1 * u[2] ** 2)
-                      + rho1 * s1 + rho2 * s2)
+            J += h * (D[k] * u[2] + eps_reg * (psi_c(u[0], u[1], p) / p.c8 + 0.1 * u[2] ** 2))
+            if not self.hard:   # hard: the state bounds are bounds on X[1..N] (lbx/ubx), no rows here
+                s1, s2 = W[k][3], W[k][4]
+                g += [X[k][0] + s1, X[k][0] - s1, X[k][1] + s2, X[k][1] - s2]
+                self._g_kind += ['x1_lo', 'x1_hi', 'x2_lo', 'x2_hi']
+                J += h * (rho1 * s1 + rho2 * s2)
         w.append(X[n])
         if s.terminal == 'exact':
             g.append(X[n])
@@ -279,7 +302,8 @@ class NlpSolver:
                 limit = s.warm_max_iterations if backend == 'fatrop_warm' else s.max_iterations
                 opts = {'expand': True, 'structure_detection': 'auto', 'equality': equality,
                         'print_time': False, 'debug': False,
-                        'fatrop': {'print_level': 0, 'max_iter': limit, 'tol': s.solver_tolerance, 'mu_init': 1e-2}}
+                        'fatrop': {'print_level': 0, 'max_iter': limit, 'tol': s.solver_tolerance,
+                                   'mu_init': s.barrier_init}}
             elif backend == 'ipopt':
                 opts = {'expand': True, 'print_time': False,
                         'ipopt': {'print_level': 0, 'max_iter': s.max_iterations, 'tol': min(s.solver_tolerance, 1e-6),
@@ -300,7 +324,13 @@ class NlpSolver:
         lbx[self._iw[:, 0]], ubx[self._iw[:, 0]] = s.pump_min, 1.0
         lbx[self._iw[:, 1]], ubx[self._iw[:, 1]] = s.fan_min, 1.0
         lbx[self._iw[:, 2]], ubx[self._iw[:, 2]] = 0.0, 1.0
-        lbx[self._iw[:, 3:].ravel()] = 0.0
+        if self.hard:
+            lo = np.array([bounds.x1_min, bounds.x2_min]) / self._xs
+            hi = np.array([bounds.x1_max, bounds.x2_max]) / self._xs
+            lbx[self._ix[1:].ravel()] = np.tile(lo, n)
+            ubx[self._ix[1:].ravel()] = np.tile(hi, n)
+        else:
+            lbx[self._iw[:, 3:].ravel()] = 0.0
         kinds = self._g_kind
         lbg = np.zeros(len(kinds))
         ubg = np.zeros(len(kinds))
@@ -328,6 +358,8 @@ class NlpSolver:
         w = np.zeros(self._nw)
         w[self._ix.ravel()] = (x / self._xs).ravel()
         w[self._iw[:, :N_U].ravel()] = u.ravel()
+        if self.hard:
+            return w
         xk = x[:self.n]
         w[self._iw[:, 3]] = (np.maximum(np.maximum(bounds.x1_min - xk[:, 0], xk[:, 0] - bounds.x1_max), 0.0)
                              / self._xs[0] + 1e-4)
@@ -340,6 +372,8 @@ class NlpSolver:
 
     def shift_warm_start(self, n_shift: int) -> None:
         """Shift the stored solution by n_shift stages (receding horizon), holding the last stage."""
+        if self._soft_states is not None:
+            self._soft_states.shift_warm_start(n_shift)
         if self._warm is None or n_shift <= 0:
             return
         n = self.n
@@ -352,7 +386,7 @@ class NlpSolver:
         new[self._iw.ravel()] = ws[idx_w].ravel()
         # Multipliers: per-stage blocks in g, same shift.
         lam_g = self._warm['lam_g']
-        per_stage = 4 + N_X
+        per_stage = N_X if self.hard else N_X + 4
         head, tail = 0, len(lam_g) - n * per_stage
         blocks = lam_g[head:head + n * per_stage].reshape(n, per_stage)[idx_w]
         lam_g_new = np.concatenate([lam_g[:head], blocks.ravel(), lam_g[len(lam_g) - tail:]])
@@ -364,6 +398,8 @@ class NlpSolver:
 
     def reset(self) -> None:
         self._warm = None
+        if self._soft_states is not None:
+            self._soft_states.reset()
 
     # -- solving --------------------------------------------------------------------------------
     def solve(self, x0, data: HorizonData, backend: str | None = None, guess: np.ndarray | None = None) -> OcpResult:
@@ -424,14 +460,60 @@ class NlpSolver:
         self._solver(self.backend)
         if self.backend == 'fatrop':
             self._solver('fatrop_warm')
-        if self.settings.terminal == 'exact' and getattr(self, '_soft', None) is None:
-            self._soft = NlpSolver(self.settings.replace(terminal='soft'), self.params, self.n, self.backend)
-            self._soft._solver(self.backend)
+        if self.hard:
+            self._soft_state_solver().prepare()
+        elif self.settings.terminal == 'exact':
+            self._soft_terminal_solver()._solver(self.backend)
+
+    def _soft_state_solver(self) -> 'NlpSolver':
+        if self._soft_states is None:
+            self._soft_states = NlpSolver(self.settings, self.params, self.n, self.backend, state_constraints='soft')
+        return self._soft_states
+
+    def _soft_terminal_solver(self) -> 'NlpSolver':
+        if self._soft is None:   # the last resort: soft terminal condition and soft state bounds
+            self._soft = NlpSolver(self.settings.replace(terminal='soft'), self.params, self.n, self.backend,
+                                   state_constraints='soft')
+        return self._soft
+
+    def adopt(self, result: OcpResult, bounds: StateBounds) -> None:
+        """Take another formulation's solution as the warm start (primal only: fatrop does not use
+        multiplier guesses, measured: the same iterates with the multipliers zeroed)."""
+        ng = len(self._g_kind)
+        self._warm = {'w': self.pack(result.x, result.u, bounds), 'lam_g': np.zeros(ng), 'lam_x': np.zeros(self._nw)}
 
     def solve_with_fallback(self, x0, data: HorizonData) -> OcpResult:
-        """fatrop first; on failure IPOPT on the same NLP; with an exact terminal condition that still
-        fails (e.g. mid-band unreachable), the same problem with the soft terminal condition. The result
-        names the solver that produced it and carries the total wall time of all attempts."""
+        """A hard solver: the hard problem first, unless x0 is already outside the bounds; when it fails
+        (infeasible, or not converged), the soft one (below); each then warm-starts from the other's
+        solution. A soft solver: fatrop first; on failure IPOPT on the same NLP; with an exact terminal
+        condition that still fails (e.g. mid-band unreachable), the same problem with the soft terminal
+        condition. The result names the solver that produced it and carries the total wall time of all
+        attempts."""
+        if not self.hard:
+            return self._soft_chain(x0, data)
+        x0 = np.asarray(x0, dtype=float)
+        bounds = state_bounds(self.settings, data.ambient_degc)
+        soft = self._soft_state_solver()
+        attempts = []
+        if bounds.x1_min <= x0[0] <= bounds.x1_max and bounds.x2_min <= x0[1] <= bounds.x2_max:
+            result = self.solve(x0, data)
+            if result.success:
+                soft.adopt(result, bounds)
+                return result
+            attempts.append(result)
+        result = soft._soft_chain(x0, data)
+        result.solver += ' (soft state bounds)'
+        if result.success:
+            self.adopt(result, bounds)
+        else:
+            self._warm = None
+        if attempts:
+            result.extra['attempts'] = ([(a.solver, a.status, a.solve_time_s) for a in attempts]
+                                        + result.extra.get('attempts', []))
+            result.solve_time_s += sum(a.solve_time_s for a in attempts)
+        return result
+
+    def _soft_chain(self, x0, data: HorizonData) -> OcpResult:
         attempts = []
         result = self.solve(x0, data)
         if not result.success and self._warm_started:
@@ -447,9 +529,7 @@ class NlpSolver:
             result = self.solve(x0, data, backend='ipopt')
         if not result.success and self.settings.terminal == 'exact':
             attempts.append(result)
-            if getattr(self, '_soft', None) is None:
-                self._soft = NlpSolver(self.settings.replace(terminal='soft'), self.params, self.n, self.backend)
-            result = self._soft.solve(x0, data)
+            result = self._soft_terminal_solver().solve(x0, data)
             result.solver += ' (soft terminal)'
             if result.success:
                 self._warm = None

@@ -18,6 +18,7 @@ from typing import Any
 
 SOLVERS = ('nlp', 'pmp')
 NLP_BACKENDS = ('fatrop', 'ipopt')
+STATE_CONSTRAINTS = ('hard_first', 'soft')
 
 
 class SettingsError(ValueError):
@@ -38,6 +39,7 @@ class ControllerSettings:
     pump_min: float = 0.02                  # [-] u1min (estimate; the pump replaces the thermostat)
     fan_min: float = 0.1                    # [-] u2min (estimate; > 0 keeps f1 defined at standstill)
     terminal: str = 'soft'                  # terminal condition (3): 'soft' (exact L1 penalty, default) or 'exact' (equality, the paper)
+    state_constraints: str = 'hard_first'   # state bounds: 'hard_first' (hard bounds; the L1-soft problem when that fails or x0 is outside) or 'soft' (always L1)
     time_budget_s: float = 1.0              # [s] wall-time budget per solve; a later solve triggers the fallback
     prediction_max_age_s: float = 25.0      # [s] a prediction older than this is stale (above twice the predictor's 10 s period)
     max_iterations: int = 200               # solver iteration limit
@@ -50,6 +52,7 @@ class ControllerSettings:
     guard_slew_per_s: float = 0.1           # [1/s] their largest change per second there: rise at the bottom, fall at the top (chosen on koblenz_trier)
     resolve_coolant_error_k: float = 1.5    # [K] measured coolant this far from the plan's prediction -> solve now, not at tc (inf: the paper's fixed tc; chosen on koblenz_trier, see the YAML)
     resolve_soc_error: float = 0.02         # [-] the same for the state of charge
+    barrier_init: float = 1e-3              # [-] fatrop's initial barrier parameter mu_init (1e-2: 8-9 warm iterations in the bench, 1e-3: 6; chosen on both bundled routes, see the YAML)
     warm_max_iterations: int = 60           # iteration limit of a warm-started fatrop solve; beyond it, a cold start (measured: 90 % of warm solves need < 50)
     state_penalty: float = 100.0            # [1/(K s)] and scaled for SOC: L1 weight of state-bound violations
     terminal_penalty: float = 70.0          # [s per band width] L1 weight of the terminal residual: an economic terminal cost, half a full-price SOC-band recharge (140 s); fitted, see ocp.py
@@ -66,11 +69,13 @@ class ControllerSettings:
             bad('nlp_backend', f'must be one of {", ".join(NLP_BACKENDS)}')
         if self.terminal not in ('exact', 'soft'):
             bad('terminal', "must be 'exact' or 'soft'")
+        if self.state_constraints not in STATE_CONSTRAINTS:
+            bad('state_constraints', f'must be one of {", ".join(STATE_CONSTRAINTS)}')
         for name in ('horizon_s', 'control_horizon_s', 'step_s', 'time_budget_s', 'prediction_max_age_s',
                      'state_penalty', 'terminal_penalty', 'generator_max_power_w', 'coolant_min_degc',
                      'coolant_max_degc', 'soc_min', 'soc_max', 'pump_min', 'fan_min', 'generator_efficiency',
                      'electrical_regularisation', 'solver_tolerance', 'coolant_margin_k', 'soc_margin', 'guard_band_k',
-                     'guard_release_per_s', 'guard_slew_zone_k', 'guard_slew_per_s'):
+                     'guard_release_per_s', 'guard_slew_zone_k', 'guard_slew_per_s', 'barrier_init'):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 bad(name, 'must be a finite number')
@@ -83,6 +88,8 @@ class ControllerSettings:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) or value <= 0:
                 bad(name, 'must be a number > 0 (inf: never re-solve early)')
+        if not 1e-9 <= self.barrier_init <= 1.0:
+            bad('barrier_init', 'must be in [1e-9, 1]')
         if not 1e-12 <= self.solver_tolerance <= 1e-1:
             bad('solver_tolerance', 'must be in [1e-12, 0.1]')
         if self.electrical_regularisation < 0:

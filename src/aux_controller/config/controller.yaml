@@ -13,6 +13,7 @@ controller:
     pump_min: 0.02              # [-] estimate: the electric pump replaces the locked-open thermostat
     fan_min: 0.1                # [-] estimate
     terminal: soft              # soft (L1 penalty, meets (3) whenever it can be met) | exact (paper (3))
+    state_constraints: hard_first  # hard_first (hard state bounds; the L1-soft problem when infeasible or x0 outside) | soft (always L1; koblenz_trier 7.6 s of solving for 3.869 kWh)
     time_budget_s: 1.0          # [s] per solve; later -> rule-based fallback
     prediction_max_age_s: 25.0  # [s] above twice the predictor's 10 s publish period: one lost prediction is bridged
     max_iterations: 200
@@ -23,6 +24,7 @@ controller:
     guard_slew_per_s: 0.1       # [1/s] (chosen on koblenz_trier)
     resolve_coolant_error_k: 1.5  # [K] re-solve before tc when the plant leaves the plan's prediction by this much (1.0 K: 215 solves on koblenz_trier, 1.5 K: 161, same energy within 0.4 %, 0 s outside the limits)
     resolve_soc_error: 0.02     # [-] the same for the state of charge
+    barrier_init: 1.0e-3        # fatrop's mu_init: koblenz_trier 5.1 s of solving for 3.899 kWh (1e-2: 6.4 s, 3.890 kWh), sodertalje_norrkoping 1.4 s, 3.290 kWh (1.7 s, 3.305); 0 s outside the limits either way
     warm_max_iterations: 60     # a warm-started fatrop solve that needs more restarts cold
     state_penalty: 100.0        # [1/(K s)] L1 weight of state-bound violations
     terminal_penalty: 70.0      # [s per band width] (terminal: soft only): half a full-price SOC-band recharge (140 s), fitted

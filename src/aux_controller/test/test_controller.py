@@ -20,7 +20,14 @@ S = ControllerSettings(terminal='exact', solver_tolerance=1e-6, coolant_margin_k
 
 @pytest.fixture(scope='module')
 def solvers():
-    return NlpSolver(S, P), PmpSolver(S, P)
+    # The L1-soft state bounds: the problem that always has a solution (the tests below check its
+    # violation reports); the hard-first solver the controller uses is checked against it further down.
+    return NlpSolver(S, P, state_constraints='soft'), PmpSolver(S, P)
+
+
+@pytest.fixture(scope='module')
+def hard_first():
+    return NlpSolver(S, P)   # S.state_constraints == 'hard_first'
 
 
 # -- settings ------------------------------------------------------------------------------------
@@ -33,6 +40,8 @@ def solvers():
     ({'guard_slew_zone_k': 20.0}, 'guard_slew_zone_k'),
     ({'guard_slew_per_s': float('nan')}, 'guard_slew_per_s'),
     ({'horizon_s': 600.5}, 'horizon_s'),
+    ({'state_constraints': 'hard'}, 'state_constraints'),
+    ({'barrier_init': 0.0}, 'barrier_init'),
 ])
 def test_settings_rejects_bad_values(changes, word):
     with pytest.raises(SettingsError, match=word):
@@ -158,6 +167,46 @@ def test_pmp_and_nlp_agree(solvers, name):
         assert r.x[:, 1].min() >= bounds.x2_min - 1e-6
 
 
+@pytest.mark.parametrize('name', ['flat', 'climb', 'empty_buffer', 'coasting', 'descent'])
+def test_hard_first_has_the_optimum_of_the_soft_problem(solvers, hard_first, name):
+    """The L1 penalty is exact: where the state bounds can be met the hard problem has the soft one's
+    optimum; where they cannot (descent: 200 kW of retarder heat at full cooling) the hard problem
+    fails and solve_with_fallback returns the soft problem's solution, with the violation reported."""
+    soft, _ = solvers
+    soft.reset()
+    hard_first.reset()
+    x0, data = scenario(name)
+    a, b = soft.solve(x0, data), hard_first.solve_with_fallback(x0, data)
+    assert a.success and b.success, (a.status, b.status)
+    assert b.cost_s == pytest.approx(a.cost_s, rel=1e-4, abs=1e-4)
+    if name == 'descent':
+        assert b.solver == 'nlp/fatrop (soft state bounds)', b.solver
+        assert b.extra['attempts'][0][0] == 'nlp/fatrop'       # the failed hard attempt, counted in the time
+        assert b.violation_s == a.violation_s > 0
+        assert b.solve_time_s > b.extra['attempts'][0][2]
+    else:
+        assert b.solver == 'nlp/fatrop' and 'attempts' not in b.extra, b.solver
+        assert b.violation_s == 0.0
+        bounds = state_bounds(S, data.ambient_degc)
+        assert np.all(b.x[1:, 0] <= bounds.x1_max + 1e-6) and np.all(b.x[1:, 1] >= bounds.x2_min - 1e-6)
+        assert b.u.shape == a.u.shape == (S.n_steps, 3)
+
+
+def test_hard_first_goes_straight_to_the_soft_problem_from_outside_the_bounds(hard_first):
+    """x0 above the coolant bound: the hard problem has no solution, so it is not tried."""
+    hard_first.reset()
+    x0, data = scenario('flat')
+    bounds = state_bounds(S, data.ambient_degc)
+    x0 = np.array([bounds.x1_max + 1.0, x0[1]])
+    r = hard_first.solve_with_fallback(x0, data)
+    assert r.success and r.solver == 'nlp/fatrop (soft state bounds)' and 'attempts' not in r.extra, (r.solver, r.extra)
+    assert r.x[0, 0] == pytest.approx(bounds.x1_max + 1.0)
+    assert r.violation_s >= 1.0      # the first stage is outside; the plan brings it back
+    assert r.x[-1, 0] <= bounds.x1_max
+    # the soft solution became the hard solver's warm start (primal, in the hard layout)
+    assert hard_first._warm is not None and hard_first._warm['w'].shape == (hard_first._nw,)
+
+
 # The descent scenario (buffer drained while the generator is saturated) is not in the pmp-vs-nlp
 # test: pmp needs ~70 s there and misses the SOC terminal condition by 1e-3 (see the report).
 
@@ -220,7 +269,7 @@ def test_fallback_on_fault_and_recovery():
 def test_poor_warm_start_is_abandoned_for_a_cold_start():
     """A warm start from another problem's solution with a 3-iteration limit fails; solve_with_fallback
     restarts fatrop cold (not IPOPT) and reaches the optimum of a cold solve."""
-    s = ControllerSettings(horizon_s=120.0, control_horizon_s=20.0, warm_max_iterations=3)
+    s = ControllerSettings(horizon_s=120.0, control_horizon_s=20.0, warm_max_iterations=3, state_constraints='soft')
     nlp = NlpSolver(s, P)
     other = route_profile(400.0, 1.0, seed=5)
     nlp.solve(np.array([b_mid := state_bounds(s, 25.0).x_mid[0] + 8.0, 0.85]), other.window(200, s.n_steps))
@@ -236,8 +285,11 @@ def test_poor_warm_start_is_abandoned_for_a_cold_start():
 def test_default_tolerance_costs_within_a_thousandth_of_a_tight_solve():
     route = route_profile(700.0, 1.0, seed=4)
     for x0 in ([60.0, 0.3], [70.0, 0.75]):
-        loose = NlpSolver(ControllerSettings(), P).solve(np.array(x0), route.window(0, 600))
-        tight = NlpSolver(ControllerSettings(solver_tolerance=1e-6, max_iterations=1000), P).solve(np.array(x0), route.window(0, 600))
+        # as the controller calls them: hard first, soft when infeasible (from [60, 0.3] the plan leaves
+        # the coolant band by 0.37 K)
+        loose = NlpSolver(ControllerSettings(), P).solve_with_fallback(np.array(x0), route.window(0, 600))
+        tight = NlpSolver(ControllerSettings(solver_tolerance=1e-6, max_iterations=1000),
+                          P).solve_with_fallback(np.array(x0), route.window(0, 600))
         assert loose.success and tight.success
         assert loose.cost_s == pytest.approx(tight.cost_s, rel=1e-3, abs=1e-3 * 600)
 
