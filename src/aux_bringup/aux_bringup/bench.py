@@ -27,18 +27,22 @@ def _graph_run(bag, controller):
 
 
 def bench_graph(route: str = 'koblenz_trier') -> dict:
-    """Wall time of the whole graph in lockstep over a bundled road bag, and its ratio to sim time;
-    and the same with the rule_based controller, which solves nothing: the floor set by the five
-    processes and DDS alone."""
+    """Wall time of the whole graph in lockstep over a bundled road bag (run_graph's wall_s: from
+    starting the five processes to the last one stopped, with the results bag closed), and its ratio
+    to sim time; the same plus reading the results bag back for the JSON summary; and the graph with
+    the rule_based controller, which solves nothing: the floor set by the processes and DDS alone."""
     bag = _bag(route)
-    summary, wall = _graph_run(bag, 'optimal')
+    summary, wall_total = _graph_run(bag, 'optimal')
+    wall = summary['wall_s']
     ratio = summary['duration_s'] / wall
-    _, wall_rb = _graph_run(bag, 'rule_based')
+    rb, _ = _graph_run(bag, 'rule_based')
     return {'route': route, 'sim_time_s': summary['duration_s'], 'graph_wall_s': wall,
             'graph_speedup_over_real_time': ratio, 'graph_speedup_target': 200.0,
             'graph_speedup_met': ratio >= 200.0,
-            'graph_rule_based_wall_s': wall_rb,
-            'graph_rule_based_speedup_over_real_time': summary['duration_s'] / wall_rb}
+            'graph_wall_with_summary_s': wall_total,
+            'graph_energy_from_engine_kwh': summary['energy_from_engine_kwh'],
+            'graph_rule_based_wall_s': rb['wall_s'],
+            'graph_rule_based_speedup_over_real_time': summary['duration_s'] / rb['wall_s']}
 
 
 def bench_in_process(route: str = 'koblenz_trier') -> dict:

@@ -66,23 +66,27 @@ def node_commands(args, bag, out_bag):
 
 
 def stop(procs, names, timeout_s=30.0, term_timeout_s=5.0):
-    """Stop in order: SIGINT (a clean shutdown; the recorder closes its bag), then SIGTERM, then
-    SIGKILL of `ros2 run`, whose child dies with it (the shim's parent-death signal)."""
-    for name in names:
-        proc = procs.get(name)
-        if proc is None or proc.poll() is not None:
-            continue
-        for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGTERM, term_timeout_s)):
-            proc.send_signal(sig)
+    """Stop a group of processes together: SIGINT to all (a clean shutdown; the recorder closes its
+    bag), then SIGTERM to those still running, then SIGKILL of `ros2 run`, whose child dies with it
+    (the shim's parent-death signal). The group's members shut down in parallel (each rclpy process
+    takes a few tenths of a second)."""
+    live = [n for n in names if procs.get(n) is not None and procs[n].poll() is None]
+    for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGTERM, term_timeout_s)):
+        for name in live:
+            procs[name].send_signal(sig)
+        deadline = time.monotonic() + wait_s
+        for name in live:
             try:
-                proc.wait(timeout=wait_s)
-                break
+                procs[name].wait(timeout=max(deadline - time.monotonic(), 0.0))
             except subprocess.TimeoutExpired:
-                continue
-        else:
-            print(f'run_graph: {name} did not stop on SIGINT and SIGTERM; killed', file=sys.stderr)
-            proc.kill()
-            proc.wait()
+                pass
+        live = [n for n in live if procs[n].poll() is None]
+        if not live:
+            return
+    for name in live:
+        print(f'run_graph: {name} did not stop on SIGINT and SIGTERM; killed', file=sys.stderr)
+        procs[name].kill()
+        procs[name].wait()
 
 
 def run_graph(args) -> dict:

@@ -219,7 +219,8 @@ class NlpSolver:
     terminal_smoothing = 1e-2   # [band widths] smoothing of the soft terminal L1 penalty
 
     def __init__(self, settings: ControllerSettings, params: ControlModelParams | None = None,
-                 n_steps: int | None = None, backend: str | None = None, state_constraints: str | None = None):
+                 n_steps: int | None = None, backend: str | None = None, state_constraints: str | None = None,
+                 warm_instance: bool = True):
         self.settings = settings
         self.params = params or ControlModelParams()
         self.n = int(n_steps if n_steps is not None else settings.n_steps)
@@ -231,6 +232,12 @@ class NlpSolver:
             raise ValueError(f"state_constraints must be 'hard' or 'soft', got {state_constraints!r}")
         self.hard = state_constraints == 'hard'
         self.N_W = N_U if self.hard else N_U + 2     # controls per stage (slacks s1, s2 only when soft)
+        # fatrop instances (each costs 0.6-0.8 s to construct): a soft solver keeps two of the same NLP,
+        # a warm-started one with the short iteration limit warm_max_iterations and a cold one with
+        # max_iterations, unless warm_instance is False (a hard solver's soft twin: one, max_iterations);
+        # a hard solver keeps one, warm_max_iterations, warm or cold: past it, the soft problem.
+        self._instance = {'warm': 'fatrop_warm' if self.hard or warm_instance else 'fatrop',
+                          'cold': 'fatrop_warm' if self.hard else 'fatrop'}
         self.simulator = Simulator(self.params, self.h)
         self._build()
         self._solvers: dict[str, Any] = {}
@@ -426,8 +433,8 @@ class NlpSolver:
             args['x0'] = self.initial_guess(x0, data, bounds)
         solver_name = f'nlp/{backend}'
         instance = backend
-        if backend == 'fatrop' and self._warm_started and self.settings.warm_max_iterations < self.settings.max_iterations:
-            instance = 'fatrop_warm'
+        if backend == 'fatrop' and self.settings.warm_max_iterations < self.settings.max_iterations:
+            instance = self._instance['warm' if self._warm_started else 'cold']
         t0 = time.perf_counter()
         try:
             solver = self._solver(instance)
@@ -457,9 +464,11 @@ class NlpSolver:
 
     def prepare(self) -> None:
         """Construct the solvers now (construction is not part of any solve time)."""
-        self._solver(self.backend)
-        if self.backend == 'fatrop':
-            self._solver('fatrop_warm')
+        if self.backend == 'fatrop' and self.settings.warm_max_iterations < self.settings.max_iterations:
+            for instance in set(self._instance.values()):
+                self._solver(instance)
+        else:
+            self._solver(self.backend)
         if self.hard:
             self._soft_state_solver().prepare()
         elif self.settings.terminal == 'exact':
@@ -467,7 +476,8 @@ class NlpSolver:
 
     def _soft_state_solver(self) -> 'NlpSolver':
         if self._soft_states is None:
-            self._soft_states = NlpSolver(self.settings, self.params, self.n, self.backend, state_constraints='soft')
+            self._soft_states = NlpSolver(self.settings, self.params, self.n, self.backend, state_constraints='soft',
+                                          warm_instance=False)
         return self._soft_states
 
     def _soft_terminal_solver(self) -> 'NlpSolver':

@@ -53,7 +53,7 @@ class ControllerSettings:
     resolve_coolant_error_k: float = 1.5    # [K] measured coolant this far from the plan's prediction -> solve now, not at tc (inf: the paper's fixed tc; chosen on koblenz_trier, see the YAML)
     resolve_soc_error: float = 0.02         # [-] the same for the state of charge
     barrier_init: float = 1e-3              # [-] fatrop's initial barrier parameter mu_init (1e-2: 8-9 warm iterations in the bench, 1e-3: 6; chosen on both bundled routes, see the YAML)
-    warm_max_iterations: int = 60           # iteration limit of a warm-started fatrop solve; beyond it, a cold start (measured: 90 % of warm solves need < 50)
+    warm_max_iterations: int = 60           # iteration limit of a warm-started fatrop solve and of every hard-problem solve; beyond it a cold start (soft) or the soft problem (hard) (measured: 90 % of warm soft solves need < 50)
     state_penalty: float = 100.0            # [1/(K s)] and scaled for SOC: L1 weight of state-bound violations
     terminal_penalty: float = 70.0          # [s per band width] L1 weight of the terminal residual: an economic terminal cost, half a full-price SOC-band recharge (140 s); fitted, see ocp.py
     electrical_regularisation: float = 1e-3  # [-] weight of pump+fan electrical energy in generator-seconds

@@ -25,7 +25,7 @@ controller:
     resolve_coolant_error_k: 1.5  # [K] re-solve before tc when the plant leaves the plan's prediction by this much (1.0 K: 215 solves on koblenz_trier, 1.5 K: 161, same energy within 0.4 %, 0 s outside the limits)
     resolve_soc_error: 0.02     # [-] the same for the state of charge
     barrier_init: 1.0e-3        # fatrop's mu_init: koblenz_trier 5.1 s of solving for 3.899 kWh (1e-2: 6.4 s, 3.890 kWh), sodertalje_norrkoping 1.4 s, 3.290 kWh (1.7 s, 3.305); 0 s outside the limits either way
-    warm_max_iterations: 60     # a warm-started fatrop solve that needs more restarts cold
+    warm_max_iterations: 60     # a warm-started fatrop solve that needs more restarts cold; a hard-problem solve that needs more goes to the soft problem
     state_penalty: 100.0        # [1/(K s)] L1 weight of state-bound violations
     terminal_penalty: 70.0      # [s per band width] (terminal: soft only): half a full-price SOC-band recharge (140 s), fitted
     electrical_regularisation: 0.001
