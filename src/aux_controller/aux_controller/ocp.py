@@ -259,24 +259,31 @@ class NlpSolver:
         rho1 = s.state_penalty * xs[0]          # per scaled unit of x1 slack
         rho2 = s.state_penalty * xs[0]          # the same weight per band width for x2
         eps_reg = s.electrical_regularisation
-        w, g, self._g_kind = [], [], []
-        J_paper, J = 0, 0
         X = [ca.SX.sym(f'x_{k}', N_X) for k in range(n + 1)]
         W = [ca.SX.sym(f'w_{k}', self.N_W) for k in range(n)]
+        # One stage as a function, mapped over the horizon (its SX expansion in C++ instead of a
+        # Python loop over the stages: 0.05 s instead of 0.4 s).
+        xk, xn = ca.SX.sym('xk', N_X), ca.SX.sym('xn', N_X)
+        wk, vk, dk = ca.SX.sym('wk', self.N_W), ca.SX.sym('vk', N_V), ca.SX.sym('dk')
+        u = wk[:N_U]
+        gk = [xn - F(xk * xs, u, vk) / xs]   # gap closing first (fatrop's convention)
+        kinds = ['dyn'] * N_X
+        jk = h * (dk * u[2] + eps_reg * (psi_c(u[0], u[1], p) / p.c8 + 0.1 * u[2] ** 2))
+        if not self.hard:   # hard: the state bounds are bounds on X[1..N] (lbx/ubx), no rows here
+            s1, s2 = wk[3], wk[4]
+            gk += [xk[0] + s1, xk[0] - s1, xk[1] + s2, xk[1] - s2]
+            kinds += ['x1_lo', 'x1_hi', 'x2_lo', 'x2_hi']
+            jk += h * (rho1 * s1 + rho2 * s2)
+        stage = ca.Function('stage', [xk, wk, vk, dk, xn], [ca.vertcat(*gk), jk, h * dk * u[2]])
+        Xm = ca.horzcat(*X)
+        g_stages, j_stages, jp_stages = stage.map(n)(Xm[:, :n], ca.horzcat(*W), V, D.T, Xm[:, 1:])
         # The initial state enters as the bounds of X[0] (lbx = ubx = x0), not as a constraint, so
-        # fatrop's structure detection sees only gap-closing equalities between stages.
-        for k in range(n):
-            w += [X[k], W[k]]
-            u = W[k][:N_U]
-            g.append(X[k + 1] - F(X[k] * xs, u, V[:, k]) / xs)   # gap closing first (fatrop's convention)
-            self._g_kind += ['dyn'] * N_X
-            J_paper += h * D[k] * u[2]
-            J += h * (D[k] * u[2] + eps_reg * (psi_c(u[0], u[1], p) / p.c8 + 0.1 * u[2] ** 2))
-            if not self.hard:   # hard: the state bounds are bounds on X[1..N] (lbx/ubx), no rows here
-                s1, s2 = W[k][3], W[k][4]
-                g += [X[k][0] + s1, X[k][0] - s1, X[k][1] + s2, X[k][1] - s2]
-                self._g_kind += ['x1_lo', 'x1_hi', 'x2_lo', 'x2_hi']
-                J += h * (rho1 * s1 + rho2 * s2)
+        # fatrop's structure detection sees only gap-closing equalities between stages. Variables in
+        # stage order (x0, w0, x1, w1, ..., xN), constraints stage by stage (the columns of g_stages).
+        w = [v for k in range(n) for v in (X[k], W[k])]
+        g = [ca.vec(g_stages)]
+        self._g_kind = kinds * n
+        J_paper, J = ca.sum2(jp_stages), ca.sum2(j_stages)
         w.append(X[n])
         if s.terminal == 'exact':
             g.append(X[n])
