@@ -47,7 +47,8 @@ def bench_graph(route: str = 'koblenz_trier') -> dict:
 
 def bench_in_process(route: str = 'koblenz_trier') -> dict:
     """Wall time of the in-process closed loop (run_route's loop: truth plant, optimal nlp, oracle),
-    with the controller's construction, and how much of it the solves took."""
+    with the controller's construction, and how much of it the solves took; and the same loop with
+    rule_based and traditional."""
     from aux_controller.closed_loop import read_road_bag, run_closed_loop
     from aux_controller.settings import ControllerSettings, default_config_path
     settings = ControllerSettings.from_yaml(default_config_path()).replace(time_budget_s=30.0)
@@ -58,9 +59,16 @@ def bench_in_process(route: str = 'koblenz_trier') -> dict:
     ratio = run['summary']['duration_s'] / wall
     solves = run['solve_times_s']
     solve_total_s = float(sum(solves))
-    return {'route': route, 'sim_time_s': run['summary']['duration_s'], 'in_process_wall_s': wall,
-            'in_process_speedup_over_real_time': ratio, 'in_process_speedup_target': 2000.0,
-            'in_process_speedup_met': ratio >= 2000.0,
-            'in_process_solves': len(solves), 'in_process_solve_total_s': solve_total_s,
-            'in_process_wall_without_solves_s': wall - solve_total_s,
-            'energy_from_engine_kwh': run['summary']['energy_from_engine_kwh']}
+    out = {'route': route, 'sim_time_s': run['summary']['duration_s'], 'in_process_wall_s': wall,
+           'in_process_speedup_over_real_time': ratio, 'in_process_speedup_target': 2000.0,
+           'in_process_speedup_met': ratio >= 2000.0,
+           'in_process_solves': len(solves), 'in_process_solve_total_s': solve_total_s,
+           'in_process_wall_without_solves_s': wall - solve_total_s,
+           'energy_from_engine_kwh': run['summary']['energy_from_engine_kwh']}
+    # The same loop with the baselines, which solve nothing: what the plant and the loop cost alone.
+    for name in ('rule_based', 'traditional'):
+        t0 = time.perf_counter()
+        other = run_closed_loop(road, name, settings, plant='truth', record=False)
+        out[f'in_process_{name}_wall_s'] = time.perf_counter() - t0
+        out[f'in_process_{name}_speedup_over_real_time'] = other['summary']['duration_s'] / out[f'in_process_{name}_wall_s']
+    return out

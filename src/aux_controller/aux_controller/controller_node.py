@@ -19,7 +19,7 @@ import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 
-from aux_msgs.msg import AuxCommand, ControllerStatus, ExternalVariables, PlantState, Prediction
+from aux_msgs.msg import AuxCommand, ControllerStatus, PlantState, Prediction
 from diagnostic_msgs.msg import DiagnosticArray
 
 from aux_plant.node_util import DeferredWait, QOS_PREDICTION, QOS_STATUS, QOS_STREAM, declare_fault_parameters, diagnostic_array, lossy, run, time_to_ns
@@ -92,8 +92,10 @@ class ControllerNode(Node):
         self.create_subscription(PlantState, 'plant/state', lossy(self, 'plant/state', self.on_state), QOS_STREAM)
         self.create_subscription(Prediction, 'predictor/prediction', lossy(self, 'predictor/prediction', self.on_prediction),
                                  QOS_PREDICTION)
-        self.create_subscription(ExternalVariables, 'plant/external_variables', self.on_external, QOS_STREAM)
-        self.ambient_degc = 20.0
+        # No subscription to plant/external_variables: the controllers take the ambient temperature from
+        # the prediction (the plan's x1 is coolant minus the prediction's ambient), and the plant state's
+        # callback is the lockstep's critical path, which a second message per step would share.
+        self.ambient_degc = 20.0   # PlantSnapshot's ambient until the first prediction
         self._wait = DeferredWait(self, self._wait_expired)
         self.get_logger().info(f'controller ready: {self.kind}'
                                + (f', solver {self.settings.solver}, tp {self.settings.horizon_s} s, '
@@ -155,15 +157,12 @@ class ControllerNode(Node):
         except ValueError as exc:
             return self.reject('prediction', str(exc))
         self.prediction = Pred(self.rel_s(stamp), data, msg.source, float(msg.confidence))
+        self.ambient_degc = data.ambient_degc
         self.prediction_ns = stamp
         if self.first_prediction_ns is None:
             self.first_prediction_ns = stamp
         if self.pending is not None and stamp >= self.expected_prediction_ns(self.pending[1]):
             self._process(*self.pending)
-
-    def on_external(self, msg: ExternalVariables):
-        if math.isfinite(msg.ambient_temp_degc):
-            self.ambient_degc = float(msg.ambient_temp_degc)
 
     def on_state(self, msg: PlantState):
         stamp = time_to_ns(msg.header.stamp)
