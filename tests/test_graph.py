@@ -47,6 +47,10 @@ def test_results_bag_has_every_topic_with_the_expected_count(graph_run, short_ba
     assert abs(counts['predictor/prediction'] - n / 10) <= 2   # every 10 s of sim time
     assert counts['controller/status'] >= summary['duration_s'] / 100 - 1  # at least one per control horizon
     assert counts['diagnostics'] > 0
+    # the wall time split into starting the processes, playing and stopping adds up to it
+    phases = summary['wall_phases_s']
+    assert all(v > 0 for v in phases.values()), phases
+    assert sum(phases.values()) == pytest.approx(summary['wall_s'], rel=1e-9)
     log = (out / 'logs' / 'player.log').read_text()
     assert f'in {n} steps, 0 late answers' in log
 

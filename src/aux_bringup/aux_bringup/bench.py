@@ -40,6 +40,7 @@ def bench_graph(route: str = 'koblenz_trier') -> dict:
             'graph_speedup_over_real_time': ratio, 'graph_speedup_target': 200.0,
             'graph_speedup_met': ratio >= 200.0,
             'graph_wall_with_summary_s': wall_total,
+            **{f'graph_{k}_s': v for k, v in summary.get('wall_phases_s', {}).items()},
             'graph_energy_from_engine_kwh': summary['energy_from_engine_kwh'],
             'graph_rule_based_wall_s': rb['wall_s'],
             'graph_rule_based_speedup_over_real_time': summary['duration_s'] / rb['wall_s']}

@@ -66,27 +66,23 @@ def node_commands(args, bag, out_bag):
 
 
 def stop(procs, names, timeout_s=30.0, term_timeout_s=5.0):
-    """Stop a group of processes together: SIGINT to all (a clean shutdown; the recorder closes its
-    bag), then SIGTERM to those still running, then SIGKILL of `ros2 run`, whose child dies with it
-    (the shim's parent-death signal). The group's members shut down in parallel (each rclpy process
-    takes a few tenths of a second)."""
-    live = [n for n in names if procs.get(n) is not None and procs[n].poll() is None]
-    for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGTERM, term_timeout_s)):
-        for name in live:
-            procs[name].send_signal(sig)
-        deadline = time.monotonic() + wait_s
-        for name in live:
+    """Stop in order: SIGINT (a clean shutdown; the recorder closes its bag), then SIGTERM, then
+    SIGKILL of `ros2 run`, whose child dies with it (the shim's parent-death signal)."""
+    for name in names:
+        proc = procs.get(name)
+        if proc is None or proc.poll() is not None:
+            continue
+        for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGTERM, term_timeout_s)):
+            proc.send_signal(sig)
             try:
-                procs[name].wait(timeout=max(deadline - time.monotonic(), 0.0))
+                proc.wait(timeout=wait_s)
+                break
             except subprocess.TimeoutExpired:
-                pass
-        live = [n for n in live if procs[n].poll() is None]
-        if not live:
-            return
-    for name in live:
-        print(f'run_graph: {name} did not stop on SIGINT and SIGTERM; killed', file=sys.stderr)
-        procs[name].kill()
-        procs[name].wait()
+                continue
+        else:
+            print(f'run_graph: {name} did not stop on SIGINT and SIGTERM; killed', file=sys.stderr)
+            proc.kill()
+            proc.wait()
 
 
 def run_graph(args) -> dict:
@@ -107,6 +103,7 @@ def run_graph(args) -> dict:
     cmds = node_commands(args, bag, out_bag)
     procs = {}
     t_start = time.monotonic()
+    t_first_step = t_played = None
     with domain_id() as dom:
         env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
         try:
@@ -120,6 +117,8 @@ def run_graph(args) -> dict:
             for line in procs['player'].stdout:
                 player_log.write(line)
                 m = pattern.search(line)
+                if m and t_first_step is None:
+                    t_first_step = time.monotonic()
                 if m and not args.quiet:
                     _progress_bar(int(m.group(1)), int(m.group(2)), float(m.group(3)), time.monotonic() - t_start,
                                   sys.stderr)
@@ -128,6 +127,7 @@ def run_graph(args) -> dict:
                         raise GraphError(f'{name} exited early with code {procs[name].returncode} '
                                          f'(log: {logs / (name + ".log")})')
             procs['player'].wait()
+            t_played = time.monotonic()
             player_log.close()
             if not args.quiet:
                 sys.stderr.write('\n')
@@ -143,6 +143,11 @@ def run_graph(args) -> dict:
         'horizon_s': args.horizon_s, 'control_horizon_s': args.control_horizon_s, 'time_budget_s': args.time_budget_s,
         'mode': 'graph'})
     summary['wall_s'] = wall_s
+    # where the wall time went: starting the processes until the first step is played (imports, the
+    # controller's NLP construction, discovery), playing, stopping (results bag closed)
+    if t_first_step is not None and t_played is not None:
+        summary['wall_phases_s'] = {'startup': t_first_step - t_start, 'play': t_played - t_first_step,
+                                    'stop': t_start + wall_s - t_played}
     summary['results_bag'] = str(out_bag)
     return summary
 
