@@ -524,11 +524,7 @@ class NlpSolver:
             self.adopt(result, bounds)
         else:
             self._warm = None
-        if attempts:
-            result.extra['attempts'] = ([(a.solver, a.status, a.solve_time_s) for a in attempts]
-                                        + result.extra.get('attempts', []))
-            result.solve_time_s += sum(a.solve_time_s for a in attempts)
-        return result
+        return _after_attempts(result, attempts)
 
     def _soft_chain(self, x0, data: HorizonData) -> OcpResult:
         attempts = []
@@ -550,10 +546,17 @@ class NlpSolver:
             result.solver += ' (soft terminal)'
             if result.success:
                 self._warm = None
-        if attempts:
-            result.extra['attempts'] = [(a.solver, a.status, a.solve_time_s) for a in attempts]
-            result.solve_time_s += sum(a.solve_time_s for a in attempts)
-        return result
+        return _after_attempts(result, attempts)
+
+
+def _after_attempts(result: OcpResult, attempts: list[OcpResult]) -> OcpResult:
+    """The result of the last attempt, carrying the failed attempts before it (ahead of any it already
+    carries) and their wall time."""
+    if attempts:
+        result.extra['attempts'] = ([(a.solver, a.status, a.solve_time_s) for a in attempts]
+                                    + result.extra.get('attempts', []))
+        result.solve_time_s += sum(a.solve_time_s for a in attempts)
+    return result
 
 
 def feedback_rollout(F: ca.Function, params: ControlModelParams, settings: ControllerSettings, x0,
