@@ -118,6 +118,19 @@ class SpeedProfile:
     limit_mps: np.ndarray | None = None  # the active limit (VECTO driver only: its overspeed rule needs it)
 
 
+def _targets(route: Route, grid_m: float):
+    """The distance grid, the route on it, the limited speed, the stops (indices) and the target speeds."""
+    s = np.append(np.arange(0.0, route.length_m, grid_m), route.length_m)
+    at = route_at(route, s)
+    lim = np.minimum(at['speed_limit_mps'], SPEED_LIMITER_MPS)
+    stop_idx = np.flatnonzero(route.stop_duration_s > 0)
+    target = lim.copy()
+    for sm in route.distance_m[stop_idx]:
+        target[np.searchsorted(s, sm)] = 0.0
+    target[-1] = 0.0
+    return s, at, lim, stop_idx, target
+
+
 def speed_profile(route: Route, grid_m: float = 10.0, driver: DriverOptions | None = None,
                   vehicle=None) -> SpeedProfile:
     """
@@ -127,15 +140,8 @@ def speed_profile(route: Route, grid_m: float = 10.0, driver: DriverOptions | No
     """
     if driver is not None and not driver.is_paper:
         return _vecto_profile(route, grid_m, driver, vehicle)
-    s = np.arange(0.0, route.length_m, grid_m)
-    s = np.append(s, route.length_m)
-    lim = np.minimum(route_at(route, s)['speed_limit_mps'], SPEED_LIMITER_MPS)
-    stop_idx = np.flatnonzero(route.stop_duration_s > 0)
+    s, at, lim, stop_idx, target = _targets(route, grid_m)
     stops_m = route.distance_m[stop_idx]
-    target = lim.copy()
-    for sm in stops_m:
-        target[np.searchsorted(s, sm)] = 0.0
-    target[-1] = 0.0
     # Backward pass: the fastest speed from which the next targets are reachable at DECEL.
     v2 = target ** 2
     ds2 = 2.0 * DECEL_MPS2 * np.diff(s)
@@ -153,16 +159,8 @@ def speed_profile(route: Route, grid_m: float = 10.0, driver: DriverOptions | No
 def _vecto_profile(route: Route, grid_m: float, driver: DriverOptions, vehicle) -> SpeedProfile:
     """The references of a non-paper driver: deceleration profile, coasting windows, brake reference."""
     from aux_common.units import G_MPS2
-    s = np.arange(0.0, route.length_m, grid_m)
-    s = np.append(s, route.length_m)
-    at = route_at(route, s)
-    lim = np.minimum(at['speed_limit_mps'], SPEED_LIMITER_MPS)
-    stop_idx = np.flatnonzero(route.stop_duration_s > 0)
+    s, at, lim, stop_idx, target = _targets(route, grid_m)
     stops_m = route.distance_m[stop_idx]
-    target = lim.copy()
-    for sm in stops_m:
-        target[np.searchsorted(s, sm)] = 0.0
-    target[-1] = 0.0
     out = target ** 2
     for k in range(len(s) - 2, -1, -1):
         decel = DECEL_MPS2 if driver.deceleration == 'constant' else vacc_deceleration_mps2(math.sqrt(out[k + 1]))
