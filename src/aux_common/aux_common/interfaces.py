@@ -268,6 +268,17 @@ class Controller(Protocol):
 
     def status(self) -> ControllerStatus: ...
 
+    def change_supervision(self, settings) -> None:
+        """
+        Take the supervision settings of ``settings`` (an aux_controller ControllerSettings) from now on.
+
+        The node calls it for an accepted runtime parameter change. A controller without supervision
+        settings accepts it and changes nothing; one that cannot change them while it runs raises
+        NotImplementedError naming itself. The problem and solver settings must stay as built
+        (ValueError otherwise).
+        """
+        ...
+
 
 # ------------------------------------------------------------------------------------------------
 # The forecaster

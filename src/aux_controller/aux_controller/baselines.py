@@ -72,6 +72,12 @@ class RuleBasedController:
         """No plan: the rule answers the present state only."""
         return []
 
+    def change_supervision(self, settings: ControllerSettings) -> None:
+        """The rule reads the problem's actuator minima only; the problem must stay as built."""
+        if settings.problem != self.settings.problem:
+            raise ValueError('only the supervision settings can change while the controller runs')
+        self.settings = settings
+
     def command_at(self, t_s: float, state: PlantSnapshot, mode: str | None = None) -> Command:
         r, s, p = self.rules, self.settings, self.params
         temp = state.coolant_temp_degc
@@ -111,6 +117,9 @@ class TraditionalController:
 
     def plan_ahead(self, t_s: float, n: int) -> list[tuple[float, float, float]]:
         return []
+
+    def change_supervision(self, settings) -> None:
+        """Nothing to supervise: the mechanical drives do not read the settings."""
 
     def command_at(self, t_s: float, state: PlantSnapshot):
         return None

@@ -79,6 +79,11 @@ class ClairvoyantController:
         """Not sent: the clairvoyant runs in-process only."""
         return []
 
+    def change_supervision(self, settings: ControllerSettings) -> None:
+        """Not while it runs: the clairvoyant plans the whole route once, in-process only."""
+        raise NotImplementedError('clairvoyant: the supervision settings cannot change while it runs '
+                                  '(it plans the whole route in advance; build a new one)')
+
     def update(self, t_s: float, state: PlantSnapshot, prediction=None) -> ControllerStatus:
         if t_s + 1e-9 < self._next_s:
             return self._status

@@ -141,10 +141,7 @@ class ControllerNode(Node):
         if any(k in {s.name for s in self.setting_specs} for k in changes):
             self.settings = self.settings.replace(**{k: v for k, v in changes.items()
                                                      if k in {s.name for s in self.setting_specs}})
-            if hasattr(self.ctrl, 'change_supervision'):
-                self.ctrl.change_supervision(self.settings)
-            else:
-                self.ctrl.settings = self.settings
+            self.ctrl.change_supervision(self.settings)
             self.get_logger().info('settings changed: ' + ', '.join(f'{k}={v}' for k, v in changes.items()))
 
     def _fatal(self, text):

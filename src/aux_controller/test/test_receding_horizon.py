@@ -110,3 +110,26 @@ def test_rule_based_holds_soc_set_point():
     assert f2(cmd.pump_speed, cmd.fan_speed, cmd.generator_power, 1200.0, P) == pytest.approx(0.0, abs=1e-12)
     assert rb.command_at(0.0, _snap(0, temp=70.0)).fan_speed == S.problem.fan_min
     assert rb.command_at(0.0, _snap(0, temp=99.0)).fan_speed == 1.0
+
+
+def test_change_supervision_is_part_of_every_controller_kind(solver_120):
+    """The node calls change_supervision on whatever the factory built (no hasattr)."""
+    from aux_controller.baselines import TraditionalController
+    from aux_controller.clairvoyant import ClairvoyantController
+    faster = S120.replace(time_budget_s=0.25, prediction_max_age_s=15.0)
+    oc = _controller(S120, solver_120)
+    oc.change_supervision(faster)
+    assert oc.settings.supervision.time_budget_s == 0.25 and oc.guard.settings is faster
+    with pytest.raises(ValueError, match='only the supervision'):
+        oc.change_supervision(S120.replace(soc_min=0.3))
+    rb = RuleBasedController(S120, P)
+    rb.change_supervision(faster)
+    assert rb.settings is faster
+    with pytest.raises(ValueError, match='only the supervision'):
+        rb.change_supervision(S120.replace(pump_min=0.3))
+    tr = TraditionalController(S120, P)
+    tr.change_supervision(faster)
+    assert tr.command_at(0.0, _snap(0)) is None              # still commands nothing
+    cv = ClairvoyantController(route_profile(240.0, 1.0), S120, P)
+    with pytest.raises(NotImplementedError, match='clairvoyant'):
+        cv.change_supervision(faster)
