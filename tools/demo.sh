@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job: the bundled koblenz_trier road bag through the real graph (plant, predictor,
 # controller, player and recorder as separate ros2 processes over Fast DDS, lockstep), once with
-# the energy-optimal controller and once with the traditional truck, then the report.
+# the energy-optimal controller and once with the traditional truck; the rule-based controller in
+# one process (run_route: the same plant and controller code without DDS), then the report.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BAG=${DEMO_BAG:-$ROOT/bags/koblenz_trier}
@@ -14,8 +15,12 @@ for controller in optimal traditional; do
   ros2 run aux_bringup run_graph --bag "$BAG" --controller "$controller" --predictor "$PREDICTOR" \
     --output "$OUT" --json "$OUT/${controller}.json" > /dev/null
 done
+echo "[demo] running the rule_based controller in one process (run_route)"
+ros2 run aux_bringup run_route --bag "$BAG" --controller rule_based --output "$OUT/rule_based_inprocess" \
+  --json "$OUT/rule_based.json" --no-figure
+echo
 ros2 run aux_bringup report --results "$OUT" --output "$OUT/report"
 echo
-echo "[demo] results bags: $OUT/optimal_$PREDICTOR $OUT/traditional_$PREDICTOR"
-echo "[demo] summaries:    $OUT/optimal.json $OUT/traditional.json $OUT/report/summary.md"
-echo "[demo] plots:        $OUT/report/*.png"
+echo "[demo] results bags: $OUT/optimal_$PREDICTOR $OUT/traditional_$PREDICTOR $OUT/rule_based_inprocess"
+echo "[demo] summaries:    $OUT/optimal.json $OUT/traditional.json $OUT/rule_based.json"
+echo "[demo]               $OUT/report/summary.md $OUT/report/summary.json"

@@ -26,14 +26,36 @@ class GraphError(Exception):
     pass
 
 
-def _progress_bar(done, total, t_s, wall_s, stream):
-    width = 30
-    frac = done / total if total else 1.0
-    bar = '#' * int(width * frac) + '-' * (width - int(width * frac))
-    speed = t_s / wall_s if wall_s > 0 else 0.0
-    end = '\r' if stream.isatty() else '\n'
-    stream.write(f'[run_graph] [{bar}] {100 * frac:5.1f} %  t={t_s:7.0f} s  {speed:6.0f}x real time{end}')
-    stream.flush()
+class Progress:
+    """
+    The played steps: one updating tqdm line on a terminal; in a log (not a tty) one line per quarter.
+    So a log file gets five lines per run, not one per update.
+    """
+
+    def __init__(self, stream, prefix='[run_graph]', quarters=4):
+        self.stream, self.prefix, self.quarters = stream, prefix, quarters
+        self.bar, self.reported = None, -1
+
+    def update(self, done: int, total: int, t_s: float, wall_s: float) -> None:
+        speed = t_s / wall_s if wall_s > 0 else 0.0
+        if self.stream.isatty():
+            from tqdm import tqdm
+            if self.bar is None:
+                self.bar = tqdm(total=total, desc=self.prefix, unit='step', file=self.stream, dynamic_ncols=True)
+            self.bar.set_postfix_str(f't={t_s:.0f} s, {speed:.0f}x real time', refresh=False)
+            self.bar.update(done - self.bar.n)
+            return
+        quarter = int(self.quarters * done / total) if total else self.quarters
+        if quarter > self.reported:
+            self.reported = quarter
+            self.stream.write(f'{self.prefix} {done}/{total} steps ({100.0 * done / max(total, 1):.0f} %), '
+                              f't={t_s:.0f} s, {speed:.0f}x real time\n')
+            self.stream.flush()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 LOCKSTEP_WAIT_S = 10.0
@@ -126,6 +148,7 @@ def run_graph(args) -> dict:
             procs['player'] = subprocess.Popen(cmds['player'], env=env, stdout=subprocess.PIPE,
                                                stderr=subprocess.STDOUT, text=True)
             pattern = re.compile(r'\[play\] (\d+)/(\d+) steps, t=(\d+)')
+            progress = Progress(sys.stderr)
             player_log = open(logs / 'player.log', 'w')
             for line in procs['player'].stdout:
                 player_log.write(line)
@@ -133,8 +156,7 @@ def run_graph(args) -> dict:
                 if m and t_first_step is None:
                     t_first_step = time.monotonic()
                 if m and not args.quiet:
-                    _progress_bar(int(m.group(1)), int(m.group(2)), float(m.group(3)), time.monotonic() - t_start,
-                                  sys.stderr)
+                    progress.update(int(m.group(1)), int(m.group(2)), float(m.group(3)), time.monotonic() - t_start)
                 for name in ('plant', 'predictor', 'controller', 'recorder'):
                     if procs[name].poll() is not None:
                         raise GraphError(f'{name} exited early with code {procs[name].returncode} '
@@ -142,8 +164,7 @@ def run_graph(args) -> dict:
             procs['player'].wait()
             t_played = time.monotonic()
             player_log.close()
-            if not args.quiet:
-                sys.stderr.write('\n')
+            progress.close()
             if procs['player'].returncode != 0:
                 raise GraphError(f'player failed with code {procs["player"].returncode} (log: {logs / "player.log"})')
             time.sleep(0.5)
@@ -151,7 +172,9 @@ def run_graph(args) -> dict:
             stop(procs, ['player', 'controller', 'predictor', 'plant'])
             stop(procs, ['recorder'])
     wall_s = time.monotonic() - t_start
-    summary = summary_from_results(out_bag, inputs={
+    from aux_bringup.results import limits_note, load_results, store_run_inputs
+    res = load_results(out_bag)
+    summary = summary_from_results(out_bag, res=res, inputs={
         'bag': str(bag), 'controller': args.controller, 'solver': args.solver, 'predictor': args.predictor,
         'horizon_s': args.horizon_s, 'control_horizon_s': args.control_horizon_s, 'time_budget_s': args.time_budget_s,
         'mode': 'graph'})
@@ -163,6 +186,8 @@ def run_graph(args) -> dict:
         changes['time_budget_s'] = float(args.time_budget_s)
     summary['inputs']['settings'] = load_settings(None, **changes).parameters()   # what the controller node runs
     summary['inputs'].update(run_provenance(road_bag=bag))
+    summary['limits_note'] = limits_note(res, summary, args.controller)
+    store_run_inputs(out_bag, summary['inputs'])
     summary['wall_s'] = wall_s
     # where the wall time went: starting the processes until the first step is played (imports, the
     # controller's NLP construction, discovery), playing, stopping (results bag closed)

@@ -6,7 +6,9 @@ writes them). Per controller: energy taken from the engine for pump, fan and gen
 is injected, its fuel, the saving against `traditional` and `rule_based`, coolant temperature and
 state-of-charge ranges, constraint-violation and fallback time, solve times. Plots: temperature,
 pump and fan, state of charge, generator with the delta bar, accumulated energy from the engine,
-each controller against `traditional`, in the layout of the paper's Figures 14 and 15.
+each controller against `traditional`, in the layout of the paper's Figures 14 and 15, against
+the distance along the route under the road's altitude. A note says how long each run was outside
+the coolant and SOC limits and why.
 """
 from __future__ import annotations
 
@@ -17,7 +19,8 @@ import sys
 
 import numpy as np
 
-from aux_bringup.results import controller_name, load_results, summary_from_results
+from aux_bringup.results import (controller_name, limits_note, load_results, software_version,
+                                 stored_run_inputs, summary_from_results)
 
 
 def find_bags(paths):
@@ -38,7 +41,12 @@ def _fmt(x, digits=2):
     return '-' if x is None else f'{x:.{digits}f}'
 
 
-def markdown_table(rows) -> str:
+TABLE_HEADER = ('run', 'energy from engine [kWh]', 'fuel [l]', 'saving vs traditional [%]', 'saving vs rule_based [%]',
+                'coolant [degC]', 'SOC [-]', 'outside limits [s]', 'fallback [s]', 'solve median / p99 [ms]')
+
+
+def table_rows(rows) -> list[tuple[str, ...]]:
+    """The cells of the summary table, one tuple per run (savings against traditional and rule_based)."""
     by = {r['controller']: r for r in rows}
     ref_t = by.get('traditional', {}).get('energy_from_engine_kwh')
     ref_r = by.get('rule_based', {}).get('energy_from_engine_kwh')
@@ -46,103 +54,186 @@ def markdown_table(rows) -> str:
     def saving(e, ref):
         return None if not ref else 100.0 * (1.0 - e / ref)
 
-    lines = ['| run | energy from engine [kWh] | fuel [l] | saving vs traditional [%] | saving vs rule_based [%] '
-             '| coolant [C] | SOC [-] | violation [s] | fallback [s] | solve median / p99 [ms] |',
-             '|---|---|---|---|---|---|---|---|---|---|']
+    out = []
     for r in rows:
         e = r['energy_from_engine_kwh']
         st = r['solve_time_ms']
-        lines.append(f"| {r['run']} | {e:.3f} | {r['fuel_l']:.2f} | {_fmt(saving(e, ref_t), 1)} | "
-                     f'{_fmt(saving(e, ref_r), 1)} | '
-                     f"{r['coolant_temp_c']['min']:.1f}-{r['coolant_temp_c']['max']:.1f} | "
-                     f"{r['soc']['min']:.2f}-{r['soc']['max']:.2f} | {r['constraint_violation_s']:.0f} | "
-                     f"{r['fallback_s']:.0f} | {_fmt(st['median'], 1)} / {_fmt(st['p99'], 1)} |")
-    return '\n'.join(lines)
+        out.append((r['run'], f'{e:.3f}', f"{r['fuel_l']:.2f}", _fmt(saving(e, ref_t), 1), _fmt(saving(e, ref_r), 1),
+                    f"{r['coolant_temp_c']['min']:.1f}-{r['coolant_temp_c']['max']:.1f}",
+                    f"{r['soc']['min']:.2f}-{r['soc']['max']:.2f}", f"{r['constraint_violation_s']:.0f}",
+                    f"{r['fallback_s']:.0f}", f"{_fmt(st['median'], 1)} / {_fmt(st['p99'], 1)}"))
+    return out
+
+
+def markdown_table(rows) -> str:
+    """The summary table as Markdown, its columns padded so that it also reads as plain text."""
+    cells = [TABLE_HEADER] + table_rows(rows)
+    width = [max(len(c[i]) for c in cells) for i in range(len(TABLE_HEADER))]
+
+    def line(c):
+        return '| ' + ' | '.join(v.ljust(w) for v, w in zip(c, width)) + ' |'
+    rule = '|' + '|'.join('-' * (w + 2) for w in width) + '|'
+    return '\n'.join([line(cells[0]), rule] + [line(c) for c in cells[1:]])
+
+
+def _distance_km(res) -> np.ndarray:
+    """The plant states' distance along the route [km] (time in hours when the bag has no vehicle states)."""
+    p, v = res['plant'], res['vehicle']
+    t = np.asarray(p['t_s'], dtype=float)
+    if len(v['t_s']) > 1:
+        return np.interp(t, v['t_s'], v['distance_m']) / 1e3
+    return (t - t[0]) / 3600.0
+
+
+def _limit(ax, value, text):
+    ax.axhline(value, color='tab:red', ls='--', lw=0.8)
+    ax.annotate(text, xy=(1.0, value), xycoords=('axes fraction', 'data'), xytext=(3, 0), textcoords='offset points',
+                va='center', ha='left', fontsize=7, color='tab:red')
 
 
 def plot_comparison(res, ref, title, path, temp_limits_degc=(70.0, 95.0), soc_limits=(0.2, 0.9)):
-    """Figure 14/15 layout: res (thick) against the reference run ref (thin), both load_results dicts."""
-    import matplotlib
-    matplotlib.use('Agg')
+    """comparison_figure written to path (PNG)."""
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(5, 1, figsize=(9, 11), sharex=True)
-    p, _, e = res['plant'], res['command'], res['external']
-    t0 = p['t_s'][0]
-    t = p['t_s'] - t0
-    ax[0].plot(t, p['coolant_temp_degc'], lw=2.0, label=res['name'])
-    if ref is not None:
-        tr = ref['plant']['t_s'] - ref['plant']['t_s'][0]
-        ax[0].plot(tr, ref['plant']['coolant_temp_degc'], lw=0.8, color='k', label=ref['name'])
-    for lim in temp_limits_degc:
-        ax[0].axhline(lim, color='grey', ls=':', lw=0.8)
-    ax[0].set_ylabel('coolant [C]')
-    ax[0].legend(loc='best', fontsize=8)
-    ax[1].plot(t, p['pump_speed'], lw=2.0, label=f'pump ({res["name"]})')
-    ax[1].plot(t, p['fan_speed'], lw=2.0, marker='*', markevery=max(1, len(t) // 40), label=f'fan ({res["name"]})')
-    if ref is not None:
-        ax[1].plot(tr, ref['plant']['pump_speed'], lw=0.8, color='k', label=f'pump ({ref["name"]})')
-        ax[1].plot(tr, ref['plant']['fan_speed'], lw=0.8, color='k', marker='*',
-                   markevery=max(1, len(tr) // 40), label=f'fan ({ref["name"]})')
-    ax[1].set_ylabel('speed [-]')
-    ax[1].legend(loc='best', fontsize=7, ncol=2)
-    ax[2].plot(t, p['soc'], lw=2.0)
-    if ref is not None:
-        ax[2].plot(tr, ref['plant']['soc'], lw=0.8, color='k')
-    for lim in soc_limits:
-        ax[2].axhline(lim, color='grey', ls=':', lw=0.8)
-    ax[2].set_ylabel('SOC [-]')
-    ax[3].plot(t, np.asarray(p['generator_power_w']) / 1e3, lw=2.0)
-    if len(e['t_s']):
-        te = e['t_s'] - t0
-        delta = np.asarray(e['fuel_injected'], dtype=bool)
-        ymin = -0.08 * max(1.0, float(np.nanmax(np.asarray(p['generator_power_w']) / 1e3)))
-        ax[3].fill_between(te, ymin, 0.0, where=delta, step='post', color='tab:red', alpha=0.6, lw=0,
-                           label='delta = 1 (fuel injected)')
-        ax[3].legend(loc='best', fontsize=8)
-    ax[3].set_ylabel('generator [kW]')
-    ax[4].plot(t, np.asarray(p['energy_from_engine_j']) / 3.6e6, lw=2.0, label=res['name'])
-    if ref is not None:
-        ax[4].plot(tr, np.asarray(ref['plant']['energy_from_engine_j']) / 3.6e6, lw=0.8, color='k', label=ref['name'])
-    ax[4].set_ylabel('energy from\nengine [kWh]')
-    ax[4].set_xlabel('time [s]')
-    ax[4].legend(loc='best', fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
+    fig = comparison_figure(res, ref, title, temp_limits_degc, soc_limits)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
+def comparison_figure(res, ref, title, temp_limits_degc=(70.0, 95.0), soc_limits=(0.2, 0.9)):
+    """
+    Figure 14/15 layout against the distance along the route: res (thick) against ref (thin black).
+
+    Both load_results dicts (ref may be None). Panels: road altitude, coolant temperature with its
+    limits, pump and fan speed, state of charge with its limits, generator power with the fuel flag
+    delta, energy taken from the engine. Legends sit right of the panels, off the data.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(6, 1, figsize=(11, 13), sharex=True,
+                           gridspec_kw={'height_ratios': [0.7, 1, 1, 1, 1, 1]})
+    p, e, v = res['plant'], res['external'], res['vehicle']
+    x = _distance_km(res)
+    by_distance = len(v['t_s']) > 1
+    xr = _distance_km(ref) if ref is not None else None
+    rp = ref['plant'] if ref is not None else None
+    thin = {'lw': 0.8, 'color': 'k'}
+
+    def legend(a):
+        a.legend(loc='upper left', bbox_to_anchor=(1.06, 1.0), fontsize=7, frameon=False)
+
+    if by_distance:
+        ax[0].plot(np.asarray(v['distance_m']) / 1e3, v['altitude_m'], color='tab:brown', lw=1.0, label='road')
+        ax[0].set_ylabel('altitude [m]')
+        legend(ax[0])
+    ax[1].plot(x, p['coolant_temp_degc'], lw=2.0, label=res['name'])
+    if ref is not None:
+        ax[1].plot(xr, rp['coolant_temp_degc'], **thin, label=ref['name'])
+    _limit(ax[1], temp_limits_degc[0], f'min {temp_limits_degc[0]:g} degC')
+    _limit(ax[1], temp_limits_degc[1], f'max {temp_limits_degc[1]:g} degC')
+    ax[1].set_ylabel('coolant [degC]')
+    legend(ax[1])
+    every = max(1, len(x) // 40)
+    ax[2].plot(x, p['pump_speed'], lw=2.0, label=f'pump ({res["name"]})')
+    ax[2].plot(x, p['fan_speed'], lw=2.0, marker='*', markevery=every, label=f'fan ({res["name"]})')
+    if ref is not None:
+        ax[2].plot(xr, rp['pump_speed'], **thin, label=f'pump ({ref["name"]})')
+        ax[2].plot(xr, rp['fan_speed'], **thin, marker='*', markevery=max(1, len(xr) // 40),
+                   label=f'fan ({ref["name"]})')
+    ax[2].set_ylabel('speed [-]')
+    legend(ax[2])
+    ax[3].plot(x, p['soc'], lw=2.0, label=res['name'])
+    if ref is not None:
+        ax[3].plot(xr, rp['soc'], **thin, label=ref['name'])
+    _limit(ax[3], soc_limits[0], f'min {soc_limits[0]:g}')
+    _limit(ax[3], soc_limits[1], f'max {soc_limits[1]:g}')
+    ax[3].set_ylabel('SOC [-]')
+    legend(ax[3])
+    gen_kw = np.asarray(p['generator_power_w'], dtype=float) / 1e3
+    ax[4].plot(x, gen_kw, lw=2.0, label=res['name'])
+    if ref is not None:
+        ax[4].plot(xr, np.asarray(rp['generator_power_w'], dtype=float) / 1e3, **thin, label=ref['name'])
+    if len(e['t_s']):
+        xe = (np.interp(e['t_s'], v['t_s'], v['distance_m']) / 1e3 if by_distance
+              else (np.asarray(e['t_s']) - p['t_s'][0]) / 3600.0)
+        delta = np.asarray(e['fuel_injected'], dtype=bool)
+        ymin = -0.08 * max(1.0, float(np.nanmax(np.concatenate([gen_kw, [1.0]]))))
+        ax[4].fill_between(xe, ymin, 0.0, where=delta, step='post', color='tab:red', alpha=0.6, lw=0,
+                           label='delta = 1 (fuel injected)')
+    ax[4].set_ylabel('generator [kW]')
+    legend(ax[4])
+    ax[5].plot(x, np.asarray(p['energy_from_engine_j']) / 3.6e6, lw=2.0, label=res['name'])
+    if ref is not None:
+        ax[5].plot(xr, np.asarray(rp['energy_from_engine_j']) / 3.6e6, **thin, label=ref['name'])
+    ax[5].set_ylabel('energy from\nengine [kWh]')
+    ax[5].set_xlabel('distance along the route [km]' if by_distance else 'time [h]')
+    legend(ax[5])
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def _route_line(rows) -> str:
+    """The route, its length and duration, the settings and the software versions, as Markdown lines."""
+    inputs = next((r['inputs'] for r in rows if r['inputs'].get('route')), rows[0]['inputs'])
+    route = inputs.get('route', 'unknown route')
+    length = inputs.get('route_length_km', rows[0]['distance_km'])
+    lines = [f"Route **{route}**: {length:.1f} km, {rows[0]['duration_s'] / 3600.0:.2f} h."]
+    for r in rows:
+        i, st = r['inputs'], r['inputs'].get('settings') or {}
+        keys = [f'{k} {st[k]}' for k in ('solver', 'horizon_s', 'control_horizon_s', 'time_budget_s', 'electrical')
+                if k in st]
+        lines.append(f"- {r['run']}: controller {r['controller']}"
+                     + (f", predictor {i['predictor']}" if i.get('predictor') else '')
+                     + (f", {i['mode']}" if i.get('mode') else '')
+                     + (f"; settings: {', '.join(keys)}" if keys and r['controller'] != 'traditional' else '')
+                     + f"; software {i.get('software_version', 'unknown')}")
+    lines.append(f'- report: software {software_version()}')
+    return '\n'.join(lines)
+
+
 def build_report(paths, output_dir) -> tuple[str, list[pathlib.Path]]:
+    """summary.md, summary.json (one row per run, with its inputs and limits note) and one PNG per controller."""
     output_dir = pathlib.Path(output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
     rows, loaded = [], {}
     for bag in find_bags(paths):
         res = load_results(bag)
         res['name'] = bag.name
-        row = summary_from_results(bag, res=res)
+        row = summary_from_results(bag, inputs=stored_run_inputs(bag), res=res)
         row['controller'] = controller_name(res, bag)
         row['run'] = bag.name
+        row['limits_note'] = limits_note(res, row, row['controller'])
+        row['inputs'].setdefault('software_version', 'unknown (bag without run inputs)')
+        row['report_software_version'] = software_version()
         rows.append(row)
         loaded[bag.name] = res
     ref = next((loaded[r['run']] for r in rows if r['controller'] == 'traditional'), None)
+    route = next((r['inputs']['route'] for r in rows if r['inputs'].get('route')), None)
     figures = []
     for r in rows:
         if r['controller'] == 'traditional' and len(rows) > 1:
             continue
         fig = output_dir / f'{r["run"]}.png'
-        plot_comparison(loaded[r['run']], ref if ref is not loaded[r['run']] else None,
-                        f'{r["run"]} against traditional' if ref is not None else r['run'], fig)
+        lim = r['limits']
+        title = (f'{route}: ' if route else '') + r['run'] + (' against traditional' if ref is not None else '')
+        plot_comparison(loaded[r['run']], ref if ref is not loaded[r['run']] else None, title, fig,
+                        (lim['coolant_min_degc'], lim['coolant_max_degc']), (lim['soc_min'], lim['soc_max']))
         figures.append(fig)
-    text = '# Results\n\n' + markdown_table(rows) + '\n\n' + '\n'.join(f'![{f.stem}]({f.name})' for f in figures) + '\n'
-    (output_dir / 'summary.md').write_text(text)
+    notes = [r['limits_note'] for r in rows if r['limits_note']]
+    text = (f'# Results: {route or "unknown route"}\n\n' + _route_line(rows) + '\n\n' + markdown_table(rows) + '\n'
+            + ('\n## Time outside the limits\n\n' + '\n\n'.join(notes) + '\n' if notes else ''))
+    (output_dir / 'summary.md').write_text(text + '\n' + '\n'.join(f'![{f.stem}]({f.name})' for f in figures) + '\n')
     (output_dir / 'summary.json').write_text(json.dumps(rows, indent=2))
     return text, figures
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog='ros2 run aux_bringup report', description=__doc__.split('\n\n')[0])
+    parser = argparse.ArgumentParser(prog='ros2 run aux_bringup report', description=__doc__.split('\n\n')[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument('--results', nargs='+', required=True, help='results bags or folders of them')
-    parser.add_argument('--output', help='where summary.md, summary.json and the PNGs go (default: first --results)')
+    parser.add_argument('--output', default=None,
+                        help='where summary.md, summary.json and the PNGs go (None: the first --results folder)')
     args = parser.parse_args(argv)
     out = args.output or (args.results[0] if pathlib.Path(args.results[0]).is_dir() else '.')
     try:
@@ -151,7 +242,8 @@ def main(argv=None):
         print(f'report: {exc}', file=sys.stderr)
         return 2
     print(text)
-    print(f'summary: {pathlib.Path(out) / "summary.md"}; plots: {", ".join(map(str, figures))}')
+    print(f'summary: {pathlib.Path(out) / "summary.md"}, {pathlib.Path(out) / "summary.json"}')
+    print('plots:   ' + ', '.join(map(str, figures)))
     return 0
 
 

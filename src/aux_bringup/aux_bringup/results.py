@@ -10,6 +10,9 @@ PLANT_FIELDS = ('coolant_temp_degc', 'soc', 'pump_speed', 'fan_speed', 'generato
                 'fan_power_w', 'aux_power_from_engine_w', 'energy_from_engine_j', 'fallback_active',
                 'heat_to_coolant_w', 'radiator_heat_w', 'fan_clutch_engagement', 'thermostat_opening')
 
+# the vehicle's state behind the cooling need (limits_note)
+VEHICLE_EXTRA_FIELDS = ('grade', 'engine_speed_rad_per_s', 'engine_heat_to_coolant_w', 'retarder_heat_w')
+
 
 def load_results(path) -> dict:
     """Arrays of a results bag: plant state, commands, controller status, external variables, vehicle."""
@@ -18,7 +21,7 @@ def load_results(path) -> dict:
            'fallback_active': [], 'fallback_reason': [], 'predicted_cost_j': [], 'solver': [], 'controller': []},
            'external': {'t_s': [], 'fuel_injected': [], 'v1_heat_to_coolant_w': [], 'v3_vehicle_speed_mps': []},
            'vehicle': {'t_s': [], 'distance_m': [], 'altitude_m': [], 'speed_mps': [], 'fuel_injected': [],
-                       'retarder_power_w': []}}
+                       'retarder_power_w': [], **{f: [] for f in VEHICLE_EXTRA_FIELDS}}}
     for topic, t_ns, msg in bagio.read_messages(path):
         topic = topic.lstrip('/')
         t = bagio.stamp_ns(msg) / 1e9 if hasattr(msg, 'header') else t_ns / 1e9
@@ -109,7 +112,8 @@ def results_from_run(run: dict, name: str | None = None) -> dict:
                          'v3_vehicle_speed_mps': v[:, 2]},
             'vehicle': {'t_s': t, 'distance_m': road.distance_m, 'altitude_m': np.asarray(road.trace.altitude_m),
                         'speed_mps': np.asarray(road.trace.speed_mps), 'fuel_injected': c['delta'] > 0.5,
-                        'retarder_power_w': np.asarray(road.trace.retarder_power_w)},
+                        'retarder_power_w': np.asarray(road.trace.retarder_power_w),
+                        **{f: np.asarray(getattr(road.trace, f), dtype=float) for f in VEHICLE_EXTRA_FIELDS}},
             'name': name or run['summary']['inputs']['controller']}
 
 
@@ -141,3 +145,94 @@ def run_provenance(road_bag=None, route=None) -> dict:
     if route is not None:
         out.update(route=route.name, route_length_km=float(route.distance_m[-1] - route.distance_m[0]) / 1e3)
     return out
+
+
+RUN_INPUTS_KEY = 'aux_stack.run_inputs'   # the results bag's custom_data entry with the run's inputs (JSON)
+
+
+def store_run_inputs(bag, inputs: dict) -> None:
+    """Keep a run's inputs (route, length, settings, software version) in its results bag's metadata."""
+    import json
+    bagio.set_custom_data(bag, {RUN_INPUTS_KEY: json.dumps(inputs, default=float)})
+
+
+def stored_run_inputs(bag) -> dict:
+    """The inputs store_run_inputs kept with a results bag ({} for a bag recorded otherwise)."""
+    import json
+    text = bagio.custom_data(bag).get(RUN_INPUTS_KEY)
+    if not text:
+        return {}
+    try:
+        out = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f'{bag}/metadata.yaml: custom_data {RUN_INPUTS_KEY} is not JSON ({exc})') from None
+    return out if isinstance(out, dict) else {}
+
+
+MECHANICAL_DRIVES = ('mechanical pump at engine speed, viscous-clutch fan and wax thermostat, '
+                     'generator under its voltage regulator')
+
+
+def limits_note(res: dict, summary: dict, controller: str) -> str:
+    """
+    One paragraph on the time a run spent outside the coolant and SOC limits ('' when none).
+
+    Says how long on which side, and what the cooling did meanwhile (thermostat opening, fan clutch
+    engagement, pump and fan speed, heat into the coolant against heat out of the radiator, the
+    road's grade, engine speed, heat from the retarder and from combustion), from the run's own
+    arrays (load_results or results_from_run). For the traditional truck it says why: its drives
+    turn with the engine and cannot cool harder.
+    """
+    out = summary.get('time_outside_s') or {}
+    lim = summary.get('limits') or {}
+    if not out or summary.get('constraint_violation_s', 0.0) <= 0.0:
+        return ''
+    parts = []
+    names = {'coolant_above_max': ('above the coolant maximum', f"{lim.get('coolant_max_degc', float('nan')):g} degC"),
+             'coolant_below_min': ('below the coolant minimum', f"{lim.get('coolant_min_degc', float('nan')):g} degC"),
+             'soc_below_min': ('below the SOC minimum', f"{lim.get('soc_min', float('nan')):g}"),
+             'soc_above_max': ('above the SOC maximum', f"{lim.get('soc_max', float('nan')):g}")}
+    for key, (words, value) in names.items():
+        if out.get(key, 0.0) > 0.0:
+            parts.append(f'{out[key]:.0f} s {words} {value}')
+    text = f'{controller}: ' + ', '.join(parts) + f" (coolant peak {summary['coolant_temp_c']['max']:.1f} degC)"
+    p = res['plant']
+    temp = np.asarray(p['coolant_temp_degc'], dtype=float)
+    hot = temp > lim.get('coolant_max_degc', np.inf) + 0.05
+    if hot.any():
+        def mean(group, field, where, scale=1.0):
+            values = np.asarray(group.get(field, []), dtype=float)
+            return float(np.nanmean(values[where]) * scale) if values.size == where.size and \
+                np.isfinite(values[where]).any() else float('nan')
+        facts = [f'pump {mean(p, "pump_speed", hot):.2f} and fan {mean(p, "fan_speed", hot):.2f} of full speed',
+                 f'thermostat {mean(p, "thermostat_opening", hot, 100.0):.0f} % open',
+                 f'fan clutch {mean(p, "fan_clutch_engagement", hot, 100.0):.0f} % engaged',
+                 f'{mean(p, "heat_to_coolant_w", hot, 1e-3):.0f} kW into the coolant against '
+                 f'{mean(p, "radiator_heat_w", hot, 1e-3):.0f} kW out of the radiator']
+        veh = res['vehicle']
+        braking = False
+        if len(veh['t_s']) > 1:
+            t = np.asarray(p['t_s'], dtype=float)
+            # a plant state stamped t reports the step driven by the vehicle sample before it
+            idx = np.clip(np.searchsorted(veh['t_s'], t[hot], side='left') - 1, 0, len(veh['t_s']) - 1)
+            sel = np.zeros(len(veh['t_s']), dtype=bool)
+            sel[idx] = True
+            retarder_kw = mean(veh, 'retarder_heat_w', sel, 1e-3)
+            engine_kw = mean(veh, 'engine_heat_to_coolant_w', sel, 1e-3)
+            braking = retarder_kw > engine_kw
+            facts.append(f'grade {mean(veh, "grade", sel, 100.0):+.1f} %, engine '
+                         f'{mean(veh, "engine_speed_rad_per_s", sel, 30.0 / np.pi):.0f} rpm, fuel injected '
+                         f'{mean(veh, "fuel_injected", sel, 100.0):.0f} % of the time, heat from the retarder '
+                         f'{retarder_kw:.0f} kW and from combustion {engine_kw:.0f} kW')
+            km = np.interp(t[hot], veh['t_s'], veh['distance_m']) / 1e3
+            facts.append(f'between km {km.min():.0f} and {km.max():.0f}')
+        text += '; meanwhile (means over those seconds) ' + ', '.join(facts)
+        if controller == 'traditional':
+            where = ('on the steep descents, where the retarder brakes the truck and puts its heat into the coolant'
+                     if braking else 'under full load on the climbs')
+            text += ('. This is the reference truck (' + MECHANICAL_DRIVES + '): ' + where + ', its pump and fan '
+                     'turn with the engine, the thermostat is open and the fan clutch engaged, so it cannot cool '
+                     'harder; electric pump and fan can run at full speed there. The limits bind the controllers, '
+                     'not the reference')
+    text += '.'
+    return text

@@ -50,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--json', default=None, help='write the summary JSON to this file (default: stdout)')
     ap.add_argument('--figure', default=None, help='PNG of the run in the layout of the paper Figs. 14-15 '
                                                    '(default: <output>.png when --output is given)')
+    ap.add_argument('--no-figure', action='store_true', help='no PNG, also with --output (saves the traditional '
+                                                             'reference run the figure needs)')
     ap.add_argument('--clairvoyant-step-s', type=float, default=5.0, help='grid step of the clairvoyant bound [s]')
     ap.add_argument('--clairvoyant-replan-s', type=float, default=600.0,
                     help='the clairvoyant re-solves the remaining route this often against the truth plant [s]')
@@ -124,22 +126,26 @@ def _run(args) -> int:
     else:
         from aux_truck.routes import load_route
         run['summary']['inputs'].update(run_provenance(route=load_route(args.route)))
+    from aux_bringup.results import limits_note, results_from_run, store_run_inputs
+    run['summary']['limits_note'] = limits_note(results_from_run(run), run['summary'], args.controller)
     if args.json:
         dump_json(run['summary'], args.json)
     else:
         print(json.dumps(run['summary'], indent=2, default=float))
     if args.output:
         write_run_bag(args.output, run, wall_times=not args.no_wall_times)
-    figure = args.figure or (str(pathlib.Path(args.output).with_suffix('.png')) if args.output else None)
+        store_run_inputs(args.output, run['summary']['inputs'])
+    figure = None if args.no_figure else (
+        args.figure or (str(pathlib.Path(args.output).with_suffix('.png')) if args.output else None))
     if figure:
         from aux_bringup.report import plot_comparison
-        from aux_bringup.results import results_from_run
         ref = None
         if args.controller != 'traditional':
             ref = results_from_run(run_closed_loop(road, 'traditional', settings, plant=args.plant,
                                                    electrical=args.electrical))
         p = settings.problem
-        plot_comparison(results_from_run(run), ref, f'{road.trace.route_name}: {args.controller}', figure,
+        plot_comparison(results_from_run(run), ref, f'{road.trace.route_name}: {args.controller}'
+                        + (' against traditional' if ref is not None else ''), figure,
                         (p.coolant_min_degc, p.coolant_max_degc), (p.soc_min, p.soc_max))
     return 0
 

@@ -142,6 +142,37 @@ def finish_bag(path: str | os.PathLike) -> None:
     tmp_meta.replace(meta_path)
 
 
+def set_custom_data(path: str | os.PathLike, entries: dict[str, str]) -> None:
+    """
+    Add string entries to a closed bag's ``custom_data`` (rosbag2's metadata.yaml map of strings).
+
+    The summaries use it to keep a run's inputs (route, settings, software version) with its bag.
+    """
+    import yaml
+    meta_path = pathlib.Path(path) / 'metadata.yaml'
+    if not meta_path.is_file():
+        raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml)')
+    meta = yaml.safe_load(meta_path.read_text())
+    info = meta['rosbag2_bagfile_information']
+    info['custom_data'] = {**(info.get('custom_data') or {}), **{str(k): str(v) for k, v in entries.items()}}
+    tmp = meta_path.with_name('.metadata.yaml.tmp')
+    tmp.write_text(yaml.safe_dump(meta, sort_keys=False))
+    tmp.replace(meta_path)
+
+
+def custom_data(path: str | os.PathLike) -> dict[str, str]:
+    """The ``custom_data`` map of a bag's metadata.yaml (empty when it has none)."""
+    import yaml
+    meta_path = pathlib.Path(path) / 'metadata.yaml'
+    if not meta_path.is_file():
+        raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml)')
+    try:
+        info = yaml.safe_load(meta_path.read_text())['rosbag2_bagfile_information']
+    except (yaml.YAMLError, TypeError, KeyError) as exc:
+        raise BagError(f'{meta_path}: not rosbag2 metadata ({exc})') from None
+    return {str(k): str(v) for k, v in (info.get('custom_data') or {}).items()}
+
+
 class BagWriter:
     """Write a rosbag2 MCAP bag; use as a context manager so the bag is closed on any exit."""
 

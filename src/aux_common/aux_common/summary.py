@@ -61,7 +61,8 @@ def summarize_run(time_s, distance_m, coolant_temp_degc, soc, energy_from_engine
     energy_from_engine_j is the plant's accumulated pump + fan + generator energy taken from the
     engine while fuel is injected (delta = 1), counted alike for every controller.
     constraint_violation_s counts the time the coolant temperature or the state of charge is outside
-    its limits by more than the tolerances; fallback_s the time the fallback drove the auxiliaries.
+    its limits by more than the tolerances (``time_outside_s`` per side, with the ``limits``);
+    fallback_s the time the fallback drove the auxiliaries.
 
     With ``aux_power_w``, ``fuel_injected`` and ``braking_power_w`` (per step) the headline
     ``energy_from_engine_kwh`` and ``fuel_l`` are the physical ledger (:func:`energy_ledgers`) and
@@ -74,8 +75,10 @@ def summarize_run(time_s, distance_m, coolant_temp_degc, soc, energy_from_engine
     dt = np.diff(t, append=t[-1] + (t[-1] - t[-2]))
     temp = np.asarray(coolant_temp_degc, dtype=float)
     x2 = np.asarray(soc, dtype=float)
-    outside = (temp < temp_limits_degc[0] - temp_tolerance_k) | (temp > temp_limits_degc[1] + temp_tolerance_k) \
-        | (x2 < soc_limits[0] - soc_tolerance) | (x2 > soc_limits[1] + soc_tolerance)
+    sides = {'coolant_below_min': temp < temp_limits_degc[0] - temp_tolerance_k,
+             'coolant_above_max': temp > temp_limits_degc[1] + temp_tolerance_k,
+             'soc_below_min': x2 < soc_limits[0] - soc_tolerance, 'soc_above_max': x2 > soc_limits[1] + soc_tolerance}
+    outside = sides['coolant_below_min'] | sides['coolant_above_max'] | sides['soc_below_min'] | sides['soc_above_max']
     paper_j = float(np.asarray(energy_from_engine_j, dtype=float)[-1])
     energy_j, ledger, extra = paper_j, 'paper', {}
     if aux_power_w is not None and fuel_injected is not None and braking_power_w is not None:
@@ -97,6 +100,9 @@ def summarize_run(time_s, distance_m, coolant_temp_degc, soc, energy_from_engine
         'coolant_temp_c': {'min': float(temp.min()), 'max': float(temp.max())},
         'soc': {'min': float(x2.min()), 'max': float(x2.max())},
         'constraint_violation_s': float(dt[outside].sum()),
+        'time_outside_s': {k: float(dt[v].sum()) for k, v in sides.items()},
+        'limits': {'coolant_min_degc': float(temp_limits_degc[0]), 'coolant_max_degc': float(temp_limits_degc[1]),
+                   'soc_min': float(soc_limits[0]), 'soc_max': float(soc_limits[1])},
         'fallback_s': float(dt[np.asarray(fallback_active, dtype=bool)].sum()),
         'solve_time_ms': ({'median': float(np.median(solve_ms)), 'p99': float(np.percentile(solve_ms, 99)),
                            'max': float(solve_ms.max())} if solve_ms.size
