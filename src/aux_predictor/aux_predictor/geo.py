@@ -1,17 +1,18 @@
 """
-WGS84 <-> local east/north coordinates, and the route's polyline on the ground.
+WGS84 coordinates, the route's polyline on the ground, and matching a fix onto it on the ellipsoid.
 
-Projection: a local tangent plane about a reference point (lat0, lon0), equirectangular with the
-WGS84 ellipsoid's radii of curvature at lat0 (meridional M0 and prime-vertical N0):
+``RouteGeometry`` projects a GPS fix onto the route in the tangent plane at the fix (ECEF vertices,
+pymap3d), exact near the fix; the along-route distance is always the route's own ``distance_m``.
+``LocalProjection`` is a local equirectangular plane about a reference point (plots, the
+evaluation, ``position_at_distance``):
 
     east_m  = (lon - lon0) * N0 * cos(lat0)
     north_m = (lat - lat0) * M0
 
-It is linear, so the inverse is exact. The local scale error is about 1 % at worst on a route spanning
-130 km north-south; the along-route distance is always the route's own ``distance_m`` (doc/predictor.md).
-Routes without coordinates get a synthetic polyline (``route_polyline`` -> ``synthetic_polyline``),
-the same one the road bags are made with (aux_common.road_bag.route_coordinates), so the GPS fixes
-in the bags and the map agree.
+with the WGS84 radii of curvature at lat0; its scale error reaches 2 % on the bundled routes, which
+is why matching does not use it (doc/predictor.md, section 1). Routes without coordinates get a
+synthetic polyline (``route_polyline`` -> ``synthetic_polyline``), the same one the road bags are
+made with (aux_common.road_bag.route_coordinates), so the GPS fixes in the bags and the map agree.
 """
 from __future__ import annotations
 
@@ -152,27 +153,65 @@ class RouteGeometryError(GeoError):
 
 
 class RouteGeometry:
-    """The route polyline in local metres with per-segment arrays for vectorised projection."""
+    """
+    The route polyline for nearest-point projection of GPS fixes, on the WGS84 ellipsoid.
+
+    The vertices are kept as ECEF coordinates (pymap3d). A fix is projected in the tangent plane
+    at the fix itself (east/north of the vertices about the fix), so the distances near the fix are
+    the ellipsoid's to a relative error of about (d / R)^2 / 2 at a distance d, not the global
+    local projection's scale error (up to 2 % on the bundled routes; doc/predictor.md).
+    ``projection`` (the route's LocalProjection) stays for plots and the evaluation.
+    """
 
     def __init__(self, route: Route):
+        import pymap3d
         try:
             lat, lon = route_polyline(route)
         except GeoError as exc:
             raise RouteGeometryError(str(exc)) from None
         self.route = route
         self.projection = LocalProjection.about(lat, lon)
-        east, north = self.projection.to_local(lat, lon)
+        self.ecef = np.column_stack(pymap3d.geodetic2ecef(lat, lon, np.zeros_like(lat)))
         self.distance_m = np.asarray(route.distance_m, dtype=float)
-        self.start_xy = np.column_stack([east[:-1], north[:-1]])
-        self.delta_xy = np.column_stack([np.diff(east), np.diff(north)])
-        length2 = np.einsum('ij,ij->i', self.delta_xy, self.delta_xy)
+        chord = np.diff(self.ecef, axis=0)
+        length2 = np.einsum('ij,ij->i', chord, chord)        # the segment's ground length squared
         self.zero_length = length2 <= 1e-12
-        self.length2 = np.where(self.zero_length, 1.0, length2)
         self.seg_d0 = self.distance_m[:-1]
         self.seg_dd = np.diff(self.distance_m)
         # Route metres per ground metre on each segment: 1 for a consistent map (up to the grade's
         # cosine); a map whose coordinates are coarser than its distances stretches the GPS noise.
-        self.stretch = np.where(self.zero_length, 1.0, self.seg_dd / np.sqrt(self.length2))
+        ground_m = np.sqrt(np.where(self.zero_length, 1.0, length2))
+        self.stretch = np.where(self.zero_length, 1.0, self.seg_dd / ground_m)
+
+    def local_xy(self, lat_deg: float, lon_deg: float, i0: int = 0, i1: int | None = None) -> np.ndarray:
+        """East/north [m] of the vertices i0..i1 (inclusive of the segment ends) in the tangent plane at the fix."""
+        import pymap3d
+        lat0, lon0 = math.radians(lat_deg), math.radians(lon_deg)
+        origin = np.asarray(pymap3d.geodetic2ecef(lat_deg, lon_deg, 0.0), dtype=float)
+        rel = self.ecef[i0:(None if i1 is None else i1 + 1)] - origin
+        sl, cl, so, co = math.sin(lat0), math.cos(lat0), math.sin(lon0), math.cos(lon0)
+        east = -so * rel[:, 0] + co * rel[:, 1]
+        north = -sl * co * rel[:, 0] - sl * so * rel[:, 1] + cl * rel[:, 2]
+        return np.column_stack([east, north])
+
+    def project(self, lat_deg: float, lon_deg: float, i0: int = 0, i1: int | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Nearest-point projection of a fix onto segments [i0, i1): (distance along route, cross-track distance).
+
+        Segment k of the result is segment i0 + k of the route. In the tangent plane at the fix
+        (``local_xy``), where the fix is the origin.
+        """
+        n_seg = len(self.seg_d0)
+        i1 = n_seg if i1 is None else i1
+        xy = self.local_xy(lat_deg, lon_deg, i0, i1)
+        start, delta = xy[:-1], np.diff(xy, axis=0)
+        zero = self.zero_length[i0:i1]
+        length2 = np.where(zero, 1.0, np.einsum('ij,ij->i', delta, delta))
+        t = np.where(zero, 0.0, np.clip(-np.einsum('ij,ij->i', start, delta) / length2, 0.0, 1.0))
+        offset = start + t[:, None] * delta
+        cross = np.hypot(offset[:, 0], offset[:, 1])
+        return self.seg_d0[i0:i1] + t * self.seg_dd[i0:i1], cross
 
     @property
     def length_m(self) -> float:
@@ -184,18 +223,3 @@ class RouteGeometry:
         i0 = int(np.clip(np.searchsorted(self.distance_m, lo_m, side='right') - 1, 0, n_seg - 1))
         i1 = int(np.clip(np.searchsorted(self.distance_m, hi_m, side='left'), i0 + 1, n_seg))
         return i0, i1
-
-    def project(self, east_m: float, north_m: float, i0: int = 0, i1: int | None = None
-                ) -> tuple[np.ndarray, np.ndarray]:
-        """
-        Nearest-point projection onto segments [i0, i1): (distance along route, cross-track distance).
-
-        Segment k of the result is segment i0 + k of the route.
-        """
-        sl = slice(i0, i1)
-        rel = np.array([east_m, north_m]) - self.start_xy[sl]
-        t = np.einsum('ij,ij->i', rel, self.delta_xy[sl]) / self.length2[sl]
-        t = np.where(self.zero_length[sl], 0.0, np.clip(t, 0.0, 1.0))
-        offset = rel - t[:, None] * self.delta_xy[sl]
-        cross = np.hypot(offset[:, 0], offset[:, 1])
-        return self.seg_d0[sl] + t * self.seg_dd[sl], cross

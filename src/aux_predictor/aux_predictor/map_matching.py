@@ -3,9 +3,10 @@ Map matching: GPS fixes (and vehicle speed) -> position along the route.
 
 ``MapMatcher`` is a linear Kalman filter on [distance along the route, speed, speed-sensor bias]:
 the vehicle speed is measured between fixes (dead reckoning through dropouts), each GPS fix is
-projected onto the route polyline and enters as a distance measurement. Candidates are searched in a
-window around the prediction, or globally with branch hypotheses (a return trip passes every point
-twice) when there is no estimate; fixes off the road or failing the chi-square gate are rejected.
+projected onto the route polyline on the WGS84 ellipsoid (geo.RouteGeometry) and enters as a
+distance measurement. Candidates are searched in a window around the prediction, or globally with
+branch hypotheses (a return trip passes every point twice) when there is no estimate; fixes off the
+road or failing the chi-square gate are rejected.
 The filter declares lock after ``lock_fixes`` accepted fixes and is lost after
 ``lost_after_rejections`` rejections or when its distance std exceeds ``lost_sigma_m``. Bad input is
 rejected with a reason string, never raised after construction; a route that cannot be matched on
@@ -210,20 +211,19 @@ class MapMatcher:
         sigma = cfg.gps_sigma_m if sigma_m is None or not math.isfinite(sigma_m) or sigma_m <= 0 \
             else float(sigma_m)
         r = sigma ** 2
-        east, north = (float(c) for c in self.geometry.projection.to_local(lat, lon))
         self._advance(stamp_s)
 
         if self._state in (UNINITIALISED, LOST):
-            return self._initialise(stamp_s, east, north, r)
+            return self._initialise(stamp_s, lat, lon, r)
         if len(self._hyps) > 1:
-            result = self._prune_hypotheses(stamp_s, east, north, r)
+            result = self._prune_hypotheses(stamp_s, lat, lon, r)
             if result is not None:
                 return result
 
         s_pred, p_ss = float(self._x[0]), float(self._p[0, 0])
         half = max(cfg.window_m, cfg.window_sigmas * math.sqrt(p_ss))
         i0, i1 = self.geometry.segment_range(s_pred - half, s_pred + half)
-        cand, cross = self.geometry.project(east, north, i0, i1)
+        cand, cross = self.geometry.project(lat, lon, i0, i1)
         padded = np.concatenate([[np.inf], cross, [np.inf]])
         local_min = (cross <= padded[:-2]) & (cross <= padded[2:])
         near = local_min & (cross <= cfg.max_cross_track_m)
@@ -262,12 +262,12 @@ class MapMatcher:
         self.n_accepted += 1
         return FixResult(True, '', z, cross)
 
-    def _branches(self, east: float, north: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _branches(self, lat: float, lon: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """
         Every branch of the road passing the fix within max_cross_track_m: (s, cross, stretch).
         Nearest first; local minima of the distance within 50 m of route of each other are merged.
         """
-        cand, cross = self.geometry.project(east, north)
+        cand, cross = self.geometry.project(lat, lon)
         padded = np.concatenate([[np.inf], cross, [np.inf]])
         idx = np.flatnonzero((cross <= padded[:-2]) & (cross <= padded[2:])
                              & (cross <= self.config.max_cross_track_m))
@@ -303,10 +303,10 @@ class MapMatcher:
         self._state = ACQUIRING
         self._accepted_in_row = 0
 
-    def _initialise(self, stamp_s: float, east: float, north: float, r: float) -> FixResult:
-        s_b, cross_b, stretch_b = self._branches(east, north)
+    def _initialise(self, stamp_s: float, lat: float, lon: float, r: float) -> FixResult:
+        s_b, cross_b, stretch_b = self._branches(lat, lon)
         if len(s_b) == 0:
-            cand, cross = self.geometry.project(east, north)
+            cand, cross = self.geometry.project(lat, lon)
             best = int(np.argmin(cross))
             return self._reject(f'fix is {cross[best]:.0f} m from the route (nearest point at '
                                 f'{cand[best]:.0f} m along it; limit {self.config.max_cross_track_m:.0f} m)',
@@ -319,7 +319,7 @@ class MapMatcher:
         self._init_filter(stamp_s, float(s_b[0]), r * float(stretch_b[0]) ** 2)
         return self._accept(stamp_s, float(s_b[0]), float(cross_b[0]))
 
-    def _prune_hypotheses(self, stamp_s: float, east: float, north: float, r: float) -> FixResult | None:
+    def _prune_hypotheses(self, stamp_s: float, lat: float, lon: float, r: float) -> FixResult | None:
         """
         Advance each branch hypothesis to this fix; drop those the motion rules out.
         Returns a result when the fix was used to re-initialise, else None (the fix goes on to the
@@ -327,7 +327,7 @@ class MapMatcher:
         """
         cfg = self.config
         dt = max(stamp_s - self._hyp_stamp_s, 0.0)
-        s_b, _, stretch_b = self._branches(east, north)
+        s_b, _, stretch_b = self._branches(lat, lon)
         self._ambiguous_fixes += 1
         if len(s_b) == 0:
             return None                   # an outlier: the filter's gate will say so
@@ -348,7 +348,7 @@ class MapMatcher:
                     survivors.append(c)
         self._hyp_stamp_s = stamp_s
         if not survivors:
-            return self._initialise(stamp_s, east, north, r)
+            return self._initialise(stamp_s, lat, lon, r)
         s_kf = float(self._x[0])
         on_survivor = min(abs(s_kf - x) for x in survivors) <= max(cfg.window_m, slack)
         if len(survivors) == 1 or self._ambiguous_fixes >= cfg.max_ambiguous_fixes:
