@@ -22,7 +22,7 @@ def graph_run(short_hill_bag, tmp_path_factory):
     out = tmp_path_factory.mktemp('graph')
     proc = subprocess.run(['ros2', 'run', 'aux_bringup', 'run_graph', '--bag', str(short_hill_bag), '--controller',
                            'optimal', '--predictor', 'oracle', '--output', str(out), '--json',
-                           str(out / 'summary.json'), '--time-budget-s', '30', '--quiet'],
+                           str(out / 'summary.json'), '--time-budget-s', '30', '--no-progress'],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out, json.loads((out / 'summary.json').read_text())
@@ -124,7 +124,7 @@ def test_graph_runs_in_lockstep_repeat_their_summary(graph_run, short_hill_bag, 
     _, first = graph_run
     proc = subprocess.run(['ros2', 'run', 'aux_bringup', 'run_graph', '--bag', str(short_hill_bag), '--controller',
                            'optimal', '--predictor', 'oracle', '--output', str(tmp_path), '--json',
-                           str(tmp_path / 's.json'), '--time-budget-s', '30', '--quiet'],
+                           str(tmp_path / 's.json'), '--time-budget-s', '30', '--no-progress'],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     second = json.loads((tmp_path / 's.json').read_text())

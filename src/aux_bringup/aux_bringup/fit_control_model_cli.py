@@ -1,7 +1,6 @@
 """``fit_control_model --output FILE``: identify c1..c11 of model (1) from plant runs."""
 from __future__ import annotations
 
-import argparse
 import datetime
 import pathlib
 import sys
@@ -16,10 +15,13 @@ def main(argv=None) -> int:
     ``<stem>_validation.png`` in the style of the paper's Figure 11 (doc/plant.md). Exits 1 with one
     line on bad input and 2 if the validation NRMSE of x1 exceeds ``--max-nrmse``.
     """
-    ap = argparse.ArgumentParser(prog='fit_control_model', description=__doc__.splitlines()[0])
+    from aux_common.cli import deprecated_alias, parser
+    ap = parser('aux_bringup', 'fit_control_model', "Identify c1..c11 of the paper's model (1) from plant runs and "
+                "write them as YAML, with a validation figure in the style of the paper's Figure 11.")
     ap.add_argument('--output', required=True, help='YAML file to write the fitted constants to')
-    ap.add_argument('--params', default='electric',
-                    help="plant parameter file of the electric variant, or 'electric' (default)")
+    ap.add_argument('--plant-params-file', default='electric',
+                    help="plant physics file of the electric variant, or 'electric' for the shipped one")
+    deprecated_alias(ap, '--params', '--plant-params-file')
     ap.add_argument('--figure-dir', default=None, help='directory for the PNG figures (default: next to --output)')
     ap.add_argument('--max-nrmse', type=float, default=0.10, help='validation bound on NRMSE of x1 (default 0.10)')
     args = ap.parse_args(argv)
@@ -28,9 +30,9 @@ def main(argv=None) -> int:
 
         from aux_bringup import control_model_fit as fit
         from aux_plant.plant_params import load_plant_params
-        params = load_plant_params(args.params)
+        params = load_plant_params(args.plant_params_file)
         if params.variant != 'electric':
-            raise ValueError(f'{args.params}: the control model is fitted to the electric variant, '
+            raise ValueError(f'{args.plant_params_file}: the control model is fitted to the electric variant, '
                              f'got {params.variant}')
         out = pathlib.Path(args.output)
         fig_dir = pathlib.Path(args.figure_dir) if args.figure_dir else out.parent

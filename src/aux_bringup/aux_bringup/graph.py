@@ -8,7 +8,6 @@ the same fields as the in-process `run_route` (aux_bringup.run_route).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import pathlib
@@ -155,7 +154,7 @@ def run_graph(args) -> dict:
                 m = pattern.search(line)
                 if m and t_first_step is None:
                     t_first_step = time.monotonic()
-                if m and not args.quiet:
+                if m and not args.no_progress:
                     progress.update(int(m.group(1)), int(m.group(2)), float(m.group(3)), time.monotonic() - t_start)
                 for name in ('plant', 'predictor', 'controller', 'recorder'):
                     if procs[name].poll() is not None:
@@ -199,11 +198,14 @@ def run_graph(args) -> dict:
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog='ros2 run aux_bringup run_graph', description=__doc__.split('\n\n')[0])
+    from aux_common.cli import deprecated_alias, parser as cli_parser
+    parser = cli_parser('aux_bringup', 'run_graph', __doc__)
     parser.add_argument('--bag', required=True, help='road bag directory (e.g. bags/koblenz_trier)')
-    parser.add_argument('--controller', choices=['optimal', 'rule_based', 'traditional'], default='optimal')
-    parser.add_argument('--solver', choices=['pmp', 'nlp'], default='nlp')
-    parser.add_argument('--predictor', choices=['map', 'oracle'], default='oracle')
+    parser.add_argument('--controller', choices=['optimal', 'rule_based', 'traditional'], default='optimal',
+                        help='controller kind (aux_controller.factory)')
+    parser.add_argument('--solver', choices=['pmp', 'nlp'], default='nlp', help='solver of the optimal controller')
+    parser.add_argument('--predictor', choices=['map', 'oracle'], default='oracle',
+                        help='oracle: the recorded future; map: GPS fixes matched on the route map')
     parser.add_argument('--horizon-s', type=float, default=600.0, help='prediction horizon tp [s]')
     parser.add_argument('--control-horizon-s', type=float, default=100.0, help='control horizon tc [s]')
     parser.add_argument('--param', action='append', metavar='NODE:NAME:=VALUE',
@@ -219,7 +221,8 @@ def main(argv=None):
                              '(the plant accepts at most 10 s) [s]')
     parser.add_argument('--output', default='results/graph', help='directory for the results bag and logs')
     parser.add_argument('--json', help='write the summary as JSON to this file')
-    parser.add_argument('--quiet', action='store_true', help='no progress bar')
+    parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    deprecated_alias(parser, '--quiet', '--no-progress', nargs=0)
     args = parser.parse_args(argv)
     if not args.horizon_s > args.control_horizon_s > 0:
         parser.error(f'need horizon > control horizon > 0, got {args.horizon_s} and {args.control_horizon_s}')

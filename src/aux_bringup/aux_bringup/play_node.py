@@ -6,7 +6,6 @@ with use_sim_time follow the bag's time. Modes: real time (default), `--rate R` 
 time), or `--lockstep`: as fast as the graph can go, each step waiting until every topic in
 `--answer-topics` (default plant/state) has answered with a stamp at or past the step's time.
 """
-import argparse
 import sys
 import time
 
@@ -190,7 +189,8 @@ class Player(Node):
 
 def main(argv=None):
     argv = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:]
-    parser = argparse.ArgumentParser(prog='ros2 run aux_bringup play', description=__doc__.split('\n\n')[0])
+    from aux_common.cli import parser as cli_parser
+    parser = cli_parser('aux_bringup', 'play', __doc__)
     parser.add_argument('bag', help='road bag directory')
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument('--rate', type=float, default=1.0, help='playback rate over real time (default 1.0)')

@@ -6,7 +6,6 @@ segments every flush interval (default 1 s wall time; see aux_common.bagio.Segme
 Ctrl-C or SIGTERM leaves a complete bag and SIGKILL loses at most one flush interval. Log time is
 the message's header stamp (sim time), so the bag is ordered like the graph's time.
 """
-import argparse
 import sys
 
 import rclpy
@@ -77,7 +76,8 @@ class Recorder(Node):
 
 def main(argv=None):
     argv = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:]
-    parser = argparse.ArgumentParser(prog='ros2 run aux_bringup record', description=__doc__.split('\n\n')[0])
+    from aux_common.cli import parser as cli_parser
+    parser = cli_parser('aux_bringup', 'record', __doc__)
     parser.add_argument('--output', required=True, help='bag directory to create')
     parser.add_argument('--topics', nargs='+', default=DEFAULT_TOPICS,
                         help='topics to record (default: the graph topics)')

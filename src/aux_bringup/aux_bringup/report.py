@@ -12,7 +12,6 @@ the coolant and SOC limits and why.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import pathlib
 import sys
@@ -229,11 +228,11 @@ def build_report(paths, output_dir) -> tuple[str, list[pathlib.Path]]:
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog='ros2 run aux_bringup report', description=__doc__.split('\n\n')[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    from aux_common.cli import parser as cli_parser
+    parser = cli_parser('aux_bringup', 'report', __doc__)
     parser.add_argument('--results', nargs='+', required=True, help='results bags or folders of them')
     parser.add_argument('--output', default=None,
-                        help='where summary.md, summary.json and the PNGs go (None: the first --results folder)')
+                        help='where summary.md, summary.json and the PNGs go (default: the first --results folder)')
     args = parser.parse_args(argv)
     out = args.output or (args.results[0] if pathlib.Path(args.results[0]).is_dir() else '.')
     try:

@@ -7,20 +7,9 @@ import pathlib
 import sys
 
 
-class _DefaultsShown(argparse.HelpFormatter):
-    """Help lines end with the default where there is one (not for flags and None defaults)."""
-
-    def _get_help_string(self, action):
-        text = action.help or ''
-        if ('%(default)' not in text and action.default not in (None, False, argparse.SUPPRESS)
-                and action.option_strings and 'default' not in text):
-            text += ' (default: %(default)s)'
-        return text
-
-
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog='ros2 run aux_bringup run_route', description=__doc__.replace('``', ''),
-                                 formatter_class=_DefaultsShown)
+    from aux_common.cli import deprecated_alias, parser
+    ap = parser('aux_bringup', 'run_route', __doc__)
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument('--bag', help='road bag directory (vehicle/state, vehicle/external_variables)')
     src.add_argument('--route', help="instead of a bag: a bundled route name or route file, driven by the truck's "
@@ -30,8 +19,9 @@ def build_parser() -> argparse.ArgumentParser:
                          'model: the control model (1) itself as a stand-in plant')
     ap.add_argument('--ambient-temp-degc', type=float, default=20.0, help='ambient temperature for --route [degC]')
     # the name before --ambient-temp-degc (audit and make_road_bag use that one): kept for one release
-    ap.add_argument('--ambient-degc', type=float, default=None, dest='ambient_degc_deprecated', help=argparse.SUPPRESS)
-    ap.add_argument('--controller', required=True, choices=['optimal', 'rule_based', 'traditional', 'clairvoyant'])
+    deprecated_alias(ap, '--ambient-degc', '--ambient-temp-degc', type=float)
+    ap.add_argument('--controller', required=True, choices=['optimal', 'rule_based', 'traditional', 'clairvoyant'],
+                    help='controller kind (aux_controller.factory; clairvoyant: the whole route planned in advance)')
     ap.add_argument('--solver', choices=['pmp', 'nlp'], default=None,
                     help='optimal controller solver (default from config)')
     ap.add_argument('--predictor', choices=['oracle', 'map'], default='oracle',
@@ -62,10 +52,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    if args.ambient_degc_deprecated is not None:
-        print('run_route: warning: --ambient-degc is deprecated and goes in the next release; use --ambient-temp-degc',
-              file=sys.stderr)
-        args.ambient_temp_degc = args.ambient_degc_deprecated
     from aux_common.bagio import BagError
     try:
         return _run(args)

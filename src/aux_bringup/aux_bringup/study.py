@@ -428,9 +428,9 @@ def _road_durations(keyed) -> dict:
 # The command
 
 def build_parser():
-    import argparse
-    ap = argparse.ArgumentParser(prog='study', description='A fleet study: many closed-loop runs on a Dask cluster, '
-                                                           'resumable, with its table and report (doc/studies.md).')
+    from aux_common.cli import parser
+    ap = parser('aux_bringup', 'study', 'A fleet study: many closed-loop runs on a Dask cluster, resumable, with its '
+                                        'table and report (doc/studies.md).')
     ap.add_argument('--spec', required=True, help='the study file (YAML; doc/studies.md)')
     ap.add_argument('--output', default=None, help='results directory (default: results/studies/<name>)')
     where = ap.add_mutually_exclusive_group()

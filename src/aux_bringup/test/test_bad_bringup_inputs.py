@@ -27,12 +27,12 @@ def test_bag_good_one_is_accepted_by_load_steps(tmp_path):
 
 CLI_CASES = [
     # (id, argv builder(tmp, bag, corpus) -> argv, input named, message regex)
-    ('fit-params-malformed', lambda t, b, c: ['--output', str(t / 'c.yaml'), '--params',
+    ('fit-params-malformed', lambda t, b, c: ['--output', str(t / 'c.yaml'), '--plant-params-file',
                                               str(c / 'params' / 'plant_malformed.yaml')],
      'plant_malformed.yaml', r'not valid YAML: line 4, column 1'),
-    ('fit-params-mechanical', lambda t, b, c: ['--output', str(t / 'c.yaml'), '--params', 'mechanical'],
+    ('fit-params-mechanical', lambda t, b, c: ['--output', str(t / 'c.yaml'), '--plant-params-file', 'mechanical'],
      'mechanical', r'fitted to the electric variant, got mechanical'),
-    ('fit-params-missing', lambda t, b, c: ['--output', str(t / 'c.yaml'), '--params', str(t / 'none.yaml')],
+    ('fit-params-missing', lambda t, b, c: ['--output', str(t / 'c.yaml'), '--plant-params-file', str(t / 'none.yaml')],
      'none.yaml', r'cannot read plant parameters: No such file or directory'),
 ]
 

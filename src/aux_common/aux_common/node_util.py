@@ -453,7 +453,8 @@ def node_main(node_class, prog: str, doc: str, argv=None, parameters: Sequence[P
     """
     import argparse
     argv = rclpy.utilities.remove_ros_args(sys.argv if argv is None else argv)[1:]
-    parser = argparse.ArgumentParser(prog=prog, description=doc.strip().split('\n\n')[0].replace('`', ''),
+    from aux_common.cli import plain
+    parser = argparse.ArgumentParser(prog=prog, description=plain(doc),
                                      usage=f'{prog} [-h] [--ros-args [-p NAME:=VALUE ...] [--params-file FILE]]',
                                      epilog=parameters_help(parameters) if parameters else None,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)

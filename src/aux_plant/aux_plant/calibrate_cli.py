@@ -1,7 +1,6 @@
 """``calibrate --bag DIR --params NAME[,NAME...] [--base FILE] [--output FILE]``."""
 from __future__ import annotations
 
-import argparse
 import pathlib
 import sys
 
@@ -14,12 +13,14 @@ def main(argv=None) -> int:
     after, and the values) and writes the fitted parameter file (default:
     ``plant_<variant>_calibrated.yaml`` in the current directory). Exits 1 with one line on bad input.
     """
-    ap = argparse.ArgumentParser(prog='calibrate', description=__doc__.splitlines()[0])
+    from aux_common.cli import deprecated_alias, parser
+    ap = parser('aux_plant', 'calibrate', main.__doc__)
     ap.add_argument('--bag', required=True, help='rosbag2 directory with vehicle/state and plant/state')
     ap.add_argument('--params', required=True, help='comma-separated parameter names, e.g. '
                     'radiator.air_side_ua_design_w_per_k,air_path.ram_pressure_recovery')
-    ap.add_argument('--base', default=None, help="starting parameter file, or 'mechanical'/'electric' "
+    ap.add_argument('--plant-params-file', default=None, help="starting plant physics file, or 'mechanical'/'electric' "
                     '(default: the shipped file of the variant recorded in the bag)')
+    deprecated_alias(ap, '--base', '--plant-params-file')
     ap.add_argument('--output', default=None, help='parameter file to write (default plant_<variant>_calibrated.yaml)')
     ap.add_argument('--max-evaluations', type=int, default=60, help='least-squares function evaluations (default 60)')
     args = ap.parse_args(argv)
@@ -32,7 +33,7 @@ def main(argv=None) -> int:
         if not pathlib.Path(args.bag).exists():
             raise CalibrationError(f'{args.bag}: bag not found')
         rec = read_recording(args.bag)
-        base = load_plant_params(args.base or rec.variant)
+        base = load_plant_params(args.plant_params_file or rec.variant)
         result = calibrate(rec, base, names, source=f'bag {pathlib.Path(args.bag).name}',
                            max_nfev=args.max_evaluations)
         out = pathlib.Path(args.output or f'plant_{base.variant}_calibrated.yaml')

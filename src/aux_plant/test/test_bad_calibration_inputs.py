@@ -52,12 +52,14 @@ CLI_CASES = [
      '--params', r'name at least one parameter'),
     ('calibrate-max-evaluations-0', lambda t, b, c: ['--bag', str(b), '--params', UA, '--max-evaluations', '0'],
      '--max-evaluations', r'must be a positive integer, got 0'),
-    ('calibrate-base-missing', lambda t, b, c: ['--bag', str(b), '--params', UA, '--base', str(t / 'none.yaml')],
+    ('calibrate-base-missing', lambda t, b, c: ['--bag', str(b), '--params', UA, '--plant-params-file',
+                                                str(t / 'none.yaml')],
      'none.yaml', r'cannot read plant parameters: No such file or directory'),
-    ('calibrate-base-malformed', lambda t, b, c: ['--bag', str(b), '--params', UA, '--base',
+    ('calibrate-base-malformed', lambda t, b, c: ['--bag', str(b), '--params', UA, '--plant-params-file',
                                                   str(c / 'params' / 'plant_malformed.yaml')],
      'plant_malformed.yaml', r'not valid YAML: line 4, column 1'),
-    ('calibrate-base-wrong-variant', lambda t, b, c: ['--bag', str(b), '--params', UA, '--base', 'electric'],
+    ('calibrate-base-wrong-variant', lambda t, b, c: ['--bag', str(b), '--params', UA, '--plant-params-file',
+                                                      'electric'],
      'plant_electric.yaml', r'variant electric does not match the bag \(mechanical\)'),
 ]
 

@@ -64,7 +64,8 @@ def test_cli_writes_a_loadable_file_and_rejects_bad_input(bag, tmp_path, capsys)
     assert 'bag not found' in capsys.readouterr().err
     assert calibrate_cli.main(['--bag', str(bag), '--params', 'generator.efficiency']) == 1
     assert 'cannot be fitted' in capsys.readouterr().err
-    assert calibrate_cli.main(['--bag', str(bag), '--params', 'fan.drive_ratio', '--base', 'mechanical']) == 1
+    assert calibrate_cli.main(['--bag', str(bag), '--params', 'fan.drive_ratio',
+                               '--plant-params-file', 'mechanical']) == 1
     assert 'does not match' in capsys.readouterr().err
 
 

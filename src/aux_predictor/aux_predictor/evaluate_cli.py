@@ -38,7 +38,8 @@ def main(argv=None) -> int:
     route; with --truth-mass-kg it is simulated with that gross mass while the predictor keeps assuming
     the default 40 t truck (unknown payload).
     """
-    parser = argparse.ArgumentParser(prog='evaluate_predictor', description=__doc__.split('\n')[0])
+    from aux_common.cli import parser as cli_parser
+    parser = cli_parser('aux_predictor', 'evaluate_predictor', __doc__)
     parser.add_argument('--routes', nargs='+', default=list(DEFAULT_ROUTES), help='bundled route names or route files')
     parser.add_argument('--seed', type=int, default=0, help='seed of the GPS degradation')
     parser.add_argument('--every-s', type=_positive, default=60.0, help='[s] spacing of the forecast starts')

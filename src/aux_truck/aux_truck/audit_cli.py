@@ -27,7 +27,8 @@ from aux_truck.vehicle import load_vehicle, VehicleError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog='audit', description='Fuel audit of the seven auxiliaries on a route (Table 1).')
+    from aux_common.cli import parser
+    p = parser('aux_truck', 'audit', "Fuel audit of the seven auxiliaries on a route, printed as the paper's Table 1.")
     p.add_argument('--route', required=True, help=f'bundled route ({", ".join(bundled_routes())}) or a .vdri/.csv file')
     p.add_argument('--aux-set', default='both', choices=AUX_SET_CHOICES,
                    help='auxiliary parameter set (both = new and old)')

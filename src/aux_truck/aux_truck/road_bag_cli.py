@@ -27,8 +27,8 @@ def make_road_bag(route, output_dir, ambient_temp_degc: float = 20.0, dt_s: floa
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog='make_road_bag',
-                                description='Simulate a route and write its road bag (rosbag2, MCAP).')
+    from aux_common.cli import parser
+    p = parser('aux_truck', 'make_road_bag', 'Simulate a route and write its road bag (rosbag2, MCAP).')
     p.add_argument('--route', required=True, help='bundled route name or a .vdri/.csv file')
     p.add_argument('--output', metavar='DIR', help='bag directory to create (default: bags/<route name>)')
     p.add_argument('--ambient-temp-degc', type=float, default=20.0, help='ambient air temperature [degC]')
