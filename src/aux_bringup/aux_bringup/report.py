@@ -119,7 +119,7 @@ def comparison_figure(res, ref, title, temp_limits_degc=(70.0, 95.0), soc_limits
     thin = {'lw': 0.8, 'color': 'k'}
 
     def legend(a):
-        a.legend(loc='upper left', bbox_to_anchor=(1.06, 1.0), fontsize=7, frameon=False)
+        a.legend(loc='upper left', bbox_to_anchor=(1.12, 1.0), fontsize=7, frameon=False)
 
     if by_distance:
         ax[0].plot(np.asarray(v['distance_m']) / 1e3, v['altitude_m'], color='tab:brown', lw=1.0, label='road')
@@ -164,12 +164,15 @@ def comparison_figure(res, ref, title, temp_limits_degc=(70.0, 95.0), soc_limits
     ax[5].plot(x, np.asarray(p['energy_from_engine_j']) / 3.6e6, lw=2.0, label=res['name'])
     if ref is not None:
         ax[5].plot(xr, np.asarray(rp['energy_from_engine_j']) / 3.6e6, **thin, label=ref['name'])
-    ax[5].set_ylabel('energy from\nengine [kWh]')
+    ax[5].set_ylabel('energy from engine\n(paper ledger) [kWh]')
     ax[5].set_xlabel('distance along the route [km]' if by_distance else 'time [h]')
     legend(ax[5])
     fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+SOLVING = ('optimal', 'clairvoyant')     # the kinds the solver settings apply to
 
 
 def _route_line(rows) -> str:
@@ -185,7 +188,7 @@ def _route_line(rows) -> str:
         lines.append(f"- {r['run']}: controller {r['controller']}"
                      + (f", predictor {i['predictor']}" if i.get('predictor') else '')
                      + (f", {i['mode']}" if i.get('mode') else '')
-                     + (f"; settings: {', '.join(keys)}" if keys and r['controller'] != 'traditional' else '')
+                     + (f"; settings: {', '.join(keys)}" if keys and r['controller'] in SOLVING else '')
                      + f"; software {i.get('software_version', 'unknown')}")
     lines.append(f'- report: software {software_version()}')
     return '\n'.join(lines)
