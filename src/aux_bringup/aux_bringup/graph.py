@@ -8,7 +8,6 @@ the same fields as the in-process `run_route` (aux_bringup.run_route).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import pathlib
@@ -26,14 +25,36 @@ class GraphError(Exception):
     pass
 
 
-def _progress_bar(done, total, t_s, wall_s, stream):
-    width = 30
-    frac = done / total if total else 1.0
-    bar = '#' * int(width * frac) + '-' * (width - int(width * frac))
-    speed = t_s / wall_s if wall_s > 0 else 0.0
-    end = '\r' if stream.isatty() else '\n'
-    stream.write(f'[run_graph] [{bar}] {100 * frac:5.1f} %  t={t_s:7.0f} s  {speed:6.0f}x real time{end}')
-    stream.flush()
+class Progress:
+    """
+    The played steps: one updating tqdm line on a terminal; in a log (not a tty) one line per quarter.
+    So a log file gets five lines per run, not one per update.
+    """
+
+    def __init__(self, stream, prefix='[run_graph]', quarters=4):
+        self.stream, self.prefix, self.quarters = stream, prefix, quarters
+        self.bar, self.reported = None, -1
+
+    def update(self, done: int, total: int, t_s: float, wall_s: float) -> None:
+        speed = t_s / wall_s if wall_s > 0 else 0.0
+        if self.stream.isatty():
+            from tqdm import tqdm
+            if self.bar is None:
+                self.bar = tqdm(total=total, desc=self.prefix, unit='step', file=self.stream, dynamic_ncols=True)
+            self.bar.set_postfix_str(f't={t_s:.0f} s, {speed:.0f}x real time', refresh=False)
+            self.bar.update(done - self.bar.n)
+            return
+        quarter = int(self.quarters * done / total) if total else self.quarters
+        if quarter > self.reported:
+            self.reported = quarter
+            self.stream.write(f'{self.prefix} {done}/{total} steps ({100.0 * done / max(total, 1):.0f} %), '
+                              f't={t_s:.0f} s, {speed:.0f}x real time\n')
+            self.stream.flush()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 LOCKSTEP_WAIT_S = 10.0
@@ -126,15 +147,15 @@ def run_graph(args) -> dict:
             procs['player'] = subprocess.Popen(cmds['player'], env=env, stdout=subprocess.PIPE,
                                                stderr=subprocess.STDOUT, text=True)
             pattern = re.compile(r'\[play\] (\d+)/(\d+) steps, t=(\d+)')
+            progress = Progress(sys.stderr)
             player_log = open(logs / 'player.log', 'w')
             for line in procs['player'].stdout:
                 player_log.write(line)
                 m = pattern.search(line)
                 if m and t_first_step is None:
                     t_first_step = time.monotonic()
-                if m and not args.quiet:
-                    _progress_bar(int(m.group(1)), int(m.group(2)), float(m.group(3)), time.monotonic() - t_start,
-                                  sys.stderr)
+                if m and not args.no_progress:
+                    progress.update(int(m.group(1)), int(m.group(2)), float(m.group(3)), time.monotonic() - t_start)
                 for name in ('plant', 'predictor', 'controller', 'recorder'):
                     if procs[name].poll() is not None:
                         raise GraphError(f'{name} exited early with code {procs[name].returncode} '
@@ -142,8 +163,7 @@ def run_graph(args) -> dict:
             procs['player'].wait()
             t_played = time.monotonic()
             player_log.close()
-            if not args.quiet:
-                sys.stderr.write('\n')
+            progress.close()
             if procs['player'].returncode != 0:
                 raise GraphError(f'player failed with code {procs["player"].returncode} (log: {logs / "player.log"})')
             time.sleep(0.5)
@@ -151,7 +171,9 @@ def run_graph(args) -> dict:
             stop(procs, ['player', 'controller', 'predictor', 'plant'])
             stop(procs, ['recorder'])
     wall_s = time.monotonic() - t_start
-    summary = summary_from_results(out_bag, inputs={
+    from aux_bringup.results import limits_note, load_results, store_run_inputs
+    res = load_results(out_bag)
+    summary = summary_from_results(out_bag, res=res, inputs={
         'bag': str(bag), 'controller': args.controller, 'solver': args.solver, 'predictor': args.predictor,
         'horizon_s': args.horizon_s, 'control_horizon_s': args.control_horizon_s, 'time_budget_s': args.time_budget_s,
         'mode': 'graph'})
@@ -163,6 +185,8 @@ def run_graph(args) -> dict:
         changes['time_budget_s'] = float(args.time_budget_s)
     summary['inputs']['settings'] = load_settings(None, **changes).parameters()   # what the controller node runs
     summary['inputs'].update(run_provenance(road_bag=bag))
+    summary['limits_note'] = limits_note(res, summary, args.controller)
+    store_run_inputs(out_bag, summary['inputs'])
     summary['wall_s'] = wall_s
     # where the wall time went: starting the processes until the first step is played (imports, the
     # controller's NLP construction, discovery), playing, stopping (results bag closed)
@@ -174,11 +198,14 @@ def run_graph(args) -> dict:
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog='ros2 run aux_bringup run_graph', description=__doc__.split('\n\n')[0])
+    from aux_common.cli import deprecated_alias, parser as cli_parser
+    parser = cli_parser('aux_bringup', 'run_graph', __doc__)
     parser.add_argument('--bag', required=True, help='road bag directory (e.g. bags/koblenz_trier)')
-    parser.add_argument('--controller', choices=['optimal', 'rule_based', 'traditional'], default='optimal')
-    parser.add_argument('--solver', choices=['pmp', 'nlp'], default='nlp')
-    parser.add_argument('--predictor', choices=['map', 'oracle'], default='oracle')
+    parser.add_argument('--controller', choices=['optimal', 'rule_based', 'traditional'], default='optimal',
+                        help='controller kind (aux_controller.factory)')
+    parser.add_argument('--solver', choices=['pmp', 'nlp'], default='nlp', help='solver of the optimal controller')
+    parser.add_argument('--predictor', choices=['map', 'oracle'], default='oracle',
+                        help='oracle: the recorded future; map: GPS fixes matched on the route map')
     parser.add_argument('--horizon-s', type=float, default=600.0, help='prediction horizon tp [s]')
     parser.add_argument('--control-horizon-s', type=float, default=100.0, help='control horizon tc [s]')
     parser.add_argument('--param', action='append', metavar='NODE:NAME:=VALUE',
@@ -194,7 +221,8 @@ def main(argv=None):
                              '(the plant accepts at most 10 s) [s]')
     parser.add_argument('--output', default='results/graph', help='directory for the results bag and logs')
     parser.add_argument('--json', help='write the summary as JSON to this file')
-    parser.add_argument('--quiet', action='store_true', help='no progress bar')
+    parser.add_argument('--no-progress', action='store_true', help='no progress bar')
+    deprecated_alias(parser, '--quiet', '--no-progress', nargs=0)
     args = parser.parse_args(argv)
     if not args.horizon_s > args.control_horizon_s > 0:
         parser.error(f'need horizon > control horizon > 0, got {args.horizon_s} and {args.control_horizon_s}')

@@ -7,20 +7,9 @@ import pathlib
 import sys
 
 
-class _DefaultsShown(argparse.HelpFormatter):
-    """Help lines end with the default where there is one (not for flags and None defaults)."""
-
-    def _get_help_string(self, action):
-        text = action.help or ''
-        if ('%(default)' not in text and action.default not in (None, False, argparse.SUPPRESS)
-                and action.option_strings and 'default' not in text):
-            text += ' (default: %(default)s)'
-        return text
-
-
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog='ros2 run aux_bringup run_route', description=__doc__.replace('``', ''),
-                                 formatter_class=_DefaultsShown)
+    from aux_common.cli import deprecated_alias, parser
+    ap = parser('aux_bringup', 'run_route', __doc__)
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument('--bag', help='road bag directory (vehicle/state, vehicle/external_variables)')
     src.add_argument('--route', help="instead of a bag: a bundled route name or route file, driven by the truck's "
@@ -30,8 +19,9 @@ def build_parser() -> argparse.ArgumentParser:
                          'model: the control model (1) itself as a stand-in plant')
     ap.add_argument('--ambient-temp-degc', type=float, default=20.0, help='ambient temperature for --route [degC]')
     # the name before --ambient-temp-degc (audit and make_road_bag use that one): kept for one release
-    ap.add_argument('--ambient-degc', type=float, default=None, dest='ambient_degc_deprecated', help=argparse.SUPPRESS)
-    ap.add_argument('--controller', required=True, choices=['optimal', 'rule_based', 'traditional', 'clairvoyant'])
+    deprecated_alias(ap, '--ambient-degc', '--ambient-temp-degc', type=float)
+    ap.add_argument('--controller', required=True, choices=['optimal', 'rule_based', 'traditional', 'clairvoyant'],
+                    help='controller kind (aux_controller.factory; clairvoyant: the whole route planned in advance)')
     ap.add_argument('--solver', choices=['pmp', 'nlp'], default=None,
                     help='optimal controller solver (default from config)')
     ap.add_argument('--predictor', choices=['oracle', 'map'], default='oracle',
@@ -50,6 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--json', default=None, help='write the summary JSON to this file (default: stdout)')
     ap.add_argument('--figure', default=None, help='PNG of the run in the layout of the paper Figs. 14-15 '
                                                    '(default: <output>.png when --output is given)')
+    ap.add_argument('--no-figure', action='store_true', help='no PNG, also with --output (saves the traditional '
+                                                             'reference run the figure needs)')
     ap.add_argument('--clairvoyant-step-s', type=float, default=5.0, help='grid step of the clairvoyant bound [s]')
     ap.add_argument('--clairvoyant-replan-s', type=float, default=600.0,
                     help='the clairvoyant re-solves the remaining route this often against the truth plant [s]')
@@ -60,10 +52,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    if args.ambient_degc_deprecated is not None:
-        print('run_route: warning: --ambient-degc is deprecated and goes in the next release; use --ambient-temp-degc',
-              file=sys.stderr)
-        args.ambient_temp_degc = args.ambient_degc_deprecated
     from aux_common.bagio import BagError
     try:
         return _run(args)
@@ -124,22 +112,26 @@ def _run(args) -> int:
     else:
         from aux_truck.routes import load_route
         run['summary']['inputs'].update(run_provenance(route=load_route(args.route)))
+    from aux_bringup.results import limits_note, results_from_run, store_run_inputs
+    run['summary']['limits_note'] = limits_note(results_from_run(run), run['summary'], args.controller)
     if args.json:
         dump_json(run['summary'], args.json)
     else:
         print(json.dumps(run['summary'], indent=2, default=float))
     if args.output:
         write_run_bag(args.output, run, wall_times=not args.no_wall_times)
-    figure = args.figure or (str(pathlib.Path(args.output).with_suffix('.png')) if args.output else None)
+        store_run_inputs(args.output, run['summary']['inputs'])
+    figure = None if args.no_figure else (
+        args.figure or (str(pathlib.Path(args.output).with_suffix('.png')) if args.output else None))
     if figure:
         from aux_bringup.report import plot_comparison
-        from aux_bringup.results import results_from_run
         ref = None
         if args.controller != 'traditional':
             ref = results_from_run(run_closed_loop(road, 'traditional', settings, plant=args.plant,
                                                    electrical=args.electrical))
         p = settings.problem
-        plot_comparison(results_from_run(run), ref, f'{road.trace.route_name}: {args.controller}', figure,
+        plot_comparison(results_from_run(run), ref, f'{road.trace.route_name}: {args.controller}'
+                        + (' against traditional' if ref is not None else ''), figure,
                         (p.coolant_min_degc, p.coolant_max_degc), (p.soc_min, p.soc_max))
     return 0
 
