@@ -22,8 +22,8 @@ EXAMPLE = ROOT / 'src' / 'aux_bringup' / 'config' / 'study_example.yaml'
 def _in_process(spec) -> float:
     """The study's closed loops by hand in this process: each road simulated once, each run on it."""
     from aux_bringup.closed_loop import RoadData, run_closed_loop
-    from aux_bringup.study import _vehicle
-    from aux_bringup.study_spec import expand_tasks
+    from aux_bringup.study_task import _vehicle
+    from aux_bringup.study_grid import expand_tasks
     from aux_controller.factory import load_settings
     from aux_truck.routes import load_route
     from aux_truck.simulation import simulate_route
@@ -45,7 +45,8 @@ def _in_process(spec) -> float:
 
 def bench_study() -> dict:
     from aux_bringup.study import run_study
-    from aux_bringup.study_spec import expand_tasks, load_spec
+    from aux_bringup.study_grid import expand_tasks
+    from aux_bringup.study_spec import load_spec
     spec = load_spec(os.environ.get('AUX_BENCH_STUDY_SPEC', EXAMPLE))
     n = len(expand_tasks(spec))
     out = {'spec': pathlib.Path(spec.path).name, 'tasks': n, 'load_average_1min_start': os.getloadavg()[0]}

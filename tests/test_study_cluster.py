@@ -119,7 +119,7 @@ def test_worker_killed_mid_study_loses_and_duplicates_no_task(tmp_path, cluster)
             victim_address = next(a for a, pid in client.run(os.getpid).items() if pid == victim.pid)
             deadline = time.monotonic() + 300
             while time.monotonic() < deadline and killed_task is None:
-                keys = client.processing().get(victim_address, ())
+                keys = [k for k in client.processing().get(victim_address, ()) if k.startswith('task-')]
                 if keys:
                     killed_task = sorted(keys)[0]
                     victim.send_signal(signal.SIGKILL)   # while it runs a task

@@ -246,7 +246,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
                     x0=None, fault=None, clairvoyant_step_s: float = 5.0,
                     record: bool = True, plant: str = 'model', clairvoyant_replan_s: float | None = None,
                     map_route=None, prediction_period_s: float = 10.0, plant_params=None,
-                    electrical: str | None = None) -> dict:
+                    electrical: str | None = None, reuse_solver: bool = False) -> dict:
     """
     Simulate the route; returns {'summary': JSON dict, 'series': arrays, ...}.
 
@@ -257,6 +257,8 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     variant must be the one the controller drives.
     ``electrical``: an electrical variant (name or file, aux_common.config) for the plant and the
     controller alike; None: the controller setting ``electrical`` (truth plant) or none (model plant).
+    ``reuse_solver``: the optimal controller's solver is this process's one of its formulation
+    (aux_controller.factory.shared_solver), built once for many runs; the same results.
     """
     from aux_controller.factory import apply_electrical, build_controller, fitted_model
     if plant not in ('truth', 'model'):
@@ -278,7 +280,8 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     if clairvoyant_replan_s is None:
         clairvoyant_replan_s = 600.0 if plant == 'truth' else 0.0
     ctrl = build_controller(controller_name, s, params, fault=fault, route=road.external,
-                            clairvoyant_step_s=clairvoyant_step_s, clairvoyant_replan_s=clairvoyant_replan_s or None)
+                            clairvoyant_step_s=clairvoyant_step_s, clairvoyant_replan_s=clairvoyant_replan_s or None,
+                            reuse_solver=reuse_solver)
     if plant_params is not None and plant != 'truth':
         raise ValueError("plant_params are the truth plant's; use plant='truth'")
     if plant == 'truth':

@@ -1,34 +1,29 @@
 """
-The fleet-study engine: a study's tasks on a Dask cluster, resumable, one result file per task.
+The fleet-study engine and its command: a study's tasks on a Dask cluster, resumable, one result file per task.
 
-Each task (aux_bringup.study_spec) makes its road (simulated from the route at its ambient and
-gross mass, written once as a road bag in the road cache, keyed by its content) and runs the
-in-process closed loop (aux_bringup.closed_loop.run_closed_loop) over it. The client submits the
-tasks to a ``dask.distributed`` cluster under their keys (the task's inputs and the code version),
-writes each result as ``tasks/<key>.json`` when it arrives, and skips the keys already there: a
-killed study restarts with only the missing tasks. A failing task (an exception, or a worker that
-died with it more often than Dask allows) is recorded with its error and the study goes on. At the
-end it writes the table (``results.parquet``, ``results.csv``: one row per task). The design, its
-trade-offs and the measured figures: doc/studies.md. Pure computation, no rclpy.
+Each distinct road of the study (aux_bringup.study_grid's tasks; the route simulated at the task's
+ambient and gross mass) is one Dask task under its content key, which writes it once as a road bag
+in the road cache; each closed-loop run (aux_bringup.closed_loop.run_closed_loop) is a Dask task that
+depends on its road's (aux_bringup.study_task). The client submits the runs under their keys (the
+task's inputs and the code version), writes each result as ``tasks/<key>.json`` when it arrives,
+and skips the keys already there: a killed study restarts with only the missing tasks. A failing
+task (an exception, or a worker that died with it more often than Dask allows) is recorded with its
+error and the study goes on. At the end it writes the table (``results.parquet``, ``results.csv``:
+one row per task). The design, its trade-offs and the measured figures: doc/studies.md. Pure
+computation, no rclpy.
 """
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import os
 import pathlib
 import platform
-import shutil
-import socket
-import tempfile
 import time
-import traceback
 
-from aux_bringup.study_spec import canonical_json, StudySpec
+from aux_bringup.study_spec import StudySpec
+from aux_bringup.study_task import build_road_task, code_version, road_key, run_task, StudyError, task_key
 
-PACKAGES = ('aux_common', 'aux_truck', 'aux_plant', 'aux_predictor', 'aux_controller', 'aux_bringup')
-SOFTWARE_VERSION = '0.2.0'
 # Columns of the table that are measurements of the machine, not results: left out when two runs of
 # a study are compared (tests), and by ``same_results``.
 TIMING_COLUMNS = ('wall_s', 'cpu_s', 'solve_time_ms_median', 'solve_time_ms_p99', 'solve_time_ms_max', 'worker',
@@ -42,183 +37,6 @@ ENGINE_CONFIG = {'distributed.worker.profile.enabled': False, 'distributed.admin
                  'distributed.scheduler.work-stealing-interval': '1s',
                  'distributed.worker.memory.monitor-interval': '1s'}
 POLL_S = 2.0   # [s] the progress bar's refresh of the running count
-
-
-class StudyError(RuntimeError):
-    """A study that cannot run (the cluster, the output directory); the message is one line."""
-
-
-# ------------------------------------------------------------------------------------------------
-# Keys
-
-def code_version() -> dict:
-    """The hash of every file of the six packages (sources, data, config) and the git commit when there is one."""
-    import importlib
-    h = hashlib.sha256()
-    for name in PACKAGES:
-        module = importlib.import_module(name)
-        pkg_dir = pathlib.Path(module.__file__).resolve().parent
-        roots = [pkg_dir]
-        from aux_common.config import package_file
-        config = package_file(name, 'config', module.__file__)
-        if config.is_dir():
-            roots.append(config.resolve())
-        for root in roots:
-            for f in sorted(root.rglob('*')):
-                if f.is_file() and '__pycache__' not in f.parts and f.suffix != '.pyc':
-                    h.update(f.relative_to(root).as_posix().encode())
-                    h.update(f.read_bytes())
-    digest = h.hexdigest()
-    return {'hash': digest, 'version': f'aux-stack {SOFTWARE_VERSION} ({digest[:12]})', 'git': _git_commit()}
-
-
-def _git_commit() -> str | None:
-    import subprocess
-    here = pathlib.Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(['git', '-C', str(here), 'rev-parse', 'HEAD'], capture_output=True, text=True,
-                             timeout=5, check=False)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() or None
-
-
-def task_key(task: dict, code_hash: str) -> str:
-    """The task's key: its physical inputs and the code version (labels and weights do not count)."""
-    return 'task-' + hashlib.sha256(canonical_json([task['physics'], code_hash]).encode()).hexdigest()[:24]
-
-
-def road_key(task: dict, code_hash: str) -> str:
-    """The road's key: route file, mission, ambient, gross mass, vehicle, driver and the code version."""
-    p = task['physics']
-    parts = [p['route_sha256'], p['mission'], p['ambient_degc'], p['gross_mass_kg'], p['vehicle'], p['driver'],
-             code_hash]
-    return 'road-' + hashlib.sha256(canonical_json(parts).encode()).hexdigest()[:24]
-
-
-# ------------------------------------------------------------------------------------------------
-# The task (runs on a worker)
-
-_ROADS: dict = {}      # per worker process: road key -> (RoadData, Route, road summary); the last few
-_ROADS_KEPT = 4
-
-
-def _vehicle(task: dict):
-    from aux_truck.vehicle import load_vehicle
-    base = load_vehicle() if task['vehicle'] == 'generic_40t' else load_vehicle(task['vehicle'])
-    return base.at_mass(float(task['gross_mass_kg']), task['mission'])
-
-
-def road_summary(route, trace, vehicle) -> dict:
-    """The road's own figures: distance, duration, the truck's fuel, and the seven auxiliaries' Table 1 (new set)."""
-    from aux_truck.audit import audit_trace
-    from aux_truck.simulation import trace_fuel_l_per_100km
-    table1 = audit_trace(trace, 'new', vehicle, route.name)
-    return {'distance_km': table1['distance_km'], 'duration_s': table1['duration_s'],
-            'truck_fuel_l_per_100km': trace_fuel_l_per_100km(trace, vehicle),
-            'table1_aux_power_kw': table1['mean_aux_power_kw'],
-            'table1_aux_fuel_l_per_100km': table1['aux_fuel_l_per_100km'],
-            'table1_r_aux_percent': table1['r_aux_percent'],
-            'fuel_cut_share': float(1.0 - trace.fuel_injected.mean())}
-
-
-def build_road(task: dict, code_hash: str, cache_dir) -> tuple[pathlib.Path, dict]:
-    """
-    The task's road bag in the cache (made when missing) and its summary.
-
-    Two workers that make the same road at once each write into a private directory and rename it
-    into place; the second finds it there and keeps the first's (the content is the same).
-    """
-    from aux_common.road_bag import write_road_bag
-    from aux_truck.routes import load_route
-    from aux_truck.simulation import simulate_route
-    key = road_key(task, code_hash)
-    final = pathlib.Path(cache_dir) / key
-    meta = final / 'road.json'
-    if meta.is_file():
-        return final, json.loads(meta.read_text())
-    from aux_bringup.study_spec import file_sha256, route_file
-    if file_sha256(route_file(task['route_source'])) != task['physics']['route_sha256']:
-        raise StudyError(f"{task['route_source']}: the route file changed since the study was read; run it again")
-    route = load_route(task['route_source'])
-    vehicle = _vehicle(task)
-    trace = simulate_route(route, vehicle, ambient_temp_degc=float(task['ambient_degc']), driver=task['driver'])
-    summary = road_summary(route, trace, vehicle)
-    summary.update({'road_key': key, 'gross_mass_kg': vehicle.mass_kg, 'ambient_degc': float(task['ambient_degc']),
-                    'route': route.name, 'vehicle': vehicle.name, 'driver': task['driver']})
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = pathlib.Path(tempfile.mkdtemp(prefix=f'.{key}-', dir=final.parent))
-    try:
-        write_road_bag(route, trace, tmp / 'bag')
-        (tmp / 'road.json').write_text(json.dumps(summary, indent=1))
-        try:
-            os.rename(tmp, final)
-        except OSError:
-            if not meta.is_file():
-                raise
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
-    return final, json.loads(meta.read_text())
-
-
-def _road(task: dict, code_hash: str, cache_dir, step_s: float):
-    from aux_bringup.closed_loop import read_road
-    from aux_truck.routes import load_route
-    key = (road_key(task, code_hash), step_s)
-    if key not in _ROADS:
-        t0 = time.perf_counter()
-        path, summary = build_road(task, code_hash, cache_dir)
-        road = read_road(path / 'bag', step_s)
-        route = load_route(task['route_source']) if task['predictor'] == 'map' else None
-        summary = dict(summary, road_build_s=time.perf_counter() - t0)
-        while len(_ROADS) >= _ROADS_KEPT:
-            _ROADS.pop(next(iter(_ROADS)))
-        _ROADS[key] = (road, route, summary)
-    road, route, summary = _ROADS[key]
-    if task['predictor'] == 'map' and route is None:
-        route = load_route(task['route_source'])
-        _ROADS[key] = (road, route, summary)
-    return road, route, summary
-
-
-def run_task(task: dict, code_hash: str, cache_dir: str, software_version: str) -> dict:
-    """
-    One task: its road and the closed loop. Never raises: a failure is a result with its error.
-
-    The result holds the inputs, the run summary, the road's figures, wall and CPU time, the worker
-    and the software version.
-    """
-    t0, c0 = time.perf_counter(), time.process_time()
-    record = {'key': task_key(task, code_hash), 'inputs': {k: v for k, v in task.items() if k != 'physics'},
-              'software_version': software_version, 'worker': f'{socket.gethostname()}:{os.getpid()}'}
-    try:
-        from aux_controller.factory import drive_variant, fitted_model, load_settings
-        files = task['electrical_files']
-        changes = dict(task['settings'])
-        if task['horizon_s'] is not None:
-            changes.update(horizon_s=task['horizon_s'], control_horizon_s=task['control_horizon_s'])
-        settings = load_settings(files.get('controller_config'), **changes)
-        road, route, summary = _road(task, code_hash, cache_dir, settings.problem.step_s)
-        plant_file = files.get(f'plant_{drive_variant(task["controller"])}')
-        truth = task['plant'] == 'truth'
-        params = fitted_model(files.get('control_model')) if truth else None
-        from aux_bringup.closed_loop import run_closed_loop
-        run = run_closed_loop(road, task['controller'], settings, params=params,
-                              predictor=task['predictor'] or 'oracle', plant=task['plant'], record=False,
-                              map_route=route, plant_params=plant_file if truth else None)
-        s = dict(run['summary'])
-        inputs = s.pop('inputs')
-        s['solver'] = inputs.get('solver')
-        s['drive_variant'] = inputs.get('drive_variant')
-        s['plant_label'] = inputs.get('plant')
-        record.update(status='ok', summary=s, road=summary, error=None)
-    except Exception as exc:  # noqa: BLE001 - the study records the failure and goes on
-        lines = [ln for ln in traceback.format_exception_only(type(exc), exc)[-1].splitlines() if ln.strip()]
-        record.update(status='failed', summary=None, road=None, error=lines[-1] if lines else repr(exc))
-    record['wall_s'] = time.perf_counter() - t0
-    record['cpu_s'] = time.process_time() - c0
-    return record
 
 
 # ------------------------------------------------------------------------------------------------
@@ -277,6 +95,30 @@ def _priority(task: dict, road_duration_s: dict) -> float:
     return road_duration_s.get(task['route'], 1.0) * factor
 
 
+def _submit(client, missing, keyed, version, cache_dir) -> dict:
+    """
+    Submit each missing run, and once each road they need as a task of its own: {task key: future}.
+
+    A road's task runs before every other task (its priority is above theirs: the runs wait for it)
+    and before the roads of shorter runs; a run depends on its road's future, so Dask passes it the
+    road's result.
+    """
+    durations = _road_durations(keyed)
+    order = sorted(missing, key=lambda k: -_priority(keyed[k], durations))
+    top = max(_priority(keyed[k], durations) for k in missing)
+    roads, futures = {}, {}
+    for key in order:
+        task = keyed[key]
+        rk = road_key(task, version['hash'])
+        priority = _priority(task, durations)
+        if rk not in roads:
+            roads[rk] = client.submit(build_road_task, task, version['hash'], str(cache_dir), key=rk, pure=False,
+                                      priority=2.0 * top + priority)
+        futures[key] = client.submit(run_task, task, version['hash'], str(cache_dir), version['version'], roads[rk],
+                                     key=key, pure=False, priority=priority)
+    return futures
+
+
 def run_study(spec: StudySpec, output_dir, scheduler: str | None = None, workers: int | None = None,
               progress: bool = True, retry_failed: bool = False, log=print) -> StudyRun:
     """
@@ -285,7 +127,7 @@ def run_study(spec: StudySpec, output_dir, scheduler: str | None = None, workers
     ``output_dir`` receives ``tasks/<key>.json``, ``results.parquet``, ``results.csv`` and
     ``study.json``; the road cache is the spec's ``road_cache`` or ``<output_dir>/roads``.
     """
-    from aux_bringup.study_spec import expand_tasks
+    from aux_bringup.study_grid import expand_tasks
     t_start = time.perf_counter()
     out = pathlib.Path(output_dir)
     tasks_dir = out / 'tasks'
@@ -359,11 +201,7 @@ def _run_on_cluster(missing, keyed, version, cache_dir, tasks_dir, scheduler, wo
         link = dashboard_address(client)
         log(f'dask: {len(client.scheduler_info()["workers"])} workers at {client.scheduler.address}'
             + (f', dashboard {link}' if link else ', no dashboard (bokeh not installed)'))
-        durations = _road_durations(keyed)
-        futures = {}
-        for key in sorted(missing, key=lambda k: -_priority(keyed[k], durations)):
-            futures[key] = client.submit(run_task, keyed[key], version['hash'], str(cache_dir), version['version'],
-                                         key=key, pure=False, priority=_priority(keyed[key], durations))
+        futures = _submit(client, missing, keyed, version, cache_dir)
         pending = set(futures.values())
         bar = tqdm(total=len(keyed), initial=done_before, desc='tasks', unit='task', disable=not progress,
                    dynamic_ncols=True)
@@ -448,7 +286,8 @@ def build_parser():
 def main(argv=None) -> int:
     """``ros2 run aux_bringup study --spec STUDY.yaml``: bad input ends with one line on stderr and status 2."""
     import sys
-    from aux_bringup.study_spec import expand_tasks, load_spec, StudySpecError
+    from aux_bringup.study_grid import expand_tasks
+    from aux_bringup.study_spec import load_spec, StudySpecError
     args = build_parser().parse_args(argv)
     try:
         if args.workers is not None and not 1 <= args.workers <= 512:

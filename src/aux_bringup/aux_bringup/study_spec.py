@@ -1,24 +1,19 @@
 """
-A fleet study's specification: the YAML file, its checks, and the tasks it expands to.
+A fleet study's specification: the YAML file and its checks.
 
 A study is a grid (and/or a sampled mission profile) over routes, ambient temperature, payload,
 electrical architecture, controller, predictor and horizon; each point is one closed-loop run (a
 task). The file's keys, their meaning and the weights: doc/studies.md. Every problem with a spec
 (a malformed file, an unknown key or route, an empty axis, a value out of range) raises
 :class:`StudySpecError` with one line naming the file, the key and the problem, before any task
-runs. Pure Python, no rclpy.
+runs. The tasks a spec expands to: aux_bringup.study_grid; the climate file: aux_bringup.study_climate.
+Pure Python, no rclpy.
 """
 from __future__ import annotations
 
-import calendar
 import dataclasses
-import hashlib
-import json
 import math
-import os
 import pathlib
-
-import numpy as np
 
 TOP_KEYS = ('name', 'description', 'routes', 'ambient', 'payload', 'vehicle', 'driver', 'electrical', 'controllers',
             'baseline', 'predictor', 'horizons', 'plant', 'settings', 'road_cache')
@@ -30,7 +25,6 @@ DRIVERS = ('paper', 'vecto')
 AMBIENT_RANGE_DEGC = (-40.0, 50.0)    # within the simulation's -50..60 degC; beyond any European road climate
 PAYLOAD_MAX_KG = 30000.0              # above any class-5 payload (full: 24 271 kg on the 8229 kg tractor)
 HORIZON_RANGE_S = (10.0, 3600.0)
-CLIMATE_YEAR = 2017
 
 
 class StudySpecError(ValueError):
@@ -180,6 +174,17 @@ def _number(value, key, bad, low=-math.inf, high=math.inf, unit=''):
     return value
 
 
+def _entries(value, axis, main, allowed, usage, bad):
+    """The entries of a list axis as (key, mapping): a bare value is ``{main: value}``; only ``allowed`` keys."""
+    for i, item in enumerate(_list(value, axis, bad)):
+        key = f'{axis}[{i}]'
+        if not isinstance(item, dict):
+            item = {main: item}
+        if set(item) - set(allowed) or main not in item:
+            bad(key, usage)
+        yield key, item
+
+
 def _share(entry, key, bad):
     share = entry.get('share', 1.0) if isinstance(entry, dict) else 1.0
     return _number(share, f'{key}.share', bad, 0.0, 1e9) or bad(f'{key}.share', 'must be > 0')
@@ -245,45 +250,8 @@ def _ambient(value, base, bad):
     return _climate(value['climate'], base, bad)
 
 
-CLIMATE_SOURCE = ('https://github.com/TUMFTM/TruckBatteryDesign, '
-                  'Step4_lifetime_simulation/Inputs/Climate_Germany_2017.csv')
-
-
-def climate_file_default() -> pathlib.Path | None:
-    """
-    The hourly Germany 2017 climate file where this machine has it, else None.
-
-    It is not redistributed with the workspace (its repository names no licence): $AUX_CLIMATE_FILE, or
-    the copy in a `shared/data` folder beside the workspace.
-    """
-    env = os.environ.get('AUX_CLIMATE_FILE')
-    if env:
-        return pathlib.Path(env)
-    root = os.environ.get('AUX_STACK_ROOT')
-    if root:
-        path = (pathlib.Path(root).parent / 'shared' / 'data' / 'TUMFTM-TruckBatteryDesign'
-                / 'Step4_lifetime_simulation' / 'Inputs' / 'Climate_Germany_2017.csv')
-        if path.is_file():
-            return path
-    return None
-
-
-def read_climate(path) -> np.ndarray:
-    """The hourly temperatures [degC] of a climate file (columns t [s from 1 Jan 00:00], T [degC]; 8760 rows)."""
-    path = pathlib.Path(path)
-    try:
-        data = np.loadtxt(path, delimiter=',', skiprows=1, ndmin=2, encoding='utf-8-sig')
-    except (OSError, ValueError) as exc:
-        raise StudySpecError(f'{path}: cannot read the climate file (columns t,T): {exc}') from None
-    if data.shape[1] < 2 or data.shape[0] < 8760:
-        raise StudySpecError(f'{path}: a climate file holds 8760 hourly rows of t,T; found {data.shape[0]}')
-    t, temp = data[:8760, 0], data[:8760, 1]
-    if not np.all(np.isfinite(temp)) or not np.allclose(np.diff(t), 3600.0):
-        raise StudySpecError(f'{path}: climate rows must be finite and 3600 s apart')
-    return temp
-
-
 def _climate(value, base, bad):
+    from aux_bringup.study_climate import climate_cases, climate_file_default, CLIMATE_SOURCE, read_climate
     if not isinstance(value, dict):
         bad('ambient.climate', 'must be a mapping (file, months, departure_hours, samples, seed)')
     extra = sorted(set(value) - {'file', 'months', 'departure_hours', 'samples', 'seed'})
@@ -297,43 +265,18 @@ def _climate(value, base, bad):
     if path is None:
         bad('ambient.climate.file', f'no climate file given and none found (set AUX_CLIMATE_FILE); the Germany 2017 '
                                     f'hourly file: {CLIMATE_SOURCE}')
-    temps = read_climate(path)
-    days = [calendar.monthrange(CLIMATE_YEAR, m)[1] for m in range(1, 13)]
-    first_day = np.cumsum([0] + days)
+    samples = seed = None
     if 'samples' in value:
-        # A sampled mission profile: departure days drawn by the calendar (every day of the chosen
-        # months alike), hours from the departure hours alike; each sample weighs the same.
-        n = int(_number(value['samples'], 'ambient.climate.samples', bad, 1, 100000))
-        rng = np.random.default_rng(int(_number(value.get('seed', 0), 'ambient.climate.seed', bad, 0, 2 ** 31)))
-        pool = [(m, d) for m in months for d in range(days[m - 1])]
-        cases = []
-        for k in range(n):
-            m, d = pool[int(rng.integers(len(pool)))]
-            h = hours[int(rng.integers(len(hours)))]
-            degc = float(temps[(first_day[m - 1] + d) * 24 + h])
-            cases.append(AmbientCase(round(degc, 3), 1.0 / n, f'{CLIMATE_YEAR}-{m:02d}-{d + 1:02d} {h:02d}h', m, h))
-        return tuple(cases)
-    # The grid: each month and departure hour at that hour's mean over the month, weighted by its days.
-    cases = []
-    total = sum(days[m - 1] for m in months) * len(hours)
-    for m in months:
-        rows = temps[first_day[m - 1] * 24:first_day[m] * 24].reshape(-1, 24)
-        for h in hours:
-            cases.append(AmbientCase(round(float(np.mean(rows[:, h])), 3), days[m - 1] / total,
-                                     f'{calendar.month_abbr[m]} {h:02d}h', m, h))
-    return tuple(cases)
+        samples = int(_number(value['samples'], 'ambient.climate.samples', bad, 1, 100000))
+        seed = int(_number(value.get('seed', 0), 'ambient.climate.seed', bad, 0, 2 ** 31))
+    return tuple(AmbientCase(*case) for case in climate_cases(read_climate(path), months, hours, samples, seed))
 
 
 def _payloads(value, bad):
     from aux_truck.declaration import LOADINGS
     entries = []
-    for i, item in enumerate(_list(value, 'payload', bad)):
-        key = f'payload[{i}]'
-        if not isinstance(item, dict):
-            item = {'loading': item}
-        extra = sorted(set(item) - {'loading', 'share'})
-        if extra or 'loading' not in item:
-            bad(f'{key}', 'must be low, reference, full, a payload in kg, or {loading: ..., share: ...}')
+    usage = 'must be low, reference, full, a payload in kg, or {loading: ..., share: ...}'
+    for key, item in _entries(value, 'payload', 'loading', ('loading', 'share'), usage, bad):
         loading = item['loading']
         if isinstance(loading, str):
             _choice(loading, LOADINGS, f'{key}.loading', bad)
@@ -431,113 +374,11 @@ def _check_settings(settings, electrical, bad):
 
 def _horizons(value, bad):
     out = []
-    for i, item in enumerate(_list(value, 'horizons', bad)):
-        key = f'horizons[{i}]'
-        if not isinstance(item, dict):
-            item = {'horizon_s': item}
-        extra = sorted(set(item) - {'horizon_s', 'control_horizon_s'})
-        if extra or 'horizon_s' not in item:
-            bad(key, 'must be a horizon in s or {horizon_s: ..., control_horizon_s: ...}')
+    usage = 'must be a horizon in s or {horizon_s: ..., control_horizon_s: ...}'
+    for key, item in _entries(value, 'horizons', 'horizon_s', ('horizon_s', 'control_horizon_s'), usage, bad):
         tp = _number(item['horizon_s'], f'{key}.horizon_s', bad, *HORIZON_RANGE_S, ' s')
         tc = _number(item.get('control_horizon_s', min(100.0, tp)), f'{key}.control_horizon_s', bad, 1.0, tp, ' s')
         out.append((tp, tc))
     if len(set(out)) != len(out):
         bad('horizons', 'a horizon appears more than once')
     return tuple(out)
-
-
-# ------------------------------------------------------------------------------------------------
-# Expansion into tasks
-
-def file_sha256(path) -> str:
-    return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()
-
-
-def route_file(source: str) -> pathlib.Path:
-    """The file behind a route source (a bundled name or a path)."""
-    from aux_truck.routes import ROUTES_DIR
-    path = pathlib.Path(source)
-    if path.is_file():
-        return path
-    for suffix in ('.csv', '.vdri'):
-        if (ROUTES_DIR / (source + suffix)).is_file():
-            return ROUTES_DIR / (source + suffix)
-    raise StudySpecError(f'{source}: route file not found')
-
-
-def gross_mass_kg(spec: StudySpec, mission: str, loading) -> float:
-    """The combination's gross mass [kg] for a loading (aux_truck.declaration; the class-5 tractor's segment)."""
-    from aux_truck import declaration as decl
-    from aux_truck.vehicle import load_vehicle
-    vehicle = load_vehicle() if spec.vehicle == 'generic_40t' else load_vehicle(spec.vehicle)
-    seg = decl.segment('Tractor', '4x2', 18.0)
-    return decl.gross_mass_kg(vehicle.curb_mass_kg, seg, mission, loading)
-
-
-def canonical_json(obj) -> str:
-    return json.dumps(obj, sort_keys=True, separators=(',', ':'), default=str)
-
-
-def expand_tasks(spec: StudySpec) -> list[dict]:
-    """
-    The study's tasks, in a stable order: one dict of inputs per closed-loop run.
-
-    Every route x ambient x payload (a mission, with its fleet weight) x electrical variant x
-    controller; the optimal (and clairvoyant) controller also x predictor x horizon. ``physics`` holds
-    what the result depends on (it makes the task key with the code version); the rest are labels.
-    """
-    from aux_truck import declaration as decl
-    tasks = []
-    route_hash = {r.source: file_sha256(route_file(r.source)) for r in spec.routes}
-    route_total = sum(r.share for r in spec.routes)
-    payload_total = sum(p.share for p in spec.payloads)
-    electrical_files = {v.name: {k: [pathlib.Path(p).name, file_sha256(p)] for k, p in v.files().items()}
-                        for v in spec.electrical}
-    vehicle_id = spec.vehicle if not pathlib.Path(spec.vehicle).is_dir() else _dir_sha256(spec.vehicle)
-    unladen_kg = gross_mass_kg(spec, 'long_haul', 0.0)
-    for r in spec.routes:
-        for a in spec.ambient:
-            for p in spec.payloads:
-                try:
-                    mass = gross_mass_kg(spec, r.mission, p.loading)
-                except decl.DeclarationError as exc:
-                    raise StudySpecError(f'{spec.path}: payload {p.loading!r} on route {r.name} '
-                                         f'({r.mission}): {exc}') from None
-                weight = r.share / route_total * a.weight * p.share / payload_total
-                mission = {'route': r.name, 'mission': r.mission, 'ambient_label': a.label, 'month': a.month,
-                           'departure_hour': a.departure_hour,
-                           'loading': p.loading if isinstance(p.loading, str) else 'kg',
-                           'payload_kg': mass - unladen_kg, 'weight': weight}
-                mission['mission_id'] = hashlib.sha256(canonical_json(
-                    [r.name, a.label, a.degc, p.loading]).encode()).hexdigest()[:12]
-                for e in spec.electrical:
-                    for c in spec.controllers:
-                        variants = ([(pr, tp, tc) for pr in spec.predictors for tp, tc in spec.horizons]
-                                    if c in USES_HORIZON else [(None, None, None)])
-                        for pr, tp, tc in variants:
-                            physics = {
-                                'route_source': r.source if not pathlib.Path(r.source).is_file()
-                                else pathlib.Path(r.source).name,
-                                'route_sha256': route_hash[r.source], 'mission': r.mission,
-                                'ambient_degc': a.degc, 'gross_mass_kg': mass, 'vehicle': vehicle_id,
-                                'driver': spec.driver, 'electrical': electrical_files[e.name],
-                                'controller': c, 'predictor': pr, 'horizon_s': tp, 'control_horizon_s': tc,
-                                'plant': spec.plant, 'settings': spec.settings,
-                            }
-                            task = dict(mission)
-                            task.update({'electrical': e.name, 'controller': c, 'predictor': pr, 'horizon_s': tp,
-                                         'control_horizon_s': tc, 'ambient_degc': a.degc, 'gross_mass_kg': mass,
-                                         'vehicle': spec.vehicle, 'driver': spec.driver, 'plant': spec.plant,
-                                         'route_source': r.source, 'electrical_files': e.files(),
-                                         'settings': spec.settings, 'physics': physics})
-                            tasks.append(task)
-    return tasks
-
-
-def _dir_sha256(directory) -> str:
-    h = hashlib.sha256()
-    for f in sorted(pathlib.Path(directory).rglob('*')):
-        if f.is_file():
-            h.update(f.name.encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()

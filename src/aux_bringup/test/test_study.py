@@ -19,8 +19,9 @@ import pytest
 import yaml
 
 from aux_bringup import study
+from aux_bringup.study_grid import expand_tasks
 from aux_bringup.study_report import fleet_figures, results_table, same_results, savings
-from aux_bringup.study_spec import expand_tasks, load_spec
+from aux_bringup.study_spec import load_spec
 from aux_common.signals import Route
 from aux_truck.routes import write_route_csv
 

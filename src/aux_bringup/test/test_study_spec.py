@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from aux_bringup import study
-from aux_bringup.study_spec import (climate_file_default, expand_tasks, load_spec, parse_spec, read_climate,
-                                    StudySpecError)
+from aux_bringup.study_climate import climate_file_default, read_climate
+from aux_bringup.study_grid import expand_tasks
+from aux_bringup.study_spec import load_spec, parse_spec, StudySpecError
 
 SPEC = pathlib.Path('spec.yaml')
 
@@ -176,7 +177,11 @@ def test_climate_samples_are_hours_of_the_file_and_reproducible(climate_csv):
 def test_example_spec_expands():
     spec = load_spec(pathlib.Path(study.__file__).resolve().parents[1] / 'config' / 'study_example.yaml')
     tasks = expand_tasks(spec)
-    assert len(tasks) == 24 and spec.settings == {'time_budget_s': 30.0}
+    assert len(tasks) == 24 and spec.settings == {'time_budget_s': 120.0}
+    # two delivery cycles at VECTO's regional-delivery payloads: 8 roads of 17.2 and 27.5 t
+    assert {t['mission'] for t in tasks} == {'regional_delivery'}
+    assert sorted({round(t['gross_mass_kg']) for t in tasks}) == [17200, 27500]
+    assert len({study.road_key(t, 'c') for t in tasks}) == 8
 
 
 # ------------------------------------------------------------------------------------------------

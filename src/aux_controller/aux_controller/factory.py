@@ -108,20 +108,54 @@ def apply_electrical(settings: ControllerSettings, params: ControlModelParams,
     return settings, params
 
 
+# Per process: the optimal controller's solvers by formulation (doc/studies.md, section 3); the last few.
+_SOLVERS: dict = {}
+SOLVERS_KEPT = 4
+
+
+def shared_solver(settings: ControllerSettings, params: ControlModelParams):
+    """
+    The optimal controller's solver for this formulation, built once per process, reset for each use.
+
+    The formulation is what the solver is built from: the problem and solver settings and the model
+    constants (the supervision settings are the controller's, not the solver's). Building the CasADi
+    and fatrop instances costs seconds; a process that runs many closed loops one after the other (a
+    study's worker) builds them once. One controller at a time may use a shared solver: the next
+    call for the same formulation resets it.
+    """
+    key = (repr(settings.problem), repr(settings.solver), repr(params))
+    solver = _SOLVERS.pop(key, None)
+    if solver is None:
+        if settings.solver.method == 'pmp':
+            from aux_controller.pmp import PmpSolver
+            solver = PmpSolver(settings, params)
+        else:
+            from aux_controller.nlp import NlpSolver
+            solver = NlpSolver(settings, params)
+            solver.prepare()
+        while len(_SOLVERS) >= SOLVERS_KEPT:
+            _SOLVERS.pop(next(iter(_SOLVERS)))
+    _SOLVERS[key] = solver     # the most recently used last
+    solver.reset()
+    return solver
+
+
 def build_controller(kind: str, settings: ControllerSettings, params: ControlModelParams, fault=None,
                      route: ExternalSeries | None = None, clairvoyant_step_s: float = 5.0,
-                     clairvoyant_replan_s: float | None = None) -> Controller:
+                     clairvoyant_replan_s: float | None = None, reuse_solver: bool = False) -> Controller:
     """
     A controller of the given kind.
 
     ``fault`` (receding_horizon.FaultInjection) is for tests of the optimal controller; ``route``
     (the whole route's external variables) and the two ``clairvoyant_*`` arguments are the
-    clairvoyant's, which plans the whole route in advance.
+    clairvoyant's, which plans the whole route in advance. ``reuse_solver``: the optimal controller
+    takes this process's solver of its formulation (:func:`shared_solver`) instead of building one.
     """
     cls = controller_class(kind)
     settings, params = apply_electrical(settings, params)
     if kind == 'optimal':
-        return cls(settings, params, fault=fault)
+        solver = shared_solver(settings, params) if reuse_solver else None
+        return cls(settings, params, fault=fault, solver=solver)
     if kind == 'clairvoyant':
         if route is None:
             raise ValueError("the clairvoyant controller needs the whole route's external variables (route=)")
