@@ -4,69 +4,118 @@ Benchmark of the fleet-study engine (wired into ``make bench`` by bench/run.py).
 On the bundled example spec (``src/aux_bringup/config/study_example.yaml``; another with
 ``AUX_BENCH_STUDY_SPEC=FILE``): study throughput with 1 and 2 local workers (cold road cache each
 time), the scaling ratio (target at least 1.7 on 2 cores), and the engine's overhead against the same
-closed loops run one after the other in one process without it (roads simulated in memory, no bags,
-no Dask; target under 5 %). The machine's load average is part of the figures: on a shared machine
-the other users' load lowers the scaling.
+closed loops run one after the other in one fresh process without it (roads simulated in memory, no
+bags, no Dask, the solver built once as in a worker; target under 5 %). The three are interleaved
+and repeated (``AUX_BENCH_STUDY_REPEATS``, default 3; the order of 1 and 2 workers alternates), so
+that a shared machine's changing load falls on all alike: median and spread (min-max) of each. The
+1-worker runs' time is also split from the table: closed loops, road builds, and the rest (the
+cluster's start, the workers' imports, submission, result files). The machine's load average is
+printed with the figures.
 """
 from __future__ import annotations
 
+import json
 import os
 import pathlib
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / 'src' / 'aux_bringup' / 'config' / 'study_example.yaml'
 
+# The same closed loops by hand, in a fresh interpreter: each road simulated once (in memory), each run on it.
+IN_PROCESS = """
+import sys, time
+t0 = time.perf_counter()
+from aux_bringup.closed_loop import RoadData, run_closed_loop
+from aux_bringup.study_grid import expand_tasks
+from aux_bringup.study_spec import load_spec
+from aux_bringup.study_task import _vehicle
+from aux_controller.factory import fitted_model, load_settings
+from aux_truck.routes import load_route
+from aux_truck.simulation import simulate_route
+roads = {}
+for task in expand_tasks(load_spec(sys.argv[1])):
+    key = (task['route_source'], task['ambient_degc'], task['gross_mass_kg'])
+    if key not in roads:
+        trace = simulate_route(load_route(task['route_source']), _vehicle(task),
+                               ambient_temp_degc=task['ambient_degc'], driver=task['driver'])
+        roads[key] = RoadData.from_trace(trace)
+    changes = dict(task['settings'])
+    if task['horizon_s'] is not None:
+        changes.update(horizon_s=task['horizon_s'], control_horizon_s=task['control_horizon_s'])
+    run_closed_loop(roads[key], task['controller'], load_settings(**changes), params=fitted_model(),
+                    predictor=task['predictor'] or 'oracle', plant=task['plant'], record=False, reuse_solver=True)
+print(time.perf_counter() - t0)
+"""
 
-def _in_process(spec) -> float:
-    """The study's closed loops by hand in this process: each road simulated once, each run on it."""
-    from aux_bringup.closed_loop import RoadData, run_closed_loop
-    from aux_bringup.study_task import _vehicle
-    from aux_bringup.study_grid import expand_tasks
-    from aux_controller.factory import load_settings
-    from aux_truck.routes import load_route
-    from aux_truck.simulation import simulate_route
+
+def _in_process(spec_path) -> float:
+    """Wall time [s] of the study's closed loops in one fresh process, imports included (as a worker's)."""
     t0 = time.perf_counter()
-    roads = {}
-    for task in expand_tasks(spec):
-        key = (task['route_source'], task['ambient_degc'], task['gross_mass_kg'])
-        if key not in roads:
-            trace = simulate_route(load_route(task['route_source']), _vehicle(task),
-                                   ambient_temp_degc=task['ambient_degc'], driver=task['driver'])
-            roads[key] = RoadData.from_trace(trace)
-        changes = dict(task['settings'])
-        if task['horizon_s'] is not None:
-            changes.update(horizon_s=task['horizon_s'], control_horizon_s=task['control_horizon_s'])
-        run_closed_loop(roads[key], task['controller'], load_settings(**changes),
-                        predictor=task['predictor'] or 'oracle', plant=task['plant'], record=False)
+    out = subprocess.run([sys.executable, '-c', IN_PROCESS, str(spec_path)], capture_output=True, text=True,
+                         check=False)
+    if out.returncode != 0:
+        raise RuntimeError(f'the in-process loops failed: {out.stderr.strip().splitlines()[-1:]}')
     return time.perf_counter() - t0
 
 
-def bench_study() -> dict:
+def _study(spec, workers: int) -> dict:
+    """One study on a fresh local cluster with a cold road cache: its wall time and the table's time split."""
+    import pandas as pd
     from aux_bringup.study import run_study
+    with tempfile.TemporaryDirectory(prefix='bench_study_') as tmp:
+        run = run_study(spec, tmp, workers=workers, progress=False, log=lambda *_: None)
+        table = pd.read_parquet(run.table_parquet)
+        roads = {}
+        for p in (pathlib.Path(tmp) / 'roads').glob('road-*/road.json'):
+            roads[p.parent.name] = json.loads(p.read_text()).get('road_build_s', 0.0)
+    if run.failed or run.ran != len(table):
+        raise RuntimeError(f'{run.failed} of {run.total} tasks failed: {table["error"].dropna().unique()[:3]}')
+    return {'wall_s': run.wall_s, 'runs_s': float(table['wall_s'].sum()), 'roads_s': float(sum(roads.values())),
+            'roads': len(roads), 'workers_used': int(table['worker'].nunique())}
+
+
+def _spread(values) -> dict:
+    return {'median': statistics.median(values), 'min': min(values), 'max': max(values)}
+
+
+def bench_study() -> dict:
     from aux_bringup.study_grid import expand_tasks
     from aux_bringup.study_spec import load_spec
-    spec = load_spec(os.environ.get('AUX_BENCH_STUDY_SPEC', EXAMPLE))
+    spec_path = pathlib.Path(os.environ.get('AUX_BENCH_STUDY_SPEC', EXAMPLE))
+    repeats = int(os.environ.get('AUX_BENCH_STUDY_REPEATS', '3'))
+    spec = load_spec(spec_path)
     n = len(expand_tasks(spec))
-    out = {'spec': pathlib.Path(spec.path).name, 'tasks': n, 'load_average_1min_start': os.getloadavg()[0]}
-    walls = {}
-    for workers in (1, 2):
-        with tempfile.TemporaryDirectory(prefix='bench_study_') as tmp:
-            run = run_study(spec, tmp, workers=workers, progress=False, log=lambda *_: None)
-            assert run.failed == 0 and run.ran == n
-            walls[workers] = run.wall_s
-        out[f'wall_{workers}_workers_s'] = run.wall_s
-        out[f'throughput_{workers}_workers_tasks_per_min'] = n / run.wall_s * 60.0
-    out['scaling_ratio'] = walls[1] / walls[2]
+    out = {'spec': spec_path.name, 'tasks': n, 'repeats': repeats, 'load_average_1min_start': os.getloadavg()[0]}
+    one, two, alone, loads = [], [], [], []
+    for rep in range(repeats):
+        for workers in ((1, 2) if rep % 2 == 0 else (2, 1)):
+            (one if workers == 1 else two).append(_study(spec, workers))
+            loads.append(os.getloadavg()[0])
+        alone.append(_in_process(spec_path))
+        loads.append(os.getloadavg()[0])
+    w1, w2 = [r['wall_s'] for r in one], [r['wall_s'] for r in two]
+    for name, walls in (('1_workers', w1), ('2_workers', w2)):
+        out[f'wall_{name}_s'] = _spread(walls)
+        out[f'throughput_{name}_tasks_per_min'] = _spread([n / w * 60.0 for w in walls])
+    out['scaling_ratio'] = _spread([a / b for a, b in zip(w1, w2)])
     out['scaling_ratio_target'] = 1.7
-    out['scaling_ratio_met'] = out['scaling_ratio'] >= 1.7
-    baseline = _in_process(spec)
-    out['in_process_wall_s'] = baseline
-    out['engine_overhead_percent'] = 100.0 * (walls[1] / baseline - 1.0)
+    out['scaling_ratio_met'] = out['scaling_ratio']['median'] >= 1.7
+    out['in_process_wall_s'] = _spread(alone)
+    out['engine_overhead_percent'] = _spread([100.0 * (a / b - 1.0) for a, b in zip(w1, alone)])
     out['engine_overhead_percent_target'] = 5.0
-    out['engine_overhead_percent_met'] = out['engine_overhead_percent'] < 5.0
-    out['load_average_1min_end'] = os.getloadavg()[0]
+    out['engine_overhead_percent_met'] = out['engine_overhead_percent']['median'] < 5.0
+    # where the 1-worker study's time goes (medians): closed loops, road builds, the rest
+    out['one_worker_runs_s'] = statistics.median(r['runs_s'] for r in one)
+    out['one_worker_road_builds_s'] = statistics.median(r['roads_s'] for r in one)
+    out['one_worker_rest_s'] = statistics.median(r['wall_s'] - r['runs_s'] - r['roads_s'] for r in one)
+    out['roads'] = one[0]['roads']
+    out['two_workers_both_used'] = all(r['workers_used'] == 2 for r in two)
+    out['load_average_1min'] = _spread(loads)
     return out
 
 

@@ -95,13 +95,14 @@ def _priority(task: dict, road_duration_s: dict) -> float:
     return road_duration_s.get(task['route'], 1.0) * factor
 
 
-def _submit(client, missing, keyed, version, cache_dir) -> dict:
+def _submit(client, missing, keyed, version, cache_dir) -> tuple[dict, dict]:
     """
-    Submit each missing run, and once each road they need as a task of its own: {task key: future}.
+    Submit each missing run, and once each road they need as a task of its own.
 
-    A road's task runs before every other task (its priority is above theirs: the runs wait for it)
-    and before the roads of shorter runs; a run depends on its road's future, so Dask passes it the
-    road's result.
+    Returns the futures of the runs by task key and of the roads by road key (the client holds them
+    to the study's end). A road's task runs before every other task (its priority is above theirs:
+    the runs wait for it) and before the roads of shorter runs; a run depends on its road's future,
+    so Dask passes it the road's result.
     """
     durations = _road_durations(keyed)
     order = sorted(missing, key=lambda k: -_priority(keyed[k], durations))
@@ -116,7 +117,7 @@ def _submit(client, missing, keyed, version, cache_dir) -> dict:
                                       priority=2.0 * top + priority)
         futures[key] = client.submit(run_task, task, version['hash'], str(cache_dir), version['version'], roads[rk],
                                      key=key, pure=False, priority=priority)
-    return futures
+    return futures, roads
 
 
 def run_study(spec: StudySpec, output_dir, scheduler: str | None = None, workers: int | None = None,
@@ -201,7 +202,7 @@ def _run_on_cluster(missing, keyed, version, cache_dir, tasks_dir, scheduler, wo
         link = dashboard_address(client)
         log(f'dask: {len(client.scheduler_info()["workers"])} workers at {client.scheduler.address}'
             + (f', dashboard {link}' if link else ', no dashboard (bokeh not installed)'))
-        futures = _submit(client, missing, keyed, version, cache_dir)
+        futures, roads = _submit(client, missing, keyed, version, cache_dir)
         pending = set(futures.values())
         bar = tqdm(total=len(keyed), initial=done_before, desc='tasks', unit='task', disable=not progress,
                    dynamic_ncols=True)
@@ -223,6 +224,7 @@ def _run_on_cluster(missing, keyed, version, cache_dir, tasks_dir, scheduler, wo
                     bar.set_postfix(failed=failed, running=_running(client, pending), refresh=True)
         finally:
             bar.close()
+            roads.clear()
     finally:
         client.close()
         if cluster is not None:

@@ -171,8 +171,6 @@ def _road(task: dict, code_hash: str, cache_dir, step_s: float, built: dict | No
     if key not in _ROADS:
         if built is None:
             path, summary = build_road(task, code_hash, cache_dir)
-        elif built['error'] is not None:
-            raise StudyError(built['error'])
         else:
             path, summary = pathlib.Path(built['path']), built['summary']
         road = read_road(path / 'bag', step_s)
@@ -189,6 +187,10 @@ def _road(task: dict, code_hash: str, cache_dir, step_s: float, built: dict | No
 # ------------------------------------------------------------------------------------------------
 # The run
 
+class _RoadFailed(RuntimeError):
+    """The road's task failed; the message is its error line, recorded as it is."""
+
+
 def run_task(task: dict, code_hash: str, cache_dir: str, software_version: str, road: dict | None = None) -> dict:
     """
     One task: the closed loop on its road. Never raises: a failure is a result with its error.
@@ -201,6 +203,8 @@ def run_task(task: dict, code_hash: str, cache_dir: str, software_version: str, 
     record = {'key': task_key(task, code_hash), 'inputs': {k: v for k, v in task.items() if k != 'physics'},
               'software_version': software_version, 'worker': f'{socket.gethostname()}:{os.getpid()}'}
     try:
+        if road is not None and road['error'] is not None:
+            raise _RoadFailed(road['error'])
         from aux_controller.factory import drive_variant, fitted_model, load_settings
         files = task['electrical_files']
         changes = dict(task['settings'])
@@ -222,7 +226,8 @@ def run_task(task: dict, code_hash: str, cache_dir: str, software_version: str, 
         s['plant_label'] = inputs.get('plant')
         record.update(status='ok', summary=s, road=summary, error=None)
     except Exception as exc:  # noqa: BLE001 - the study records the failure and goes on
-        record.update(status='failed', summary=None, road=None, error=_one_line(exc))
+        error = str(exc) if isinstance(exc, _RoadFailed) else _one_line(exc)
+        record.update(status='failed', summary=None, road=None, error=error)
     record['wall_s'] = time.perf_counter() - t0
     record['cpu_s'] = time.process_time() - c0
     return record

@@ -98,3 +98,41 @@ def test_guard_holds_the_coolant_limits_without_chatter_on_koblenz_trier(start_s
     d = np.diff(run['series']['u1'])
     flips = np.sum((np.abs(d[1:]) > 0.3) & (np.abs(d[:-1]) > 0.3) & (np.sign(d[1:]) != np.sign(d[:-1])))
     assert flips <= 2
+
+
+def test_a_reused_solver_gives_the_results_of_a_new_one(route_profile_road):
+    """
+    The optimal controller on this process's shared solver (a study's worker) runs as on a new one.
+
+    Fresh solvers on road stretches a and b; then one shared solver on a, on b, and on a again: the same
+    commands and states every step (the warm start of the last run does not leak into the next).
+    """
+    from aux_controller import factory
+    s = ControllerSettings().replace(horizon_s=300.0, control_horizon_s=50.0)
+    a, b = route_profile_road.slice(0, 250), route_profile_road.slice(120, 370)
+    fresh = [run_closed_loop(road, 'optimal', s)['series'] for road in (a, b)]
+    factory._SOLVERS.clear()
+    reused = [run_closed_loop(road, 'optimal', s, reuse_solver=True)['series'] for road in (a, b, a)]
+    assert len(factory._SOLVERS) == 1       # one formulation, built once
+    for got, want in zip(reused, fresh + fresh[:1]):
+        for name in ('u1', 'u2', 'u3', 'x1', 'x2'):
+            if name in want:
+                np.testing.assert_array_equal(got[name], want[name])
+    assert not np.array_equal(fresh[0]['u3'], fresh[1]['u3'])   # the two stretches differ: the check can fail
+
+
+def test_shared_solver_per_formulation():
+    from aux_controller import factory
+    from aux_controller.model import ControlModelParams
+    s = ControllerSettings().replace(solver='pmp')
+    p = ControlModelParams()
+    factory._SOLVERS.clear()
+    first = factory.shared_solver(s, p)
+    assert factory.shared_solver(s.replace(time_budget_s=5.0), p) is first     # supervision is not the solver's
+    other = factory.shared_solver(s.replace(horizon_s=300.0), p)
+    assert other is not first and other.n != first.n
+    assert factory.shared_solver(s, p) is first
+    for k in range(factory.SOLVERS_KEPT):
+        factory.shared_solver(s.replace(horizon_s=100.0 + 10.0 * k), p)
+    assert factory.shared_solver(s, p) is not first          # the oldest formulation was let go
+    factory._SOLVERS.clear()

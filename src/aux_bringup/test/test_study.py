@@ -131,6 +131,37 @@ def test_a_failing_task_is_a_record_not_an_exception(tmp_path):
     assert rec['status'] == 'failed' and 'no_such_setting' in rec['error']
 
 
+def test_each_road_is_one_dask_task_that_its_runs_depend_on(tmp_path):
+    from distributed import Client, wait
+    spec = load_spec(write_spec(tmp_path, settings={'time_budget_s': 30.0}))
+    keyed = {study.task_key(t, 'c'): t for t in expand_tasks(spec)}
+    assert len(keyed) == 8        # 2 ambients x 2 payloads x (rule-based, traditional): 4 roads
+    with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client:
+        futures, roads = study._submit(client, list(keyed), keyed, {'hash': 'c', 'version': 'v'}, tmp_path / 'roads')
+        wait(list(futures.values()))
+        deps = client.run_on_scheduler(lambda dask_scheduler: {
+            k: sorted(d.key for d in ts.dependencies) for k, ts in dask_scheduler.tasks.items()})
+        records = {k: f.result() for k, f in futures.items()}
+    assert sorted(roads) == sorted({study.road_key(t, 'c') for t in keyed.values()}) and len(roads) == 4
+    for key, task in keyed.items():
+        assert deps[key] == [study.road_key(task, 'c')]       # the run waits for its road, and only for it
+        assert records[key]['status'] == 'ok', records[key]['error']
+        assert records[key]['road']['road_key'] == study.road_key(task, 'c')
+    assert all(deps[rk] == [] for rk in roads)
+    built = list((tmp_path / 'roads').iterdir())
+    assert len(built) == 4 and all((p / 'road.json').is_file() for p in built)   # no private copies left
+
+
+def test_a_road_that_fails_fails_its_runs_with_its_error(tmp_path):
+    spec = load_spec(write_spec(tmp_path, ambient={'values_degc': [22.5]}, payload=['full']))
+    task = expand_tasks(spec)[0]
+    (tmp_path / 'hill.csv').write_text('distance_m,altitude_m,speed_limit_kmh\n0,1,80\n')   # changed after the check
+    road = study.build_road_task(task, 'c', str(tmp_path / 'roads'))
+    assert road['path'] is None and 'the route file changed since the study was read' in road['error']
+    rec = study.run_task(task, 'c', str(tmp_path / 'roads'), 'v', road)
+    assert rec['status'] == 'failed' and rec['error'] == road['error']
+
+
 def test_engine_config_keeps_distributeds_defaults_for_the_next_study():
     # in a fresh interpreter: distributed not imported before the first study (the bench runs two in one process)
     code = ('import dask\n'
