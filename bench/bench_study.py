@@ -79,6 +79,11 @@ def _study(spec, workers: int) -> dict:
             'roads': len(roads), 'workers_used': int(table['worker'].nunique())}
 
 
+def _progress(line: str) -> None:
+    """Each run's figures as it ends (stderr), so that a bench cut short on a loaded machine still tells."""
+    print(f'[bench_study] {line}', file=sys.stderr, flush=True)
+
+
 def _spread(values) -> dict:
     return {'median': statistics.median(values), 'min': min(values), 'max': max(values)}
 
@@ -96,8 +101,10 @@ def bench_study() -> dict:
         for workers in ((1, 2) if rep % 2 == 0 else (2, 1)):
             (one if workers == 1 else two).append(_study(spec, workers))
             loads.append(os.getloadavg()[0])
+            _progress(f'repeat {rep + 1}, {workers} workers: {(one if workers == 1 else two)[-1]}, load {loads[-1]:.1f}')
         alone.append(_in_process(spec_path))
         loads.append(os.getloadavg()[0])
+        _progress(f'repeat {rep + 1}, in one process: {alone[-1]:.1f} s, load {loads[-1]:.1f}')
     w1, w2 = [r['wall_s'] for r in one], [r['wall_s'] for r in two]
     for name, walls in (('1_workers', w1), ('2_workers', w2)):
         out[f'wall_{name}_s'] = _spread(walls)

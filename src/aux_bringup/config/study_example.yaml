@@ -1,6 +1,6 @@
 # The bundled example study (doc/studies.md): two VECTO delivery cycles, winter and summer mornings,
 # low and reference payload, the energy-optimal controller and the rule-based one against the
-# traditional truck. 24 closed-loop runs on 8 roads; minutes on 2 cores (doc/studies.md, section 6):
+# traditional truck. 24 closed-loop runs on 8 roads (how long on 2 cores: doc/studies.md, section 6):
 #   ros2 run aux_bringup study --spec src/aux_bringup/config/study_example.yaml    (or: make study)
 # (Until December 2026 the example drove the 100 km Long Haul cycle; a study that large never
 # finished in a reasonable `make study` on this shared machine, so it now drives the two delivery
