@@ -239,3 +239,23 @@ def test_default_tolerance_costs_within_a_thousandth_of_a_tight_solve():
         tight = tight_solver.solve_with_fallback(np.array(x0), route.window(0, 600))
         assert loose.success and tight.success
         assert loose.cost_s == pytest.approx(tight.cost_s, rel=1e-3, abs=1e-3 * 600)
+
+
+def test_default_soft_terminal_condition_brings_a_free_coasting_plan_to_mid_band():
+    """
+    The default settings (terminal='soft') on a coasting horizon: the charge starts near its lower limit.
+
+    Without fuel the cost is zero whatever the plan does, so only the terminal L1 penalty says where the plan must end:
+    at mid-band, which is reachable here (coasting charges for free). Measured: residual about 1e-5 of the band with
+    the penalty, -7 K in x1 with the penalty weight set to zero.
+    """
+    s = ControllerSettings()
+    assert s.problem.terminal == 'soft' and s.problem.terminal_penalty > 0.0
+    x0, data = scenario('coasting', horizon_s=s.problem.horizon_s, step_s=s.problem.step_s)
+    x0[1] = s.problem.soc_min + 0.02
+    b = state_bounds(s, data.ambient_degc)
+    r = NlpSolver(s, P).solve_with_fallback(x0, data)
+    assert r.success, r.status
+    assert r.cost_s == pytest.approx(0.0, abs=1e-9)
+    width = np.array([b.x1_max - b.x1_min, b.x2_max - b.x2_min])
+    assert np.all(np.abs(r.terminal_residual) < 1e-3 * width), (r.terminal_residual, width)
