@@ -10,6 +10,7 @@ import pytest
 
 from aux_common.interfaces import PlantSnapshot, Prediction
 from aux_controller.baselines import RuleBasedController
+from aux_controller.guard import clip_command
 from aux_controller.model import ControlModelParams, f2
 from aux_controller.nlp import NlpSolver
 from aux_controller.receding_horizon import FaultInjection, OptimalController
@@ -98,6 +99,11 @@ def test_plan_ahead_is_the_plan_the_commands_follow(solver_120):
     ctrl.update(0.0, _snap(0), Prediction(0.0, route.window(0, s.problem.n_steps)))
     ahead = ctrl.plan_ahead(3.0, 5)
     assert len(ahead) == 5
+    # The solver's own plan (stage k holds from the solve's time + k step_s), clipped into the input bounds: not
+    # command_at, which shares plan_ahead's index, so a shifted index would pass that comparison.
+    plan = ctrl.last_result.u
+    assert ahead == [clip_command(plan[k], s) for k in range(3, 8)]
+    assert len({tuple(u) for u in plan[3:9]}) > 1   # the plan changes from stage to stage: a shift shows
     for i, u in enumerate(ahead):
         c = ctrl.command_at(3.0 + i, _snap(3 + i))
         assert u == (c.pump_speed, c.fan_speed, c.generator_power)
