@@ -59,9 +59,14 @@ def test_oracle_on_a_coarse_grid_conserves_the_heat_energy():
 
 def test_oracle_by_distance_and_past_the_end():
     trace = make_trace(n=200)
+    trace.fuel_injected[-5:] = 0.0   # the recording ends coasting: holding its last sample would promise free energy
     fc = OracleForecaster(trace).forecast(np.arange(0.0, 300.0), ForecastStart(0.0, trace.distance_m[150], math.nan))
     assert fc.v3_vehicle_speed_mps[0] == trace.speed_mps[150]
     assert np.all(fc.v3_vehicle_speed_mps[50:] == trace.speed_mps[-1])   # held past the end
+    # up to the end the recorded fuel flag, past it fuel injected (no free charging after arrival)
+    assert np.array_equal(fc.fuel_injected[:50], trace.fuel_injected[150:] > 0.5)
+    assert not fc.fuel_injected[45:50].any()
+    assert fc.fuel_injected[50:].all()
 
 
 def test_message_fields_match_prediction_msg():
