@@ -211,3 +211,34 @@ def test_run_audit_single_set_and_both(traces):
     assert [r['aux_set'] for r in both] == ['new', 'old'] and both[1] == one
     with pytest.raises(ValueError, match='unknown auxiliary set'):
         audit.run_audit('sodertalje_norrkoping', 'newest', trace=tr)
+
+
+@pytest.mark.parametrize('aux_set', ['new', 'old'])
+def test_r_aux_and_f_aux_are_against_the_fuel_without_auxiliaries(traces, aux_set):
+    """
+    The definitions of section 2.2 for the total and each auxiliary: r_aux = (F_aux - F_0) / F_0, f_aux = (F_aux - F_0) / d.
+
+    F_0 is the fuel without any auxiliary, F_aux with the one (or all seven); both from the backward engine model (its
+    hand case above). A base of F_aux instead of F_0 moves r_aux by about 6 % relative: inside the paper's ranges.
+    """
+    tr = traces['sodertalje_norrkoping']
+    veh = load_vehicle()
+    r = audit.audit_trace(tr, aux_set, veh)
+    powers = auxiliary_powers_w(tr, aux_set)
+    f0_kg = np.sum(audit.engine_fuel_kg_per_s(veh, tr)) * tr.dt_s
+    d_m = tr.distance_m[-1] - tr.distance_m[0]
+    l_per_100km = 1e5 / d_m / veh.fuel_density_kg_per_l
+    cases = [(r, sum(powers.values()))] + [(r['per_auxiliary'][n], powers[n]) for n in AUX_NAMES]
+    for k, (got, p) in enumerate(cases):
+        faux_kg = np.sum(audit.engine_fuel_kg_per_s(veh, tr, p)) * tr.dt_s
+        assert faux_kg > f0_kg, k
+        want_r = 100.0 * (faux_kg - f0_kg) / f0_kg
+        assert got['r_aux_percent'] == pytest.approx(want_r, rel=1e-9), k
+        f_aux = got['aux_fuel_l_per_100km'] if k == 0 else got['fuel_l_per_100km']
+        assert f_aux == pytest.approx((faux_kg - f0_kg) * l_per_100km, rel=1e-9), k
+        mean_kw = got['mean_aux_power_kw'] if k == 0 else got['mean_power_kw']
+        assert mean_kw == pytest.approx(np.mean(p) / 1e3, rel=1e-12), k
+    # the truck's fuel with all seven, per distance
+    f_all_kg = np.sum(audit.engine_fuel_kg_per_s(veh, tr, sum(powers.values()))) * tr.dt_s
+    assert r['fuel_l_per_100km'] == pytest.approx(f_all_kg * l_per_100km, rel=1e-9)
+    assert r['distance_km'] == pytest.approx(d_m / 1e3, rel=1e-12)
