@@ -45,10 +45,16 @@ def start_recorder(out, *extra):
 
 
 def test_recorder_gets_every_played_message_byte_for_byte(tmp_path):
+    """
+    Every played message is in the bag, byte for byte, with its stamp as log time.
+
+    The flush interval is far longer than the run, so no periodic flush writes anything: the bag is written by the
+    recorder's close() on SIGINT alone.
+    """
     src = tmp_path / 'road'
     counts = write_plumbing_bag(src, n_steps=80)['messages']
     played = sum(counts[t] for t in TOPICS)   # the player publishes its own /clock, not the bag's
-    rec = start_recorder(tmp_path / 'rec')
+    rec = start_recorder(tmp_path / 'rec', '--flush-interval-s', '1000')
     try:
         play = subprocess.run(['ros2', 'run', 'aux_bringup', 'play', str(src), '--rate', '200',
                                '--wait-topics', *TOPICS, '--wait-subscribers', '1'],
@@ -56,12 +62,14 @@ def test_recorder_gets_every_played_message_byte_for_byte(tmp_path):
         assert play.returncode == 0, play.stderr
         assert f'published {played} messages' in play.stdout
         time.sleep(0.5)
+        assert not list((tmp_path / 'rec').glob('*.mcap')), 'a flush came before close(): close() is not tested'
     finally:
         rec.send_signal(signal.SIGINT)
         out, _ = rec.communicate(timeout=20)
     assert rec.returncode == 0, out
     assert f'{played} messages' in out, out
     got, want = raw_messages(tmp_path / 'rec'), raw_messages(src)
+    assert {t: len(got.get(t, [])) for t in TOPICS} == {t: counts[t] for t in TOPICS}
     for topic in TOPICS:
         assert same_payload([r for _, r in got[topic]], [r for _, r in want[topic]]), topic
         assert [t for t, _ in got[topic]] == [t for t, _ in want[topic]], topic  # stamps as log time
@@ -71,7 +79,7 @@ def test_recorder_gets_every_played_message_byte_for_byte(tmp_path):
 def test_ctrl_c_or_sigterm_mid_run_leaves_a_readable_bag(tmp_path, sig):
     src = tmp_path / 'road'
     write_plumbing_bag(src, n_steps=200)
-    rec = start_recorder(tmp_path / 'rec', '--flush-interval-s', '0.2')
+    rec = start_recorder(tmp_path / 'rec', '--flush-interval-s', '1.0')
     play = start_player(src, 40)
     try:
         # mid-run: once the recorder has flushed some of the 200 vehicle states (a fixed 4 s of wall time
@@ -84,10 +92,13 @@ def test_ctrl_c_or_sigterm_mid_run_leaves_a_readable_bag(tmp_path, sig):
     finally:
         stop_player(play)
     assert rec.returncode == 0, out
-    assert '[record]' in out  # its shutdown report: the bag was closed, not abandoned
+    # Its shutdown report counts what it received; the bag must hold exactly that: the tail received after the last
+    # flush (up to 1 s, 40 steps at this rate) is written by close() alone.
+    reported = dict(item.split('=') for item in out.split('[record] ')[-1].split(': ', 1)[1].split(', '))
     got, want = raw_messages(tmp_path / 'rec'), raw_messages(src)
+    assert {t: len(got.get(t, [])) for t in TOPICS} == {t: int(reported['/' + t]) for t in TOPICS}, out
     n = len(got['vehicle/state'])
-    assert 10 < n < 200, f'{n} vehicle states recorded'
+    assert 10 < n < 200, f'{n} vehicle states recorded'   # mid-run: the signal came before the player's end
     assert same_payload([r for _, r in got['vehicle/state']], [r for _, r in want['vehicle/state']][:n])
 
 

@@ -216,7 +216,9 @@ def test_run_audit_single_set_and_both(traces):
 @pytest.mark.parametrize('aux_set', ['new', 'old'])
 def test_r_aux_and_f_aux_are_against_the_fuel_without_auxiliaries(traces, aux_set):
     """
-    The definitions of section 2.2 for the total and each auxiliary: r_aux = (F_aux - F_0) / F_0, f_aux = (F_aux - F_0) / d.
+    The definitions of section 2.2, for the total and each auxiliary.
+
+    r_aux = (F_aux - F_0) / F_0, f_aux = (F_aux - F_0) / d.
 
     F_0 is the fuel without any auxiliary, F_aux with the one (or all seven); both from the backward engine model (its
     hand case above). A base of F_aux instead of F_0 moves r_aux by about 6 % relative: inside the paper's ranges.

@@ -1,0 +1,71 @@
+"""
+The recorder node's close() in a real rclpy context (aux_bringup.record_node.Recorder, in-process).
+
+With a flush interval far longer than the run no periodic flush ever writes: every message in the bag got there
+through close(). The process tests (test_record_play.py) cover the same through `ros2 run` and signals.
+"""
+import time
+
+import pytest
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rosbags.rosbag2 import Reader
+from sensor_msgs.msg import NavSatFix
+
+from aux_bringup.record_node import Recorder
+from aux_common.node_util import QOS_STREAM
+
+N = 40
+
+
+def spin_until(ex, done, timeout_s=20.0):
+    end = time.monotonic() + timeout_s
+    while not done() and time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.01)
+    return done()
+
+
+@pytest.fixture
+def graph():
+    with Context() as ctx:
+        ex = SingleThreadedExecutor(context=ctx)
+        nodes = []
+
+        def add(node):
+            nodes.append(node)
+            ex.add_node(node)
+            return node
+        yield ctx, ex, add
+        ex.shutdown()
+        for node in nodes:
+            node.destroy_node()
+
+
+def fix(k):
+    msg = NavSatFix()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 100 + k, 5000 * k
+    msg.latitude, msg.longitude, msg.altitude = 50.0 + 1e-4 * k, 7.0 - 1e-4 * k, float(k)
+    return msg
+
+
+def test_close_writes_every_message_received_when_no_flush_came(graph, tmp_path, capsys):
+    ctx, ex, add = graph
+    out = tmp_path / 'rec'
+    rec = add(Recorder(str(out), ['gps/fix'], flush_interval_s=1e6, overwrite=False, context=ctx))
+    peer = add(Node('recorder_close_peer', context=ctx))
+    pub = peer.create_publisher(NavSatFix, 'gps/fix', QOS_STREAM)
+    assert spin_until(ex, lambda: pub.get_subscription_count() > 0), 'the recorder never subscribed'
+    for k in range(N):
+        pub.publish(fix(k))
+    assert spin_until(ex, lambda: rec.writer.counts['/gps/fix'] == N), rec.writer.counts
+    assert not list(out.glob('*.mcap')), 'a segment was written before close(): the test would not test close()'
+    rec.close()
+    assert f'[record] {N} messages in {out}' in capsys.readouterr().out
+    with Reader(out) as reader:
+        got = [(t, bytes(raw)) for _, t, raw in reader.messages()]
+        assert [c.topic for c in reader.connections] == ['/gps/fix']
+    assert [t for t, _ in got] == [(100 + k) * 1_000_000_000 + 5000 * k for k in range(N)]   # header stamps
+    from rclpy.serialization import deserialize_message
+    lat = [deserialize_message(raw, NavSatFix).latitude for _, raw in got]
+    assert lat == [50.0 + 1e-4 * k for k in range(N)]
