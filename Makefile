@@ -1,6 +1,6 @@
 SHELL := /bin/bash
 .ONESHELL:
-.PHONY: setup demo test test-fast bench study clean
+.PHONY: setup demo test test-fast bench study mutation clean
 
 # All set-up from nothing (idempotent; a second run takes about a second).
 setup:
@@ -32,6 +32,13 @@ bench: setup
 study: setup
 	source ./env.sh
 	ros2 run aux_bringup study --spec src/aux_bringup/config/study_example.yaml --output results/studies/example
+
+# Mutation testing of the core modules (doc/testing.md): mutmut, one module at a time under nice 19, each
+# mutant against its module's fast tests; prints the score per module and the survivors. Not part of CI.
+# MUTATION_MODULES=audit,cooling,...  MUTATION_MAX_S=900 (per module)  MUTATION_JOBS=2  MUTATION_SHOW=5
+mutation: setup
+	source ./env.sh
+	python tools/mutation.py
 
 clean:
 	rm -rf build install log .venv results bench/results

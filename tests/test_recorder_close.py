@@ -69,3 +69,44 @@ def test_close_writes_every_message_received_when_no_flush_came(graph, tmp_path,
     from rclpy.serialization import deserialize_message
     lat = [deserialize_message(raw, NavSatFix).latitude for _, raw in got]
     assert lat == [50.0 + 1e-4 * k for k in range(N)]
+
+
+def test_overwrite_progress_and_a_topic_found_by_discovery(graph, tmp_path):
+    """
+    An existing bag is replaced with overwrite; a topic outside the graph table is found by discovery.
+
+    Its messages carry no header, so their log time is the recorder's clock at reception (not bytes of the payload
+    read as a stamp); every vehicle state written is announced on recorder/progress with its stamp.
+    """
+    from aux_msgs.msg import VehicleState
+    from std_msgs.msg import Header, String
+    ctx, ex, add = graph
+    out = tmp_path / 'rec'
+    out.mkdir()
+    (out / 'old.txt').write_text('an earlier run')
+    peer = add(Node('recorder_discovery_peer', context=ctx))
+    chatter = peer.create_publisher(String, 'chatter', QOS_STREAM)
+    states = peer.create_publisher(VehicleState, 'vehicle/state', QOS_STREAM)
+    progress = []
+    peer.create_subscription(Header, 'recorder/progress', lambda m: progress.append(m.stamp.sec), QOS_STREAM)
+    t_before = time.time_ns()
+    rec = add(Recorder(str(out), ['vehicle/state', 'chatter'], flush_interval_s=1e6, overwrite=True, context=ctx))
+    assert not (out / 'old.txt').exists()
+    assert spin_until(ex, lambda: chatter.get_subscription_count() > 0 and states.get_subscription_count() > 0
+                      and peer.count_publishers('recorder/progress') > 0), 'the recorder never subscribed'
+    for k in range(5):
+        chatter.publish(String(data=f'\x01\x01 message {k}'))   # bytes that would read as a stamp if taken as one
+        msg = VehicleState()
+        msg.header.stamp.sec = 1000 + k
+        states.publish(msg)
+    assert spin_until(ex, lambda: len(progress) == 5 and rec.writer.counts.get('/chatter') == 5), \
+        (progress, rec.writer.counts)
+    rec.close()
+    t_after = time.time_ns()
+    assert progress == [1000 + k for k in range(5)]
+    with Reader(out) as reader:
+        times = {}
+        for conn, t, _ in reader.messages():
+            times.setdefault(conn.topic, []).append(t)
+    assert times['/vehicle/state'] == [(1000 + k) * 1_000_000_000 for k in range(5)]
+    assert len(times['/chatter']) == 5 and all(t_before <= t <= t_after for t in times['/chatter']), times

@@ -1,0 +1,192 @@
+"""
+`make mutation`: mutation testing of the core modules with mutmut, one module at a time.
+
+For each module a scratch directory build/mutation/<module>/ holds a copy of the module's Python package
+(src/<pkg>/<pkg> as src/<pkg>) and a mutmut configuration that mutates that one file and runs the module's own fast
+tests (from their place in the workspace). mutmut copies the package into mutants/ and puts mutants/src first on the
+import path, so the tests import the mutated package, not colcon's install; mutmut itself refuses to run when a
+forced-fail run passes (the tests do not reach the mutated code). Every mutant runs only the tests that called the
+mutated function. Figures per module and the surviving mutants are printed at the end. doc/testing.md has the
+measured scores and the reasons for the survivors left.
+
+Environment: MUTATION_MODULES (comma-separated names of MODULES below, default all), MUTATION_MAX_S (wall-time
+budget per module [s], default 900; past it the module's run is stopped and the mutants checked so far are scored),
+MUTATION_JOBS (mutmut workers, default 2), MUTATION_SHOW (diffs of at most this many survivors per module, default 5).
+Runs under nice 19: the heaviest job on a shared machine.
+"""
+import json
+import os
+import pathlib
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+WORK = ROOT / 'build' / 'mutation'
+FAST = ['-m', 'not slow and not processes and not linter']
+
+# module name -> (package, file in the package, test paths relative to the workspace, extra pytest arguments)
+MODULES = {
+    'audit': ('aux_truck', 'audit.py', ['src/aux_truck/test/test_audit.py'], FAST),
+    'vehicle': ('aux_truck', 'vehicle.py', ['src/aux_truck/test/test_vehicle.py'], FAST),
+    'powertrain': ('aux_truck', 'powertrain.py', ['src/aux_truck/test/test_vehicle.py'], FAST),
+    'simulation': ('aux_truck', 'simulation.py', ['src/aux_truck/test/test_vehicle.py'], FAST),
+    'cooling': ('aux_plant', 'cooling.py',
+                ['src/aux_plant/test/test_cooling.py', 'src/aux_plant/test/test_properties.py'], FAST),
+    'electrical': ('aux_plant', 'electrical.py',
+                   ['src/aux_plant/test/test_electrical.py', 'src/aux_plant/test/test_properties.py'], FAST),
+    'model': ('aux_controller', 'model.py',
+              ['src/aux_controller/test/test_model_properties.py',
+               'src/aux_controller/test/test_bad_control_model_params.py'], FAST),
+    'problem': ('aux_controller', 'problem.py', ['src/aux_controller/test/test_optima.py'], FAST),
+    'discretisation': ('aux_controller', 'discretisation.py',
+                       ['src/aux_controller/test/test_model_properties.py', 'src/aux_controller/test/test_optima.py'],
+                       FAST),
+    'nlp': ('aux_controller', 'nlp.py', ['src/aux_controller/test/test_optima.py'], FAST),
+    'receding_horizon': ('aux_controller', 'receding_horizon.py',
+                         ['src/aux_controller/test/test_receding_horizon.py'], FAST),
+    'guard': ('aux_controller', 'guard.py', ['src/aux_controller/test/test_guard.py'], FAST),
+    'forecast': ('aux_predictor', 'forecast.py',
+                 ['src/aux_predictor/test/test_forecast.py', 'src/aux_predictor/test/test_forecast_vehicle.py'], FAST),
+    'map_matching': ('aux_predictor', 'map_matching.py', ['src/aux_predictor/test/test_map_matching.py'], FAST),
+    'bagio': ('aux_common', 'bagio.py',
+              ['tests/test_recorder_close.py', 'tests/test_bag_roundtrip.py', 'src/aux_common/test/test_bad_bags.py'],
+              FAST),
+    'record_node': ('aux_bringup', 'record_node.py', ['tests/test_recorder_close.py'], []),
+}
+
+# modules whose tests run rclpy: DDS threads do not survive a fork, so mutmut forks its workers from a clean server
+FORK_UNSAFE = {'record_node', 'bagio'}
+
+
+def prepare(name: str) -> pathlib.Path:
+    """
+    The scratch copy of a module's package, its tests and their helpers, as mutmut wants it.
+
+    The package laid out as in its ament package (<pkg>/, test/, config/), the workspace tests under tests/ with
+    their helpers, the root conftest.py and pytest.ini; mutmut copies it all into mutants/. Paths the tests reach
+    outside their package (the bags, the interface package) are links into the workspace.
+    """
+    pkg, filename, tests, extra = MODULES[name]
+    work = WORK / name
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
+    ignore = shutil.ignore_patterns('__pycache__')
+    src = ROOT / 'src' / pkg
+    shutil.copytree(src / pkg, work / pkg, ignore=ignore)
+    for sub in ('test', 'config'):
+        if (src / sub).is_dir():
+            shutil.copytree(src / sub, work / sub, ignore=ignore)
+    shutil.copytree(ROOT / 'tests' / 'support', work / 'tests' / 'support', ignore=ignore)
+    for t in tests:
+        if t.startswith('tests/'):
+            shutil.copy2(ROOT / t, work / t)
+    for f in ('conftest.py', 'pytest.ini'):
+        shutil.copy2(ROOT / f, work / f)
+    (work / 'mutants').mkdir()
+    (work / 'mutants' / 'bags').symlink_to(ROOT / 'bags')
+    (work / 'aux_msgs').symlink_to(ROOT / 'src' / 'aux_msgs')   # test/ -> parents[2] / 'aux_msgs'
+    (work / 'mutants' / 'tests' / 'bad_inputs').parent.mkdir(parents=True)
+    (work / 'mutants' / 'tests' / 'bad_inputs').symlink_to(ROOT / 'tests' / 'bad_inputs')
+    selection = [t.replace(f'src/{pkg}/', '') for t in tests] + extra + ['-p', 'no:cacheprovider']
+    isolation = 'forkserver' if name in FORK_UNSAFE else 'fork'
+    lines = ['[mutmut]', f'source_paths = {pkg}', f'only_mutate = {pkg}/{filename}',
+             'also_copy =', '    conftest.py', '    pytest.ini', '    config',
+             f'process_isolation = {isolation}',
+             'pytest_add_cli_args_test_selection =', *(f'    {a}' for a in selection), '']
+    (work / 'setup.cfg').write_text('\n'.join(lines))
+    return work
+
+
+def run_module(name: str, budget_s: float, jobs: int) -> float:
+    work = prepare(name)
+    log = open(work / 'mutmut.log', 'w')
+    t0 = time.monotonic()
+    proc = subprocess.Popen(['nice', '-n', '19', sys.executable, '-m', 'mutmut', 'run', '--max-children', str(jobs)],
+                            cwd=work, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        proc.wait(timeout=budget_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        print(f'[mutation] {name}: time budget of {budget_s:.0f} s used up; scoring the mutants checked so far')
+    log.close()
+    return time.monotonic() - t0
+
+
+def results(name: str) -> dict:
+    from mutmut.stats import status_by_exit_code
+    pkg, filename, _, _ = MODULES[name]
+    meta = WORK / name / 'mutants' / pkg / (filename + '.meta')
+    if not meta.exists():
+        return {}
+    codes = json.loads(meta.read_text())['exit_code_by_key']
+    return {key: status_by_exit_code[code] for key, code in codes.items()}
+
+
+def show(name: str, mutant: str) -> str:
+    out = subprocess.run([sys.executable, '-m', 'mutmut', 'show', mutant], cwd=WORK / name, capture_output=True,
+                         text=True)
+    return out.stdout.strip()
+
+
+def main() -> int:
+    names = [n.strip() for n in os.environ.get('MUTATION_MODULES', ','.join(MODULES)).split(',') if n.strip()]
+    unknown = [n for n in names if n not in MODULES]
+    if unknown:
+        print(f'MUTATION_MODULES: unknown module(s) {", ".join(unknown)}; known: {", ".join(MODULES)}',
+              file=sys.stderr)
+        return 2
+    try:
+        budget_s = float(os.environ.get('MUTATION_MAX_S', '900'))
+        jobs = int(os.environ.get('MUTATION_JOBS', '2'))
+        n_show = int(os.environ.get('MUTATION_SHOW', '5'))
+    except ValueError as exc:
+        print(f'MUTATION_MAX_S / MUTATION_JOBS / MUTATION_SHOW: not a number ({exc})', file=sys.stderr)
+        return 2
+    if not (budget_s > 0 and jobs >= 1):
+        print(f'MUTATION_MAX_S must be > 0 and MUTATION_JOBS >= 1, got {budget_s}, {jobs}', file=sys.stderr)
+        return 2
+    rows = []
+    for name in names:
+        print(f'[mutation] {name}: mutmut over src/{MODULES[name][0]}/{MODULES[name][0]}/{MODULES[name][1]} '
+              f'(log: {(WORK / name / "mutmut.log").relative_to(ROOT)})', flush=True)
+        elapsed = run_module(name, budget_s, jobs)
+        res = results(name)
+        if not res:
+            print(f'[mutation] {name}: no results (see the log)')
+        rows.append((name, res, elapsed))
+        survivors = sorted(k for k, s in res.items() if s in ('survived', 'suspicious', 'timeout'))
+        for k in survivors[:n_show]:
+            print(show(name, k))
+        if survivors:
+            print(f'[mutation] {name}: survivors: {" ".join(survivors)}', flush=True)
+    print('\n| module | mutants | checked | killed | survived | no tests | other | score [%] | wall [s] |')
+    print('|---|---|---|---|---|---|---|---|---|')
+    tot = [0, 0, 0, 0]
+    for name, res, elapsed in rows:
+        st = list(res.values())
+        checked = [s for s in st if s not in ('not checked', 'check was interrupted by user')]
+        killed = sum(s in ('killed', 'caught by type check', 'timeout') for s in checked)
+        survived = sum(s in ('survived', 'suspicious') for s in checked)
+        no_tests = sum(s == 'no tests' for s in checked)
+        other = len(checked) - killed - survived - no_tests
+        scored = killed + survived + no_tests
+        score = 100.0 * killed / scored if scored else float('nan')
+        print(f'| {name} | {len(st)} | {len(checked)} | {killed} | {survived} | {no_tests} | {other} | {score:.1f} '
+              f'| {elapsed:.0f} |')
+        tot = [tot[0] + killed, tot[1] + scored, tot[2] + len(st), tot[3] + len(checked)]
+    if tot[1]:
+        print(f'| all | {tot[2]} | {tot[3]} | {tot[0]} | | | | {100.0 * tot[0] / tot[1]:.1f} | |')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
