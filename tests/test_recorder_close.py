@@ -53,10 +53,15 @@ def test_close_writes_every_message_received_when_no_flush_came(graph, tmp_path,
     ctx, ex, add = graph
     out = tmp_path / 'rec'
     rec = add(Recorder(str(out), ['gps/fix'], flush_interval_s=1e6, overwrite=False, context=ctx))
+    assert rec.get_name() == 'recorder'   # the name the graph's tools and parameter files address
     peer = add(Node('recorder_close_peer', context=ctx))
     pub = peer.create_publisher(NavSatFix, 'gps/fix', QOS_STREAM)
     assert spin_until(ex, lambda: pub.get_subscription_count() > 0), 'the recorder never subscribed'
-    for k in range(N):
+    for k in range(N // 2):
+        pub.publish(fix(k))
+    assert spin_until(ex, lambda: rec.writer.counts['/gps/fix'] == N // 2), rec.writer.counts
+    spin_until(ex, lambda: False, timeout_s=1.2)   # longer than the writer's default interval (1 s): not this one's
+    for k in range(N // 2, N):
         pub.publish(fix(k))
     assert spin_until(ex, lambda: rec.writer.counts['/gps/fix'] == N), rec.writer.counts
     assert not list(out.glob('*.mcap')), 'a segment was written before close(): the test would not test close()'
@@ -110,3 +115,32 @@ def test_overwrite_progress_and_a_topic_found_by_discovery(graph, tmp_path):
             times.setdefault(conn.topic, []).append(t)
     assert times['/vehicle/state'] == [(1000 + k) * 1_000_000_000 for k in range(5)]
     assert len(times['/chatter']) == 5 and all(t_before <= t <= t_after for t in times['/chatter']), times
+
+
+def test_the_periodic_flush_writes_while_no_message_comes(graph, tmp_path):
+    """
+    A flush interval of 0.2 s: what came before a quiet spell is on disk 0.2 s later, before any close().
+
+    The writer also flushes when a message arrives after the interval; only the recorder's own timer flushes
+    while nothing arrives (what a SIGKILL in a quiet spell would otherwise lose).
+    """
+    ctx, ex, add = graph
+    out = tmp_path / 'rec'
+    rec = add(Recorder(str(out), ['gps/fix'], flush_interval_s=0.2, overwrite=False, context=ctx))
+    peer = add(Node('recorder_flush_peer', context=ctx))
+    pub = peer.create_publisher(NavSatFix, 'gps/fix', QOS_STREAM)
+    assert spin_until(ex, lambda: pub.get_subscription_count() > 0), 'the recorder never subscribed'
+    for k in range(3):
+        pub.publish(fix(k))
+    assert spin_until(ex, lambda: rec.writer.counts['/gps/fix'] == 3), rec.writer.counts
+    assert spin_until(ex, lambda: on_disk(out) == 3, timeout_s=0.9), f'{on_disk(out)} of 3 messages on disk after 0.9 s'
+    with Reader(out) as reader:   # readable as it is, without close()
+        assert len(list(reader.messages())) == 3
+    rec.close()
+
+
+def on_disk(bag):
+    """Messages in the closed segments the bag's metadata.yaml lists."""
+    import yaml
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    return meta['message_count']
