@@ -66,7 +66,7 @@ def test_close_writes_every_message_received_when_no_flush_came(graph, tmp_path,
     assert spin_until(ex, lambda: rec.writer.counts['/gps/fix'] == N), rec.writer.counts
     assert not list(out.glob('*.mcap')), 'a segment was written before close(): the test would not test close()'
     rec.close()
-    assert f'[record] {N} messages in {out}' in capsys.readouterr().out
+    assert f'[record] {N} messages in {out}: /gps/fix={N}\n' in capsys.readouterr().out
     with Reader(out) as reader:
         got = [(t, bytes(raw)) for _, t, raw in reader.messages()]
         assert [c.topic for c in reader.connections] == ['/gps/fix']
@@ -126,7 +126,10 @@ def test_the_periodic_flush_writes_while_no_message_comes(graph, tmp_path):
     """
     ctx, ex, add = graph
     out = tmp_path / 'rec'
-    rec = add(Recorder(str(out), ['gps/fix'], flush_interval_s=0.2, overwrite=False, context=ctx))
+    # on sim time with no /clock the node's clock stands still: the flushes go by the steady wall clock
+    from rclpy.parameter import Parameter
+    rec = add(Recorder(str(out), ['gps/fix'], flush_interval_s=0.2, overwrite=False, context=ctx,
+                       parameter_overrides=[Parameter('use_sim_time', value=True)]))
     peer = add(Node('recorder_flush_peer', context=ctx))
     pub = peer.create_publisher(NavSatFix, 'gps/fix', QOS_STREAM)
     assert spin_until(ex, lambda: pub.get_subscription_count() > 0), 'the recorder never subscribed'
@@ -144,3 +147,21 @@ def on_disk(bag):
     import yaml
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     return meta['message_count']
+
+
+def test_a_latched_topic_published_before_the_recorder_started_is_recorded(graph, tmp_path):
+    """The route profile is latched: a recorder started after it was published still gets it."""
+    from aux_common.node_util import QOS_LATCHED
+    from aux_msgs.msg import RouteProfile
+    ctx, ex, add = graph
+    peer = add(Node('recorder_latched_peer', context=ctx))
+    pub = peer.create_publisher(RouteProfile, 'route/profile', QOS_LATCHED)
+    msg = RouteProfile()
+    msg.header.stamp.sec = 7
+    pub.publish(msg)
+    out = tmp_path / 'rec'
+    rec = add(Recorder(str(out), ['route/profile'], flush_interval_s=1e6, overwrite=False, context=ctx))
+    spin_until(ex, lambda: rec.writer.counts['/route/profile'] == 1, timeout_s=5.0)
+    rec.close()
+    with Reader(out) as reader:
+        assert [t for _, t, _ in reader.messages()] == [7 * 1_000_000_000]
