@@ -90,3 +90,55 @@ def test_coolant_guard_generator_pays_for_the_extra_cooling():
     assert u[0] > plan[0] and u[1] > plan[1]
     assert f2(*u, 1200.0, P) == pytest.approx(f2(*plan, 1200.0, P), abs=1e-12)
     assert g.apply(1.0, 70.6, plan)[2] == plan[2]                  # less cooling: the generator as planned
+
+
+def test_coolant_guard_extrapolates_one_step_only_from_a_fresh_measurement():
+    """
+    The trend over the last interval, extrapolated one step h ahead, counts while the interval is 0 < dt <= 2 h.
+
+    h = 2 s here, so that dt / h and dt * h differ. By hand: the blend zone starts 1 K below the 95 degC limit and
+    reaches full cooling 0.5 K later (first test); w = (t_next - 94.0) / 0.5.
+    """
+    from aux_common.interfaces import Command
+    from aux_controller.guard import CoolantGuard
+    s = ControllerSettings().replace(step_s=2.0)
+    assert s.problem.step_s == 2.0
+    u = (0.3, 0.4, 0.2)
+
+    def blended(w):
+        return pytest.approx((0.3 + w * 0.7, 0.4 + w * 0.6))
+
+    g = CoolantGuard(s, P)
+    assert g.apply(0.0, 93.5, u)[:2] == (0.3, 0.4)
+    # dt = h: 93.8 + 0.3 / 2 * 2 = 94.1 -> w = 0.2
+    assert g.apply(2.0, 93.8, u)[:2] == blended(0.2)
+    g.reset()
+    g.apply(0.0, 93.3, u)
+    assert g.apply(4.0, 93.9, u)[:2] == blended(0.4)       # dt = 2 h, still fresh: 93.9 + 0.6 / 4 * 2 = 94.2
+    g.reset()
+    g.apply(0.0, 93.0, u)
+    assert g.apply(5.0, 93.9, u)[:2] == (0.3, 0.4)         # dt > 2 h: stale, the measurement alone (93.9 < 94.0)
+    g.reset()
+    g.apply(0.0, 93.9, u)
+    assert g.apply(0.0, 93.9, u)[:2] == (0.3, 0.4)         # dt = 0: no trend (and no division by zero)
+    # another controller's command observed through pass_through gives the trend just as well
+    g.reset()
+    cmd = Command(0.3, 0.4, 0.2, 'fallback')
+    assert g.pass_through(0.0, 93.3, cmd) is cmd
+    assert g.apply(4.0, 93.9, u)[:2] == blended(0.4)
+
+
+def test_clip_command_into_the_input_bounds():
+    from aux_controller.guard import clip_command
+    s = ControllerSettings()
+    lo1, lo2 = s.problem.pump_min, s.problem.fan_min
+    assert clip_command((0.5, 0.6, 0.7), s) == (0.5, 0.6, 0.7)
+    assert clip_command((-0.1, -0.2, -0.3), s) == (lo1, lo2, 0.0)
+    assert clip_command((1.2, 1.3, 1.4), s) == (1.0, 1.0, 1.0)
+    assert clip_command((lo1 - 1e-9, 1.0 + 1e-9, 1e-9), s) == (lo1, 1.0, 1e-9)
+    assert all(type(v) is float for v in clip_command([np_float(0.5), np_float(0.5), np_float(0.5)], s))
+
+
+def np_float(x):
+    import numpy as np
+    return np.float64(x)
