@@ -96,3 +96,38 @@ def test_the_discretised_step_keeps_the_orders(steps, name, x1, x2, u1, u2, a, b
     assert x_hi[0] == x_lo[0]   # the generator does not touch the coolant
     x_more = np.asarray(F([x1, x2], [u1, u2, lo], [v1 + 1e3, v2, v3, v4]), dtype=float).ravel()
     assert x_more[0] > x_lo[0]
+
+
+def test_model_1_by_hand_at_one_point():
+    """
+    psi_c, psi_n, f2 and rhs at one point, by hand from the default constants' physical meaning.
+
+    c10 and c11 are the pump's 2 kW and the fan's 12 kW at full speed over the 1 kWh buffer, cubic in speed; c8 the
+    generator's 10 kW; c9 1/capacity.
+    """
+    from aux_controller.model import psi_c, rhs
+    p = ControlModelParams()
+    cap_j = 3.6e6
+    assert psi_c(1.0, 1.0, p) * cap_j == pytest.approx(14e3, rel=1e-12)
+    assert psi_c(0.5, 0.0, p) * cap_j == pytest.approx(2e3 / 8, rel=1e-12)
+    assert psi_c(0.0, 0.5, p) * cap_j == pytest.approx(12e3 / 8, rel=1e-12)
+    # generator at 0.8 (8 kW), load 1 kW, pump 0.5 (250 W), fan 0.5 (1.5 kW): 5.25 kW into the buffer
+    psi = net_buffer_power(0.5, 0.5, 0.8, 1000.0, p)
+    assert psi * cap_j == pytest.approx(8e3 - 1e3 - 250.0 - 1.5e3, rel=1e-12)
+    assert f2(0.5, 0.5, 0.8, 1000.0, p) == pytest.approx(psi - p.c7 * psi ** 2, rel=1e-12)
+    x, u, v = (40.0, 0.5), (0.3, 0.7, 0.8), (120e3, 20e3, 22.0, 1000.0)
+    assert rhs(x, u, v, p) == (f1(40.0, 0.3, 0.7, 120e3, 20e3, 22.0, p), f2(0.3, 0.7, 0.8, 1000.0, p))
+
+
+@pytest.mark.parametrize('name', ['c1', 'c2', 'c8'])
+def test_the_constants_that_must_be_positive(name):
+    import dataclasses
+    from aux_controller.model import ControlModelParamsError
+    with pytest.raises(ControlModelParamsError, match='c1, c2 and c8 must be > 0'):
+        dataclasses.replace(ControlModelParams(), **{name: 0.0})
+    for other in ('c3', 'c6', 'c7', 'c10'):   # zero is a valid value of the others; negative is not
+        dataclasses.replace(ControlModelParams(), **{other: 0.0})
+        with pytest.raises(ControlModelParamsError):
+            dataclasses.replace(ControlModelParams(), **{other: -1e-9})
+    with pytest.raises(ControlModelParamsError):
+        dataclasses.replace(ControlModelParams(), **{name: True})
