@@ -291,7 +291,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     p = s.problem
     summary = summarize_run(cols['time_s'], road.distance_m, cols['coolant_temp_degc'], cols['soc'], cols['energy_j'],
                             cols['fallback'] > 0.5, run['solve_times_s'], (p.coolant_min_degc, p.coolant_max_degc),
-                            (p.soc_min, p.soc_max), inputs)
+                            (p.soc_min, p.soc_max), inputs, coolant_side=coolant_side_series(run['outputs'], pl))
     soc_end = float(run['final'][1])
     summary['soc_end'] = soc_end   # extra: the buffer's charge left at the end
     # extra: energy_from_engine_kwh plus the engine energy to bring the buffer back to its initial charge
@@ -300,6 +300,20 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     return {'summary': summary, 'series': cols, 'modes': run['modes'], 'statuses': run['statuses'],
             'outputs': run['outputs'], 'road': road, 'drive_variant': ctrl.drive_variant,
             'initial_state': (coolant0, soc0), 'solve_times_s': run['solve_times_s']}
+
+
+def coolant_side_series(outputs: dict, plant) -> dict | None:
+    """The coolant-side arrays summarize_run reports (None when the plant has no coolant side)."""
+    if not outputs or 'engine_coolant_rise_k' not in outputs or not hasattr(plant, 'cooling'):
+        return None
+    refused = np.asarray(outputs['service_brake_power_w'], dtype=float)
+    derating = np.asarray(outputs['retarder_derating'], dtype=float)
+    oil_share = np.divide(np.asarray(outputs['retarder_oil_derating'], dtype=float), derating,
+                          out=np.zeros_like(derating), where=derating > 1e-9)
+    return {'rise_k': outputs['engine_coolant_rise_k'], 'rise_limit_k': plant.params['engine.max_coolant_rise_k'],
+            'flow_kg_per_s': outputs['coolant_flow_kg_per_s'],
+            'flow_floor_kg_per_s': outputs['coolant_flow_floor_kg_per_s'],
+            'retarder_refused_w': refused, 'retarder_oil_refused_w': refused * np.minimum(oil_share, 1.0)}
 
 
 def write_run_bag(out_dir, run: dict, wall_times: bool = True) -> None:

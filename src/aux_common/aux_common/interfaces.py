@@ -151,6 +151,12 @@ class PlantOutput:
     energy_from_engine_j: float       # accumulated while fuel is injected
     fallback_active: bool
     fallback_reason: str
+    engine_coolant_rise_k: float = math.nan        # outlet minus inlet across the engine jacket
+    coolant_flow_floor_kg_per_s: float = math.nan  # least flow the engine needs now (0 with the engine stopped)
+    retarder_heat_accepted_w: float = math.nan     # retarder heat taken by the cooling system (after derating)
+    retarder_derating: float = math.nan            # share of the requested retarder braking refused
+    retarder_oil_derating: float = math.nan        # share refused for the retarder oil temperature
+    service_brake_power_w: float = math.nan        # refused retarder braking, taken by the service brakes
     # extras (not in the message)
     ambient_temp_degc: float = math.nan
     x1_k: float = math.nan            # coolant minus ambient [K]
@@ -171,7 +177,8 @@ PLANT_STATE_FIELDS = (
     'air_flow_kg_per_s', 'heat_to_coolant_w', 'radiator_heat_w', 'pump_speed', 'fan_speed',
     'fan_clutch_engagement', 'pump_power_w', 'fan_power_w', 'generator_power_w', 'generator_input_power_w',
     'electrical_load_w', 'buffer_power_w', 'aux_power_from_engine_w', 'energy_from_engine_j',
-    'fallback_active', 'fallback_reason')
+    'fallback_active', 'fallback_reason', 'engine_coolant_rise_k', 'coolant_flow_floor_kg_per_s',
+    'retarder_heat_accepted_w', 'retarder_derating', 'retarder_oil_derating', 'service_brake_power_w')
 
 
 def plant_state_fields(out: 'PlantOutput') -> dict:

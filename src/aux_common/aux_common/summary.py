@@ -24,7 +24,7 @@ def fuel_l_for_engine_energy(energy_j: float) -> float:
 
 def summarize_run(time_s, distance_m, coolant_temp_degc, soc, energy_from_engine_j, fallback_active,
                   solve_times_s=(), temp_limits_degc=(70.0, 95.0), soc_limits=(0.2, 0.9), inputs=None,
-                  temp_tolerance_k=0.05, soc_tolerance=1e-4) -> dict:
+                  temp_tolerance_k=0.05, soc_tolerance=1e-4, coolant_side=None) -> dict:
     """
     Summary figures of one run from its time series (one row per plant step).
 
@@ -32,6 +32,7 @@ def summarize_run(time_s, distance_m, coolant_temp_degc, soc, energy_from_engine
     engine while fuel is injected (delta = 1), counted alike for every controller.
     constraint_violation_s counts the time the coolant temperature or the state of charge is outside
     its limits by more than the tolerances; fallback_s the time the fallback drove the auxiliaries.
+    ``coolant_side`` (optional, see :func:`summarize_coolant_side`) adds the coolant-side limits.
     """
     t = np.asarray(time_s, dtype=float)
     if t.size < 2:
@@ -56,4 +57,36 @@ def summarize_run(time_s, distance_m, coolant_temp_degc, soc, energy_from_engine
                            'max': float(solve_ms.max())} if solve_ms.size
                           else {'median': None, 'p99': None, 'max': None}),
         'inputs': dict(inputs or {}),
+        **({'coolant_side': summarize_coolant_side(dt, **coolant_side)} if coolant_side is not None else {}),
+    }
+
+
+def summarize_coolant_side(dt_s, rise_k, rise_limit_k, flow_kg_per_s, flow_floor_kg_per_s, retarder_refused_w,
+                           retarder_oil_refused_w, rise_tolerance_k=0.05, flow_tolerance_kg_per_s=1e-3) -> dict:
+    """
+    The coolant-side limits of a run, one row per plant step (NaN rows, e.g. a model plant, are skipped).
+
+    rise_k: engine outlet minus inlet; flow_floor_kg_per_s: the least flow the engine needs at each
+    step; retarder_refused_w: braking heat the retarder refused (derating), of which
+    retarder_oil_refused_w for its oil temperature (too little flow through its exchanger).
+    """
+    dt = np.asarray(dt_s, dtype=float)
+    rise = np.asarray(rise_k, dtype=float)
+    flow = np.asarray(flow_kg_per_s, dtype=float)
+    floor = np.asarray(flow_floor_kg_per_s, dtype=float)
+    refused = np.nan_to_num(np.asarray(retarder_refused_w, dtype=float))
+    oil = np.nan_to_num(np.asarray(retarder_oil_refused_w, dtype=float))
+    known = np.isfinite(rise) & np.isfinite(flow) & np.isfinite(floor)
+    if not known.any():
+        return {'known': False}
+    return {
+        'known': True,
+        'rise_limit_k': float(rise_limit_k),
+        'rise_k': {'median': float(np.median(rise[known])), 'p99': float(np.percentile(rise[known], 99)),
+                   'max': float(rise[known].max())},
+        'time_above_rise_limit_s': float(dt[known & (rise > rise_limit_k + rise_tolerance_k)].sum()),
+        'flow_kg_per_s': {'min': float(flow[known].min()), 'median': float(np.median(flow[known]))},
+        'time_below_flow_floor_s': float(dt[known & (flow < floor - flow_tolerance_kg_per_s)].sum()),
+        'retarder_energy_refused_kwh': float((refused * dt).sum() / 3.6e6),
+        'retarder_energy_refused_low_flow_kwh': float((oil * dt).sum() / 3.6e6),
     }

@@ -27,3 +27,9 @@ float64 aux_power_from_engine_w   # [W] pump + fan + generator power taken from 
 float64 energy_from_engine_j      # [J] accumulated pump + fan + generator energy while fuel is injected
 bool fallback_active              # true when the plant runs on its mechanical-reference fallback
 string fallback_reason            # why the fallback is active (empty when not)
+float64 engine_coolant_rise_k     # [K] coolant outlet minus inlet across the engine jacket
+float64 coolant_flow_floor_kg_per_s  # [kg/s] least coolant flow the engine needs now (0 with the engine stopped)
+float64 retarder_heat_accepted_w  # [W] retarder braking heat the cooling system takes (after derating)
+float64 retarder_derating         # [-] share of the requested retarder braking refused, 0..1 (coolant or oil limit)
+float64 retarder_oil_derating     # [-] share refused because of the retarder oil temperature (its exchanger's flow), 0..1
+float64 service_brake_power_w     # [W] braking the retarder refused, taken by the service brakes (outside the cooling system)

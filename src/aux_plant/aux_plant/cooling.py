@@ -27,9 +27,13 @@ INPUT_NAMES = ('speed_mps', 'engine_speed_rad_per_s', 'engine_heat_w', 'retarder
 OUTPUT_NAMES = ('coolant_flow_kg_per_s', 'radiator_coolant_flow_kg_per_s', 'air_flow_kg_per_s',
                 'radiator_heat_w', 'heat_to_coolant_w', 'pump_speed', 'fan_speed', 'pump_power_w',
                 'fan_power_w', 'radiator_air_in_temp_degc', 'radiator_ua_w_per_k', 'radiator_effectiveness',
-                'retarder_heat_accepted_w')
+                'retarder_heat_accepted_w', 'engine_coolant_rise_k', 'coolant_flow_floor_kg_per_s',
+                'retarder_derating', 'retarder_oil_derating', 'service_brake_power_w', 'engine_inlet_temp_degc')
 N_STATE, N_ENERGY, N_INPUT = len(STATE_NAMES), len(ENERGY_NAMES), len(INPUT_NAMES)
 FALLBACK_MIN_PUMP_FRACTION = 0.15  # [-] least pump speed share in the electric fallback (estimate)
+FLOOR_RISE_MARGIN_K = 0.2         # [K] the pump's control aims this far below the rise limit
+RISE_BISECTION_STEPS = 16         # [-] bisection steps of the pump's rise control (flow to 1e-4 of its range)
+ENGINE_RUNNING_RAD_PER_S = 10.0    # [rad/s] below this the engine is taken as stopped (no flow floor)
 IDX = {name: i for i, name in enumerate(STATE_NAMES + ENERGY_NAMES)}
 IN = {name: i for i, name in enumerate(INPUT_NAMES)}
 OUT = {name: i for i, name in enumerate(OUTPUT_NAMES)}
@@ -42,6 +46,31 @@ def crossflow_unmixed_effectiveness(ntu, cr):
     ntu = np.asarray(ntu, dtype=float)
     cr = np.asarray(cr, dtype=float)
     return 1.0 - np.exp(ntu ** 0.22 / cr * np.expm1(-cr * ntu ** 0.78))
+
+
+def radiator_heat_w(params: PlantParams, coolant_temp_degc, radiator_flow_kg_per_s, air_flow_kg_per_s,
+                    ambient_temp_degc, charge_air_heat_w) -> np.ndarray:
+    """
+    Heat [W] the radiator passes to the air, from its own effectiveness-NTU model (numpy).
+
+    For the conservation check (aux_plant.plant.cooling_energy_balance): evaluated from the parameter
+    file and the plant's flows and temperatures, not from the compiled equations. The air reaches the
+    radiator warmed by the charge-air cooler in front of it.
+    """
+    v = params.values
+    cp_c, cp_a = v['coolant.specific_heat_j_per_kg_k'], v['air.specific_heat_j_per_kg_k']
+    m_air = np.asarray(air_flow_kg_per_s, dtype=float)
+    m_rad = np.maximum(np.asarray(radiator_flow_kg_per_s, dtype=float), 1e-6)
+    t_air_in = np.asarray(ambient_temp_degc, dtype=float) + np.asarray(charge_air_heat_w, dtype=float) / (m_air * cp_a)
+    ua_air = v['radiator.air_side_ua_design_w_per_k'] * (m_air / v['radiator.air_flow_design_kg_per_s']) ** \
+        v['radiator.air_side_flow_exponent']
+    ua_cool = v['radiator.coolant_side_ua_design_w_per_k'] * \
+        (m_rad / v['radiator.coolant_flow_design_kg_per_s']) ** v['radiator.coolant_side_flow_exponent']
+    ua = 1.0 / (1.0 / ua_air + 1.0 / ua_cool)
+    c_min = np.minimum(m_air * cp_a, m_rad * cp_c)
+    c_max = np.maximum(m_air * cp_a, m_rad * cp_c)
+    eps = crossflow_unmixed_effectiveness(ua / c_min, c_min / c_max)
+    return eps * c_min * (np.asarray(coolant_temp_degc, dtype=float) - t_air_in)
 
 
 def heat_capacities_j_per_k(params: PlantParams) -> np.ndarray:
@@ -70,6 +99,7 @@ class CoolingModel:
         self.clutch = params.clutch()
         self.capacities_j_per_k = heat_capacities_j_per_k(params)
         self.max_substep_s = params['integration.max_substep_s']
+        self.floor_protection = self.variant == 'electric' and bool(params['electric_drive.pump_floor_protection'])
         x = ca.SX.sym('x', N_STATE + N_ENERGY)
         u = ca.SX.sym('u', N_INPUT)
         dxdt, outputs = self._equations(x, u)
@@ -97,30 +127,32 @@ class CoolingModel:
         fan_speed_mech = ca.fmin(n_eng * fan.drive_ratio * clutch.speed_ratio(e), fan.max_speed_rad_per_s)
         if self.variant == 'electric':
             # Fallback without a command: crankshaft-equivalent pump speed throttled by a virtual
-            # thermostat (the opening state s follows the thermostat curve even when the valve is
-            # locked open), fan as the viscous clutch would run it.
+            # thermostat (the opening state s follows the thermostat curve), fan as the viscous
+            # clutch would run it. u1 asks for a radiator flow; the pump runs at least at its floor.
             throttle = ca.fmin(ca.fmax(s, FALLBACK_MIN_PUMP_FRACTION), 1.0)
-            pump_speed = ca.if_else(commanded > 0.5, u1 * pump.max_speed_rad_per_s, pump_speed_mech * throttle)
+            radiator_speed = ca.if_else(commanded > 0.5, u1 * pump.max_speed_rad_per_s, pump_speed_mech * throttle)
             fan_speed = ca.if_else(commanded > 0.5, u2 * fan.max_speed_rad_per_s, fan_speed_mech)
         else:
-            pump_speed, fan_speed = pump_speed_mech, fan_speed_mech
+            radiator_speed, fan_speed = pump_speed_mech, fan_speed_mech
 
-        # Coolant circuit: thermostat splits radiator path and bypass (parallel quadratic resistances).
-        leak = v['thermostat.leak_opening']
+        # Coolant circuit: thermostat splits radiator path and bypass (parallel quadratic resistances);
+        # in the electric variant a commanded valve sends the flow u1 asks for to the radiator and the
+        # rest of the pump's flow (the floor) through the bypass (doc/plant.md, "Coolant floor").
+        floor = self._flow_floor_kg_per_s(n_eng)
         if v['thermostat.locked_open']:
-            s_eff = 1.0
+            r_total = v['engine.flow_resistance_pa_s2_per_m6'] + v['retarder.flow_resistance_pa_s2_per_m6'] + \
+                v['radiator.coolant_flow_resistance_pa_s2_per_m6'] + v['thermostat.open_flow_resistance_pa_s2_per_m6']
+            m_full = rho_c * pump.operating_flow_m3_per_s(pump.max_speed_rad_per_s, r_total)
+            m_asked = m_full * radiator_speed / pump.max_speed_rad_per_s
+            m_floor = ca.fmax(m_asked, floor)
+            m_floor = self._flow_for_rise_kg_per_s(m_asked, m_floor, ca.fmax(m_floor, m_full), t_c, t_rad, t_r, t_m)
+            speed_floor = pump.max_speed_rad_per_s * m_floor / m_full if self.floor_protection else 0.0
+            pump_speed = ca.fmin(ca.fmax(radiator_speed, speed_floor), pump.max_speed_rad_per_s)
+            m_cool = rho_c * pump.operating_flow_m3_per_s(pump_speed, r_total)
+            m_rad = m_cool * radiator_speed / ca.fmax(pump_speed, 1e-9)
         else:
-            s_eff = ca.fmin(ca.fmax(s, 0.0), 1.0)
-        open_rad = leak + (1.0 - leak) * s_eff
-        open_bp = leak + (1.0 - leak) * (1.0 - s_eff)
-        r_rad = v['radiator.coolant_flow_resistance_pa_s2_per_m6'] + \
-            v['thermostat.open_flow_resistance_pa_s2_per_m6'] / open_rad ** 2
-        r_bp = v['thermostat.bypass_flow_resistance_pa_s2_per_m6'] / open_bp ** 2
-        g_rad, g_bp = 1.0 / ca.sqrt(r_rad), 1.0 / ca.sqrt(r_bp)
-        r_total = (v['engine.flow_resistance_pa_s2_per_m6'] + v['retarder.flow_resistance_pa_s2_per_m6']
-                   + 1.0 / (g_rad + g_bp) ** 2)
-        m_cool = rho_c * pump.operating_flow_m3_per_s(pump_speed, r_total)
-        m_rad = m_cool * g_rad / (g_rad + g_bp)
+            pump_speed = radiator_speed
+            m_cool, m_rad = self._thermostat_split(pump_speed, s)
 
         # Air path: ram pressure + fan head curve against the path resistance.
         dp_ram = v['air_path.ram_pressure_recovery'] * 0.5 * rho_a * speed ** 2
@@ -145,17 +177,20 @@ class CoolingModel:
         eps = crossflow_unmixed_effectiveness(ntu, c_min / c_max)
         q_rad = eps * c_min * (t_c - t_air_in)
 
-        # Retarder derating: its control reduces braking (and so heat) as the coolant nears its
-        # limit; the rest of the braking is the service brakes' (outside the cooling system).
+        # Retarder derating: its control reduces braking (and so heat) as the coolant nears its limit
+        # or its oil gets too hot; the rest of the braking is the service brakes'.
         derate_span = v['retarder.derate_zero_degc'] - v['retarder.derate_start_degc']
-        derate = ca.fmin(ca.fmax((v['retarder.derate_zero_degc'] - t_c) / derate_span, 0.0), 1.0)
+        coolant_derate = ca.fmin(ca.fmax((v['retarder.derate_zero_degc'] - t_c) / derate_span, 0.0), 1.0)
+        oil_derate = self._oil_derate(t_r)
+        derate = ca.fmin(coolant_derate, oil_derate)
+        q_ret_request = q_ret
         q_ret = q_ret * derate
 
         # Control-volume energy balances.
         cap = self.capacities_j_per_k
-        q_metal = v['engine.metal_to_coolant_ua_w_per_k'] * (t_m - t_c)
-        q_retarder = v['retarder.to_coolant_ua_w_per_k'] * (t_r - t_c)
+        q_retarder, q_metal, t_in = self._series_exchangers(m_cool, m_rad, t_c, t_rad, t_r, t_m)
         q_return = m_rad * cp_c * (t_rad - t_c)   # radiator return mixed with the bypass flow
+        rise = q_metal / (ca.fmax(m_cool, 1e-6) * cp_c)
         d_tc = (q_metal + q_retarder + q_return) / cap[0]
         d_tm = (q_eng - q_metal) / cap[1]
         d_tr = (q_ret - q_retarder) / cap[2]
@@ -177,8 +212,71 @@ class CoolingModel:
 
         dxdt = ca.vertcat(d_tc, d_tm, d_tr, d_trad, d_s, d_e, q_eng + q_ret, q_rad, pump_drive, fan_drive)
         outputs = ca.vertcat(m_cool, m_rad, m_air, q_rad, q_metal + q_retarder, pump_speed / pump.max_speed_rad_per_s,
-                             fan_speed / fan.max_speed_rad_per_s, pump_drive, fan_drive, t_air_in, ua, eps, q_ret)
+                             fan_speed / fan.max_speed_rad_per_s, pump_drive, fan_drive, t_air_in, ua, eps, q_ret,
+                             rise, floor, 1.0 - derate, 1.0 - oil_derate, q_ret_request - q_ret, t_in)
         return dxdt, outputs
+
+    def _flow_floor_kg_per_s(self, n_eng):
+        """Least coolant flow with the engine running [kg/s] (0 with the engine stopped)."""
+        return ca.if_else(n_eng > ENGINE_RUNNING_RAD_PER_S, self.params['engine.min_coolant_flow_kg_per_s'], 0.0)
+
+    def _flow_for_rise_kg_per_s(self, m_asked, m_low, m_high, t_c, t_rad, t_r, t_m):
+        """
+        Least pump flow [kg/s] in [m_low, m_high] that holds the jacket's rise within the limit.
+        Less a margin, with m_asked of it through the radiator: bisection on the rise, which falls as
+        the flow grows (m_high when even that is not enough).
+        """
+        v = self.params.values
+        target = v['engine.max_coolant_rise_k'] - FLOOR_RISE_MARGIN_K
+        cp = v['coolant.specific_heat_j_per_kg_k']
+        lo, hi = m_low, m_high
+        for _ in range(RISE_BISECTION_STEPS):
+            mid = 0.5 * (lo + hi)
+            _, q_metal, _ = self._series_exchangers(mid, ca.fmin(m_asked, mid), t_c, t_rad, t_r, t_m)
+            ok = q_metal / (ca.fmax(mid, 1e-6) * cp) <= target
+            lo, hi = ca.if_else(ok, lo, mid), ca.if_else(ok, mid, hi)
+        _, q_low, _ = self._series_exchangers(m_low, ca.fmin(m_asked, m_low), t_c, t_rad, t_r, t_m)
+        return ca.if_else(q_low / (ca.fmax(m_low, 1e-6) * cp) <= target, m_low, hi)
+
+    def _thermostat_split(self, pump_speed, s):
+        """Pump flow and its radiator part with the wax thermostat (parallel quadratic resistances)."""
+        v = self.params.values
+        leak = v['thermostat.leak_opening']
+        s_eff = ca.fmin(ca.fmax(s, 0.0), 1.0)
+        open_rad = leak + (1.0 - leak) * s_eff
+        open_bp = leak + (1.0 - leak) * (1.0 - s_eff)
+        r_rad = v['radiator.coolant_flow_resistance_pa_s2_per_m6'] + \
+            v['thermostat.open_flow_resistance_pa_s2_per_m6'] / open_rad ** 2
+        r_bp = v['thermostat.bypass_flow_resistance_pa_s2_per_m6'] / open_bp ** 2
+        g_rad, g_bp = 1.0 / ca.sqrt(r_rad), 1.0 / ca.sqrt(r_bp)
+        r_total = (v['engine.flow_resistance_pa_s2_per_m6'] + v['retarder.flow_resistance_pa_s2_per_m6']
+                   + 1.0 / (g_rad + g_bp) ** 2)
+        m_cool = v['coolant.density_kg_per_m3'] * self.pump.operating_flow_m3_per_s(pump_speed, r_total)
+        return m_cool, m_cool * g_rad / (g_rad + g_bp)
+
+    def _oil_derate(self, t_r):
+        """Share of the requested retarder braking its control allows at oil temperature t_r [-]."""
+        v = self.params.values
+        t0, t1 = v['retarder.oil_derate_start_degc'], v['retarder.oil_derate_floor_degc']
+        t2, floor = v['retarder.oil_cutoff_degc'], v['retarder.oil_derate_floor']
+        to_floor = 1.0 - (1.0 - floor) * ca.fmin(ca.fmax((t_r - t0) / (t1 - t0), 0.0), 1.0)
+        to_zero = floor * ca.fmin(ca.fmax((t2 - t_r) / (t2 - t1), 0.0), 1.0)
+        return ca.if_else(t_r < t1, to_floor, to_zero)
+
+    def _series_exchangers(self, m_cool, m_rad, t_c, t_rad, t_r, t_m):
+        """
+        Heat [W] into the coolant from the retarder's oil-water exchanger and the engine jacket.
+        In series on the pump flow (retarder first); each an exchanger against a wall (or oil volume)
+        at one temperature, effectiveness 1 - exp(-UA / (m cp)), so each is limited by the coolant's
+        capacity rate. Also returns the engine-circuit inlet temperature [degC].
+        """
+        v = self.params.values
+        c_flow = ca.fmax(m_cool, 1e-6) * v['coolant.specific_heat_j_per_kg_k']
+        t_in = t_c + m_rad / ca.fmax(m_cool, 1e-6) * (t_rad - t_c)   # radiator return mixed with the bypass
+        q_retarder = -ca.expm1(-v['retarder.to_coolant_ua_w_per_k'] / c_flow) * c_flow * (t_r - t_in)
+        t_jacket_in = t_in + q_retarder / c_flow
+        q_metal = -ca.expm1(-v['engine.metal_to_coolant_ua_w_per_k'] / c_flow) * c_flow * (t_m - t_jacket_in)
+        return q_retarder, q_metal, t_in
 
     # ----------------------------------------------------------------------------------------
     def integrator(self, n_substeps: int) -> ca.Function:

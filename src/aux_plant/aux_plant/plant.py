@@ -38,6 +38,12 @@ from aux_plant.cooling import CoolingModel, IDX, IN, OUT
 from aux_plant.electrical import ElectricalSystem
 from aux_plant.plant_params import load_plant_params, PlantParams
 
+# Cooling-model outputs passed through as PlantOutput fields of the same name.
+COOLANT_SIDE_OUTPUTS = ('engine_coolant_rise_k', 'coolant_flow_floor_kg_per_s', 'retarder_heat_accepted_w',
+                        'retarder_derating', 'retarder_oil_derating', 'service_brake_power_w')
+# Outputs a route run also keeps at the start of each step (suffix _start), for the conservation check.
+BALANCE_OUTPUTS = ('radiator_coolant_flow_kg_per_s', 'air_flow_kg_per_s', 'retarder_heat_accepted_w')
+
 
 def command_for_step(age_s: float, timeout_s: float, command, plan=None):
     """
@@ -160,7 +166,8 @@ class Plant:
             heat_in_j=float(x[IDX['heat_in_j']]), heat_rejected_j=float(x[IDX['heat_rejected_j']]),
             stored_heat_change_j=float(self.cooling.stored_heat_j(x)[0]) - self._stored0,
             generator_overridden=bus.generator_overridden,
-            generator_command=bus.generator_power_w / self.generator_max_power_w)
+            generator_command=bus.generator_power_w / self.generator_max_power_w,
+            **{name: float(out[OUT[name]]) for name in COOLANT_SIDE_OUTPUTS})
 
 
 # ------------------------------------------------------------------------------------------------
@@ -238,7 +245,7 @@ def _simulate_open_loop(plant: Plant, trace: VehicleTrace, commands, ambient_tem
             k = int(np.flatnonzero(bad)[0])
             raise PlantInputError(f'trace {trace.route_name!r}: {name} at sample {k} is {float(values[k])!r}, '
                                   f'outside [{lo:g}, {hi:g}]')
-    states, _, out_end = plant.cooling.simulate(plant.x, u, dt)
+    states, out_start, out_end = plant.cooling.simulate(plant.x, u, dt)
     x = states[1:]
     d_energy = np.diff(states[:, 6:], axis=0)
     pump_w, fan_w, rad_w = d_energy[:, 2] / dt, d_energy[:, 3] / dt, d_energy[:, 1] / dt
@@ -286,6 +293,11 @@ def _simulate_open_loop(plant: Plant, trace: VehicleTrace, commands, ambient_tem
         'heat_in_j': x[:, IDX['heat_in_j']], 'heat_rejected_j': x[:, IDX['heat_rejected_j']],
         'stored_heat_change_j': stored[1:] - stored[0], 'generator_overridden': over,
         'generator_command': gen / plant.generator_max_power_w,
+        **{name: out_end[:, OUT[name]] for name in COOLANT_SIDE_OUTPUTS},
+        # for the conservation check: the step's inputs, and the state's outputs at its start
+        'engine_heat_to_coolant_w': ins['engine_heat_to_coolant_w'], 'charge_air_heat_w': ins['charge_air_heat_w'],
+        'coolant_temp_start_degc': states[:-1, 0],
+        **{f'{name}_start': out_start[:, OUT[name]] for name in BALANCE_OUTPUTS},
     }
     # leave the plant at the end of the run
     plant.x, plant.soc = states[-1].copy(), float(soc_arr[-1])
@@ -294,16 +306,36 @@ def _simulate_open_loop(plant: Plant, trace: VehicleTrace, commands, ambient_tem
     return result
 
 
-def cooling_energy_balance(result: Mapping[str, np.ndarray]) -> dict[str, float]:
+def cooling_energy_balance(result: Mapping[str, np.ndarray], params: PlantParams) -> dict[str, float]:
     """
-    Cooling-system books over a run: heat in = heat stored + heat rejected.
+    Cooling-system books over a route run (``simulate_plant``), from independently computed terms.
 
-    Returns heat_in_j, heat_stored_j, heat_rejected_j, residual_j and relative_error
-    (|residual| / heat_in).
+    heat in: the trace's engine heat (held over each step) and the retarder heat the plant accepted;
+    heat rejected: the radiator's own effectiveness model (:func:`aux_plant.cooling.radiator_heat_w`)
+    at the plant's flows and temperatures at both ends of each step (trapezoid); heat stored: the
+    control volumes' temperatures times the parameter file's heat capacities. None of them is the
+    integrator's accumulated energy, so the residual measures the model and the integration
+    (including a wrong term), not the integrator's own bookkeeping.
+
+    Returns heat_in_j, heat_stored_j, heat_rejected_j, residual_j and relative_error (|residual| /
+    heat_in), and integrator_heat_rejected_j (the integrator's own figure, for comparison).
     """
-    heat_in = float(result['heat_in_j'][-1])
-    stored = float(result['stored_heat_change_j'][-1])
-    rejected = float(result['heat_rejected_j'][-1])
+    dt = float(np.median(np.diff(result['time_s']))) if len(result['time_s']) > 1 else 1.0
+    amb, cac = result['ambient_temp_degc'], result['charge_air_heat_w']
+    q_start = cooling.radiator_heat_w(params, result['coolant_temp_start_degc'],
+                                      result['radiator_coolant_flow_kg_per_s_start'],
+                                      result['air_flow_kg_per_s_start'], amb, cac)
+    q_end = cooling.radiator_heat_w(params, result['coolant_temp_degc'], result['radiator_coolant_flow_kg_per_s'],
+                                    result['air_flow_kg_per_s'], amb, cac)
+    rejected = float(np.sum(0.5 * (q_start + q_end)) * dt)
+    retarder = 0.5 * (result['retarder_heat_accepted_w_start'] + result['retarder_heat_accepted_w'])
+    heat_in = float(np.sum(result['engine_heat_to_coolant_w'] + retarder) * dt)
+    caps = cooling.heat_capacities_j_per_k(params)
+    ends = np.array([result[f][-1] for f in ('coolant_temp_degc', 'engine_block_temp_degc', 'retarder_temp_degc',
+                                             'radiator_temp_degc')])
+    t0 = float(result['coolant_temp_start_degc'][0])   # the run starts with every volume at the coolant temperature
+    stored = float(caps @ (ends - t0))
     residual = heat_in - stored - rejected
-    return {'heat_in_j': heat_in, 'heat_stored_j': stored, 'heat_rejected_j': rejected,
-            'residual_j': residual, 'relative_error': abs(residual) / max(abs(heat_in), 1e-9)}
+    return {'heat_in_j': heat_in, 'heat_stored_j': stored, 'heat_rejected_j': rejected, 'residual_j': residual,
+            'relative_error': abs(residual) / max(abs(heat_in), 1e-9),
+            'integrator_heat_rejected_j': float(result['heat_rejected_j'][-1])}

@@ -40,11 +40,17 @@ SPEC: dict[str, tuple[str, float, float]] = {
     'engine.metal_heat_capacity_j_per_k': (_F, 1e3, 5e6),
     'engine.metal_to_coolant_ua_w_per_k': (_F, 100.0, 1e5),
     'engine.flow_resistance_pa_s2_per_m6': (_F, 1e6, 1e12),
+    'engine.max_coolant_rise_k': (_F, 2.0, 30.0),
+    'engine.min_coolant_flow_kg_per_s': (_F, 0.0, 20.0),
     'retarder.heat_capacity_j_per_k': (_F, 1e3, 1e6),
     'retarder.to_coolant_ua_w_per_k': (_F, 100.0, 1e6),
     'retarder.flow_resistance_pa_s2_per_m6': (_F, 1e6, 1e12),
     'retarder.derate_start_degc': (_F, 60.0, 130.0),
     'retarder.derate_zero_degc': (_F, 61.0, 140.0),
+    'retarder.oil_derate_start_degc': (_F, 80.0, 250.0),
+    'retarder.oil_derate_floor_degc': (_F, 81.0, 260.0),
+    'retarder.oil_cutoff_degc': (_F, 82.0, 270.0),
+    'retarder.oil_derate_floor': (_F, 0.0, 1.0),
     'thermostat.locked_open': (_B, 0, 1),
     'thermostat.opening_start_degc': (_F, 40.0, 110.0),
     'thermostat.full_open_degc': (_F, 41.0, 120.0),
@@ -84,6 +90,7 @@ SPEC: dict[str, tuple[str, float, float]] = {
     'fan_clutch.engage_full_temp_degc': (_F, 41.0, 130.0),
     'fan_clutch.time_constant_s': (_F, 0.1, 600.0),
     'electric_drive.motor_efficiency': (_F, 0.3, 1.0),
+    'electric_drive.pump_floor_protection': (_B, 0, 1),
     'generator.max_power_w': (_F, 100.0, 1e5),
     'generator.min_engine_speed_rpm': (_F, 0.0, 1500.0),
     'generator.efficiency_speed_rpm': (_L, 0.0, 5000.0),
@@ -158,7 +165,9 @@ class PlantParams:
                  ('fan_clutch.engage_start_temp_degc', 'fan_clutch.engage_full_temp_degc'),
                  ('fan_clutch.disengaged_speed_ratio', 'fan_clutch.engaged_speed_ratio'),
                  ('buffer.soc_min', 'buffer.soc_max'),
-                 ('retarder.derate_start_degc', 'retarder.derate_zero_degc')]
+                 ('retarder.derate_start_degc', 'retarder.derate_zero_degc'),
+                 ('retarder.oil_derate_start_degc', 'retarder.oil_derate_floor_degc'),
+                 ('retarder.oil_derate_floor_degc', 'retarder.oil_cutoff_degc')]
         for lo, hi in pairs:
             if not v[lo] < v[hi]:
                 raise PlantParamsError(f'{where}: {lo} ({v[lo]:g}) must be below {hi} ({v[hi]:g})')

@@ -18,12 +18,18 @@ engine:
   metal_heat_capacity_j_per_k: {value: 2.8e+5, source: "estimate (slack, Table 2): ~600 kg of block/head iron at 460 J/(kg K) in thermal contact"}
   metal_to_coolant_ua_w_per_k: {value: 20000.0, source: "estimate: jacket film coefficient ~7-10 kW/(m2 K) over ~2-3 m2 wetted area (150 kW at 7.5 K)"}
   flow_resistance_pa_s2_per_m6: {value: 1.67e+9, source: "estimate: 60 kPa across the jacket at 6 l/s"}
+  max_coolant_rise_k: {value: 10.0, source: "engine outlet minus inlet held to about 5.6-6.7 K by most engine makers (pump handbook, doc/sources.md); 10 K taken as the upper end of the 5-10 K band of truck practice"}
+  min_coolant_flow_kg_per_s: {value: 1.7, source: "derived: the flow this circuit's crankshaft pump gives at the engine's 560 rpm idle (VECTO 40t .veng IdlingSpeed; 0.28 of 6.24 kg/s), the least flow the engine is built to run on (doc/plant.md)"}
 retarder:
   heat_capacity_j_per_k: {value: 4.0e+4, source: "estimate (slack, Table 2): ~10 kg oil at 2 kJ/(kg K) + 40 kg steel/aluminium exchanger"}
   to_coolant_ua_w_per_k: {value: 1.5e+4, source: "estimate: 400 kW braking (retarder, doc/sources.md) through the oil-water exchanger at 27 K"}
   flow_resistance_pa_s2_per_m6: {value: 5.6e+8, source: "estimate: 20 kPa at 6 l/s"}
   derate_start_degc: {value: 97.0, source: "estimate: retarders are derated at the coolant limit (99-100 C; doc/sources.md)"}
   derate_zero_degc: {value: 105.0, source: "estimate: no retarder braking left 5 K above the limit"}
+  oil_derate_start_degc: {value: 149.0, source: "Allison retarder: capacity reduction starts at retarder-out oil 149 C (300 F) (Allison operator manual, doc/sources.md)"}
+  oil_derate_floor_degc: {value: 160.0, source: "estimate: the Allison ramp reaches its floor about 10 K above its start"}
+  oil_cutoff_degc: {value: 180.0, source: "estimate: no retarder braking left at an oil temperature near the fluid's limit"}
+  oil_derate_floor: {value: 0.27, source: "Allison retarder: capacity reduced to about 27 % (Allison operator manual, doc/sources.md)"}
 thermostat:
   locked_open: {value: false, source: "reference truck: wax thermostat active"}
   opening_start_degc: {value: 84.0, source: "thermostats start to open at 82-85 C (Cummins ISX, DD15; doc/sources.md)"}
@@ -70,6 +76,7 @@ fan_clutch:
   time_constant_s: {value: 15.0, source: "estimate: silicone fluid filling the working chamber"}
 electric_drive:
   motor_efficiency: {value: 0.9, source: "estimate: motor + inverter of an electric pump or fan (unused in the mechanical variant)"}
+  pump_floor_protection: {value: false, source: "unused in the mechanical variant (the crankshaft sets the pump speed)"}
 generator:
   max_power_w: {value: 5000.0, source: "estimate: 28 V x 180 A Lundell alternator"}
   min_engine_speed_rpm: {value: 400.0, source: "estimate: no output below this engine speed (engine stopped)"}

@@ -22,25 +22,31 @@ def elec():
     return Plant('electric')
 
 
-@pytest.mark.parametrize('variant,ambient', [('mechanical', 20.0), ('mechanical', 35.0), ('electric', 20.0)])
-def test_energy_balance_closes_over_a_route(variant, ambient):
+def _route_run(variant, ambient):
     trace = hilly_profile(3, 4000.0, ambient)
     plant = Plant(variant)
     commands = None
     if variant == 'electric':
         rng = np.random.default_rng(1)
         commands = np.repeat(rng.uniform(0.2, 1.0, (len(trace) // 50 + 1, 3)), 50, axis=0)[:len(trace)]
-    r = simulate_plant(trace, plant=plant, commands=commands)
-    bal = cooling_energy_balance(r)
-    assert bal['relative_error'] < 0.01
-    # Heat in from the trace itself (piecewise constant over 1 s steps).
-    # Heat in from the trace itself (piecewise constant over 1 s steps), less what the retarder
-    # derating turned away (only when the coolant went above the derating start).
-    heat_in = np.sum(trace.engine_heat_to_coolant_w + trace.retarder_heat_w) * trace.dt_s
-    if r['coolant_temp_degc'].max() < plant.params['retarder.derate_start_degc']:
-        assert bal['heat_in_j'] == pytest.approx(heat_in, rel=1e-9)
+    return trace, plant, simulate_plant(trace, plant=plant, commands=commands)
+
+
+@pytest.mark.parametrize('variant,ambient', [('mechanical', 20.0), ('mechanical', 35.0), ('electric', 20.0)])
+def test_energy_balance_closes_with_independent_terms(variant, ambient):
+    trace, plant, r = _route_run(variant, ambient)
+    bal = cooling_energy_balance(r, plant.params)
+    # Radiator heat from its own eps-NTU model, heat in from the trace and the accepted retarder
+    # heat, stored heat from temperatures: the books close to 1e-4 of the heat in (trapezoid error).
+    assert bal['relative_error'] < 1e-4
+    assert bal['heat_rejected_j'] == pytest.approx(bal['integrator_heat_rejected_j'], rel=1e-4)
+    # Heat in by hand from the trace: the engine heat, and the retarder heat where not derated.
+    engine_j = np.sum(trace.engine_heat_to_coolant_w) * trace.dt_s
+    asked_j = np.sum(trace.retarder_heat_w) * trace.dt_s
+    if r['retarder_derating'].max() == 0.0:
+        assert bal['heat_in_j'] == pytest.approx(engine_j + asked_j, rel=1e-9)
     else:
-        assert 0.9 * heat_in < bal['heat_in_j'] < heat_in
+        assert engine_j < bal['heat_in_j'] < engine_j + asked_j
     # Stored heat from the end temperatures and the parameter file's masses, by hand.
     p = plant.params
     cp = p['coolant.specific_heat_j_per_kg_k']
@@ -51,19 +57,28 @@ def test_energy_balance_closes_over_a_route(variant, ambient):
     ends = [r['coolant_temp_degc'][-1], r['engine_block_temp_degc'][-1], r['retarder_temp_degc'][-1],
             r['radiator_temp_degc'][-1]]
     assert bal['heat_stored_j'] == pytest.approx(sum(c * (t - t0) for c, t in zip(caps, ends)), rel=1e-9, abs=1.0)
-    # The rejected heat by the trapezoid rule from the instantaneous radiator heat at the step
-    # boundaries (an independent integral of the algebraic radiator model), within 1 %.
-    from aux_plant.cooling import OUT
-    u = np.zeros((len(trace), 9))
-    u[:, 0], u[:, 1] = trace.speed_mps, trace.engine_speed_rad_per_s
-    u[:, 2], u[:, 3], u[:, 4] = trace.engine_heat_to_coolant_w, trace.retarder_heat_w, trace.charge_air_heat_w
-    u[:, 5] = ambient
-    if commands is not None:
-        u[:, 6], u[:, 7], u[:, 8] = commands[:, 0], commands[:, 1], 1.0
-    plant.reset(ambient_temp_degc=ambient)
-    _, out0, out1 = plant.cooling.simulate(plant.x, u, trace.dt_s)
-    q_rad = 0.5 * (out0[:, OUT['radiator_heat_w']] + out1[:, OUT['radiator_heat_w']])
-    assert np.sum(q_rad) * trace.dt_s == pytest.approx(bal['heat_rejected_j'], rel=0.01)
+
+
+@pytest.mark.parametrize('wrong', [{'radiator.air_side_ua_design_w_per_k': 1.03},
+                                   {'radiator.coolant_side_flow_exponent': 0.95},
+                                   {'engine.metal_heat_capacity_j_per_k': 1.5},
+                                   {'radiator.air_flow_design_kg_per_s': 1.05}])
+def test_energy_balance_fails_when_a_term_is_wrong(wrong):
+    # The check's radiator model or heat capacities differ from the plant's by a few per cent:
+    # the residual grows far beyond the tolerance of the test above.
+    _, plant, r = _route_run('mechanical', 35.0)
+    p = plant.params
+    bad = p.replace({name: p[name] * factor for name, factor in wrong.items()})
+    assert cooling_energy_balance(r, p)['relative_error'] < 1e-4
+    assert cooling_energy_balance(r, bad)['relative_error'] > 1e-3
+
+
+def test_energy_balance_fails_when_the_retarder_heat_is_dropped():
+    _, plant, r = _route_run('mechanical', 35.0)
+    assert r['retarder_heat_accepted_w'].max() > 50e3
+    r = dict(r, retarder_heat_accepted_w=np.zeros_like(r['retarder_heat_accepted_w']),
+             retarder_heat_accepted_w_start=np.zeros_like(r['retarder_heat_accepted_w']))
+    assert cooling_energy_balance(r, plant.params)['relative_error'] > 1e-2
 
 
 def _hand_air_flow(p, speed, fan_speed_norm):
@@ -271,7 +286,7 @@ def test_energy_balance_and_band_on_each_bundled_route(route, mech):
     from aux_truck.simulation import simulate_route
     trace = simulate_route(load_route(route), ambient_temp_degc=20.0)
     r = simulate_plant(trace, plant=mech)
-    assert cooling_energy_balance(r)['relative_error'] < 0.01
+    assert cooling_energy_balance(r, mech.params)['relative_error'] < 1e-4
     t = r['coolant_temp_degc'][600:]          # after the first 10 min
     # thermostat-regulated most of the time: 80-95 C for at least 85 % of the route, and always
     # within the operating range of physics.md (normal 74-95 C, maximum about 99-100 C) with a
@@ -330,3 +345,59 @@ def test_command_for_step_bridges_lost_commands_with_the_plan_until_the_timeout(
     assert command_for_step(3.0, 5.0, held, plan) == (held, '', False)
     # without a plan (rule-based), the held command
     assert command_for_step(1.0, 1.5, held, None) == (held, '', False)
+
+
+def _held(plant, command, engine_heat_w, retarder_heat_w, n=900, engine_speed=125.0, coolant0=90.0):
+    plant.reset(coolant0, 0.5, 20.0)
+    s = VehicleSample(speed_mps=22.0, engine_speed_rad_per_s=engine_speed, engine_heat_to_coolant_w=engine_heat_w,
+                      retarder_heat_w=retarder_heat_w, charge_air_heat_w=20e3, fuel_injected=retarder_heat_w == 0.0,
+                      ambient_temp_degc=20.0, electrical_load_w=1200.0)
+    for _ in range(n):
+        out = plant.step(1.0, s, command)
+    return out
+
+
+def test_jacket_heat_is_limited_by_the_coolant_capacity_rate(elec):
+    # Steady state, all engine heat through the jacket: rise = Q / (m cp) by hand, and the metal
+    # above the inlet by Q / (eps m cp) with eps = 1 - exp(-UA / (m cp)).
+    p = elec.params
+    out = _held(elec, (1.0, 0.6, 0.1), 120e3, 0.0)
+    m, cp, ua = out.coolant_flow_kg_per_s, p['coolant.specific_heat_j_per_kg_k'], p['engine.metal_to_coolant_ua_w_per_k']
+    assert out.engine_coolant_rise_k == pytest.approx(120e3 / (m * cp), rel=1e-3)
+    t_in = out.coolant_temp_degc - out.engine_coolant_rise_k
+    eps = 1.0 - math.exp(-ua / (m * cp))
+    assert out.engine_block_temp_degc - t_in == pytest.approx(120e3 / (eps * m * cp), rel=1e-3)
+
+
+def test_pump_control_holds_the_floor_and_the_rise_limit(elec):
+    p = elec.params
+    # u1 asks for almost no radiator flow: the pump still gives the floor, the valve bypasses it.
+    out = _held(elec, (0.02, 0.0, 0.1), 10e3, 0.0, n=300)
+    assert out.coolant_flow_kg_per_s == pytest.approx(p['engine.min_coolant_flow_kg_per_s'], rel=1e-6)
+    assert out.radiator_coolant_flow_kg_per_s == pytest.approx(0.02 * 6.24, rel=0.02)
+    # 130 kW into the metal at a low radiator flow: the pump runs faster than asked and above the
+    # fixed floor, and the rise stays at the limit less the control's margin.
+    out = _held(elec, (0.2, 0.3, 0.1), 130e3, 0.0, n=600)
+    assert out.coolant_flow_kg_per_s > 130e3 / (p['coolant.specific_heat_j_per_kg_k'] * 10.0)
+    assert out.engine_coolant_rise_k <= p['engine.max_coolant_rise_k']
+    assert out.pump_speed > 0.5
+    # Without the control the same command lets the rise go far above the limit.
+    raw = Plant(p.replace({'electric_drive.pump_floor_protection': False}))
+    out = _held(raw, (0.2, 0.3, 0.1), 130e3, 0.0, n=600)
+    assert out.engine_coolant_rise_k > 2 * p['engine.max_coolant_rise_k']
+
+
+def test_retarder_heat_is_limited_by_the_exchanger_flow_and_derated_on_hot_oil(elec):
+    p = elec.params
+    raw = Plant(p.replace({'electric_drive.pump_floor_protection': False}))
+    # 400 kW of braking at full pump flow: taken whole, oil below its derating start.
+    full = _held(raw, (1.0, 1.0, 0.1), 10e3, 400e3, n=60, coolant0=80.0)
+    assert full.retarder_derating == 0.0 and full.retarder_temp_degc < p['retarder.oil_derate_start_degc']
+    assert full.retarder_heat_accepted_w == pytest.approx(400e3)
+    # The same braking with the pump at 10 %: the exchanger cannot pass it, the oil passes its
+    # limit and the retarder's control hands braking to the service brakes.
+    low = _held(raw, (0.1, 1.0, 0.1), 10e3, 400e3, n=60, coolant0=80.0)
+    assert low.retarder_temp_degc > p['retarder.oil_derate_start_degc']
+    assert low.retarder_oil_derating > 0.3
+    assert low.service_brake_power_w == pytest.approx(400e3 - low.retarder_heat_accepted_w)
+    assert low.retarder_heat_accepted_w < 0.7 * 400e3
