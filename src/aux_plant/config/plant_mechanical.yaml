@@ -27,7 +27,7 @@ retarder:
   derate_start_degc: {value: 97.0, source: "estimate: retarders are derated at the coolant limit (99-100 C; doc/sources.md)"}
   derate_zero_degc: {value: 105.0, source: "estimate: no retarder braking left 5 K above the limit"}
   oil_derate_start_degc: {value: 149.0, source: "Allison retarder: capacity reduction starts at retarder-out oil 149 C (300 F) (Allison operator manual, doc/sources.md)"}
-  oil_derate_floor_degc: {value: 160.0, source: "estimate: the Allison ramp reaches its floor about 10 K above its start"}
+  oil_derate_floor_degc: {value: 166.0, source: "Allison: over-temperature indicator at 166 C (330 F) (Allison operator manual, doc/sources.md); the ramp is taken to reach its floor there (estimate)"}
   oil_cutoff_degc: {value: 180.0, source: "estimate: no retarder braking left at an oil temperature near the fluid's limit"}
   oil_derate_floor: {value: 0.27, source: "Allison retarder: capacity reduced to about 27 % (Allison operator manual, doc/sources.md)"}
 thermostat:

@@ -362,7 +362,8 @@ def test_jacket_heat_is_limited_by_the_coolant_capacity_rate(elec):
     # above the inlet by Q / (eps m cp) with eps = 1 - exp(-UA / (m cp)).
     p = elec.params
     out = _held(elec, (1.0, 0.6, 0.1), 120e3, 0.0)
-    m, cp, ua = out.coolant_flow_kg_per_s, p['coolant.specific_heat_j_per_kg_k'], p['engine.metal_to_coolant_ua_w_per_k']
+    m, cp = out.coolant_flow_kg_per_s, p['coolant.specific_heat_j_per_kg_k']
+    ua = p['engine.metal_to_coolant_ua_w_per_k']
     assert out.engine_coolant_rise_k == pytest.approx(120e3 / (m * cp), rel=1e-3)
     t_in = out.coolant_temp_degc - out.engine_coolant_rise_k
     eps = 1.0 - math.exp(-ua / (m * cp))
@@ -401,3 +402,15 @@ def test_retarder_heat_is_limited_by_the_exchanger_flow_and_derated_on_hot_oil(e
     assert low.retarder_oil_derating > 0.3
     assert low.service_brake_power_w == pytest.approx(400e3 - low.retarder_heat_accepted_w)
     assert low.retarder_heat_accepted_w < 0.7 * 400e3
+
+
+@pytest.mark.parametrize('coolant_degc', [80.0, 95.0])
+def test_flow_floor_is_the_crankshaft_pumps_idle_flow(mech, coolant_degc):
+    # The floor's derivation (doc/sources.md): the mechanical pump's flow at the 560 rpm idle of
+    # the VECTO engine, thermostat closed or open, within 5 %.
+    from aux_truck.components import RPM
+    mech.reset(coolant_degc, 0.5, 20.0)
+    out = mech.step(1.0, VehicleSample(speed_mps=0.0, engine_speed_rad_per_s=560 * RPM,
+                                       engine_heat_to_coolant_w=20e3), None)
+    assert out.coolant_flow_kg_per_s == pytest.approx(mech.params['engine.min_coolant_flow_kg_per_s'], rel=0.05)
+    assert out.coolant_flow_floor_kg_per_s == mech.params['engine.min_coolant_flow_kg_per_s']
