@@ -16,7 +16,7 @@ import numpy as np
 from aux_common.signals import ExternalSeries, N_U, N_V, N_X
 from aux_controller.discretisation import feedback_rollout, Simulator
 from aux_controller.model import ControlModelParams, psi_c
-from aux_controller.problem import evaluate, OcpResult, state_bounds, StateBounds
+from aux_controller.problem import evaluate, OcpResult, pump_floor, state_bounds, StateBounds
 from aux_controller.settings import ControllerSettings
 
 
@@ -149,12 +149,14 @@ class NlpSolver:
         return self._solvers[backend]
 
     # -- bounds and guesses ---------------------------------------------------------------------
-    def _bounds(self, bounds: StateBounds, x0: np.ndarray):
+    def _bounds(self, bounds: StateBounds, x0: np.ndarray, v1_w=None):
         s, n = self.settings, self.n
         lbx = np.full(self._nw, -np.inf)
         ubx = np.full(self._nw, np.inf)
         lbx[self._ix[0]] = ubx[self._ix[0]] = x0 / self._xs
         lbx[self._iw[:, 0]], ubx[self._iw[:, 0]] = s.problem.pump_min, 1.0
+        if v1_w is not None:
+            lbx[self._iw[:, 0]] = pump_floor(s, v1_w)
         lbx[self._iw[:, 1]], ubx[self._iw[:, 1]] = s.problem.fan_min, 1.0
         lbx[self._iw[:, 2]], ubx[self._iw[:, 2]] = 0.0, 1.0
         if self.hard:
@@ -246,7 +248,7 @@ class NlpSolver:
         x0 = np.asarray(x0, dtype=float)
         bounds = state_bounds(self.settings, data.ambient_degc)
         backend = backend or self.backend
-        lbx, ubx, lbg, ubg = self._bounds(bounds, x0)
+        lbx, ubx, lbg, ubg = self._bounds(bounds, x0, data.v[:self.n, 0])
         pvals = np.concatenate([x0, data.v.T.ravel(order='F'), data.delta,
                                 [bounds.x1_min, bounds.x1_max, bounds.x2_min, bounds.x2_max]])
         args = {'p': pvals, 'lbx': lbx, 'ubx': ubx, 'lbg': lbg, 'ubg': ubg}

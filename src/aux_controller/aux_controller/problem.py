@@ -30,6 +30,18 @@ class StateBounds:
         return np.array([(self.x1_min + self.x1_max) / 2, (self.x2_min + self.x2_max) / 2])
 
 
+def pump_floor(settings: ControllerSettings, v1_w) -> np.ndarray:
+    """
+    Least u1 per stage: pump_min, or the share of the full pump flow that carries the predicted heat
+    v1 [W] within the engine's coolant rise limit (v1 / pump_rise_heat_w; off when that is 0).
+    """
+    p = settings.problem
+    v1 = np.asarray(v1_w, dtype=float)
+    if p.pump_rise_heat_w <= 0:
+        return np.full(v1.shape, p.pump_min)
+    return np.clip(v1 / p.pump_rise_heat_w, p.pump_min, 1.0)
+
+
 def state_bounds(settings: ControllerSettings, ambient_degc: float) -> StateBounds:
     """
     The bounds the plan keeps: the limits tightened by the margins.

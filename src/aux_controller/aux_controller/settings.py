@@ -73,6 +73,7 @@ class ProblemSettings:
     soc_max: float = 0.9                    # [-] x2max (estimate)
     pump_min: float = 0.02                  # [-] u1min (estimate; the pump replaces the thermostat)
     fan_min: float = 0.1                    # [-] u2min (estimate; > 0 keeps f1 defined at standstill)
+    pump_rise_heat_w: float = 0.0           # [W] coolant heat u1 = 1 carries at the engine's rise limit; u1 >= v1 / it
     terminal: str = 'soft'                  # (3): 'soft' (L1 penalty) or 'exact' (the paper's equality)
     coolant_margin_k: float = 1.0           # [K] plan this far inside the coolant limits (fitted, doc/controller.md)
     soc_margin: float = 0.0                 # [-] the same for the state of charge
@@ -89,6 +90,8 @@ class ProblemSettings:
                               'terminal_penalty', 'electrical_regularisation', 'generator_max_power_w',
                               'generator_efficiency'),
                        positive=('horizon_s', 'step_s', 'state_penalty', 'terminal_penalty', 'generator_max_power_w'))
+        if not (math.isfinite(self.pump_rise_heat_w) and 0 <= self.pump_rise_heat_w <= 1e7):
+            _bad('pump_rise_heat_w', self.pump_rise_heat_w, 'must be in [0, 1e7] W (0: no heat-dependent pump floor)')
         if self.electrical_regularisation < 0:
             _bad('electrical_regularisation', self.electrical_regularisation, 'must be >= 0')
         if not 0 < self.generator_efficiency <= 1:

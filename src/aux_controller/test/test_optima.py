@@ -239,3 +239,21 @@ def test_default_tolerance_costs_within_a_thousandth_of_a_tight_solve():
         tight = tight_solver.solve_with_fallback(np.array(x0), route.window(0, 600))
         assert loose.success and tight.success
         assert loose.cost_s == pytest.approx(tight.cost_s, rel=1e-3, abs=1e-3 * 600)
+
+
+@pytest.mark.parametrize('name', ['flat', 'climb'])
+def test_heat_dependent_pump_floor_is_kept_and_costs_what_the_model_says(name):
+    # With pump_rise_heat_w the NLP keeps u1_k >= v1_k / pump_rise_heat_w at every stage; the bound
+    # binds (the unbounded optimum runs the pump lower) and can only raise the optimal cost.
+    from aux_controller.problem import pump_floor
+    x0, data = scenario(name)
+    base = S.replace(terminal='soft')   # an exact mid-band end may be out of reach with more pump flow
+    free = NlpSolver(base, P, state_constraints='soft')
+    floored_settings = base.replace(pump_rise_heat_w=float(np.max(data.v[:, 0])) / 0.6)
+    floored = NlpSolver(floored_settings, P, state_constraints='soft')
+    a, b = free.solve(x0, data), floored.solve(x0, data)
+    assert a.success and b.success, (a.status, b.status)
+    floor = pump_floor(floored_settings, data.v[:len(b.u), 0])
+    assert np.all(b.u[:, 0] >= floor - 1e-6)
+    assert np.any(a.u[:, 0] < floor - 1e-3)          # the floor is not already met by the free optimum
+    assert b.cost_s >= a.cost_s - 1e-6 * max(a.cost_s, 1.0)
