@@ -32,8 +32,9 @@ class StateBounds:
 
 def pump_floor(settings: ControllerSettings, v1_w) -> np.ndarray:
     """
-    Least u1 per stage: pump_min, or the share of the full pump flow that carries the predicted heat
-    v1 [W] within the engine's coolant rise limit (v1 / pump_rise_heat_w; off when that is 0).
+    Least u1 per stage for the predicted heat v1 [W].
+    pump_min, or the share of the full pump flow that carries v1 within the engine's coolant rise
+    limit (v1 / pump_rise_heat_w; off when that is 0).
     """
     p = settings.problem
     v1 = np.asarray(v1_w, dtype=float)
