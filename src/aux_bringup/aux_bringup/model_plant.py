@@ -4,7 +4,10 @@ It has the same call shape (``aux_common.interfaces.PlantModel``), so a loop can
 controller against its own model. A 1 s step of model (1) (the solvers' RK4 step); the electric
 variant takes the commanded u1, u2, u3; the mechanical variant runs the pump at engine speed, the
 fan through the viscous clutch (aux_truck.components) and the generator on a regulator that
-supplies the load.
+supplies the load. The retarder's heat enters as the truth plant's retarder control accepts it:
+derated on the coolant temperature between the truth plant's ``retarder.derate_start_degc`` and
+``retarder.derate_zero_degc`` (the oil-temperature derating needs the oil's state, which model (1)
+does not have); the rest is the service brakes'.
 """
 from __future__ import annotations
 
@@ -27,6 +30,19 @@ FAN_DRIVE_RATIO = 1.3         # [-] fan input / engine speed in the mechanical t
 NAN = math.nan
 
 
+def retarder_derate_degc(variant: str) -> tuple[float, float]:
+    """The truth plant's coolant-temperature derating ramp of the retarder (start, zero) [degC]."""
+    from aux_plant.plant_params import load_plant_params
+    p = load_plant_params(variant)
+    return p['retarder.derate_start_degc'], p['retarder.derate_zero_degc']
+
+
+def retarder_acceptance(coolant_degc: float, derate_degc: tuple[float, float]) -> float:
+    """Share of the retarder's braking heat its control accepts at this coolant temperature [-]."""
+    start, zero = derate_degc
+    return float(min(max((zero - coolant_degc) / (zero - start), 0.0), 1.0))
+
+
 class ModelPlant:
     """Model (1) as a plant, electric or mechanical variant."""
 
@@ -42,6 +58,7 @@ class ModelPlant:
         self.step_s = settings.problem.step_s
         self.F = step_function(params if variant == 'electric' else mech, self.step_s)
         self.clutch = clutch or ViscousClutch()
+        self.derate_degc = retarder_derate_degc(variant)
         self.reset()
 
     def reset(self, coolant_temp_degc: float | None = None, soc: float | None = None,
@@ -70,8 +87,9 @@ class ModelPlant:
         if check_command(command) is not None:   # validated; applied as given (no clipping at the tolerance)
             command = tuple(float(c) for c in command)
         p, s = self.params, self.settings.problem
-        v = external_columns(sample.engine_heat_to_coolant_w, sample.retarder_heat_w, sample.charge_air_heat_w,
-                             sample.speed_mps, sample.electrical_load_w)[0]
+        accepted = retarder_acceptance(self.x[0] + self.ambient_degc, self.derate_degc)
+        v = external_columns(sample.engine_heat_to_coolant_w, sample.retarder_heat_w * accepted,
+                             sample.charge_air_heat_w, sample.speed_mps, sample.electrical_load_w)[0]
         if command is None:
             u1, u2, pump_w, fan_w = self.mechanical_inputs(self.x[0] + self.ambient_degc, sample.engine_speed_rad_per_s)
             u3 = float(np.clip(p.c9 * v[3] / p.c8, 0.0, 1.0))   # regulator: supplies the load
@@ -97,4 +115,6 @@ class ModelPlant:
             generator_input_power_w=float(gen_in_w), electrical_load_w=float(v[3]), buffer_power_w=NAN,
             aux_power_from_engine_w=float(aux_w), energy_from_engine_j=self.energy_from_engine_j,
             fallback_active=False, fallback_reason='', ambient_temp_degc=self.ambient_degc,
-            x1_k=float(self.x[0]), generator_command=float(u3))
+            x1_k=float(self.x[0]), generator_command=float(u3),
+            retarder_heat_accepted_w=float(sample.retarder_heat_w * accepted),
+            retarder_derating=1.0 - accepted, service_brake_power_w=float(sample.retarder_heat_w * (1.0 - accepted)))
