@@ -36,7 +36,7 @@ F2_NAMES = ('c7', 'c8', 'c9', 'c10', 'c11')
 BOUNDS = {'c1': (2e-7, 2e-5), 'c2': (1e-5, 1.0), 'c3': (0.0, 0.5), 'c4': (0.0, 20.0), 'c5': (0.0, 20.0),
           'c6': (0.0, 1e-3), 'c7': (0.0, 1000.0), 'c8': (0.0, 1.0), 'c9': (0.0, 1e-3), 'c10': (0.0, 1.0),
           'c11': (0.0, 1.0)}
-U1_MIN, U2_MIN = 0.1, 0.05   # excitation floors (u2 + c3 v3 must stay > 0 at standstill)
+U1_MIN, U2_MIN = 0.02, 0.05  # excitation floors: u1 down to the controller's pump_min (u2 + c3 v3 > 0 at standstill)
 
 
 @dataclasses.dataclass
@@ -108,6 +108,22 @@ class ExcitationController:
         return Command(u1, u2, u3, self.name)
 
 
+def radiator_share_and_floor_power(r: dict) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Model (1)'s u1 from a plant run, and the pump power above what u1 alone would take [W].
+    u1 is the radiator flow as a share of the full pump flow: the pump speed times the radiator's
+    part of the flow (the electric plant bypasses what its pump floor adds). The pump power above
+    u1's own (affinity law, ~ speed cubed) is a bus load outside the c10 u1^3 term.
+    """
+    speed = np.asarray(r['pump_speed'], dtype=float)
+    flow = np.asarray(r['coolant_flow_kg_per_s'], dtype=float)
+    share = np.divide(np.asarray(r['radiator_coolant_flow_kg_per_s'], dtype=float), flow,
+                      out=np.ones_like(flow), where=flow > 1e-9)
+    u1 = speed * np.clip(share, 0.0, 1.0)
+    extra = np.asarray(r['pump_power_w'], dtype=float) * (1.0 - np.clip(share, 0.0, 1.0) ** 3)
+    return u1, extra
+
+
 def record_run(trace: VehicleTrace, params: PlantParams, seed: int, ambient_temp_degc: float,
                coolant_temp_degc: float = 85.0) -> FitRun:
     """Run the electric plant with excitation on a trace at an ambient temperature."""
@@ -118,9 +134,10 @@ def record_run(trace: VehicleTrace, params: PlantParams, seed: int, ambient_temp
                    x0=(coolant_temp_degc, 0.5))
     r = run['outputs']
     gen_max = params['generator.max_power_w']
-    u = np.column_stack([r['pump_speed'], r['fan_speed'], r['generator_power_w'] / gen_max])
+    u1, pump_extra_w = radiator_share_and_floor_power(r)
+    u = np.column_stack([u1, r['fan_speed'], r['generator_power_w'] / gen_max])
     v = np.column_stack([r['heat_input_w'], np.asarray(trace.charge_air_heat_w, float),
-                         np.asarray(trace.speed_mps, float), r['electrical_load_w']])
+                         np.asarray(trace.speed_mps, float), r['electrical_load_w'] + pump_extra_w])
     return FitRun(name=f'{trace.route_name}@{ambient_temp_degc:g}C', ambient_temp_degc=ambient_temp_degc,
                   dt_s=trace.dt_s, x1_k=r['x1_k'], x1_initial_k=coolant_temp_degc - ambient_temp_degc, u=u, v=v,
                   soc=r['soc'], soc_initial=0.5, generator_overridden=r['generator_overridden'])

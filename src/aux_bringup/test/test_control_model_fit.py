@@ -80,3 +80,23 @@ def test_shipped_constants_reproduce_the_plant(validation, params):
 def test_nrmse_by_hand():
     ref = np.array([0.0, 1.0, 2.0, 3.0])
     assert fit.nrmse(ref, ref + 0.3) == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize('u1', [0.05, 0.2, 0.8])
+def test_u1_is_the_commanded_radiator_flow_with_the_pump_floor(u1):
+    # The electric plant's pump runs at its floor (1.7 kg/s = 0.27) when u1 asks for less; the fit
+    # must see the commanded radiator flow as u1 and the floor's extra pump power as a bus load.
+    from aux_bringup.control_model_fit import radiator_share_and_floor_power
+    from aux_common.interfaces import VehicleSample
+    from aux_plant.plant import Plant
+    plant = Plant('electric')
+    plant.reset(85.0, 0.5, 20.0)
+    out = plant.step(1.0, VehicleSample(speed_mps=20.0, engine_speed_rad_per_s=120.0, engine_heat_to_coolant_w=10e3),
+                     (u1, 0.3, 0.2))
+    r = {k: np.array([getattr(out, k)]) for k in ('pump_speed', 'coolant_flow_kg_per_s',
+                                                   'radiator_coolant_flow_kg_per_s', 'pump_power_w')}
+    got, extra = radiator_share_and_floor_power(r)
+    assert got[0] == pytest.approx(u1, rel=1e-6)
+    own_w = out.pump_power_w * (u1 / out.pump_speed) ** 3
+    assert extra[0] == pytest.approx(out.pump_power_w - own_w, rel=1e-6, abs=1e-9)
+    assert (extra[0] > 0) == (u1 < out.pump_speed - 1e-9)
