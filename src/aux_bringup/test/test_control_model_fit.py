@@ -93,8 +93,8 @@ def test_u1_is_the_commanded_radiator_flow_with_the_pump_floor(u1):
     plant.reset(85.0, 0.5, 20.0)
     out = plant.step(1.0, VehicleSample(speed_mps=20.0, engine_speed_rad_per_s=120.0, engine_heat_to_coolant_w=10e3),
                      (u1, 0.3, 0.2))
-    r = {k: np.array([getattr(out, k)]) for k in ('pump_speed', 'coolant_flow_kg_per_s',
-                                                   'radiator_coolant_flow_kg_per_s', 'pump_power_w')}
+    names = ('pump_speed', 'coolant_flow_kg_per_s', 'radiator_coolant_flow_kg_per_s', 'pump_power_w')
+    r = {k: np.array([getattr(out, k)]) for k in names}
     got, extra = radiator_share_and_floor_power(r)
     assert got[0] == pytest.approx(u1, rel=1e-6)
     own_w = out.pump_power_w * (u1 / out.pump_speed) ** 3
