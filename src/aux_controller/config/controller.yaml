@@ -14,7 +14,7 @@ controller:
     soc_max: 0.9                # [-] estimate
     pump_min: 0.02              # [-] estimate: u1 is the radiator flow; the plant's pump holds its own floor (bypass)
     fan_min: 0.1                # [-] estimate
-    pump_rise_heat_w: 2.2e+5    # [W] 6.24 kg/s full pump flow x 3.6 kJ/(kg K) x 9.8 K (rise limit 10 K, doc/controller.md)
+    pump_rise_heat_w: 0.0       # [W] off: 2.2e5 (6.24 kg/s x 3.6 kJ/(kg K) x 9.8 K) stalls the solver (doc/controller.md)
     terminal: soft              # soft (L1 penalty, meets (3) whenever it can be met) | exact (paper (3))
     state_constraints: hard_first  # hard_first (soft when infeasible or x0 outside) | soft (doc/controller.md)
     time_budget_s: 1.0          # [s] per solve; later -> rule-based fallback
