@@ -13,11 +13,15 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from aux_common.signals import ExternalSeries, N_U, N_V, N_X
+from aux_common.signals import ExternalSeries, N_U, N_V, N_X, V4
 from aux_controller.discretisation import feedback_rollout, Simulator
-from aux_controller.model import ControlModelParams, psi_c
+from aux_controller.model import ControlModelParams, net_buffer_power, psi_c
 from aux_controller.problem import evaluate, OcpResult, pump_floor, state_bounds, StateBounds
 from aux_controller.settings import ControllerSettings
+
+
+BUFFER_ROW_SCALE_W = 1e4   # [W] scale of the buffer power rows
+FREE_SMOOTHING = 1e-3      # [-] smoothing of max(u3 - braking, 0) in the 'braking' cost
 
 
 class NlpSolver:
@@ -70,6 +74,7 @@ class NlpSolver:
         x0 = ca.SX.sym('x0', N_X)
         V = ca.SX.sym('V', N_V, n)
         D = ca.SX.sym('D', n)
+        B = ca.SX.sym('B', n)   # braking power in units of full generator input power (free_energy: braking)
         band = ca.SX.sym('band', 4)   # x1min, x1max, x2min, x2max (for the soft terminal penalty only)
         # Decision states are scaled by the band widths (z = x / xs) so both are of order one.
         xs = self._xs = np.array([s.problem.coolant_max_degc - s.problem.coolant_min_degc,
@@ -82,19 +87,28 @@ class NlpSolver:
         # One stage as a function, mapped over the horizon (its SX expansion in C++ instead of a
         # Python loop over the stages; doc/controller.md, section 2).
         xk, xn = ca.SX.sym('xk', N_X), ca.SX.sym('xn', N_X)
-        wk, vk, dk = ca.SX.sym('wk', self.N_W), ca.SX.sym('vk', N_V), ca.SX.sym('dk')
+        wk, vk, dk, bk = ca.SX.sym('wk', self.N_W), ca.SX.sym('vk', N_V), ca.SX.sym('dk'), ca.SX.sym('bk')
         u = wk[:N_U]
         gk = [xn - F(xk * xs, u, vk) / xs]   # gap closing first (fatrop's convention)
         kinds = ['dyn'] * N_X
-        jk = h * (dk * u[2] + eps_reg * (psi_c(u[0], u[1], p) / p.c8 + 0.1 * u[2] ** 2))
+        # Without fuel, generation beyond the braking power is paid as well (smoothed max(u3 - b, 0)).
+        beyond = 0.5 * (u[2] - bk + ca.sqrt((u[2] - bk) ** 2 + FREE_SMOOTHING ** 2))
+        paid = dk * u[2] + ((1 - dk) * beyond if s.problem.free_energy == 'braking' else 0.0)
+        jk = h * (paid + eps_reg * (psi_c(u[0], u[1], p) / p.c8 + 0.1 * u[2] ** 2))
+        # The buffer's charge and discharge power limits (an electrical variant's C-rates), in 10 kW.
+        self._buffer_rows = min(s.problem.buffer_charge_power_max_w, s.problem.buffer_discharge_power_max_w) < 1e6
+        if self._buffer_rows:
+            gk += [net_buffer_power(u[0], u[1], u[2], vk[V4], p) / p.c9 / BUFFER_ROW_SCALE_W]
+            kinds += ['buf']
         if not self.hard:   # hard: the state bounds are bounds on X[1..N] (lbx/ubx), no rows here
             s1, s2 = wk[3], wk[4]
             gk += [xk[0] + s1, xk[0] - s1, xk[1] + s2, xk[1] - s2]
             kinds += ['x1_lo', 'x1_hi', 'x2_lo', 'x2_hi']
             jk += h * (rho1 * s1 + rho2 * s2)
-        stage = ca.Function('stage', [xk, wk, vk, dk, xn], [ca.vertcat(*gk), jk, h * dk * u[2]])
+        self._per_stage = len(kinds)
+        stage = ca.Function('stage', [xk, wk, vk, dk, bk, xn], [ca.vertcat(*gk), jk, h * dk * u[2]])
         Xm = ca.horzcat(*X)
-        g_stages, j_stages, jp_stages = stage.map(n)(Xm[:, :n], ca.horzcat(*W), V, D.T, Xm[:, 1:])
+        g_stages, j_stages, jp_stages = stage.map(n)(Xm[:, :n], ca.horzcat(*W), V, D.T, B.T, Xm[:, 1:])
         # The initial state enters as the bounds of X[0] (lbx = ubx = x0), not as a constraint, so
         # fatrop's structure detection sees only gap-closing equalities between stages. Variables in
         # stage order (x0, w0, x1, w1, ..., xN), constraints stage by stage (the columns of g_stages).
@@ -114,7 +128,7 @@ class NlpSolver:
             J += s.problem.terminal_penalty * (ca.sqrt(r1 ** 2 + eps ** 2) - eps + ca.sqrt(r2 ** 2 + eps ** 2) - eps)
         self._w = ca.vertcat(*w)
         self._nw = self._w.numel()
-        self._P = ca.vertcat(x0, ca.vec(V), D, band)
+        self._P = ca.vertcat(x0, ca.vec(V), D, band, B)
         self._nlp = {'x': self._w, 'p': self._P, 'f': J, 'g': ca.vertcat(*g)}
         self._paper_cost = ca.Function('J', [self._w, self._P], [J_paper])
         self._g_kind = np.array(self._g_kind)
@@ -157,8 +171,9 @@ class NlpSolver:
         lbx[self._iw[:, 0]], ubx[self._iw[:, 0]] = s.problem.pump_min, 1.0
         if v1_w is not None:
             lbx[self._iw[:, 0]] = pump_floor(s, v1_w)
-        lbx[self._iw[:, 1]], ubx[self._iw[:, 1]] = s.problem.fan_min, 1.0
-        lbx[self._iw[:, 2]], ubx[self._iw[:, 2]] = 0.0, 1.0
+        fan_max = 1.0 if s.problem.fan_commanded else s.problem.fan_min   # a fan on its clutch: u2 held
+        lbx[self._iw[:, 1]], ubx[self._iw[:, 1]] = s.problem.fan_min, fan_max
+        lbx[self._iw[:, 2]], ubx[self._iw[:, 2]] = 0.0, s.problem.generator_command_max
         if self.hard:
             lo = np.array([bounds.x1_min, bounds.x2_min]) / self._xs
             hi = np.array([bounds.x1_max, bounds.x2_max]) / self._xs
@@ -174,9 +189,21 @@ class NlpSolver:
         lbg[kinds == 'x1_hi'], ubg[kinds == 'x1_hi'] = -np.inf, bounds.x1_max / xs[0]
         lbg[kinds == 'x2_lo'], ubg[kinds == 'x2_lo'] = bounds.x2_min / xs[1], np.inf
         lbg[kinds == 'x2_hi'], ubg[kinds == 'x2_hi'] = -np.inf, bounds.x2_max / xs[1]
+        lbg[kinds == 'buf'] = -s.problem.buffer_discharge_power_max_w / BUFFER_ROW_SCALE_W
+        ubg[kinds == 'buf'] = s.problem.buffer_charge_power_max_w / BUFFER_ROW_SCALE_W
         if np.any(kinds == 'term'):
             lbg[kinds == 'term'] = ubg[kinds == 'term'] = bounds.x_mid / xs
         return lbx, ubx, lbg, ubg
+
+    def _braking_units(self, data: ExternalSeries) -> np.ndarray:
+        """
+        The predicted braking power in u3 units (generator output whose engine input it covers).
+        Unknown braking (None): free whenever delta = 0, the paper's cost.
+        """
+        if data.braking_w is None:
+            return np.full(self.n, 1e3)
+        p = self.settings.problem
+        return np.minimum(data.braking_w * p.generator_efficiency / p.generator_max_power_w, 1e3)
 
     def initial_guess(self, x0, data: ExternalSeries, bounds: StateBounds, u: np.ndarray | None = None) -> np.ndarray:
         """
@@ -224,7 +251,7 @@ class NlpSolver:
         new[self._iw.ravel()] = ws[idx_w].ravel()
         # Multipliers: per-stage blocks in g, same shift.
         lam_g = self._warm['lam_g']
-        per_stage = N_X if self.hard else N_X + 4
+        per_stage = self._per_stage
         head, tail = 0, len(lam_g) - n * per_stage
         blocks = lam_g[head:head + n * per_stage].reshape(n, per_stage)[idx_w]
         lam_g_new = np.concatenate([lam_g[:head], blocks.ravel(), lam_g[len(lam_g) - tail:]])
@@ -250,7 +277,8 @@ class NlpSolver:
         backend = backend or self.backend
         lbx, ubx, lbg, ubg = self._bounds(bounds, x0, data.v[:self.n, 0])
         pvals = np.concatenate([x0, data.v.T.ravel(order='F'), data.delta,
-                                [bounds.x1_min, bounds.x1_max, bounds.x2_min, bounds.x2_max]])
+                                [bounds.x1_min, bounds.x1_max, bounds.x2_min, bounds.x2_max],
+                                self._braking_units(data)])
         args = {'p': pvals, 'lbx': lbx, 'ubx': ubx, 'lbg': lbg, 'ubg': ubg}
         self._warm_started = guess is None and self._warm is not None
         if guess is not None:

@@ -1,5 +1,8 @@
 # Controller settings (aux_controller.settings: problem, solver options, supervision, by their flat
-# names); the node reads them as parameters. Sources: doc/sources.md; the measured trade-offs behind
+# names); the node declares every one as a parameter with these defaults (ranges and units:
+# `ros2 run aux_controller controller --help`; the supervision settings change at run time with
+# `ros2 param set`, the others are read-only). The node's own parameters: controller_node.yaml.
+#   ros2 run aux_controller controller --ros-args --params-file <this file> Sources: doc/sources.md; the measured trade-offs behind
 # each choice: doc/controller.md.
 controller:
   ros__parameters:
@@ -15,6 +18,8 @@ controller:
     pump_min: 0.02              # [-] estimate: u1 is the radiator flow; the plant's pump holds its own floor (bypass)
     fan_min: 0.1                # [-] estimate
     pump_rise_heat_w: 0.0       # [W] off: 2.2e5 (6.24 kg/s x 3.6 kJ/(kg K) x 9.8 K) stalls the solver (doc/controller.md)
+    coolant_margin_k: 1.0       # [K] plan this far inside the coolant limits (fitted, doc/controller.md)
+    soc_margin: 0.0             # [-] the same for the state of charge
     terminal: soft              # soft (L1 penalty, meets (3) whenever it can be met) | exact (paper (3))
     state_constraints: hard_first  # hard_first (soft when infeasible or x0 outside) | soft (doc/controller.md)
     time_budget_s: 1.0          # [s] per solve; later -> rule-based fallback
@@ -32,5 +37,7 @@ controller:
     state_penalty: 100.0        # [1/(K s)] L1 weight of state-bound violations
     terminal_penalty: 70.0      # [s per band width] (terminal: soft only; fitted, doc/controller.md)
     electrical_regularisation: 0.001
-    generator_max_power_w: 18000.0  # [W] u3 = 1: aux_plant config/plant_electric.yaml generator.max_power_w
+    generator_max_power_w: 18000.0  # [W] u3 = 1 without a variant; a variant sets it (its largest rating)
+    electrical: legacy_18kw  # electrical variant (aux_plant config/electrical_*.yaml; doc/controller.md, section 13)
     generator_efficiency: 0.7   # [-] VECTO ALT-Tech (doc/sources.md)
+    free_energy: paper          # paper: free whenever delta = 0 | braking: free up to the predicted braking (doc/controller.md, 13)
