@@ -27,7 +27,7 @@ engine:
   metal_to_coolant_ua_w_per_k: {value: 20000.0, source: "estimate: jacket film coefficient ~7-10 kW/(m2 K) over ~2-3 m2 wetted area (150 kW at 7.5 K)"}
   flow_resistance_pa_s2_per_m6: {value: 1.67e+9, source: "estimate: 60 kPa across the jacket at 6 l/s"}
   max_coolant_rise_k: {value: 10.0, source: "engine outlet minus inlet held to about 5.6-6.7 K by most engine makers (pump handbook, doc/sources.md); 10 K taken as the upper end of the 5-10 K band of truck practice"}
-  min_coolant_flow_kg_per_s: {value: 1.7, source: "derived: the flow this circuit's crankshaft pump gives at the engine's 560 rpm idle (VECTO 40t .veng IdlingSpeed; 0.28 of 6.24 kg/s), the least flow the engine is built to run on (doc/plant.md)"}
+  min_coolant_flow_kg_per_s: {value: 2.2, source: "derived: the flow this circuit's crankshaft pump gives at the engine's 560 rpm idle (VECTO 40t .veng IdlingSpeed; 2.17 kg/s measured in the plant, 0.34 of the electric pump's 6.38 kg/s), the least flow the engine is built to run on (doc/plant.md)"}
 retarder:
   heat_capacity_j_per_k: {value: 4.0e+4, source: "estimate (slack, Table 2): ~10 kg oil at 2 kJ/(kg K) + 40 kg steel/aluminium exchanger"}
   to_coolant_ua_w_per_k: {value: 1.5e+4, source: "estimate: 400 kW braking (retarder, doc/sources.md) through the oil-water exchanger at 27 K"}

@@ -373,12 +373,23 @@ def test_jacket_heat_is_limited_by_the_coolant_capacity_rate(elec):
     assert out.engine_block_temp_degc - t_in == pytest.approx(120e3 / (eps * m * cp), rel=1e-3)
 
 
+def _full_pump_flow_kg_per_s(p):
+    # The pump at its top speed against the open circuit (engine, retarder, radiator, valve in series).
+    pump = p.pump()
+    r_total = sum(p[k] for k in ('engine.flow_resistance_pa_s2_per_m6', 'retarder.flow_resistance_pa_s2_per_m6',
+                                 'radiator.coolant_flow_resistance_pa_s2_per_m6',
+                                 'thermostat.open_flow_resistance_pa_s2_per_m6'))
+    q = float(pump.operating_flow_m3_per_s(pump.max_speed_rad_per_s, r_total))
+    assert float(pump.pressure_rise_pa(pump.max_speed_rad_per_s, q)) == pytest.approx(r_total * q ** 2, rel=1e-6)
+    return p['coolant.density_kg_per_m3'] * q
+
+
 def test_pump_control_holds_the_floor_and_the_rise_limit(elec):
     p = elec.params
     # u1 asks for almost no radiator flow: the pump still gives the floor, the valve bypasses it.
     out = _held(elec, (0.02, 0.0, 0.1), 10e3, 0.0, n=300)
     assert out.coolant_flow_kg_per_s == pytest.approx(p['engine.min_coolant_flow_kg_per_s'], rel=1e-6)
-    assert out.radiator_coolant_flow_kg_per_s == pytest.approx(0.02 * 6.24, rel=0.02)
+    assert out.radiator_coolant_flow_kg_per_s == pytest.approx(0.02 * _full_pump_flow_kg_per_s(p), rel=0.02)
     # 130 kW into the metal at a low radiator flow: the pump runs faster than asked and above the
     # fixed floor, and the rise stays at the limit less the control's margin.
     out = _held(elec, (0.2, 0.3, 0.1), 130e3, 0.0, n=600)
