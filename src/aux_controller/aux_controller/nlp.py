@@ -16,12 +16,14 @@ import numpy as np
 from aux_common.signals import ExternalSeries, N_U, N_V, N_X, V4
 from aux_controller.discretisation import feedback_rollout, Simulator
 from aux_controller.model import ControlModelParams, net_buffer_power, psi_c
-from aux_controller.problem import evaluate, OcpResult, pump_floor, state_bounds, StateBounds
+from aux_controller.problem import evaluate, has_pump_floor, OcpResult, pump_floor, state_bounds, StateBounds
 from aux_controller.settings import ControllerSettings
 
 
 BUFFER_ROW_SCALE_W = 1e4   # [W] scale of the buffer power rows
 FREE_SMOOTHING = 1e-3      # [-] smoothing of max(u3 - braking, 0) in the 'braking' cost
+PUMP_FLOOR_SMOOTHING = 5e-2  # [-] smoothing of the pump speed max(u1, floor), over by at most half of it
+#                             (1e-2 did not converge in 200 iterations: doc/controller.md)
 
 
 class NlpSolver:
@@ -75,6 +77,7 @@ class NlpSolver:
         V = ca.SX.sym('V', N_V, n)
         D = ca.SX.sym('D', n)
         B = ca.SX.sym('B', n)   # braking power in units of full generator input power (free_energy: braking)
+        FL = ca.SX.sym('FL', n)   # the pump's speed floor per stage (problem.pump_floor)
         band = ca.SX.sym('band', 4)   # x1min, x1max, x2min, x2max (for the soft terminal penalty only)
         # Decision states are scaled by the band widths (z = x / xs) so both are of order one.
         xs = self._xs = np.array([s.problem.coolant_max_degc - s.problem.coolant_min_degc,
@@ -88,8 +91,15 @@ class NlpSolver:
         # Python loop over the stages; doc/controller.md, section 2).
         xk, xn = ca.SX.sym('xk', N_X), ca.SX.sym('xn', N_X)
         wk, vk, dk, bk = ca.SX.sym('wk', self.N_W), ca.SX.sym('vk', N_V), ca.SX.sym('dk'), ca.SX.sym('bk')
+        fk = ca.SX.sym('fk')
         u = wk[:N_U]
-        gk = [xn - F(xk * xs, u, vk) / xs]   # gap closing first (fatrop's convention)
+        ve = vk   # the external variables the dynamics see
+        if has_pump_floor(s) and p.c9 > 0:
+            # The pump runs at max(u1, floor); u1 is the radiator flow (f1 keeps it), the bypass takes
+            # the rest. The power above c10 u1^3 is a bus load: added to v4 of the SOC dynamics.
+            pump = 0.5 * (u[0] + fk + ca.sqrt((u[0] - fk) ** 2 + PUMP_FLOOR_SMOOTHING ** 2))
+            ve = ca.vertcat(vk[:V4], vk[V4] + p.c10 * (pump ** 3 - u[0] ** 3) / p.c9)
+        gk = [xn - F(xk * xs, u, ve) / xs]   # gap closing first (fatrop's convention)
         kinds = ['dyn'] * N_X
         # Without fuel, generation beyond the braking power is paid as well (smoothed max(u3 - b, 0)).
         beyond = 0.5 * (u[2] - bk + ca.sqrt((u[2] - bk) ** 2 + FREE_SMOOTHING ** 2))
@@ -98,7 +108,7 @@ class NlpSolver:
         # The buffer's charge and discharge power limits (an electrical variant's C-rates), in 10 kW.
         self._buffer_rows = min(s.problem.buffer_charge_power_max_w, s.problem.buffer_discharge_power_max_w) < 1e6
         if self._buffer_rows:
-            gk += [net_buffer_power(u[0], u[1], u[2], vk[V4], p) / p.c9 / BUFFER_ROW_SCALE_W]
+            gk += [net_buffer_power(u[0], u[1], u[2], ve[V4], p) / p.c9 / BUFFER_ROW_SCALE_W]
             kinds += ['buf']
         if not self.hard:   # hard: the state bounds are bounds on X[1..N] (lbx/ubx), no rows here
             s1, s2 = wk[3], wk[4]
@@ -106,9 +116,9 @@ class NlpSolver:
             kinds += ['x1_lo', 'x1_hi', 'x2_lo', 'x2_hi']
             jk += h * (rho1 * s1 + rho2 * s2)
         self._per_stage = len(kinds)
-        stage = ca.Function('stage', [xk, wk, vk, dk, bk, xn], [ca.vertcat(*gk), jk, h * dk * u[2]])
+        stage = ca.Function('stage', [xk, wk, vk, dk, bk, fk, xn], [ca.vertcat(*gk), jk, h * dk * u[2]])
         Xm = ca.horzcat(*X)
-        g_stages, j_stages, jp_stages = stage.map(n)(Xm[:, :n], ca.horzcat(*W), V, D.T, B.T, Xm[:, 1:])
+        g_stages, j_stages, jp_stages = stage.map(n)(Xm[:, :n], ca.horzcat(*W), V, D.T, B.T, FL.T, Xm[:, 1:])
         # The initial state enters as the bounds of X[0] (lbx = ubx = x0), not as a constraint, so
         # fatrop's structure detection sees only gap-closing equalities between stages. Variables in
         # stage order (x0, w0, x1, w1, ..., xN), constraints stage by stage (the columns of g_stages).
@@ -128,7 +138,7 @@ class NlpSolver:
             J += s.problem.terminal_penalty * (ca.sqrt(r1 ** 2 + eps ** 2) - eps + ca.sqrt(r2 ** 2 + eps ** 2) - eps)
         self._w = ca.vertcat(*w)
         self._nw = self._w.numel()
-        self._P = ca.vertcat(x0, ca.vec(V), D, band, B)
+        self._P = ca.vertcat(x0, ca.vec(V), D, band, B, FL)
         self._nlp = {'x': self._w, 'p': self._P, 'f': J, 'g': ca.vertcat(*g)}
         self._paper_cost = ca.Function('J', [self._w, self._P], [J_paper])
         self._g_kind = np.array(self._g_kind)
@@ -163,14 +173,12 @@ class NlpSolver:
         return self._solvers[backend]
 
     # -- bounds and guesses ---------------------------------------------------------------------
-    def _bounds(self, bounds: StateBounds, x0: np.ndarray, v1_w=None):
+    def _bounds(self, bounds: StateBounds, x0: np.ndarray):
         s, n = self.settings, self.n
         lbx = np.full(self._nw, -np.inf)
         ubx = np.full(self._nw, np.inf)
         lbx[self._ix[0]] = ubx[self._ix[0]] = x0 / self._xs
         lbx[self._iw[:, 0]], ubx[self._iw[:, 0]] = s.problem.pump_min, 1.0
-        if v1_w is not None:
-            lbx[self._iw[:, 0]] = pump_floor(s, v1_w)
         fan_max = 1.0 if s.problem.fan_commanded else s.problem.fan_min   # a fan on its clutch: u2 held
         lbx[self._iw[:, 1]], ubx[self._iw[:, 1]] = s.problem.fan_min, fan_max
         lbx[self._iw[:, 2]], ubx[self._iw[:, 2]] = 0.0, s.problem.generator_command_max
@@ -275,10 +283,10 @@ class NlpSolver:
         x0 = np.asarray(x0, dtype=float)
         bounds = state_bounds(self.settings, data.ambient_degc)
         backend = backend or self.backend
-        lbx, ubx, lbg, ubg = self._bounds(bounds, x0, data.v[:self.n, 0])
+        lbx, ubx, lbg, ubg = self._bounds(bounds, x0)
         pvals = np.concatenate([x0, data.v.T.ravel(order='F'), data.delta,
                                 [bounds.x1_min, bounds.x1_max, bounds.x2_min, bounds.x2_max],
-                                self._braking_units(data)])
+                                self._braking_units(data), pump_floor(self.settings, data.v[:self.n, 0])])
         args = {'p': pvals, 'lbx': lbx, 'ubx': ubx, 'lbg': lbg, 'ubg': ubg}
         self._warm_started = guess is None and self._warm is not None
         if guess is not None:

@@ -32,15 +32,22 @@ class StateBounds:
 
 def pump_floor(settings: ControllerSettings, v1_w) -> np.ndarray:
     """
-    Least u1 per stage for the predicted heat v1 [W].
-    pump_min, or the share of the full pump flow that carries v1 within the engine's coolant rise
-    limit (v1 / pump_rise_heat_w; off when that is 0).
+    Least pump speed per stage [-] for the predicted heat v1 [W]: a floor on the pump, not on u1.
+
+    The larger of the fixed flow floor (pump_floor_min) and the share of the full pump flow that
+    carries v1 within the engine's coolant rise limit (v1 / pump_rise_heat_w, off when that is 0),
+    at most 1. u1, the radiator flow, may be lower: the bypass takes the rest. The pump's power is
+    that of max(u1, floor) (nlp.NlpSolver; doc/controller.md, "The coolant side").
     """
     p = settings.problem
     v1 = np.asarray(v1_w, dtype=float)
-    if p.pump_rise_heat_w <= 0:
-        return np.full(v1.shape, p.pump_min)
-    return np.clip(v1 / p.pump_rise_heat_w, p.pump_min, 1.0)
+    rise = np.maximum(v1, 0.0) / p.pump_rise_heat_w if p.pump_rise_heat_w > 0 else np.zeros(v1.shape)
+    return np.minimum(np.maximum(rise, p.pump_floor_min), 1.0)
+
+
+def has_pump_floor(settings: ControllerSettings) -> bool:
+    """Whether the settings give the pump a floor at all (pump_floor_min or pump_rise_heat_w > 0)."""
+    return settings.problem.pump_floor_min > 0 or settings.problem.pump_rise_heat_w > 0
 
 
 def state_bounds(settings: ControllerSettings, ambient_degc: float) -> StateBounds:

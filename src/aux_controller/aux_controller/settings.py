@@ -74,7 +74,8 @@ class ProblemSettings:
     soc_max: float = 0.9                    # [-] x2max (estimate)
     pump_min: float = 0.02                  # [-] u1min (estimate; the pump replaces the thermostat)
     fan_min: float = 0.1                    # [-] u2min (estimate; > 0 keeps f1 defined at standstill)
-    pump_rise_heat_w: float = 0.0           # [W] coolant heat u1 = 1 carries at the engine's rise limit; u1 >= v1 / it
+    pump_floor_min: float = 0.0             # [-] least pump speed with the engine running (its flow floor); 0: none
+    pump_rise_heat_w: float = 0.0           # [W] heat the full pump flow carries at the rise limit; 0: no such floor
     terminal: str = 'soft'                  # (3): 'soft' (L1 penalty) or 'exact' (the paper's equality)
     coolant_margin_k: float = 1.0           # [K] plan this far inside the coolant limits (fitted, doc/controller.md)
     soc_margin: float = 0.0                 # [-] the same for the state of charge
@@ -110,6 +111,8 @@ class ProblemSettings:
                        positive=('horizon_s', 'step_s', 'state_penalty', 'terminal_penalty', 'generator_max_power_w'))
         if not (math.isfinite(self.pump_rise_heat_w) and 0 <= self.pump_rise_heat_w <= 1e7):
             _bad('pump_rise_heat_w', self.pump_rise_heat_w, 'must be in [0, 1e7] W (0: no heat-dependent pump floor)')
+        if not (math.isfinite(self.pump_floor_min) and 0 <= self.pump_floor_min <= 1):
+            _bad('pump_floor_min', self.pump_floor_min, 'must be in [0, 1] (0: no pump speed floor)')
         if self.electrical_regularisation < 0:
             _bad('electrical_regularisation', self.electrical_regularisation, 'must be >= 0')
         if not 0 < self.generator_efficiency <= 1:
@@ -213,6 +216,10 @@ PARAMETER_INFO: dict[str, tuple[str, str, Any]] = {
     'soc_max': ('-', 'upper limit of the buffer state of charge', (0.0, 1.0)),
     'pump_min': ('-', 'least pump speed u1min (exclusive of 0 and 1)', (1e-6, 0.999999)),
     'fan_min': ('-', 'least fan speed u2min (exclusive of 0 and 1)', (1e-6, 0.999999)),
+    'pump_floor_min': ('-', 'least pump speed with the engine running, the flow floor (u1 below it is bypassed)',
+                       (0.0, 1.0)),
+    'pump_rise_heat_w': ('W', 'heat the full pump flow carries within the coolant rise limit (pump >= v1 / it; 0: off)',
+                         (0.0, 1e7)),
     'terminal': ('', "terminal condition (3): soft (L1 penalty) or exact (the paper's equality)", TERMINALS),
     'coolant_margin_k': ('K', 'plan this far inside the coolant limits', (0.0, 95.0)),
     'soc_margin': ('-', 'plan this far inside the state-of-charge limits', (0.0, 0.5)),

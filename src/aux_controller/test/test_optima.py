@@ -241,19 +241,58 @@ def test_default_tolerance_costs_within_a_thousandth_of_a_tight_solve():
         assert loose.cost_s == pytest.approx(tight.cost_s, rel=1e-3, abs=1e-3 * 600)
 
 
+# The plant's pump: full flow 6.38 kg/s, floor 2.2 kg/s, rise limit 10 K less 0.2 K (controller.yaml).
+RISE_HEAT_W = 6.38 * 3600.0 * 9.8
+
+
 @pytest.mark.parametrize('name', ['flat', 'climb'])
-def test_heat_dependent_pump_floor_is_kept_and_costs_what_the_model_says(name):
-    # With pump_rise_heat_w the NLP keeps u1_k >= v1_k / pump_rise_heat_w at every stage; the bound
-    # binds (the unbounded optimum runs the pump lower) and can only raise the optimal cost.
+def test_pump_floor_is_a_bus_load_the_plan_carries(name):
+    # The pump runs at max(u1, floor): u1 (the radiator flow) stays free, the power above c10 u1^3
+    # is paid from the buffer. Rolled out by hand with that load, the plan's SOC is reproduced.
+    from aux_controller.discretisation import Simulator
+    from aux_controller.nlp import PUMP_FLOOR_SMOOTHING
     from aux_controller.problem import pump_floor
     x0, data = scenario(name)
-    base = S.replace(terminal='soft')   # an exact mid-band end may be out of reach with more pump flow
-    free = NlpSolver(base, P, state_constraints='soft')
-    floored_settings = base.replace(pump_rise_heat_w=float(np.max(data.v[:, 0])) / 0.6)
-    floored = NlpSolver(floored_settings, P, state_constraints='soft')
-    a, b = free.solve(x0, data), floored.solve(x0, data)
+    base = S.replace(terminal='soft')
+    floored = base.replace(pump_floor_min=0.6, pump_rise_heat_w=RISE_HEAT_W)
+    a = NlpSolver(base, P, state_constraints='soft').solve(x0, data)
+    b = NlpSolver(floored, P, state_constraints='soft').solve(x0, data)
     assert a.success and b.success, (a.status, b.status)
-    floor = pump_floor(floored_settings, data.v[:len(b.u), 0])
-    assert np.all(b.u[:, 0] >= floor - 1e-6)
-    assert np.any(a.u[:, 0] < floor - 1e-3)          # the floor is not already met by the free optimum
+    floor = pump_floor(floored, data.v[:, 0])
+    assert floor.min() == pytest.approx(0.6)
+    assert floor.max() == pytest.approx(max(0.6, data.v[:, 0].max() / RISE_HEAT_W))
+    assert np.any(b.u[:, 0] < floor - 0.05)     # the radiator flow is not bounded by the pump's floor
+
+    def rollout(pump):
+        v = data.v.copy()
+        v[:, 3] += P.c10 * (pump ** 3 - b.u[:, 0] ** 3) / P.c9   # the power above c10 u1^3, from the bus
+        return Simulator(P, 1.0).rollout(x0, b.u, v), v[:, 3] - data.v[:, 3]
+
+    exact, extra_w = rollout(np.maximum(b.u[:, 0], floor))
+    over, _ = rollout(np.maximum(b.u[:, 0], floor) + PUMP_FLOOR_SMOOTHING / 2)
+    assert extra_w.mean() > 50.0
+    # the plan's SOC lies between the rollouts with the pump at max(u1, floor) and at the most the
+    # smoothing overstates it; its coolant does not see the floor
+    assert np.all(over[:, 1] - 1e-6 <= b.x[:, 1]) and np.all(b.x[:, 1] <= exact[:, 1] + 1e-6)
+    assert np.max(np.abs(exact[:, 0] - b.x[:, 0])) < 1e-3   # the NLP's gap tolerance over 600 steps
+    # without the floor's load the same commands would end with that much more charge (to the
+    # buffer's loss term c7 psi^2, which changes with the load)
+    free = Simulator(P, 1.0).rollout(x0, b.u, data.v)
+    assert free[-1, 1] - exact[-1, 1] == pytest.approx(extra_w.sum() * P.c9, rel=0.15)
+    # paying for the floor can only raise the optimum
     assert b.cost_s >= a.cost_s - 1e-6 * max(a.cost_s, 1.0)
+
+
+@pytest.mark.parametrize('floor_min', [0.0, 0.345, 0.7, 1.0])
+def test_a_pump_floor_anywhere_in_its_range_does_not_stall_the_solver(floor_min):
+    # The controller's hard-first solver on a hot climb (150 kW, rise floor 0.67 of the pump) with
+    # any fixed floor: the hard problem converges at the first attempt, within the warm iteration
+    # limit, inside the bounds. (A floor on u1 itself forced radiator flow, drove the coolant below
+    # its lower bound and sent every solve down the fallback chain: doc/controller.md.)
+    settings = ControllerSettings().replace(pump_floor_min=floor_min, pump_rise_heat_w=RISE_HEAT_W)
+    x0, data = scenario('climb')
+    r = NlpSolver(settings, P).solve_with_fallback(x0, data)
+    assert r.success, r.status
+    assert 'attempts' not in r.extra and 'soft' not in r.solver
+    assert 0 < r.iterations <= settings.solver.warm_max_iterations
+    assert r.violation_s == 0.0
