@@ -102,3 +102,17 @@ def test_u1_is_the_commanded_radiator_flow_with_the_pump_floor(u1):
     own_w = out.pump_power_w * (u1 / out.pump_speed) ** 3
     assert extra[0] == pytest.approx(out.pump_power_w - own_w, rel=1e-6, abs=1e-9)
     assert (extra[0] > 0) == (u1 < out.pump_speed - 1e-9)
+
+
+def test_fit_data_cover_the_controllers_pump_range_below_the_floor(params):
+    # The controller plans u1 from its pump_min up; the fit's excitation goes as low, and with the
+    # pump's floor the plant's radiator flow goes below the floor's share while the pump does not.
+    from aux_controller.factory import load_settings
+    settings = load_settings()
+    assert fit.U1_MIN <= settings.problem.pump_min
+    floor_share = params['engine.min_coolant_flow_kg_per_s'] / (
+        settings.problem.pump_rise_heat_w / (params['coolant.specific_heat_j_per_kg_k'] * 9.8))
+    assert floor_share == pytest.approx(settings.problem.pump_floor_min, rel=0.01)   # controller.yaml's derivation
+    run = fit.record_run(hilly_profile(5, 900.0, 20.0), params, seed=5, ambient_temp_degc=20.0)
+    low = run.u[:, 0] < floor_share - 0.05
+    assert low.mean() > 0.05 and run.u[:, 0].min() < 0.1
