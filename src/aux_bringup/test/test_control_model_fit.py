@@ -82,3 +82,37 @@ def test_shipped_constants_reproduce_the_plant(validation, params):
 def test_nrmse_by_hand():
     ref = np.array([0.0, 1.0, 2.0, 3.0])
     assert fit.nrmse(ref, ref + 0.3) == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize('u1', [0.05, 0.2, 0.8])
+def test_u1_is_the_commanded_radiator_flow_with_the_pump_floor(u1):
+    # The electric plant's pump runs at its floor (2.2 kg/s = 0.34) when u1 asks for less; the fit
+    # must see the commanded radiator flow as u1 and the floor's extra pump power as a bus load.
+    from aux_bringup.control_model_fit import radiator_share_and_floor_power
+    from aux_common.interfaces import VehicleSample
+    from aux_plant.plant import Plant
+    plant = Plant('electric')
+    plant.reset(85.0, 0.5, 20.0)
+    out = plant.step(1.0, VehicleSample(speed_mps=20.0, engine_speed_rad_per_s=120.0, engine_heat_to_coolant_w=10e3),
+                     (u1, 0.3, 0.2))
+    names = ('pump_speed', 'coolant_flow_kg_per_s', 'radiator_coolant_flow_kg_per_s', 'pump_power_w')
+    r = {k: np.array([getattr(out, k)]) for k in names}
+    got, extra = radiator_share_and_floor_power(r)
+    assert got[0] == pytest.approx(u1, rel=1e-6)
+    own_w = out.pump_power_w * (u1 / out.pump_speed) ** 3
+    assert extra[0] == pytest.approx(out.pump_power_w - own_w, rel=1e-6, abs=1e-9)
+    assert (extra[0] > 0) == (u1 < out.pump_speed - 1e-9)
+
+
+def test_fit_data_cover_the_controllers_pump_range_below_the_floor(params):
+    # The controller plans u1 from its pump_min up; the fit's excitation goes as low, and with the
+    # pump's floor the plant's radiator flow goes below the floor's share while the pump does not.
+    from aux_controller.factory import load_settings
+    settings = load_settings()
+    assert fit.U1_MIN <= settings.problem.pump_min
+    floor_share = params['engine.min_coolant_flow_kg_per_s'] / (
+        settings.problem.pump_rise_heat_w / (params['coolant.specific_heat_j_per_kg_k'] * 9.8))
+    assert floor_share == pytest.approx(settings.problem.pump_floor_min, rel=0.01)   # controller.yaml's derivation
+    run = fit.record_run(hilly_profile(5, 900.0, 20.0), params, seed=5, ambient_temp_degc=20.0)
+    low = run.u[:, 0] < floor_share - 0.05
+    assert low.mean() > 0.05 and run.u[:, 0].min() < 0.1
