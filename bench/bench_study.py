@@ -101,7 +101,8 @@ def bench_study() -> dict:
         for workers in ((1, 2) if rep % 2 == 0 else (2, 1)):
             (one if workers == 1 else two).append(_study(spec, workers))
             loads.append(os.getloadavg()[0])
-            _progress(f'repeat {rep + 1}, {workers} workers: {(one if workers == 1 else two)[-1]}, load {loads[-1]:.1f}')
+            last = (one if workers == 1 else two)[-1]
+            _progress(f'repeat {rep + 1}, {workers} workers: {last}, load {loads[-1]:.1f}')
         alone.append(_in_process(spec_path))
         loads.append(os.getloadavg()[0])
         _progress(f'repeat {rep + 1}, in one process: {alone[-1]:.1f} s, load {loads[-1]:.1f}')
