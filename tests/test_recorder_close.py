@@ -119,16 +119,18 @@ def test_overwrite_progress_and_a_topic_found_by_discovery(graph, tmp_path):
 
 def test_the_periodic_flush_writes_while_no_message_comes(graph, tmp_path):
     """
-    A flush interval of 0.2 s: what came before a quiet spell is on disk 0.2 s later, before any close().
+    A flush interval of 2 s: what came before a quiet spell is on disk 2 s later, before any close().
 
     The writer also flushes when a message arrives after the interval; only the recorder's own timer flushes
-    while nothing arrives (what a SIGKILL in a quiet spell would otherwise lose).
+    while nothing arrives (what a SIGKILL in a quiet spell would otherwise lose). The interval is long against the
+    three messages' delivery, so the writer's own flush cannot put all three on disk (seen at 0.2 s on a loaded
+    machine).
     """
     ctx, ex, add = graph
     out = tmp_path / 'rec'
     # on sim time with no /clock the node's clock stands still: the flushes go by the steady wall clock
     from rclpy.parameter import Parameter
-    rec = add(Recorder(str(out), ['gps/fix'], flush_interval_s=0.2, overwrite=False, context=ctx,
+    rec = add(Recorder(str(out), ['gps/fix'], flush_interval_s=2.0, overwrite=False, context=ctx,
                        parameter_overrides=[Parameter('use_sim_time', value=True)]))
     peer = add(Node('recorder_flush_peer', context=ctx))
     pub = peer.create_publisher(NavSatFix, 'gps/fix', QOS_STREAM)
@@ -136,7 +138,7 @@ def test_the_periodic_flush_writes_while_no_message_comes(graph, tmp_path):
     for k in range(3):
         pub.publish(fix(k))
     assert spin_until(ex, lambda: rec.writer.counts['/gps/fix'] == 3), rec.writer.counts
-    assert spin_until(ex, lambda: on_disk(out) == 3, timeout_s=0.9), f'{on_disk(out)} of 3 messages on disk after 0.9 s'
+    assert spin_until(ex, lambda: on_disk(out) == 3, timeout_s=5.0), f'{on_disk(out)} of 3 messages on disk after 5 s'
     with Reader(out) as reader:   # readable as it is, without close()
         assert len(list(reader.messages())) == 3
     rec.close()
