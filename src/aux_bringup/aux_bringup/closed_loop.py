@@ -54,7 +54,8 @@ class RoadData:
         trace = dataclasses.replace(trace, time_s=t - t[0])
         v, delta = external_variables(trace)
         ambient = float(np.mean(np.asarray(trace.ambient_temp_degc, dtype=float)))
-        return cls(trace, ExternalSeries(v, delta, ambient, braking_power_w(trace)))
+        speed = np.asarray(trace.engine_speed_rad_per_s, dtype=float)
+        return cls(trace, ExternalSeries(v, delta, ambient, braking_power_w(trace), speed))
 
     def __len__(self) -> int:
         return len(self.trace)
@@ -123,6 +124,9 @@ def read_road(path, step_s: float = 1.0) -> RoadData:
     trace = bag.trace
     if not np.all(np.isfinite(trace.electrical_load_w)):
         raise RouteError(f'{path}: vehicle/external_variables missing for some vehicle states (v4 unknown)')
+    speed = np.asarray(trace.engine_speed_rad_per_s, dtype=float)
+    if not np.all(np.isfinite(speed)) or np.any(speed < 0):
+        raise RouteError(f'{path}: vehicle/state engine_speed_rad_per_s is not finite and >= 0 everywhere')
     return RoadData.from_trace(_resample(trace, step_s))
 
 
@@ -138,9 +142,9 @@ def road_from_route(name: str, ambient_degc: float = 20.0) -> RoadData:
 
 def oracle_predictions(road: RoadData, n_steps: int):
     """
-    The road's own future (exact knowledge) as predictions.
+    The road's own future (exact knowledge) as predictions, with the road's engine speed.
     Past the end of the route fuel is assumed injected (delta = 1), so the controller cannot bank on
-    free charging after arrival.
+    free charging after arrival; the engine speed is held at its last value.
     """
     def predict(k: int, t_s: float) -> Prediction:
         return Prediction(t_s, road.external.window(k, n_steps, pad_delta=1.0), 'oracle')
@@ -150,7 +154,8 @@ def oracle_predictions(road: RoadData, n_steps: int):
 def map_predictions(road: RoadData, route, step_s: float, n_steps: int, forecaster=None):
     """
     Predictions from aux_predictor's map forecast (a ``Forecaster``) from the true position and speed.
-    On the controller's grid; past the end of the route the last sample is held with fuel injected.
+    On the controller's grid, with the engine speed of the forecast drive; past the end of the route
+    the last sample is held with fuel injected.
     """
     from aux_common.interfaces import ForecastError, ForecastStart
     if forecaster is None:
@@ -169,11 +174,15 @@ def map_predictions(road: RoadData, route, step_s: float, n_steps: int, forecast
         except ForecastError:
             return None   # the controller reports 'no prediction' and falls back
         v, delta = fc.external_variables()
+        speed = fc.engine_speed_rad_per_s
         if len(delta) < n_steps:
             pad = n_steps - len(delta)
             v = np.vstack([v, np.tile(v[-1], (pad, 1))])
             delta = np.concatenate([delta, np.ones(pad)])
-        return Prediction(t_s, ExternalSeries(v[:n_steps], delta[:n_steps], ambient), 'map', float(fc.confidence))
+            speed = None if speed is None else np.concatenate([speed, np.full(pad, speed[-1])])
+        speed = None if speed is None else speed[:n_steps]
+        return Prediction(t_s, ExternalSeries(v[:n_steps], delta[:n_steps], ambient, engine_speed_rad_per_s=speed),
+                          'map', float(fc.confidence))
     return predict
 
 

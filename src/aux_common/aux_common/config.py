@@ -165,6 +165,16 @@ class ElectricalVariant:
         v = self.values
         return np.interp(engine_speed_rpm, v['generator.rated_speed_rpm'], v['generator.rated_power_w'])
 
+    def available_power_w(self, engine_speed_rad_per_s):
+        """
+        [W] continuous rating at an engine speed [rad/s]: the rated curve, 0 below the minimum speed.
+        The same curve as aux_plant.electrical.Generator.available_power_w (tested against it).
+        """
+        import numpy as np
+        speed = np.asarray(engine_speed_rad_per_s, dtype=float)
+        rpm = speed * 60.0 / (2.0 * np.pi)
+        return np.where(rpm >= self.values['generator.min_engine_speed_rpm'], self.rated_power_w(rpm), 0.0)
+
     @property
     def cruise_command_max(self) -> float:
         """[-] u3 bound of a plan: the rating at motorway cruise over the largest rating."""

@@ -60,12 +60,29 @@ def fill_plant_state(msg, out: PlantOutput):
 def fill_prediction(msg, forecast: Forecast):
     """Set the aux_msgs/Prediction fields of msg (header excepted) from a forecast; returns msg."""
     for name, value in forecast.message_fields().items():
-        if isinstance(value, np.ndarray):
+        if value is None:       # an optional array not forecast (engine speed): empty in the message
+            value = []
+        elif isinstance(value, np.ndarray):
             value = [bool(v) for v in value] if value.dtype == bool else value.astype(float).tolist()
         elif isinstance(value, (float, np.floating)):
             value = float(value)
         setattr(msg, name, value)
     return msg
+
+
+def engine_speed(msg, n: int) -> np.ndarray | None:
+    """
+    The predicted engine speed of an aux_msgs/Prediction with a grid of n samples.
+    None when the array is empty or the message has no such field (older bags): unknown.
+    """
+    speed = np.asarray(getattr(msg, 'engine_speed_rad_per_s', ()), dtype=float)
+    if speed.size == 0:
+        return None
+    if speed.size != n:
+        raise MessageError(f'engine_speed_rad_per_s has {speed.size} samples, the time grid {n}')
+    if not np.all(np.isfinite(speed)) or np.any(speed < 0):
+        raise MessageError('engine_speed_rad_per_s must be finite and >= 0')
+    return speed
 
 
 def prediction(msg, stamp_s: float, step_s: float) -> Prediction:
@@ -84,8 +101,9 @@ def prediction(msg, stamp_s: float, step_s: float) -> Prediction:
     v = np.column_stack(arrays)
     if not np.all(np.isfinite(v)) or not math.isfinite(msg.ambient_temp_degc):
         raise MessageError('non-finite external variables')
+    speed = engine_speed(msg, n)
     try:
-        data = ExternalSeries(v, delta, float(msg.ambient_temp_degc))
+        data = ExternalSeries(v, delta, float(msg.ambient_temp_degc), engine_speed_rad_per_s=speed)
     except ExternalSeriesError as exc:
         raise MessageError(str(exc)) from None
     return Prediction(stamp_s, data, msg.source, float(msg.confidence))

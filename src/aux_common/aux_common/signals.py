@@ -182,6 +182,7 @@ class ExternalSeries:
     delta: np.ndarray           # [N] 1 when fuel is injected, else 0 (a fraction on coarse grids)
     ambient_degc: float         # [degC] ambient temperature over the series
     braking_w: np.ndarray | None = None   # [N] W, retarder + service brakes (>= 0); None: unknown
+    engine_speed_rad_per_s: np.ndarray | None = None   # [N] rad/s, crankshaft (>= 0); None: unknown
 
     def __post_init__(self):
         v = np.asarray(self.v, dtype=float)
@@ -203,6 +204,13 @@ class ExternalSeries:
             if not np.all(np.isfinite(braking)) or np.any(braking < 0):
                 raise ExternalSeriesError('braking power must be finite and >= 0')
             object.__setattr__(self, 'braking_w', braking)
+        if self.engine_speed_rad_per_s is not None:
+            speed = np.asarray(self.engine_speed_rad_per_s, dtype=float)
+            if speed.shape != (v.shape[0],):
+                raise ExternalSeriesError(f'engine_speed_rad_per_s must have shape ({v.shape[0]},), got {speed.shape}')
+            if not np.all(np.isfinite(speed)) or np.any(speed < 0):
+                raise ExternalSeriesError('engine speed must be finite and >= 0')
+            object.__setattr__(self, 'engine_speed_rad_per_s', speed)
         object.__setattr__(self, 'v', v)
         object.__setattr__(self, 'delta', delta)
         object.__setattr__(self, 'ambient_degc', float(self.ambient_degc))
@@ -211,11 +219,17 @@ class ExternalSeries:
         return self.v.shape[0]
 
     def window(self, start: int, n: int, pad_delta: float | None = None) -> 'ExternalSeries':
-        """The n samples from start; past the end the last sample is held (delta there = pad_delta if given)."""
+        """
+        The n samples from start; past the end the last sample is held (delta there = pad_delta if given).
+
+        The engine speed is held too: after the route's end the engine is taken to run on as at its
+        last sample.
+        """
         raw = np.arange(start, start + n)
         idx = np.minimum(raw, len(self) - 1)
         delta = self.delta[idx].copy()
         if pad_delta is not None:
             delta[raw >= len(self)] = pad_delta
         braking = None if self.braking_w is None else self.braking_w[idx]
-        return ExternalSeries(self.v[idx], delta, self.ambient_degc, braking)
+        speed = None if self.engine_speed_rad_per_s is None else self.engine_speed_rad_per_s[idx]
+        return ExternalSeries(self.v[idx], delta, self.ambient_degc, braking, speed)

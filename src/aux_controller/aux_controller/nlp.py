@@ -16,7 +16,8 @@ import numpy as np
 from aux_common.signals import ExternalSeries, N_U, N_V, N_X, V4
 from aux_controller.discretisation import feedback_rollout, Simulator
 from aux_controller.model import ControlModelParams, net_buffer_power, psi_c
-from aux_controller.problem import evaluate, OcpResult, pump_floor, state_bounds, StateBounds
+from aux_controller.problem import (evaluate, generator_command_max, generator_rating, OcpResult, pump_floor,
+                                    state_bounds, StateBounds)
 from aux_controller.settings import ControllerSettings
 
 
@@ -60,6 +61,7 @@ class NlpSolver:
         self._instance = {'warm': 'fatrop_warm' if self.hard or warm_instance else 'fatrop',
                           'cold': 'fatrop_warm' if self.hard else 'fatrop'}
         self.simulator = Simulator(self.params, self.h)
+        self.rating = generator_rating(settings)   # the variant's rating over engine speed (u3 bound), or None
         self._build()
         self._solvers: dict[str, Any] = {}
         self._warm: dict[str, np.ndarray] | None = None
@@ -163,7 +165,7 @@ class NlpSolver:
         return self._solvers[backend]
 
     # -- bounds and guesses ---------------------------------------------------------------------
-    def _bounds(self, bounds: StateBounds, x0: np.ndarray, v1_w=None):
+    def _bounds(self, bounds: StateBounds, x0: np.ndarray, v1_w=None, u3_max=None):
         s, n = self.settings, self.n
         lbx = np.full(self._nw, -np.inf)
         ubx = np.full(self._nw, np.inf)
@@ -173,7 +175,8 @@ class NlpSolver:
             lbx[self._iw[:, 0]] = pump_floor(s, v1_w)
         fan_max = 1.0 if s.problem.fan_commanded else s.problem.fan_min   # a fan on its clutch: u2 held
         lbx[self._iw[:, 1]], ubx[self._iw[:, 1]] = s.problem.fan_min, fan_max
-        lbx[self._iw[:, 2]], ubx[self._iw[:, 2]] = 0.0, s.problem.generator_command_max
+        lbx[self._iw[:, 2]] = 0.0
+        ubx[self._iw[:, 2]] = s.problem.generator_command_max if u3_max is None else u3_max
         if self.hard:
             lo = np.array([bounds.x1_min, bounds.x2_min]) / self._xs
             hi = np.array([bounds.x1_max, bounds.x2_max]) / self._xs
@@ -275,7 +278,8 @@ class NlpSolver:
         x0 = np.asarray(x0, dtype=float)
         bounds = state_bounds(self.settings, data.ambient_degc)
         backend = backend or self.backend
-        lbx, ubx, lbg, ubg = self._bounds(bounds, x0, data.v[:self.n, 0])
+        u3_max = generator_command_max(self.settings, self.rating, data.engine_speed_rad_per_s, self.n)
+        lbx, ubx, lbg, ubg = self._bounds(bounds, x0, data.v[:self.n, 0], u3_max)
         pvals = np.concatenate([x0, data.v.T.ravel(order='F'), data.delta,
                                 [bounds.x1_min, bounds.x1_max, bounds.x2_min, bounds.x2_max],
                                 self._braking_units(data)])

@@ -30,6 +30,32 @@ class StateBounds:
         return np.array([(self.x1_min + self.x1_max) / 2, (self.x2_min + self.x2_max) / 2])
 
 
+def generator_rating(settings: ControllerSettings):
+    """
+    The electrical variant whose rating curve bounds u3 (aux_common.config), or None without one.
+    Read from the variant file as aux_controller.factory.apply_electrical reads it (never from aux_plant).
+    """
+    name = settings.problem.electrical
+    if not name:
+        return None
+    from aux_common.config import load_electrical_variant
+    return load_electrical_variant(name)
+
+
+def generator_command_max(settings: ControllerSettings, rating, engine_speed_rad_per_s, n: int) -> np.ndarray:
+    """
+    Largest u3 per stage.
+    With a rating curve (``generator_rating``) and a predicted engine speed: the rating at that speed
+    over the generator's largest rating (u3 = 1), within [0, 1]; otherwise generator_command_max for
+    every stage (an electrical variant's rating at cruise speed).
+    """
+    p = settings.problem
+    if rating is None or engine_speed_rad_per_s is None:
+        return np.full(n, p.generator_command_max)
+    speed = np.asarray(engine_speed_rad_per_s, dtype=float)[:n]
+    return np.clip(rating.available_power_w(speed) / p.generator_max_power_w, 0.0, 1.0)
+
+
 def pump_floor(settings: ControllerSettings, v1_w) -> np.ndarray:
     """
     Least u1 per stage for the predicted heat v1 [W].

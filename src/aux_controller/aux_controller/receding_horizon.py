@@ -152,7 +152,11 @@ class OptimalController:
         self.solve_times_s.append(elapsed)
         self.last_result = result
         self._next_solve_s = t_s + s.supervision.control_horizon_s
-        self._status = ControllerStatus(controller=self.name, solver=result.solver, status=result.status,
+        status = result.status
+        if data.engine_speed_rad_per_s is None and getattr(self.solver, 'rating', None) is not None:
+            status += (f' (no engine speed predicted: u3 bound {s.problem.generator_command_max:.3g}, '
+                       'the rating at cruise)')
+        self._status = ControllerStatus(controller=self.name, solver=result.solver, status=status,
                                         success=result.success, iterations=result.iterations,
                                         solve_time_s=elapsed,
                                         predicted_cost_j=result.cost_j(s.problem.generator_max_power_w))

@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 
 from aux_common.config import load_electrical_variant
+from aux_common.signals import ExternalSeries
 from aux_controller.factory import apply_electrical
 from aux_controller.model import ControlModelParams, net_buffer_power
 from aux_controller.nlp import NlpSolver
+from aux_controller.problem import generator_command_max, generator_rating
 from aux_controller.scenarios import scenario
 from aux_controller.settings import ControllerSettings
 
@@ -104,3 +106,44 @@ def test_free_energy_limited_to_the_predicted_braking():
     strong_braking = plan(physical, np.full(len(data), 1e6))
     assert paper[free].mean() > no_braking[free].mean() + 0.1
     assert np.allclose(strong_braking, paper, atol=2e-3)
+
+
+def _coasting_at_two_engine_speeds(settings, with_speed=True):
+    """
+    empty_buffer (120 s: fuel, free coasting 60-84 s, fuel) with the coast at 700 rpm, then at 2000 rpm.
+    The optimum charges at its bound while charging is free; the bound is the rating at the engine speed.
+    """
+    x0, data = scenario('empty_buffer', horizon_s=120.0)
+    rpm = np.full(len(data), 1200.0)
+    rpm[60:72], rpm[72:84] = 700.0, 2000.0
+    speed = rpm * 2.0 * np.pi / 60.0 if with_speed else None
+    data = ExternalSeries(data.v, data.delta, data.ambient_degc, engine_speed_rad_per_s=speed)
+    r = NlpSolver(settings, P).solve_with_fallback(x0, data)
+    assert r.success, r.status
+    return r.u[:, 2]
+
+
+def test_u3_bound_follows_the_rating_at_the_predicted_engine_speed():
+    s, _ = apply_electrical(ControllerSettings().replace(horizon_s=120.0, control_horizon_s=10.0), P,
+                            '48v_bsg_li_ion')
+    u3 = _coasting_at_two_engine_speeds(s)
+    # 700 rpm: 1.8 kW + 4.2 kW x (700 - 600) / (2000 - 600) = 2.1 kW of 6 kW; 2000 rpm: 6 kW, u3 = 1
+    low, high = 2.1 / 6.0, 1.0
+    assert u3[60:72].max() <= low + 1e-6            # never above the rating there
+    assert u3[60:72].min() >= low - 0.02            # and the bound binds: free charge at the rating
+    assert u3[72:84].min() >= high - 0.02           # above the cruise bound (0.6) where the engine is fast
+    assert u3[:60].max() <= 0.6 + 1e-6 and u3[84:].max() <= 0.6 + 1e-6   # 1200 rpm: 3.6 kW
+    # without an engine speed the cruise rating bounds every stage (the fallback of older messages)
+    u3_cruise = _coasting_at_two_engine_speeds(s, with_speed=False)
+    assert u3_cruise.max() <= 0.6 + 1e-6
+    assert u3_cruise[60:84].min() >= 0.6 - 0.02
+
+
+def test_rating_below_the_minimum_engine_speed_is_zero():
+    s, _ = apply_electrical(ControllerSettings(), P, '48v_bsg_li_ion')
+    rating = generator_rating(s)
+    rpm = np.array([0.0, 399.0, 400.0, 600.0, 1200.0, 2000.0, 3000.0])
+    bound = generator_command_max(s, rating, rpm * 2.0 * np.pi / 60.0, len(rpm))
+    # below 400 rpm nothing; 400-600 rpm held at the 1.8 kW of 600 rpm; above 2000 rpm held at 6 kW
+    assert bound == pytest.approx([0.0, 0.0, 0.3, 0.3, 0.6, 1.0, 1.0])
+    assert generator_command_max(ControllerSettings(), None, rpm, len(rpm)) == pytest.approx(np.ones(len(rpm)))

@@ -1,5 +1,6 @@
 # Predicted external variables over the horizon on the controller's time grid.
-# All arrays have the length of time_from_stamp_s; sample k holds from time_from_stamp_s[k] to [k+1].
+# All arrays have the length of time_from_stamp_s (engine_speed_rad_per_s may also be empty: unknown);
+# sample k holds from time_from_stamp_s[k] to [k+1].
 
 std_msgs/Header header            # stamp: the time the prediction starts from
 string source                     # "oracle" (true future from the road bag) or "map" (GPS + digital map)
@@ -13,3 +14,4 @@ float64[] v3_vehicle_speed_mps    # [m/s] predicted v3
 float64[] v4_electrical_load_w    # [W] predicted v4
 bool[] fuel_injected              # predicted delta
 float64 ambient_temp_degc         # [degC] ambient temperature assumed over the horizon
+float64[] engine_speed_rad_per_s   # [rad/s] predicted crankshaft speed (the generator's rating depends on it); empty: unknown

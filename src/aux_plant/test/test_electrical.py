@@ -127,3 +127,14 @@ def test_24v_variant_runs_the_fan_from_the_crankshaft():
     # generator off: the bus (v4 + pump) is served by the buffer, the engine pays the fan only
     assert low.buffer_power_w == pytest.approx(-(1200.0 + low.pump_power_w), rel=1e-9)
     assert low.aux_power_from_engine_w == pytest.approx(low.fan_power_w)
+
+
+@pytest.mark.parametrize('variant', ['48v_bsg_li_ion', '24v_lundell_lfp', 'legacy_18kw'])
+def test_controller_reads_the_rating_curve_the_plant_caps_with(variant):
+    """The variant's curve in aux_common (the controller's u3 bound) equals the plant generator's, 0 to 3000 rpm."""
+    from aux_common.config import load_electrical_variant
+    e = ElectricalSystem(load_plant_params('electric', electrical=variant))
+    speed = np.linspace(0.0, 3000.0, 601) * 2 * np.pi / 60
+    plant = np.asarray(e.generator.available_power_w(speed), dtype=float)
+    assert plant.max() > 0.0 and plant.min() == 0.0    # the curve and the cut-off are both in the range
+    assert np.asarray(load_electrical_variant(variant).available_power_w(speed)) == pytest.approx(plant, abs=1e-9)

@@ -11,7 +11,8 @@ Two forecasters behind one call shape, ``forecast(time_grid_s, start) -> Forecas
 
 Sample k of the grid holds from time_from_stamp_s[k] to [k+1]: continuous variables are the mean of
 the simulation samples in the interval, delta is true when fuel is injected for at least half of it;
-past the end of the trace the last sample is held with fuel injected. A vehicle standing at a
+past the end of the trace the last sample is held with fuel injected (the engine speed too: the
+engine is taken to run on as at the last sample). A vehicle standing at a
 scheduled stop is forecast to stand for the rest of it. The rules in full: doc/predictor.md.
 """
 from __future__ import annotations
@@ -88,7 +89,8 @@ def forecast_from_trace(source: str, trace: VehicleTrace, t0_s: float, grid: np.
         v1_heat_to_coolant_w=v1, v2_charge_air_heat_w=field('charge_air_heat_w'),
         v3_vehicle_speed_mps=field('speed_mps'), v4_electrical_load_w=field('electrical_load_w'),
         fuel_injected=delta, ambient_temp_degc=float(start.ambient_temp_degc),
-        drive_power_w=field('drive_power_w'), retarder_power_w=field('retarder_power_w'))
+        drive_power_w=field('drive_power_w'), retarder_power_w=field('retarder_power_w'),
+        engine_speed_rad_per_s=field('engine_speed_rad_per_s'))
 
 
 def _check_start(start: ForecastStart, route_length_m: float | None = None) -> None:

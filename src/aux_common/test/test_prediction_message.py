@@ -1,0 +1,71 @@
+"""
+The Prediction message's converters, the engine speed included.
+
+A forecast round-trips through aux_msgs/Prediction; an empty engine-speed array (older bags, a
+predictor that does not forecast it) is 'unknown'; a NaN or a wrong length is one MessageError naming
+the field.
+"""
+from __future__ import annotations
+
+import types
+
+import numpy as np
+import pytest
+
+from aux_common.interfaces import Forecast, PREDICTION_FIELDS
+from aux_common.messages import fill_prediction, MessageError, prediction
+from aux_msgs.msg import Prediction as PredictionMsg
+
+N = 6
+
+
+def _forecast(engine_speed=True) -> Forecast:
+    k = np.arange(N, dtype=float)
+    return Forecast(source='map', stamp_s=40.0, confidence=0.8, distance_m=1200.0, time_from_stamp_s=k,
+                    distance_ahead_m=1200.0 + 20.0 * k, v1_heat_to_coolant_w=90e3 + k, v2_charge_air_heat_w=30e3 + k,
+                    v3_vehicle_speed_mps=20.0 + 0.1 * k, v4_electrical_load_w=1200.0 + k,
+                    fuel_injected=np.array([True, True, False, False, True, True]), ambient_temp_degc=21.5,
+                    drive_power_w=np.zeros(N), retarder_power_w=np.zeros(N),
+                    engine_speed_rad_per_s=(120.0 + 3.0 * k) if engine_speed else None)
+
+
+def test_forecast_round_trips_through_the_message():
+    fc = _forecast()
+    msg = fill_prediction(PredictionMsg(), fc)
+    p = prediction(msg, 40.0, 1.0)
+    assert p.stamp_s == 40.0 and p.source == 'map' and p.confidence == pytest.approx(0.8)
+    assert p.data.v == pytest.approx(np.column_stack([fc.v1_heat_to_coolant_w, fc.v2_charge_air_heat_w,
+                                                      fc.v3_vehicle_speed_mps, fc.v4_electrical_load_w]))
+    assert p.data.delta.tolist() == [1.0, 1.0, 0.0, 0.0, 1.0, 1.0]
+    assert p.data.ambient_degc == 21.5
+    assert p.data.engine_speed_rad_per_s == pytest.approx(120.0 + 3.0 * np.arange(N))
+    assert 'engine_speed_rad_per_s' in PREDICTION_FIELDS
+
+
+def test_empty_engine_speed_is_unknown():
+    msg = fill_prediction(PredictionMsg(), _forecast(engine_speed=False))
+    assert len(msg.engine_speed_rad_per_s) == 0
+    assert prediction(msg, 40.0, 1.0).data.engine_speed_rad_per_s is None
+
+
+def test_message_without_the_field_is_read_as_before():
+    """A Prediction recorded before the field existed (rosbags gives the old definition's attributes)."""
+    full = fill_prediction(PredictionMsg(), _forecast())
+    old = types.SimpleNamespace(**{name: getattr(full, name) for name in PREDICTION_FIELDS
+                                   if name != 'engine_speed_rad_per_s'})
+    p = prediction(old, 40.0, 1.0)
+    assert p.data.engine_speed_rad_per_s is None
+    assert p.data.v[:, 2] == pytest.approx(20.0 + 0.1 * np.arange(N))
+
+
+@pytest.mark.parametrize('speed, words', [
+    ([120.0, 121.0, float('nan'), 123.0, 124.0, 125.0], 'finite'),
+    ([120.0, 121.0, -1.0, 123.0, 124.0, 125.0], '>= 0'),
+    ([120.0, 121.0, 122.0], '3 samples, the time grid 6'),
+])
+def test_bad_engine_speed_is_one_message_error(speed, words):
+    msg = fill_prediction(PredictionMsg(), _forecast())
+    msg.engine_speed_rad_per_s = speed
+    with pytest.raises(MessageError, match='engine_speed_rad_per_s') as err:
+        prediction(msg, 40.0, 1.0)
+    assert words in str(err.value) and '\n' not in str(err.value)
