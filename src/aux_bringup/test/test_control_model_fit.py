@@ -71,7 +71,13 @@ def test_shipped_constants_reproduce_the_plant(validation, params):
     c = apply_electrical(load_settings(), ControlModelParams.from_yaml(CONFIG))[1]
     assert fit.nrmse(validation.x1_k, fit.simulate_x1(validation, c)) < 0.10
     soc = fit.simulate_x2(validation, c)
-    assert np.max(np.abs(soc - validation.soc)) < 1e-3
+    # Up to the plant's first bus re-dispatch (the buffer empty or at a power limit: the load is then
+    # not served as model (1) assumes, and its SOC leaves [0, 1]). With the 48 V default the
+    # excitation empties the 1 kWh buffer after 1533 of the 1983 s; before that, 1.3e-4 apart.
+    served = int(np.argmax(validation.generator_overridden)) if validation.generator_overridden.any() \
+        else len(soc)
+    assert served >= 1000, 'the bus is re-dispatched early: too little of the run left to compare'
+    assert np.max(np.abs(soc[:served] - validation.soc[:served])) < 1e-3
     # and on the validation route of the shipped fit (not used in it), with fresh excitation
     name, amb, dur = fit.VALIDATION_ROUTES[0]
     assert name not in [r[0] for r in fit.FIT_ROUTES]

@@ -100,7 +100,7 @@ ELECTRICAL_SPEC: dict[str, tuple[str, float, float]] = {
     'regulator.charge_power_w': ('float', 0.0, 1e5),
 }
 ELECTRICAL_VARIANTS = ('24v_lundell_lfp', '48v_bsg_li_ion', 'legacy_18kw')
-DEFAULT_ELECTRICAL_VARIANT = 'legacy_18kw'   # until the controller holds its limits with 48 V (doc/controller.md 13)
+DEFAULT_ELECTRICAL_VARIANT = '48v_bsg_li_ion'   # the 48 V BSG + Li-ion pack (doc/controller.md 13)
 CRUISE_ENGINE_SPEED_RPM = 1200.0   # [rpm] motorway cruise of the 40 t truck (VECTO long haul; doc/sources.md)
 
 

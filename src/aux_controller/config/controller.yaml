@@ -19,7 +19,7 @@ controller:
     fan_min: 0.1                # [-] estimate
     pump_rise_heat_w: 0.0       # [W] off: 2.2e5 (6.24 kg/s x 3.6 kJ/(kg K) x 9.8 K) stalls the solver (doc/controller.md)
     coolant_margin_k: 1.0       # [K] plan this far inside the coolant limits (fitted, doc/controller.md)
-    soc_margin: 0.0             # [-] the same for the state of charge
+    soc_margin: 0.04            # [-] the same for the state of charge (fitted on koblenz_trier, 48 V; doc/controller.md 13)
     terminal: soft              # soft (L1 penalty, meets (3) whenever it can be met) | exact (paper (3))
     state_constraints: hard_first  # hard_first (soft when infeasible or x0 outside) | soft (doc/controller.md)
     time_budget_s: 1.0          # [s] per solve; later -> rule-based fallback
@@ -38,6 +38,6 @@ controller:
     terminal_penalty: 70.0      # [s per band width] (terminal: soft only; fitted, doc/controller.md)
     electrical_regularisation: 0.001
     generator_max_power_w: 18000.0  # [W] u3 = 1 without a variant; a variant sets it (its largest rating)
-    electrical: legacy_18kw  # electrical variant (aux_plant config/electrical_*.yaml; doc/controller.md, section 13)
+    electrical: 48v_bsg_li_ion  # electrical variant (aux_plant config/electrical_*.yaml; doc/controller.md, section 13)
     generator_efficiency: 0.7   # [-] VECTO ALT-Tech (doc/sources.md)
     free_energy: paper          # paper: free whenever delta = 0 | braking: free up to the predicted braking (doc/controller.md, 13)

@@ -12,7 +12,7 @@ variant: electric
 # config/electrical_<name>.yaml: it replaces the generator.*, buffer.* (but for the soc window and the
 # initial charge) and regulator.charge_power_w values below, which stay for files without a variant.
 # Why this default: doc/controller.md, section 13.
-electrical_variant: legacy_18kw
+electrical_variant: 48v_bsg_li_ion
 integration:
   max_substep_s: {value: 0.5, source: "numerics: RK4 sub-step, well below the fastest time constant (~2.5 s, retarder)"}
 coolant:
