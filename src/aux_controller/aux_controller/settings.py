@@ -213,6 +213,8 @@ PARAMETER_INFO: dict[str, tuple[str, str, Any]] = {
     'soc_max': ('-', 'upper limit of the buffer state of charge', (0.0, 1.0)),
     'pump_min': ('-', 'least pump speed u1min (exclusive of 0 and 1)', (1e-6, 0.999999)),
     'fan_min': ('-', 'least fan speed u2min (exclusive of 0 and 1)', (1e-6, 0.999999)),
+    'pump_rise_heat_w': ('W', "coolant heat u1 = 1 carries at the engine's rise limit (u1 >= v1 / it; 0: off)",
+                         (0.0, 1e7)),
     'terminal': ('', "terminal condition (3): soft (L1 penalty) or exact (the paper's equality)", TERMINALS),
     'coolant_margin_k': ('K', 'plan this far inside the coolant limits', (0.0, 95.0)),
     'soc_margin': ('-', 'plan this far inside the state-of-charge limits', (0.0, 0.5)),
