@@ -100,7 +100,7 @@ ELECTRICAL_SPEC: dict[str, tuple[str, float, float]] = {
     'regulator.charge_power_w': ('float', 0.0, 1e5),
 }
 ELECTRICAL_VARIANTS = ('24v_lundell_lfp', '48v_bsg_li_ion', 'legacy_18kw')
-DEFAULT_ELECTRICAL_VARIANT = 'legacy_18kw'   # until the controller holds its limits with 48 V (doc/controller.md 13)
+DEFAULT_ELECTRICAL_VARIANT = '48v_bsg_li_ion'   # the 48 V BSG + Li-ion pack (doc/controller.md 13)
 CRUISE_ENGINE_SPEED_RPM = 1200.0   # [rpm] motorway cruise of the 40 t truck (VECTO long haul; doc/sources.md)
 
 
@@ -164,6 +164,16 @@ class ElectricalVariant:
         import numpy as np
         v = self.values
         return np.interp(engine_speed_rpm, v['generator.rated_speed_rpm'], v['generator.rated_power_w'])
+
+    def available_power_w(self, engine_speed_rad_per_s):
+        """
+        [W] continuous rating at an engine speed [rad/s]: the rated curve, 0 below the minimum speed.
+        The same curve as aux_plant.electrical.Generator.available_power_w (tested against it).
+        """
+        import numpy as np
+        speed = np.asarray(engine_speed_rad_per_s, dtype=float)
+        rpm = speed * 60.0 / (2.0 * np.pi)
+        return np.where(rpm >= self.values['generator.min_engine_speed_rpm'], self.rated_power_w(rpm), 0.0)
 
     @property
     def cruise_command_max(self) -> float:
