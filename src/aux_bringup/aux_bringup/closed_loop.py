@@ -243,7 +243,7 @@ def outputs_as_arrays(outputs) -> dict:
 
 def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSettings,
                     params: ControlModelParams | None = None, predictor: str = 'oracle',
-                    x0=None, fault=None, clairvoyant_step_s: float = 5.0,
+                    x0=None, fault=None, clairvoyant_step_s: float | None = None,
                     record: bool = True, plant: str = 'model', clairvoyant_replan_s: float | None = None,
                     map_route=None, prediction_period_s: float = 10.0, plant_params=None,
                     electrical: str | None = None) -> dict:
@@ -322,11 +322,14 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     soc_fix_j = (soc0 - soc_end) * pl.buffer_capacity_j / p.generator_efficiency
     summary['energy_from_engine_soc_corrected_kwh'] = summary['energy_from_engine_kwh'] + soc_fix_j / 3.6e6
     summary['energy_from_engine_paper_soc_corrected_kwh'] = (run['energy_j'] + soc_fix_j) / 3.6e6
+    if getattr(ctrl, 'bound', None) is not None:
+        summary['clairvoyant_bound'] = ctrl.bound   # extra: the whole-route optimum on model (1) (doc/controller.md, 9)
     if plant == 'truth' and record:
         summary['electrical'] = electrical_operating_points(pl, road, run['outputs'], h)
     return {'summary': summary, 'series': cols, 'modes': run['modes'], 'statuses': run['statuses'],
             'outputs': run['outputs'], 'road': road, 'drive_variant': ctrl.drive_variant,
-            'initial_state': (coolant0, soc0), 'solve_times_s': run['solve_times_s']}
+            'initial_state': (coolant0, soc0), 'solve_times_s': run['solve_times_s'],
+            'bound': getattr(ctrl, 'bound', None)}
 
 
 def coolant_side_series(outputs: dict, plant) -> dict | None:

@@ -50,7 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--json', default=None, help='write the summary JSON to this file (default: stdout)')
     ap.add_argument('--figure', default=None, help='PNG of the run in the layout of the paper Figs. 14-15 '
                                                    '(default: <output>.png when --output is given)')
-    ap.add_argument('--clairvoyant-step-s', type=float, default=5.0, help='grid step of the clairvoyant bound [s]')
+    ap.add_argument('--clairvoyant-step-s', type=float, default=None,
+                    help="grid step of the clairvoyant [s] (default: the controller's step; coarser is no bound)")
     ap.add_argument('--clairvoyant-replan-s', type=float, default=600.0,
                     help='the clairvoyant re-solves the remaining route this often against the truth plant [s]')
     ap.add_argument('--horizon-study', action='store_true',

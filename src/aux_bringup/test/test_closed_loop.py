@@ -29,18 +29,38 @@ def test_closed_loop_energy_accounting_and_order(route_profile_runs):
     assert share['optimal'] > 2 * share['rule_based']
 
 
-def test_clairvoyant_is_a_lower_bound_on_the_model(route_profile_road):
-    """
-    The full-knowledge solve is no worse than the receding-horizon controller.
+def _bound_holds(road, s):
+    """Optimal and clairvoyant on the control model, on the ledger the controller's cost is (paper or physical)."""
+    opt = run_closed_loop(road, 'optimal', s, record=False)['summary']
+    clv_run = run_closed_loop(road, 'clairvoyant', s, record=False)
+    clv = clv_run['summary']
+    key = ('energy_from_engine_soc_corrected_kwh' if s.problem.free_energy == 'braking'
+           else 'energy_from_engine_paper_soc_corrected_kwh')
+    assert opt['constraint_violation_s'] == 0.0, 'optimal leaves the limits: no bound to compare with'
+    assert clv['constraint_violation_s'] == 0.0
+    # the plan applied open loop on its own model: the run reports what the solve predicted
+    assert clv[key] == pytest.approx(clv_run['bound']['energy_from_engine_soc_corrected_kwh'], rel=1e-6, abs=1e-6)
+    assert opt[key] >= clv[key] - 1e-3 * abs(clv[key])
+    return opt[key], clv[key]
 
-    On the control model itself (stand-in plant), energies corrected for the charge left in the buffer.
+
+@pytest.mark.parametrize('free_energy', ['paper', 'braking'])
+def test_clairvoyant_is_a_lower_bound_on_the_model(route_profile_road, free_energy):
     """
-    s = ControllerSettings().replace(horizon_s=300.0, control_horizon_s=50.0, terminal='exact')
-    road = route_profile_road
-    opt = run_closed_loop(road, 'optimal', s)['summary']
-    clv = run_closed_loop(road, 'clairvoyant', s, clairvoyant_step_s=1.0)['summary']
-    assert clv['soc_end'] == pytest.approx(0.55, abs=1e-3)   # terminal condition (3) at the route end
-    assert clv['energy_from_engine_soc_corrected_kwh'] <= opt['energy_from_engine_soc_corrected_kwh'] * 1.001
+    The whole-route optimum is no worse than the receding-horizon controller on the control model (stand-in plant).
+
+    Both on the same ledger (the controller's cost), energies corrected for the charge left in the buffer.
+    """
+    s = ControllerSettings().replace(horizon_s=300.0, control_horizon_s=50.0, free_energy=free_energy)
+    opt, clv = _bound_holds(route_profile_road, s)
+    assert opt > clv, 'a causal controller on a 300 s horizon matched the whole-route optimum: the test cannot fail'
+
+
+@pytest.mark.parametrize('route', ['sodertalje_norrkoping', 'koblenz_trier'])
+def test_clairvoyant_is_a_lower_bound_on_bundled_routes(bundled_road, route):
+    """The bound on the bundled roads with the shipped controller settings (minutes: the whole-route NLP)."""
+    from aux_controller.factory import load_settings
+    _bound_holds(bundled_road(route), load_settings(None))
 
 
 def test_map_prediction_drives_the_controller(bundled_road, bundled_route):

@@ -109,7 +109,7 @@ def apply_electrical(settings: ControllerSettings, params: ControlModelParams,
 
 
 def build_controller(kind: str, settings: ControllerSettings, params: ControlModelParams, fault=None,
-                     route: ExternalSeries | None = None, clairvoyant_step_s: float = 5.0,
+                     route: ExternalSeries | None = None, clairvoyant_step_s: float | None = None,
                      clairvoyant_replan_s: float | None = None) -> Controller:
     """
     A controller of the given kind.

@@ -117,15 +117,7 @@ class NlpSolver:
         self._g_kind = kinds * n
         J_paper, J = ca.sum2(jp_stages), ca.sum2(j_stages)
         w.append(X[n])
-        if s.problem.terminal == 'exact':
-            g.append(X[n])
-            self._g_kind += ['term'] * N_X
-        else:
-            mid1, mid2 = (band[0] + band[1]) / 2, (band[2] + band[3]) / 2
-            r1 = (X[n][0] * xs[0] - mid1) / (band[1] - band[0])
-            r2 = (X[n][1] * xs[1] - mid2) / (band[3] - band[2])
-            eps = self.terminal_smoothing
-            J += s.problem.terminal_penalty * (ca.sqrt(r1 ** 2 + eps ** 2) - eps + ca.sqrt(r2 ** 2 + eps ** 2) - eps)
+        J += self._terminal(x0, X[n], band, g)
         self._w = ca.vertcat(*w)
         self._nw = self._w.numel()
         self._P = ca.vertcat(x0, ca.vec(V), D, band, B)
@@ -136,6 +128,23 @@ class NlpSolver:
         stride = N_X + self.N_W
         self._ix = np.array([[k * stride + i for i in range(N_X)] for k in range(n + 1)])
         self._iw = np.array([[k * stride + N_X + i for i in range(self.N_W)] for k in range(n)])
+
+    def _terminal(self, x0, xn, band, g: list):
+        """
+        The terminal condition (3) on the scaled final state xn: its cost term, or rows appended to g.
+        'exact': xn at mid-band (rows); 'soft': the smoothed L1 penalty off mid-band. The whole-route
+        problem (aux_controller.clairvoyant) overrides this.
+        """
+        s, xs = self.settings, self._xs
+        if s.problem.terminal == 'exact':
+            g.append(xn)
+            self._g_kind += ['term'] * N_X
+            return 0.0
+        mid1, mid2 = (band[0] + band[1]) / 2, (band[2] + band[3]) / 2
+        r1 = (xn[0] * xs[0] - mid1) / (band[1] - band[0])
+        r2 = (xn[1] * xs[1] - mid2) / (band[3] - band[2])
+        eps = self.terminal_smoothing
+        return s.problem.terminal_penalty * (ca.sqrt(r1 ** 2 + eps ** 2) - eps + ca.sqrt(r2 ** 2 + eps ** 2) - eps)
 
     def _solver(self, backend: str):
         if backend not in self._solvers:
