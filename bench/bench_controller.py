@@ -149,3 +149,39 @@ def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float 
 if __name__ == '__main__':
     import json
     print(json.dumps(bench_controller(), indent=2))
+
+
+def bench_clairvoyant_bound(stages=(1000, 3000), route: str = 'sodertalje_norrkoping') -> dict:
+    """
+    The whole-route bound's NLP (aux_controller.clairvoyant) on the first stages of a bundled road.
+
+    Construction (CasADi + fatrop structure detection) and solve wall times [s], iterations, peak RSS
+    [MB]: construction grows faster than linearly in the stages, the solve linearly (doc/controller.md 9.1).
+    """
+    import pathlib
+    import resource
+
+    import numpy as np
+
+    from aux_bringup.closed_loop import read_road
+    from aux_controller.clairvoyant import bound_settings, WholeRouteSolver
+    from aux_controller.factory import load_settings
+    from aux_controller.model import ControlModelParams, DEFAULT_GENERATOR_MAX_POWER_W
+    road = read_road(pathlib.Path(__file__).resolve().parents[1] / 'bags' / route)
+    base = load_settings(None).replace(generator_max_power_w=DEFAULT_GENERATOR_MAX_POWER_W)
+    out = {}
+    for n in stages:
+        s = bound_settings(base, 1.0, n)
+        x0 = np.array([85.0 - road.external.ambient_degc, 0.55])
+        t0 = time.perf_counter()
+        solver = WholeRouteSolver(s, ControlModelParams(), n_steps=n, state_constraints='hard')
+        solver.solve(x0, road.external.window(0, n))   # builds the fatrop instance on first use
+        t1 = time.perf_counter()
+        solver.reset()
+        again = solver.solve(x0, road.external.window(0, n))
+        out[f'bound_{n}_construct_s'] = t1 - t0 - again.solve_time_s   # SX graph + fatrop instance
+        out[f'bound_{n}_solve_s'] = again.solve_time_s
+        out[f'bound_{n}_iterations'] = again.iterations
+        out[f'bound_{n}_success'] = float(again.success)
+        out[f'bound_{n}_peak_rss_mb'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3
+    return out

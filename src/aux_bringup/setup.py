@@ -14,6 +14,7 @@ CONSOLE_SCRIPTS = [
     'run_route = aux_bringup.run_route:main',
     'fit_control_model = aux_bringup.fit_control_model_cli:main',
     'study = aux_bringup.study:main',
+    'sensitivity = aux_bringup.sensitivity:main',
 ]
 
 setup(

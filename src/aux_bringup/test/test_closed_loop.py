@@ -29,10 +29,10 @@ def test_closed_loop_energy_accounting_and_order(route_profile_runs):
     assert share['optimal'] > 2 * share['rule_based']
 
 
-def _bound_holds(road, s):
+def _bound_holds(road, s, params=None):
     """Optimal and clairvoyant on the control model, on the ledger the controller's cost is (paper or physical)."""
-    opt = run_closed_loop(road, 'optimal', s, record=False)['summary']
-    clv_run = run_closed_loop(road, 'clairvoyant', s, record=False)
+    opt = run_closed_loop(road, 'optimal', s, params=params, record=False)['summary']
+    clv_run = run_closed_loop(road, 'clairvoyant', s, params=params, record=False)
     clv = clv_run['summary']
     key = ('energy_from_engine_soc_corrected_kwh' if s.problem.free_energy == 'braking'
            else 'energy_from_engine_paper_soc_corrected_kwh')

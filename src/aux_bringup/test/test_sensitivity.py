@@ -1,0 +1,47 @@
+"""The sensitivity study (aux_bringup.sensitivity): its arithmetic, its table, and one variation's direction."""
+import pytest
+
+from aux_bringup import sensitivity as sens
+from aux_controller.settings import ControllerSettings
+
+
+def _summary(physical, paper, outside=0.0):
+    return {'energy_from_engine_soc_corrected_kwh': physical, 'energy_from_engine_paper_soc_corrected_kwh': paper,
+            'constraint_violation_s': outside}
+
+
+def test_savings_against_both_references_and_ledgers():
+    row = sens.savings({'optimal': _summary(3.0, 2.0), 'rule_based': _summary(4.0, 4.0),
+                        'traditional': _summary(6.0, 5.0, outside=12.0)})
+    assert row['saving_vs_rule_based_physical_pct'] == pytest.approx(25.0)
+    assert row['saving_vs_traditional_physical_pct'] == pytest.approx(50.0)
+    assert row['saving_vs_rule_based_paper_pct'] == pytest.approx(50.0)
+    assert row['saving_vs_traditional_paper_pct'] == pytest.approx(60.0)
+    assert row['traditional_outside_s'] == 12.0
+
+
+def test_default_cases_cover_every_factor():
+    groups = {c.group for c in sens.default_cases('legacy_18kw')}
+    assert groups == {'baseline', 'electrical variant', 'generator rating', 'buffer capacity', 'pump floor',
+                      'coolant band'}
+
+
+@pytest.mark.slow
+def test_smaller_buffer_never_lowers_optimal_energy(bundled_road, tmp_path):
+    """
+    koblenz_trier 5700-6300 s (the long climb where the buffer runs down), truth plant, 120 s horizon.
+
+    A quarter of the buffer holds less of the free energy, so optimal takes at least as much from the engine.
+    """
+    road = bundled_road('koblenz_trier').slice(5700, 6300)
+    s = ControllerSettings().replace(horizon_s=120.0, control_horizon_s=30.0, time_budget_s=30.0,
+                                     electrical='legacy_18kw')
+    cases = [sens.Case('baseline', 'baseline'), sens.Case('buffer x0.25', 'buffer capacity', buffer_scale=0.25)]
+    rows = sens.run_sensitivity(road, s, cases, tmp_path)
+    table = sens.markdown_table(rows)
+    assert '| baseline |' in table and '| buffer x0.25 |' in table
+    base, small = rows
+    assert small['optimal_physical_kwh'] >= base['optimal_physical_kwh'] - 1e-4
+    assert (tmp_path / 'variants').is_dir()
+    sens.tornado_figure(rows, tmp_path / 't.png')
+    assert (tmp_path / 't.png').stat().st_size > 1000
