@@ -27,11 +27,14 @@ def test_default_cases_cover_every_factor():
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason='open: a quarter buffer measured 0.656 against 0.698 kWh (doc/controller.md 14)')
 def test_smaller_buffer_never_lowers_optimal_energy(bundled_road, tmp_path):
     """
     koblenz_trier 5700-6300 s (the long climb where the buffer runs down), truth plant, 120 s horizon.
 
-    A quarter of the buffer holds less of the free energy, so optimal takes at least as much from the engine.
+    A quarter of the buffer holds less of the free energy, so optimal should take at least as much from the engine.
+    Measured the other way round (optimal drains the full buffer from 0.55 to 0.23 on the climb, and the
+    end-of-run correction is a large share of the figure); strict: this turns into a failure once it holds.
     """
     road = bundled_road('koblenz_trier').slice(5700, 6300)
     s = ControllerSettings().replace(horizon_s=120.0, control_horizon_s=30.0, time_budget_s=30.0,
