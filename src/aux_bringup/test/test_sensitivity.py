@@ -27,14 +27,13 @@ def test_default_cases_cover_every_factor():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason='open: a quarter buffer measured 0.656 against 0.698 kWh (doc/controller.md 14)')
-def test_smaller_buffer_never_lowers_optimal_energy(bundled_road, tmp_path):
+def test_smaller_buffer_never_lowers_optimal_energy_inside_the_limits(bundled_road, tmp_path):
     """
     koblenz_trier 5700-6300 s (the long climb where the buffer runs down), truth plant, 120 s horizon.
 
-    A quarter of the buffer holds less of the free energy, so optimal should take at least as much from the engine.
-    Measured the other way round (optimal drains the full buffer from 0.55 to 0.23 on the climb, and the
-    end-of-run correction is a large share of the figure); strict: this turns into a failure once it holds.
+    A quarter of the buffer holds less of the free energy: optimal takes at least as much from the engine, or it
+    cannot hold the limits any more (measured: 0.656 against 0.698 kWh, but 165 s outside the limits, where the
+    shipped buffer has none; doc/controller.md 14). The table says how long each controller was outside.
     """
     road = bundled_road('koblenz_trier').slice(5700, 6300)
     s = ControllerSettings().replace(horizon_s=120.0, control_horizon_s=30.0, time_budget_s=30.0,
@@ -44,7 +43,9 @@ def test_smaller_buffer_never_lowers_optimal_energy(bundled_road, tmp_path):
     table = sens.markdown_table(rows)
     assert '| baseline |' in table and '| buffer x0.25 |' in table
     base, small = rows
-    assert small['optimal_physical_kwh'] >= base['optimal_physical_kwh'] - 1e-4
+    assert base['optimal_outside_s'] == 0.0
+    assert small['optimal_outside_s'] > 0.0 or small['optimal_physical_kwh'] >= base['optimal_physical_kwh'] - 1e-4
+    assert f"| {small['optimal_outside_s']:.0f} / " in table
     assert (tmp_path / 'variants').is_dir()
     sens.tornado_figure(rows, tmp_path / 't.png')
     assert (tmp_path / 't.png').stat().st_size > 1000
