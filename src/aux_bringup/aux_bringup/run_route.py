@@ -42,7 +42,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                    '(default: <output>.png when --output is given)')
     ap.add_argument('--no-figure', action='store_true', help='no PNG, also with --output (saves the traditional '
                                                              'reference run the figure needs)')
-    ap.add_argument('--clairvoyant-step-s', type=float, default=5.0, help='grid step of the clairvoyant bound [s]')
+    ap.add_argument('--clairvoyant-step-s', type=float, default=None,
+                    help="grid step of the clairvoyant [s] (default: the controller's step; coarser is no bound)")
     ap.add_argument('--clairvoyant-replan-s', type=float, default=600.0,
                     help='the clairvoyant re-solves the remaining route this often against the truth plant [s]')
     ap.add_argument('--horizon-study', action='store_true',

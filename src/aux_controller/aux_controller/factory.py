@@ -141,7 +141,7 @@ def shared_solver(settings: ControllerSettings, params: ControlModelParams):
 
 
 def build_controller(kind: str, settings: ControllerSettings, params: ControlModelParams, fault=None,
-                     route: ExternalSeries | None = None, clairvoyant_step_s: float = 5.0,
+                     route: ExternalSeries | None = None, clairvoyant_step_s: float | None = None,
                      clairvoyant_replan_s: float | None = None, reuse_solver: bool = False) -> Controller:
     """
     A controller of the given kind.
