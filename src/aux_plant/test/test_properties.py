@@ -150,10 +150,13 @@ def test_more_pump_flow_never_heats_the_engine(cooling, op, a, b, fan):
     """
     lo, hi = sorted((a, b))
     x = cooling.initial_state(op['t_amb'] + op['coolant_rise_k'], op['t_amb'])
-    args = (op['speed'], op['n_eng'], op['q_eng'], op['q_ret'], op['q_cac'], op['t_amb'])
+    # Without retarder heat: with it, more flow through the retarder's oil-water exchanger rightly moves more of the
+    # oil's stored heat into the coolant (exchangers in series, eps = 1 - exp(-UA / (m cp))).
+    args = (op['speed'], op['n_eng'], op['q_eng'], 0.0, op['q_cac'], op['t_amb'])
     for u1 in (lo, hi):
         out = np.asarray(cooling.outputs(x, cooling_input(*args, u1, fan)), dtype=float).ravel()
-        assume(out[OUT['radiator_air_in_temp_degc']] < x[IDX['coolant_temp_degc']])
+        # at least 1 K colder: within a step the coolant must not cool to the air's temperature
+        assume(out[OUT['radiator_air_in_temp_degc']] < x[IDX['coolant_temp_degc']] - 1.0)
     x_lo = cooling.step(x, cooling_input(*args, lo, fan), 10.0)
     x_hi = cooling.step(x, cooling_input(*args, hi, fan), 10.0)
     out_lo = np.asarray(cooling.outputs(x, cooling_input(*args, lo, fan)), dtype=float).ravel()
@@ -191,7 +194,8 @@ def test_cooling_states_and_outputs_stay_in_their_ranges(cooling, op, u1, u2, dt
     assert np.all(np.isfinite(x1)) and np.all(np.isfinite(out))
     assert 0.0 <= x1[IDX['thermostat_opening']] <= 1.0
     assert 0.0 <= x1[IDX['clutch_engagement']] <= 1.0
-    assert out[OUT['pump_speed']] == pytest.approx(u1) and out[OUT['fan_speed']] == pytest.approx(u2)
+    # the pump runs at least as fast as u1 asks (u1 is the radiator's flow; the pump's own control adds the floor)
+    assert u1 - 1e-9 <= out[OUT['pump_speed']] <= 1.0 + 1e-9 and out[OUT['fan_speed']] == pytest.approx(u2)
     assert 0.0 <= out[OUT['radiator_coolant_flow_kg_per_s']] <= out[OUT['coolant_flow_kg_per_s']] + 1e-12
     assert out[OUT['pump_power_w']] >= 0.0 and out[OUT['fan_power_w']] >= 0.0
     # the radiator never heats the coolant above its inlet air temperature's side: heat flows from hot to cold
