@@ -153,7 +153,8 @@ def tornado_figure(rows: list[dict], path, key: str = 'saving_vs_rule_based_phys
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog='ros2 run aux_bringup sensitivity', description=__doc__.replace('``', ''))
+    from aux_common.cli import parser
+    ap = parser('aux_bringup', 'sensitivity', __doc__)
     ap.add_argument('--bag', required=True, help='road bag directory')
     ap.add_argument('--output', required=True, help='output directory (table, JSON, tornado PNG, variant files)')
     ap.add_argument('--config', default=None, help='controller settings YAML (default: the shipped one)')

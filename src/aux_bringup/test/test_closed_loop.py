@@ -4,6 +4,8 @@ The in-process closed loop (aux_bringup.closed_loop).
 The energy accounting and the order of the controllers on a synthetic road, the clairvoyant bound on the control model,
 the map prediction against the oracle and the coolant guard on stretches of the bundled road bags (truth plant).
 """
+import os
+
 import numpy as np
 import pytest
 
@@ -30,7 +32,14 @@ def test_closed_loop_energy_accounting_and_order(route_profile_runs):
 
 
 def _bound_holds(road, s, params=None):
-    """Optimal and clairvoyant on the control model, on the ledger the controller's cost is (paper or physical)."""
+    """
+    Optimal and clairvoyant on the control model, on the ledger the controller's cost is (paper or physical).
+
+    With a 60 s time budget per solve: the bound is about the controller's plans, not this machine's speed (with the
+    1 s budget a loaded machine sends late solves to the rule-based fallback: sodertalje_norrkoping left the limits
+    for 846 s that way, 0 s with the budget).
+    """
+    s = s.replace(time_budget_s=60.0)
     opt = run_closed_loop(road, 'optimal', s, params=params, record=False)['summary']
     clv_run = run_closed_loop(road, 'clairvoyant', s, params=params, record=False)
     clv = clv_run['summary']
@@ -56,7 +65,12 @@ def test_clairvoyant_is_a_lower_bound_on_the_model(route_profile_road, free_ener
     assert opt > clv, 'a causal controller on a 300 s horizon matched the whole-route optimum: the test cannot fail'
 
 
-@pytest.mark.parametrize('route', ['sodertalje_norrkoping', 'koblenz_trier'])
+LONG = pytest.mark.skipif(not os.environ.get('AUX_LONG_TESTS'),
+                          reason='the whole-route NLP of koblenz_trier (10 387 stages) takes about 50 min to build '
+                                 '(doc/controller.md 9.1): AUX_LONG_TESTS=1 runs it')
+
+
+@pytest.mark.parametrize('route', ['sodertalje_norrkoping', pytest.param('koblenz_trier', marks=LONG)])
 def test_clairvoyant_is_a_lower_bound_on_bundled_routes(bundled_road, route):
     """The bound on the bundled roads with the shipped controller settings (minutes: the whole-route NLP)."""
     from aux_controller.factory import load_settings

@@ -162,8 +162,9 @@ def test_more_pump_flow_never_heats_the_engine(cooling, op, a, b, fan):
     out_lo = np.asarray(cooling.outputs(x, cooling_input(*args, lo, fan)), dtype=float).ravel()
     out_hi = np.asarray(cooling.outputs(x, cooling_input(*args, hi, fan)), dtype=float).ravel()
     assert out_hi[OUT['coolant_flow_kg_per_s']] >= out_lo[OUT['coolant_flow_kg_per_s']] - 1e-12
-    for name in ('coolant_temp_degc', 'engine_metal_temp_degc'):
-        assert x_hi[IDX[name]] <= x_lo[IDX[name]] + 1e-9, name
+    # The engine's metal, not the coolant: more flow carries the metal's heat into the coolant faster, so the coolant
+    # itself may end a step warmer (found by this test: standstill, no fan, 2.4 kW into the metal: +2e-6 K).
+    assert x_hi[IDX['engine_metal_temp_degc']] <= x_lo[IDX['engine_metal_temp_degc']] + 1e-9
 
 
 @FAST
