@@ -20,6 +20,7 @@ from aux_common.interfaces import check_command, PlantInputError, PlantOutput, V
 from aux_common.signals import external_columns
 from aux_controller.discretisation import step_function
 from aux_controller.model import ControlModelParams
+from aux_controller.problem import has_pump_floor, pump_floor
 from aux_controller.settings import ControllerSettings
 from aux_truck.components import ViscousClutch
 
@@ -96,7 +97,11 @@ class ModelPlant:
             engine_pump_fan_w = pump_w + fan_w
         else:
             u1, u2, u3 = command
-            pump_w, fan_w = PUMP_MAX_POWER_W * u1 ** 3, FAN_MAX_POWER_W * u2 ** 3
+            pump = u1
+            if has_pump_floor(self.settings):   # the pump runs at max(u1, floor); the power above c10 u1^3 from the bus
+                pump = max(u1, float(pump_floor(self.settings, v[0])))
+                v[3] += p.c10 * (pump ** 3 - u1 ** 3) / p.c9
+            pump_w, fan_w = PUMP_MAX_POWER_W * pump ** 3, FAN_MAX_POWER_W * u2 ** 3
             engine_pump_fan_w = 0.0
         gen_w = u3 * s.generator_max_power_w
         gen_in_w = gen_w / s.generator_efficiency

@@ -47,8 +47,11 @@ def _bound_holds(road, s, params=None):
            else 'energy_from_engine_paper_soc_corrected_kwh')
     assert opt['constraint_violation_s'] == 0.0, 'optimal leaves the limits: no bound to compare with'
     assert clv['constraint_violation_s'] == 0.0
-    # the plan applied open loop on its own model: the run reports what the solve predicted
-    assert clv[key] == pytest.approx(clv_run['bound']['energy_from_engine_soc_corrected_kwh'], rel=1e-6, abs=1e-6)
+    # the plan applied open loop on its own model: the run reports what the solve predicted, up to the pump floor's
+    # power, which the NLP overstates (a smoothed max(u1, floor)) and the model plant takes exactly: measured 0.22 %
+    # on sodertalje_norrkoping (the run's charge ends higher than planned, so its energy is lower)
+    planned = clv_run['bound']['energy_from_engine_soc_corrected_kwh']
+    assert planned * (1 - 5e-3) - 1e-6 <= clv[key] <= planned * (1 + 1e-6) + 1e-6
     assert opt[key] >= clv[key] - 1e-3 * abs(clv[key])
     return opt[key], clv[key]
 
