@@ -59,8 +59,8 @@ def default_cases(base_variant: str) -> list[Case]:
 
 def variant_file(base: str, case: Case, out_dir: pathlib.Path) -> str:
     """The case's electrical variant: the base variant, or a copy with the generator and buffer scaled."""
-    from aux_common.config import electrical_variant_path, ELECTRICAL_VARIANTS
-    name = case.electrical or base
+    from aux_common.config import DEFAULT_ELECTRICAL_VARIANT, electrical_variant_path, ELECTRICAL_VARIANTS
+    name = case.electrical or base or DEFAULT_ELECTRICAL_VARIANT   # settings without a variant: the shipped one
     if case.generator_scale == 1.0 and case.buffer_scale == 1.0:
         return name
     src = electrical_variant_path(name) if name in ELECTRICAL_VARIANTS else pathlib.Path(name)

@@ -35,7 +35,9 @@ def test_electrical_constants_match_the_parameter_file(fitted, params):
     cap = params['buffer.capacity_j']
     eta = params['electric_drive.motor_efficiency']
     # Pump and fan run at their maximum speed = design speed, so u^3 scales the design power.
-    assert c.c7 == pytest.approx(params['buffer.loss_coefficient_per_w'] * cap, rel=1e-3)
+    # c7 within 1 %: with the 48 V buffer's power limits the bus re-dispatches in part of the excitation (measured
+    # 18.06-18.09 against 18.0; 1e-3 held with the unlimited legacy buffer)
+    assert c.c7 == pytest.approx(params['buffer.loss_coefficient_per_w'] * cap, rel=1e-2)
     assert c.c8 == pytest.approx(params['generator.max_power_w'] / cap, rel=1e-4)
     assert c.c9 == pytest.approx(1.0 / cap, rel=1e-3)
     assert c.c10 == pytest.approx(params['pump.design_power_w'] / eta / cap, rel=1e-3)
