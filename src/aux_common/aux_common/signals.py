@@ -174,6 +174,16 @@ class ExternalSeriesError(ValueError):
     """External-variable data with the wrong shape or non-finite values."""
 
 
+def _per_sample(values, field: str, what: str, n: int) -> np.ndarray:
+    """An optional per-sample row of an ExternalSeries: shape (n,), finite and >= 0, else one line naming it."""
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (n,):
+        raise ExternalSeriesError(f'{field} must have shape ({n},), got {arr.shape}')
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ExternalSeriesError(f'{what} must be finite and >= 0')
+    return arr
+
+
 @dataclasses.dataclass(frozen=True)
 class ExternalSeries:
     """External variables on a uniform grid: sample k holds from k h to (k+1) h."""
@@ -197,20 +207,9 @@ class ExternalSeries:
             raise ExternalSeriesError('delta must be in [0, 1] (1: fuel injected; fractions on coarse grids)')
         if not math.isfinite(float(self.ambient_degc)):
             raise ExternalSeriesError('ambient temperature must be finite')
-        if self.braking_w is not None:
-            braking = np.asarray(self.braking_w, dtype=float)
-            if braking.shape != (v.shape[0],):
-                raise ExternalSeriesError(f'braking_w must have shape ({v.shape[0]},), got {braking.shape}')
-            if not np.all(np.isfinite(braking)) or np.any(braking < 0):
-                raise ExternalSeriesError('braking power must be finite and >= 0')
-            object.__setattr__(self, 'braking_w', braking)
-        if self.engine_speed_rad_per_s is not None:
-            speed = np.asarray(self.engine_speed_rad_per_s, dtype=float)
-            if speed.shape != (v.shape[0],):
-                raise ExternalSeriesError(f'engine_speed_rad_per_s must have shape ({v.shape[0]},), got {speed.shape}')
-            if not np.all(np.isfinite(speed)) or np.any(speed < 0):
-                raise ExternalSeriesError('engine speed must be finite and >= 0')
-            object.__setattr__(self, 'engine_speed_rad_per_s', speed)
+        for field, what in (('braking_w', 'braking power'), ('engine_speed_rad_per_s', 'engine speed')):
+            if getattr(self, field) is not None:
+                object.__setattr__(self, field, _per_sample(getattr(self, field), field, what, v.shape[0]))
         object.__setattr__(self, 'v', v)
         object.__setattr__(self, 'delta', delta)
         object.__setattr__(self, 'ambient_degc', float(self.ambient_degc))
