@@ -72,6 +72,8 @@ class NlpSolver:
         self._warm_started = False      # did the last solve start from the stored (shifted) solution?
         self._soft_states: NlpSolver | None = None   # a hard solver's soft twin (its fallback)
         self._soft: NlpSolver | None = None          # an exact-terminal solver's soft-terminal twin
+        self.hard_skipped = 0           # solves that went straight to the soft problem (section 6)
+        self._hard_infeasible = False   # did the last soft plan leave the bounds after a failed hard attempt?
 
     # -- construction ---------------------------------------------------------------------------
     def _build(self):
@@ -294,6 +296,7 @@ class NlpSolver:
 
     def reset(self) -> None:
         self._warm = None
+        self._hard_infeasible = False
         if self._soft_states is not None:
             self._soft_states.reset()
 
@@ -394,9 +397,9 @@ class NlpSolver:
     def solve_with_fallback(self, x0, data: ExternalSeries) -> OcpResult:
         """
         Solve with the fallback chain of doc/controller.md, section 6.
-        A hard solver: the hard problem first, unless x0 is already outside the bounds; when it fails
-        (infeasible, or not converged), the soft one (below); each then warm-starts from the other's
-        solution. A soft solver: fatrop first; on failure IPOPT on the same NLP; with an exact terminal
+        A hard solver: the hard problem first, unless x0 is already outside the bounds or the last soft
+        plan left them; when it fails (infeasible, or not converged), the soft one (below); each then
+        warm-starts from the other's solution. A soft solver: fatrop first; on failure IPOPT on the same NLP; with an exact terminal
         condition that still fails (e.g. mid-band unreachable), the same problem with the soft terminal
         condition. The result names the solver that produced it and carries the total wall time of all
         attempts.
@@ -407,7 +410,10 @@ class NlpSolver:
         bounds = state_bounds(self.settings, data.ambient_degc)
         soft = self._soft_state_solver()
         attempts = []
-        if bounds.x1_min <= x0[0] <= bounds.x1_max and bounds.x2_min <= x0[1] <= bounds.x2_max:
+        inside = bounds.x1_min <= x0[0] <= bounds.x1_max and bounds.x2_min <= x0[1] <= bounds.x2_max
+        if inside and self._hard_infeasible:
+            self.hard_skipped += 1
+        elif inside:
             result = self.solve(x0, data)
             if result.success:
                 soft.adopt(result, bounds)
@@ -417,8 +423,12 @@ class NlpSolver:
         result.solver += ' (soft state bounds)'
         if result.success:
             self.adopt(result, bounds)
+            # A soft plan that leaves the bounds says the hard problem has no solution from here: the next
+            # solves go straight to the soft problem until a soft plan stays inside (section 6).
+            self._hard_infeasible = result.violation_s > 0.0
         else:
             self._warm = None
+            self._hard_infeasible = False
         return _after_attempts(result, attempts)
 
     def _soft_chain(self, x0, data: ExternalSeries) -> OcpResult:

@@ -166,6 +166,34 @@ def test_hard_first_goes_straight_to_the_soft_problem_from_outside_the_bounds(ha
     assert hard_first._warm is not None and hard_first._warm['w'].shape == (hard_first._nw,)
 
 
+def test_after_a_soft_plan_outside_the_bounds_the_hard_problem_waits_until_a_soft_plan_stays_inside(hard_first):
+    """
+    A hard attempt that fails where the soft plan leaves the bounds is not repeated at the next solve.
+
+    Descent: the hard problem fails and the soft plan is outside; the next descent solve goes straight to the soft
+    problem (no failed attempt, the same plan). A flat solve is then soft too (its warm start, the descent's plan, may
+    need a cold retry), and its plan stays inside; so the
+    solve after it tries the hard problem again, which solves it.
+    """
+    hard_first.reset()
+    x0, data = scenario('descent')
+    first = hard_first.solve_with_fallback(x0, data)
+    assert first.extra['attempts'][0][0] == 'nlp/fatrop' and first.violation_s > 0
+    second = hard_first.solve_with_fallback(x0, data)
+    assert second.solver == 'nlp/fatrop (soft state bounds)' and 'attempts' not in second.extra, second.extra
+    assert hard_first.hard_skipped == 1
+    assert second.cost_s == pytest.approx(first.cost_s, rel=1e-4, abs=1e-4) and second.violation_s > 0
+    x0, data = scenario('flat')
+    third = hard_first.solve_with_fallback(x0, data)
+    assert third.solver.endswith('(soft state bounds)') and third.violation_s == 0.0, third.solver
+    assert hard_first.hard_skipped == 2
+    fourth = hard_first.solve_with_fallback(x0, data)
+    assert fourth.solver == 'nlp/fatrop' and 'attempts' not in fourth.extra, (fourth.solver, fourth.extra)
+    assert hard_first.hard_skipped == 2
+    assert fourth.cost_s == pytest.approx(third.cost_s, rel=1e-4, abs=1e-4)
+    hard_first.reset()
+
+
 # The descent scenario (buffer drained while the generator is saturated) is not in the pmp-vs-nlp
 # test: pmp needs ~70 s there and misses the SOC terminal condition by 1e-3 (see the report).
 
