@@ -400,9 +400,9 @@ class NlpSolver:
         A hard solver: the hard problem first, unless x0 is already outside the bounds or the last soft
         plan left them; when it fails (infeasible, or not converged), the soft one (below); each then
         warm-starts from the other's solution. A soft solver: fatrop first; on failure IPOPT on the same
-        NLP; with an exact terminal condition that still fails (e.g. mid-band unreachable), the same problem with the soft terminal
-        condition. The result names the solver that produced it and carries the total wall time of all
-        attempts.
+        NLP; with an exact terminal condition that still fails (e.g. mid-band unreachable), the same
+        problem with the soft terminal condition. The result names the solver that produced it and
+        carries the total wall time of all attempts.
         """
         if not self.hard:
             return self._soft_chain(x0, data)
