@@ -194,11 +194,12 @@ SERIES = ('coolant_temp_degc', 'soc', 'u1', 'u2', 'u3', 'pump_w', 'fan_w', 'gene
 
 
 def simulate(road: RoadData, plant: PlantModel, controller: Controller, step_s: float, predict=None,
-             prediction_period_s: float = 10.0, x0=(85.0, 0.55), record: bool = True) -> dict:
+             prediction_period_s: float = 10.0, x0=(85.0, 0.55), record: bool = True, progress=None) -> dict:
     """
     Run the loop over the road.
     Returns the series (the state seen before each step and the step's outputs), the modes and
-    statuses, the solve times and the final state.
+    statuses, the solve times and the final state. ``progress(done, total, t_s)``, if given, is
+    called after every step.
     """
     n = len(road)
     every = max(1, int(round(prediction_period_s / step_s)))
@@ -234,6 +235,8 @@ def simulate(road: RoadData, plant: PlantModel, controller: Controller, step_s: 
             modes.append(mode)
             statuses.append(dict(dataclasses.asdict(status), solved=solved))
             outputs.append(out)
+        if progress is not None:
+            progress(k + 1, n, t + step_s)
     cols['time_s'] = np.arange(n) * step_s
     cols['delta'] = road.external.delta.copy()
     return {'series': cols, 'modes': modes, 'statuses': statuses, 'outputs': outputs_as_arrays(outputs),
@@ -255,7 +258,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
                     x0=None, fault=None, clairvoyant_step_s: float | None = None,
                     record: bool = True, plant: str = 'model', clairvoyant_replan_s: float | None = None,
                     map_route=None, prediction_period_s: float = 10.0, plant_params=None,
-                    electrical: str | None = None, reuse_solver: bool = False) -> dict:
+                    electrical: str | None = None, reuse_solver: bool = False, progress=None) -> dict:
     """
     Simulate the route; returns {'summary': JSON dict, 'series': arrays, ...}.
 
@@ -268,6 +271,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     controller alike; None: the controller setting ``electrical`` (truth plant) or none (model plant).
     ``reuse_solver``: the optimal controller's solver is this process's one of its formulation
     (aux_controller.factory.shared_solver), built once for many runs; the same results.
+    ``progress(done, total, t_s)``: called after every simulated step (simulate).
     """
     from aux_controller.factory import apply_electrical, build_controller, fitted_model
     if plant not in ('truth', 'model'):
@@ -312,7 +316,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     else:
         predict = oracle_predictions(road, s.problem.n_steps)
     coolant0, soc0 = (85.0, 0.55) if x0 is None else x0
-    run = simulate(road, pl, ctrl, h, predict, prediction_period_s, (coolant0, soc0), record)
+    run = simulate(road, pl, ctrl, h, predict, prediction_period_s, (coolant0, soc0), record, progress)
     cols = run['series']
     inputs = {'controller': controller_name, 'solver': s.solver.method if controller_name == 'optimal' else None,
               'predictor': predictor if controller_name == 'optimal' else None,

@@ -17,44 +17,14 @@ import subprocess
 import sys
 import time
 
+from aux_bringup.progress import Progress
+
 RESULT_TOPICS = ['vehicle/state', 'plant/state', 'plant/external_variables', 'controller/command',
                  'controller/status', 'predictor/prediction', '/diagnostics']
 
 
 class GraphError(Exception):
     pass
-
-
-class Progress:
-    """
-    The played steps: one updating tqdm line on a terminal; in a log (not a tty) one line per quarter.
-    So a log file gets five lines per run, not one per update.
-    """
-
-    def __init__(self, stream, prefix='[run_graph]', quarters=4):
-        self.stream, self.prefix, self.quarters = stream, prefix, quarters
-        self.bar, self.reported = None, -1
-
-    def update(self, done: int, total: int, t_s: float, wall_s: float) -> None:
-        speed = t_s / wall_s if wall_s > 0 else 0.0
-        if self.stream.isatty():
-            from tqdm import tqdm
-            if self.bar is None:
-                self.bar = tqdm(total=total, desc=self.prefix, unit='step', file=self.stream, dynamic_ncols=True)
-            self.bar.set_postfix_str(f't={t_s:.0f} s, {speed:.0f}x real time', refresh=False)
-            self.bar.update(done - self.bar.n)
-            return
-        quarter = int(self.quarters * done / total) if total else self.quarters
-        if quarter > self.reported:
-            self.reported = quarter
-            self.stream.write(f'{self.prefix} {done}/{total} steps ({100.0 * done / max(total, 1):.0f} %), '
-                              f't={t_s:.0f} s, {speed:.0f}x real time\n')
-            self.stream.flush()
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-            self.bar = None
 
 
 LOCKSTEP_WAIT_S = 10.0

@@ -35,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
                          'or a variant file (default: the controller config; doc/controller.md)')
     ap.add_argument('--config', default=None, help='controller YAML (default: aux_controller config/controller.yaml)')
     ap.add_argument('--output', default=None, help='write the results bag into this directory')
+    ap.add_argument('--no-progress', action='store_true', help='no progress on stderr')
     ap.add_argument('--no-wall-times', action='store_true',
                     help='write solve times as NaN in the --output bag, so repeated runs give bit-identical bags')
     ap.add_argument('--json', default=None, help='write the summary JSON to this file (default: stdout)')
@@ -59,6 +60,23 @@ def main(argv=None) -> int:
     except (ValueError, NotImplementedError, OSError, BagError) as exc:
         print(f'run_route: error: {exc}', file=sys.stderr)
         return 2
+
+
+class _RunProgress:
+    """The simulated steps on stderr (aux_bringup.progress.Progress): ten lines in a log."""
+
+    def __init__(self, prefix: str):
+        import time
+        from aux_bringup.progress import Progress
+        self._clock = time.monotonic
+        self._t0 = self._clock()
+        self._bar = Progress(sys.stderr, prefix=prefix, quarters=10)
+
+    def __call__(self, done: int, total: int, t_s: float) -> None:
+        self._bar.update(done, total, t_s, self._clock() - self._t0)
+
+    def close(self) -> None:
+        self._bar.close()
 
 
 def _settings(args):
@@ -103,10 +121,13 @@ def _run(args) -> int:
         if args.figure:
             plot_horizon_study(rows, args.figure)
         return 0
+    progress = None if args.no_progress else _RunProgress(f'[run_route] {args.controller}')
     run = run_closed_loop(road, args.controller, settings, predictor=args.predictor, plant=args.plant,
                           clairvoyant_step_s=args.clairvoyant_step_s,
                           clairvoyant_replan_s=args.clairvoyant_replan_s, map_route=map_route,
-                          electrical=args.electrical)
+                          electrical=args.electrical, progress=progress)
+    if progress is not None:
+        progress.close()
     from aux_bringup.results import run_provenance
     if args.bag:
         run['summary']['inputs'].update(bag=str(args.bag), **run_provenance(road_bag=args.bag))

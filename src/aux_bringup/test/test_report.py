@@ -151,7 +151,7 @@ class _Stream:
 
 @pytest.mark.parametrize('tty', [True, False])
 def test_run_graph_progress_is_one_line_on_a_terminal_and_five_in_a_log(tty):
-    from aux_bringup.graph import Progress
+    from aux_bringup.progress import Progress
     stream = _Stream(tty)
     progress = Progress(stream)
     for done in range(0, 1001, 10):
