@@ -7,8 +7,8 @@ from __future__ import annotations
 
 class Progress:
     """
-    The steps done: one updating tqdm line on a terminal; in a log (not a tty) one line per quarter
-    (``quarters`` parts of the run), so a log file gets quarters + 1 lines per run, not one per update.
+    The steps done: one updating tqdm line on a terminal, a line per part of the run in a log.
+    In a log (not a tty) a run in ``quarters`` parts gives quarters + 1 lines, not one per update.
     """
 
     def __init__(self, stream, prefix='[run_graph]', quarters=4):
