@@ -151,7 +151,7 @@ class SolverOptions:
     method: str = 'nlp'                     # 'nlp' (direct multiple shooting) or 'pmp' (the paper's method)
     nlp_backend: str = 'fatrop'             # NLP solver: 'fatrop' (IPOPT is the fallback) or 'ipopt'
     state_constraints: str = 'hard_first'   # 'hard_first' (soft when infeasible) or 'soft' (doc/controller.md)
-    max_iterations: int = 200               # solver iteration limit
+    max_iterations: int = 1000              # solver iteration limit (cold solves; doc/controller.md, 5)
     warm_max_iterations: int = 60           # limit of warm fatrop solves and hard-problem solves (measured)
     tolerance: float = 1e-4                 # [-] fatrop's scaled KKT tolerance; IPOPT min(this, 1e-6) (measured)
     barrier_init: float = 1e-3              # [-] fatrop's initial barrier parameter mu_init (measured)

@@ -25,7 +25,7 @@ controller:
     state_constraints: hard_first  # hard_first (soft when infeasible or x0 outside) | soft (doc/controller.md)
     time_budget_s: 1.0          # [s] per solve; later -> rule-based fallback
     prediction_max_age_s: 25.0  # [s] above twice the predictor's 10 s period: one lost prediction is bridged
-    max_iterations: 200
+    max_iterations: 1000        # cold solves; a hot day's soft problem needed 340 (doc/controller.md, section 5)
     solver_tolerance: 1.0e-4    # [-] fatrop's KKT tolerance; 1e-6 stalls (measured, doc/controller.md)
     guard_band_k: 0.5           # [K] g: pump and fan blend to full / least cooling from 2 g to g off a limit
     guard_release_per_s: 0.1    # [1/s] release rate of an engaged guard blend (chosen on koblenz_trier)

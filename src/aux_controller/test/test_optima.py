@@ -194,6 +194,28 @@ def test_after_a_soft_plan_outside_the_bounds_the_hard_problem_waits_until_a_sof
     hard_first.reset()
 
 
+def test_a_hot_day_soft_problem_that_cannot_hold_the_limit_converges_from_cold():
+    """
+    koblenz_trier at 38 degC ahead of a retarder descent (389 kW of heat): the soft problem from cold.
+
+    Its start and external variables were saved from the closed loop where every solver of the chain failed at 200
+    iterations (it needs about 340). With the configured limit it converges, and its plan says the coolant limit cannot
+    be held (slack on the upper bound), while the SOC stays inside.
+    """
+    import pathlib
+    from aux_controller.factory import apply_electrical, fitted_model, load_settings
+    d = np.load(pathlib.Path(__file__).parent / 'data' / 'hot_day_descent.npz')
+    data = ExternalSeries(v=d['v'], delta=d['delta'], ambient_degc=float(d['ambient_degc']), braking_w=d['braking_w'],
+                          engine_speed_rad_per_s=d['engine_speed_rad_per_s'])
+    base = load_settings()
+    s, params = apply_electrical(base, fitted_model(), base.problem.electrical)
+    r = NlpSolver(s, params, state_constraints='soft', warm_instance=False).solve(d['x0'], data)
+    assert r.success, (r.status, r.iterations)
+    bounds = state_bounds(s, data.ambient_degc)
+    assert r.x[:, 0].max() > bounds.x1_max + 1.0 and r.violation_s > 60
+    assert r.x[:, 1].min() >= bounds.x2_min - 0.05
+
+
 # The descent scenario (buffer drained while the generator is saturated) is not in the pmp-vs-nlp
 # test: pmp needs ~70 s there and misses the SOC terminal condition by 1e-3 (see the report).
 
