@@ -204,9 +204,10 @@ def limits_note(res: dict, summary: dict, controller: str) -> str:
             values = np.asarray(group.get(field, []), dtype=float)
             return float(np.nanmean(values[where]) * scale) if values.size == where.size and \
                 np.isfinite(values[where]).any() else float('nan')
+        clutch = mean(p, "fan_clutch_engagement", hot, 100.0)   # NaN for an electric fan: no clutch to report
         facts = [f'pump {mean(p, "pump_speed", hot):.2f} and fan {mean(p, "fan_speed", hot):.2f} of full speed',
                  f'thermostat {mean(p, "thermostat_opening", hot, 100.0):.0f} % open',
-                 f'fan clutch {mean(p, "fan_clutch_engagement", hot, 100.0):.0f} % engaged',
+                 *([f'fan clutch {clutch:.0f} % engaged'] if np.isfinite(clutch) else []),
                  f'{mean(p, "heat_to_coolant_w", hot, 1e-3):.0f} kW into the coolant against '
                  f'{mean(p, "radiator_heat_w", hot, 1e-3):.0f} kW out of the radiator']
         veh = res['vehicle']

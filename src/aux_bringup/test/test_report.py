@@ -69,6 +69,9 @@ def test_the_limits_note_says_how_long_where_and_why(retarder):
     else:
         assert 'grade +4.0 %' in text and 'under full load on the climbs' in text
     assert 'This is the reference truck' not in limits_note(res, s, 'rule_based')
+    p['fan_clutch_engagement'] = np.full(10, np.nan)   # an electric fan: no clutch, and the note says none
+    electric = limits_note(res, s, 'optimal')
+    assert 'clutch' not in electric and 'thermostat 100 % open, 300 kW into the coolant' in electric
     inside = summarize_run(p['t_s'], res['vehicle']['distance_m'], np.full(10, 90.0), p['soc'], np.zeros(10),
                            np.zeros(10, dtype=bool))
     assert limits_note(res, inside, 'traditional') == ''
