@@ -204,7 +204,7 @@ def limits_note(res: dict, summary: dict, controller: str) -> str:
             values = np.asarray(group.get(field, []), dtype=float)
             return float(np.nanmean(values[where]) * scale) if values.size == where.size and \
                 np.isfinite(values[where]).any() else float('nan')
-        clutch = mean(p, "fan_clutch_engagement", hot, 100.0)   # NaN for an electric fan: no clutch to report
+        clutch = mean(p, 'fan_clutch_engagement', hot, 100.0)   # NaN for an electric fan: no clutch to report
         facts = [f'pump {mean(p, "pump_speed", hot):.2f} and fan {mean(p, "fan_speed", hot):.2f} of full speed',
                  f'thermostat {mean(p, "thermostat_opening", hot, 100.0):.0f} % open',
                  *([f'fan clutch {clutch:.0f} % engaged'] if np.isfinite(clutch) else []),
