@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 
 from aux_common.signals import ExternalSeries, N_U, N_V, N_X, V4
+from aux_controller import instances
 from aux_controller.compiled import compiled
 from aux_controller.discretisation import feedback_rollout, Simulator
 from aux_controller.model import ControlModelParams, net_buffer_power, psi_c
@@ -66,7 +67,7 @@ class NlpSolver:
         self.simulator = Simulator(self.params, self.h)
         self.rating = generator_rating(settings)   # the variant's rating over engine speed (u3 bound), or None
         self._build()
-        self._solvers: dict[str, Any] = {}
+        self._solvers: dict[str, Any] = {}   # the instances in use, from this process's cache (instances)
         self.instances_rebuilt = 0   # fatrop instances dropped after a failed solve (rebuilt at their next use)
         self._warm: dict[str, np.ndarray] | None = None
         self._warm_started = False      # did the last solve start from the stored (shifted) solution?
@@ -170,7 +171,7 @@ class NlpSolver:
         return s.problem.terminal_penalty * (ca.sqrt(r1 ** 2 + eps ** 2) - eps + ca.sqrt(r2 ** 2 + eps ** 2) - eps)
 
     def _solver(self, backend: str):
-        if backend not in self._solvers:
+        if backend not in self._solvers or instances.retired(self._solvers[backend]):
             s = self.settings
             if backend in ('fatrop', 'fatrop_warm'):
                 # Two instances of the same NLP: a warm-started attempt with a short iteration limit
@@ -191,8 +192,16 @@ class NlpSolver:
             else:
                 raise ValueError(f'unknown NLP backend {backend!r}')
             plugin = 'fatrop' if backend == 'fatrop_warm' else backend
-            self._solvers[backend] = ca.nlpsol(f'ocp_{backend}', plugin, self._nlp, opts)
+            self._solvers[backend] = instances.nlpsol(self._formulation(), f'ocp_{backend}', plugin, self._nlp, opts)
         return self._solvers[backend]
+
+    def _formulation(self) -> str:
+        """The key of this NLP in the process's instance cache: everything it is built from (instances)."""
+        s = self.settings
+        return instances.formulation_key(type(self).__module__, type(self).__qualname__, s.problem, s.solver,
+                                         self.params, self.n, self.h, self.hard, self.compiled,
+                                         self.stage_function.serialize(), self._nw, self._P.numel(),
+                                         self._g_kind.tobytes())
 
     # -- bounds and guesses ---------------------------------------------------------------------
     def _bounds(self, bounds: StateBounds, x0: np.ndarray, u3_max=None):
@@ -347,7 +356,7 @@ class NlpSolver:
         if not success and instance.startswith('fatrop'):
             # A fatrop instance that has failed is not used again: its next solves could spend minutes in
             # the restoration phase (measured: doc/controller.md, section 6). A new one is built at its next use.
-            self._solvers.pop(instance, None)
+            instances.discard(self._solvers.pop(instance, None))   # for every solver that shares it
             self.instances_rebuilt += 1
         x, u = self.unpack(w)
         if success:

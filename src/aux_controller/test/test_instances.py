@@ -1,0 +1,145 @@
+"""
+The per-process cache of built solver instances (aux_controller.instances) behind NlpSolver.
+
+A second solver of the same formulation builds nothing and solves exactly as a solver on new instances;
+every input of the formulation changes the key; an instance that failed is handed out to no solver again.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from aux_controller import instances
+from aux_controller.clairvoyant import WholeRouteSolver
+from aux_controller.model import ControlModelParams
+from aux_controller.nlp import NlpSolver
+from aux_controller.scenarios import route_profile, scenario
+from aux_controller.settings import ControllerSettings
+
+P = ControlModelParams()
+S = ControllerSettings().replace(horizon_s=120.0, control_horizon_s=20.0)   # 120 stages: quick to build
+
+
+@pytest.fixture(autouse=True)
+def empty_cache():
+    instances.clear()
+    yield
+    instances.clear()
+
+
+def _receding(solver: NlpSolver, route, n_solves: int, shift: int = 10):
+    """Receding-horizon solves along the route from a cold coolant (the fallback chain included)."""
+    x = np.array([60.0, 0.55])
+    out = []
+    solver.reset()
+    for i in range(n_solves):
+        solver.shift_warm_start(shift)
+        r = solver.solve_with_fallback(x, route.window(i * shift, solver.n))
+        out.append(r)
+        x = r.x[shift]
+    return out
+
+
+def test_a_second_solver_of_the_same_formulation_builds_nothing():
+    before = instances.STATS['built']
+    first = NlpSolver(S, P)
+    first.prepare()
+    built = instances.STATS['built']
+    assert built - before >= 2 and instances.held() == built - before   # the hard instance and its soft twin's
+    second = NlpSolver(S, P)
+    second.prepare()
+    assert instances.STATS['built'] == built
+    assert second._solvers.keys() == first._solvers.keys()
+    assert all(second._solvers[k] is first._solvers[k] for k in first._solvers)
+    # another formulation builds its own
+    NlpSolver(S.replace(horizon_s=60.0), P).prepare()
+    assert instances.STATS['built'] > built
+
+
+def _key(settings=S, params=P, cls=NlpSolver, **kwargs) -> str:
+    return cls(settings, params, **kwargs)._formulation()
+
+
+def test_the_key_follows_every_input_of_the_formulation():
+    base = _key()
+    changed = {
+        'horizon': _key(S.replace(horizon_s=60.0)),
+        'step': _key(S.replace(step_s=2.0)),
+        'coolant limit (scaling)': _key(S.replace(coolant_max_degc=96.0)),
+        'state penalty': _key(S.replace(state_penalty=50.0)),
+        'terminal': _key(S.replace(terminal='exact')),
+        'terminal weight': _key(S.replace(terminal_penalty=71.0)),
+        'free energy': _key(S.replace(free_energy='braking')),
+        'buffer rows': _key(S.replace(buffer_charge_power_max_w=5e3)),
+        'iteration limit': _key(S.replace(warm_max_iterations=7)),
+        'tolerance': _key(S.replace(solver_tolerance=1e-5)),
+        'a model constant': _key(params=dataclasses.replace(P, c3=P.c3 * 1.0001)),
+        'soft state bounds': _key(state_constraints='soft'),
+        'the whole-route solver': _key(cls=WholeRouteSolver),
+    }
+    assert len(set(changed.values())) == len(changed)
+    assert base not in changed.values()
+    # what runs around the solves is not the formulation's: it shares the instances
+    assert _key(S.replace(time_budget_s=5.0, control_horizon_s=50.0)) == base
+    assert _key() == base
+
+
+def test_solves_on_shared_instances_equal_those_on_new_ones():
+    """
+    The receding-horizon solves of a solver on instances another solver used before (warm starts, a
+    whole sequence of solves) are bit for bit those of a solver on new instances.
+    """
+    route = route_profile(S.problem.horizon_s + 200.0, 1.0, seed=3)
+    fresh = _receding(NlpSolver(S, P), route, 12)
+    used = instances.STATS['built']
+    again = _receding(NlpSolver(S, P), route, 12)
+    assert instances.STATS['built'] == used                  # nothing built for the second
+    instances.clear()
+    new = _receding(NlpSolver(S, P), route, 12)               # new instances, built again
+    assert instances.STATS['built'] > used
+    for a, b, c in zip(fresh, again, new):
+        assert (a.solver, a.status, a.iterations) == (b.solver, b.status, b.iterations)
+        assert (a.solver, a.status, a.iterations) == (c.solver, c.status, c.iterations)
+        np.testing.assert_array_equal(a.u, b.u)
+        np.testing.assert_array_equal(a.u, c.u)
+    assert len({r.u.tobytes() for r in fresh}) == len(fresh)   # every solve differs: the check can fail
+
+
+def test_an_instance_that_failed_is_handed_to_no_solver_again():
+    """
+    Two solvers share the hard instance; the first fails on it (two iterations cannot solve the climb), so
+    the instance is retired: the second solver, which holds it too, gets a new one, and solves as a new solver.
+    """
+    s = ControllerSettings().replace(warm_max_iterations=2)
+    x0, data = scenario('climb')
+    a, b = NlpSolver(s, P, state_constraints='hard'), NlpSolver(s, P, state_constraints='hard')
+    shared = a._solver('fatrop_warm')
+    assert b._solver('fatrop_warm') is shared
+    failed = a.solve(x0, data)
+    assert not failed.success and a.instances_rebuilt == 1
+    assert instances.retired(shared)
+    assert b._solver('fatrop_warm') is not shared
+    from_b = b.solve(x0, data)
+    instances.clear()
+    new = NlpSolver(s, P, state_constraints='hard').solve(x0, data)
+    assert (from_b.status, from_b.iterations) == (new.status, new.iterations)
+    np.testing.assert_array_equal(from_b.u, new.u)
+
+
+def test_the_cache_keeps_the_most_recently_used(monkeypatch):
+    monkeypatch.setattr(instances, 'KEPT', 2)
+    built = []
+
+    def build(tag):
+        built.append(tag)
+        return object()
+
+    a = instances.cached('a', lambda: build('a'))
+    instances.cached('b', lambda: build('b'))
+    assert instances.cached('a', lambda: build('a2')) is a     # a used again: b is now the oldest
+    instances.cached('c', lambda: build('c'))
+    assert instances.held() == 2
+    instances.cached('b', lambda: build('b2'))
+    assert built == ['a', 'b', 'c', 'b2']
