@@ -27,6 +27,46 @@ INPUT_FIELDS = ('route', 'mission', 'ambient_label', 'ambient_degc', 'month', 'd
                 'payload_kg', 'gross_mass_kg', 'weight', 'mission_id', 'vehicle', 'driver', 'electrical', 'controller',
                 'predictor', 'horizon_s', 'control_horizon_s', 'plant', 'route_source')
 CONFIG = ('controller', 'predictor', 'horizon_s', 'control_horizon_s', 'electrical')
+# The operating points behind each run's figures, as run_route's summary has them (its 'coolant_side' of
+# aux_common.summary.summarize_coolant_side and its 'electrical' of aux_bringup.closed_loop.
+# electrical_operating_points): column, summary group, path in the group, factor (W to kW). None where the
+# run has no such figure (the model plant, a run without a variant's bus voltage).
+OPERATING_POINTS = (
+    ('coolant_rise_k_max', 'coolant_side', ('rise_k', 'max'), 1.0),
+    ('coolant_rise_limit_k', 'coolant_side', ('rise_limit_k',), 1.0),
+    ('time_above_rise_limit_s', 'coolant_side', ('time_above_rise_limit_s',), 1.0),
+    ('coolant_flow_kg_per_s_min', 'coolant_side', ('flow_kg_per_s', 'min'), 1.0),
+    ('time_below_flow_floor_s', 'coolant_side', ('time_below_flow_floor_s',), 1.0),
+    ('retarder_energy_refused_kwh', 'coolant_side', ('retarder_energy_refused_kwh',), 1.0),
+    ('retarder_energy_refused_low_flow_kwh', 'coolant_side', ('retarder_energy_refused_low_flow_kwh',), 1.0),
+    ('generator_power_kw_max', 'electrical', ('generator_power_w', 'max'), 1e-3),
+    ('generator_max_power_kw', 'electrical', ('generator_max_power_w',), 1e-3),
+    ('generator_rating_at_speed_kw_min', 'electrical', ('generator_rating_at_speed_w', 'min'), 1e-3),
+    ('generator_at_rating_s', 'electrical', ('generator_at_rating_s',), 1.0),
+    ('generator_current_a_max', 'electrical', ('generator_current_a', 'max'), 1.0),
+    ('pump_fan_current_a_max', 'electrical', ('pump_fan_current_a', 'max'), 1.0),
+    ('bus_voltage_v', 'electrical', ('bus_voltage_v',), 1.0),
+    ('buffer_power_kw_max', 'electrical', ('buffer_power_w', 'max'), 1e-3),   # charging > 0
+    ('buffer_charge_limit_kw', 'electrical', ('buffer_power_w', 'charge_limit'), 1e-3),
+    ('buffer_power_kw_min', 'electrical', ('buffer_power_w', 'min'), 1e-3),   # discharging < 0
+    ('buffer_discharge_limit_kw', 'electrical', ('buffer_power_w', 'discharge_limit'), 1e-3),
+    ('buffer_at_power_limit_s', 'electrical', ('buffer_at_power_limit_s',), 1.0),
+    ('generator_overridden_s', 'electrical', ('generator_overridden_s',), 1.0),
+    ('unserved_energy_kwh', 'electrical', ('unserved_energy_kwh',), 1.0),
+)
+
+
+def operating_points(summary: dict) -> dict:
+    """The OPERATING_POINTS columns of one run summary (None where it has no such figure)."""
+    row = {}
+    for column, group, path, factor in OPERATING_POINTS:
+        value = summary.get(group)
+        if group == 'coolant_side' and not (value or {}).get('known', False):
+            value = None
+        for name in path:
+            value = value.get(name) if isinstance(value, dict) else None
+        row[column] = None if value is None else float(value) * factor
+    return row
 
 
 def results_table(records: list[dict]):
@@ -43,9 +83,10 @@ def results_table(records: list[dict]):
         s = rec.get('summary') or {}
         for name in SUMMARY_SCALARS:
             row[name] = s.get(name)
-        for group in ('coolant_temp_c', 'soc', 'solve_time_ms'):
+        for group in ('coolant_temp_c', 'soc', 'solve_time_ms', 'limits'):
             for stat, value in (s.get(group) or {}).items():
                 row[f'{group}_{stat}'] = value
+        row.update(operating_points(s))
         road = rec.get('road') or {}
         for name in ROAD_FIELDS:
             row[name] = road.get(name)
@@ -61,7 +102,7 @@ def results_table(records: list[dict]):
         rows.append(row)
     table = pd.DataFrame(rows)
     for col in ('solve_time_ms_median', 'solve_time_ms_p99', 'solve_time_ms_max', 'month', 'departure_hour',
-                'horizon_s', 'control_horizon_s'):
+                'horizon_s', 'control_horizon_s') + tuple(c for c, *_ in OPERATING_POINTS):
         if col in table:
             table[col] = pd.to_numeric(table[col], errors='coerce')
     return table
@@ -187,6 +228,99 @@ def table1(table) -> list[dict]:
     return out
 
 
+def _extreme(g, column: str, how: str):
+    values = g[column].to_numpy(float) if column in g else np.array([])
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return None
+    return float(values.max() if how == 'max' else values.min())
+
+
+def _limit(g, column: str, fmt: str) -> str:
+    """The limit of a column over a configuration's runs: one value, or their range where they differ."""
+    lo, hi = _extreme(g, column, 'min'), _extreme(g, column, 'max')
+    if lo is None:
+        return '-'
+    return fmt.format(lo) if lo == hi else f'{fmt.format(lo)}-{fmt.format(hi)}'
+
+
+def operating_point_rows(table) -> list[dict]:
+    """
+    Per configuration (the baseline's too): the extremes of the runs' operating points beside their limits.
+
+    Coolant and SOC range, the largest coolant rise across the engine and the longest time above its
+    limit, the least coolant flow and the longest time below the engine's floor, the most braking heat
+    the retarder refused, the largest generator power and current against its rating, the buffer's
+    largest charge and discharge power against their limits and the longest time at one of them.
+    """
+    ok = table[table['status'] == 'ok'].copy()
+    if ok.empty:
+        return []
+    ok['config'] = [_config_label(r) for _, r in ok.iterrows()]
+    out = []
+    for config, g in ok.groupby('config', sort=False):
+        row = {'config': config, 'runs': int(len(g))}
+        for name, column, how in (('coolant_min', 'coolant_temp_c_min', 'min'),
+                                  ('coolant_max', 'coolant_temp_c_max', 'max'),
+                                  ('soc_min', 'soc_min', 'min'), ('soc_max', 'soc_max', 'max'),
+                                  ('violation_s', 'constraint_violation_s', 'max'),
+                                  ('rise_max', 'coolant_rise_k_max', 'max'),
+                                  ('above_rise_s', 'time_above_rise_limit_s', 'max'),
+                                  ('flow_min', 'coolant_flow_kg_per_s_min', 'min'),
+                                  ('below_floor_s', 'time_below_flow_floor_s', 'max'),
+                                  ('refused_kwh', 'retarder_energy_refused_kwh', 'max'),
+                                  ('gen_max', 'generator_power_kw_max', 'max'),
+                                  ('gen_current_max', 'generator_current_a_max', 'max'),
+                                  ('charge_max', 'buffer_power_kw_max', 'max'),
+                                  ('discharge_max', 'buffer_power_kw_min', 'min'),
+                                  ('at_buffer_limit_s', 'buffer_at_power_limit_s', 'max')):
+            row[name] = _extreme(g, column, how)
+        row['coolant_limits'] = (f"{_limit(g, 'limits_coolant_min_degc', '{:g}')} / "
+                                 f"{_limit(g, 'limits_coolant_max_degc', '{:g}')}")
+        row['soc_limits'] = f"{_limit(g, 'limits_soc_min', '{:g}')} / {_limit(g, 'limits_soc_max', '{:g}')}"
+        row['rise_limit'] = _limit(g, 'coolant_rise_limit_k', '{:g}')
+        row['gen_rating'] = _limit(g, 'generator_max_power_kw', '{:.1f}')
+        row['charge_limit'] = _limit(g, 'buffer_charge_limit_kw', '{:.1f}')
+        row['discharge_limit'] = _limit(g, 'buffer_discharge_limit_kw', '{:.1f}')
+        out.append(row)
+    return out
+
+
+def _range(lo, hi, fmt: str) -> str:
+    return '-' if lo is None or hi is None else f'{fmt.format(lo)}-{fmt.format(hi)}'
+
+
+def operating_points_markdown(rows: list[dict]) -> str:
+    """The report's operating-point table: per configuration, each extreme with its limit beside it."""
+    cells = []
+    for r in rows:
+        cells.append({'config': r['config'], 'runs': r['runs'],
+                      'coolant': _range(r['coolant_min'], r['coolant_max'], '{:.1f}'),
+                      'coolant_limits': r['coolant_limits'],
+                      'soc': _range(r['soc_min'], r['soc_max'], '{:.2f}'), 'soc_limits': r['soc_limits'],
+                      'violation_s': r['violation_s'], 'rise_max': r['rise_max'], 'rise_limit': r['rise_limit'],
+                      'above_rise_s': r['above_rise_s'], 'flow_min': r['flow_min'], 'below_floor_s': r['below_floor_s'],
+                      'refused_kwh': r['refused_kwh'], 'gen_max': r['gen_max'], 'gen_rating': r['gen_rating'],
+                      'gen_current_max': r['gen_current_max'], 'charge_max': r['charge_max'],
+                      'charge_limit': r['charge_limit'], 'discharge_max': r['discharge_max'],
+                      'discharge_limit': r['discharge_limit'], 'at_buffer_limit_s': r['at_buffer_limit_s']})
+    return _md(cells, [('configuration', 'config'), ('runs', 'runs'), ('coolant [degC]', 'coolant'),
+                       ('limits [degC]', 'coolant_limits'), ('SOC', 'soc'), ('limits', 'soc_limits'),
+                       ('outside [s]', 'violation_s'), ('rise max [K]', 'rise_max'), ('limit [K]', 'rise_limit'),
+                       ('above [s]', 'above_rise_s'), ('flow min [kg/s]', 'flow_min'),
+                       ('below floor [s]', 'below_floor_s'), ('retarder refused [kWh]', 'refused_kwh'),
+                       ('generator max [kW]', 'gen_max'), ('rating [kW]', 'gen_rating'),
+                       ('generator max [A]', 'gen_current_max'), ('charge max [kW]', 'charge_max'),
+                       ('limit [kW]', 'charge_limit'), ('discharge max [kW]', 'discharge_max'),
+                       ('limit [kW]', 'discharge_limit'), ('at buffer limit [s]', 'at_buffer_limit_s')],
+               {'runs': '{}', 'violation_s': '{:.0f}', 'rise_max': '{:.1f}', 'above_rise_s': '{:.0f}',
+                'flow_min': '{:.2f}', 'below_floor_s': '{:.0f}', 'refused_kwh': '{:.2f}', 'gen_max': '{:.1f}',
+                'gen_current_max': '{:.0f}', 'charge_max': '{:.1f}', 'discharge_max': '{:.1f}',
+                'at_buffer_limit_s': '{:.0f}', 'coolant': '{}', 'coolant_limits': '{}', 'soc': '{}',
+                'soc_limits': '{}', 'rise_limit': '{}', 'gen_rating': '{}', 'charge_limit': '{}',
+                'discharge_limit': '{}'})
+
+
 # ------------------------------------------------------------------------------------------------
 # The report
 
@@ -273,6 +407,16 @@ def write_report(table, out_dir, spec, run=None, code=None, crosscheck: bool = T
                    'aux_fuel_l_per_100km': '{:.2f}', 'aux_fuel_share_percent': '{:.2f}',
                    'table1_aux_power_kw': '{:.2f}', 'table1_aux_fuel_l_per_100km': '{:.2f}',
                    'table1_r_aux_percent': '{:.2f}'}), '']
+    ops = operating_point_rows(table)
+    lines += ['## Operating points behind the figures', '',
+              "Per configuration, the extremes over its runs, each beside its limit (the runs' summaries, as "
+              '`run_route` reports them): coolant temperature and SOC, the time outside their limits, the largest '
+              'coolant rise across the engine and the longest time above its limit, the least coolant flow and '
+              "the longest time below the engine's floor, the most braking heat the retarder refused, the "
+              "generator's largest electrical power (rating: u3 = 1) and current, and the buffer's largest charge "
+              "and discharge power (discharge negative) and the longest time at one of its limits. '-': "
+              'the run has no such figure (a model plant, no bus voltage).', '',
+              operating_points_markdown(ops), '']
     xc_results = None
     if crosscheck:
         text, xc_results = crosscheck_table(pathlib.Path(out_dir), (code or {}).get('hash', ''))
@@ -293,7 +437,8 @@ def write_report(table, out_dir, spec, run=None, code=None, crosscheck: bool = T
     md = out / 'report.md'
     md.write_text('\n'.join(lines))
     (out / 'fleet.json').write_text(json.dumps({'fleet': fleet, 'distributions': dists, 'table1': t1,
-                                                'crosscheck': xc_results}, indent=1, default=float))
+                                                'operating_points': ops, 'crosscheck': xc_results}, indent=1,
+                                               default=float))
     return md
 
 

@@ -217,8 +217,10 @@ def run_task(task: dict, code_hash: str, cache_dir: str, software_version: str, 
         params = fitted_model(files.get('control_model')) if truth else None
         from aux_bringup.closed_loop import run_closed_loop
         run = run_closed_loop(road_data, task['controller'], settings, params=params,
-                              predictor=task['predictor'] or 'oracle', plant=task['plant'], record=False,
+                              predictor=task['predictor'] or 'oracle', plant=task['plant'], record=True,
                               map_route=route, plant_params=plant_file if truth else None, reuse_solver=True)
+        # record=True: the per-step outputs run_route's operating points come from (the summary's
+        # 'coolant_side' and 'electrical', the table's OPERATING_POINTS columns); no bag is written.
         s = dict(run['summary'])
         inputs = s.pop('inputs')
         s['solver'] = inputs.get('solver')

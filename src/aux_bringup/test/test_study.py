@@ -217,6 +217,116 @@ def test_same_results_ignores_timings_and_order_only():
 
 
 # ------------------------------------------------------------------------------------------------
+# The operating points behind the figures
+
+def test_the_table_carries_the_operating_points_of_the_run_summaries(tmp_path):
+    """
+    A task's row has run_route's coolant-side and electrical figures: those of its record's summary, and
+    those of the same closed loop run by hand as run_route runs it.
+    """
+    from aux_bringup.closed_loop import RoadData, run_closed_loop
+    from aux_bringup.study_report import OPERATING_POINTS, operating_point_rows
+    from aux_controller.factory import load_settings
+    from aux_truck.routes import load_route
+    from aux_truck.simulation import simulate_route
+    from aux_truck.vehicle import load_vehicle
+    spec = load_spec(write_spec(tmp_path, ambient={'values_degc': [30.0]}, payload=['full'],
+                                settings={'time_budget_s': 30.0}))
+    task = next(t for t in expand_tasks(spec) if t['controller'] == 'rule_based')
+    rec = study.run_task(task, 'code', str(tmp_path / 'roads'), 'v')
+    assert rec['status'] == 'ok', rec['error']
+    row = results_table([rec]).iloc[0]
+    s = rec['summary']
+    cs, el = s['coolant_side'], s['electrical']
+    assert cs['known']
+    assert row['coolant_rise_k_max'] == cs['rise_k']['max'] and row['coolant_rise_limit_k'] == cs['rise_limit_k']
+    assert row['time_above_rise_limit_s'] == cs['time_above_rise_limit_s']
+    assert row['coolant_flow_kg_per_s_min'] == cs['flow_kg_per_s']['min']
+    assert row['time_below_flow_floor_s'] == cs['time_below_flow_floor_s']
+    assert row['retarder_energy_refused_kwh'] == cs['retarder_energy_refused_kwh']
+    assert row['generator_power_kw_max'] == pytest.approx(el['generator_power_w']['max'] / 1e3, rel=1e-15)
+    assert row['generator_max_power_kw'] == pytest.approx(el['generator_max_power_w'] / 1e3, rel=1e-15)
+    assert row['generator_current_a_max'] == el['generator_current_a']['max']
+    assert row['buffer_power_kw_max'] == pytest.approx(el['buffer_power_w']['max'] / 1e3, rel=1e-15)
+    assert row['buffer_power_kw_min'] == pytest.approx(el['buffer_power_w']['min'] / 1e3, rel=1e-15)
+    assert row['buffer_charge_limit_kw'] == pytest.approx(el['buffer_power_w']['charge_limit'] / 1e3, rel=1e-15)
+    assert row['buffer_at_power_limit_s'] == el['buffer_at_power_limit_s']
+    assert (row['limits_coolant_min_degc'], row['limits_coolant_max_degc']) == (70.0, 95.0)
+    assert all(c in row.index for c, *_ in OPERATING_POINTS)
+    # the operating points are physical: a rise of a few kelvin, a flow, a generator within its rating
+    assert 0.0 < row['coolant_rise_k_max'] < 30.0 and row['coolant_flow_kg_per_s_min'] > 0.0
+    assert 0.0 < row['generator_power_kw_max'] <= row['generator_max_power_kw'] + 1e-9
+    # the same figures as run_route's summary of the same closed loop
+    vehicle = dataclasses.replace(load_vehicle(), mass_kg=40000.0)
+    trace = simulate_route(load_route(str(tmp_path / 'hill.csv')), vehicle, ambient_temp_degc=30.0)
+    by_hand = run_closed_loop(RoadData.from_trace(trace), 'rule_based', load_settings(time_budget_s=30.0),
+                              plant='truth', record=True)['summary']
+    assert by_hand['coolant_side'] == cs and by_hand['electrical'] == el
+    ops = operating_point_rows(results_table([rec]))
+    assert ops[0]['rise_max'] == cs['rise_k']['max'] and ops[0]['rise_limit'] == '10'
+
+
+def test_a_known_violation_shows_in_the_columns_and_the_report(tmp_path):
+    """
+    A hand-made 100 s trace: the coolant rise at 12 K for 30 s (limit 10 K), the flow 0.3 kg/s for 20 s below
+    its 0.5 kg/s floor, the generator at 9 kW for 15 s, the buffer at its 20 kW charge limit for 10 s.
+    Through run_route's own summaries into the table, the report's rows and its Markdown.
+    """
+    import types
+    from aux_bringup.closed_loop import electrical_operating_points
+    from aux_bringup.study_report import operating_point_rows, operating_points_markdown
+    from aux_common.summary import summarize_coolant_side
+    from aux_plant.plant import Plant
+    from aux_plant.plant_params import load_plant_params
+    n = 100
+    dt = np.ones(n)
+    rise = np.full(n, 8.0)
+    rise[10:40] = 12.0
+    flow = np.full(n, 1.0)
+    flow[50:70] = 0.3
+    coolant = summarize_coolant_side(dt, rise, 10.0, flow, np.full(n, 0.5), np.zeros(n), np.zeros(n))
+    plant = Plant(load_plant_params('electric'))     # 48 V: 20 kW charge, 15 kW discharge
+    gen = np.full(n, 2000.0)
+    gen[60:75] = 9000.0
+    buf = np.zeros(n)
+    buf[80:90] = 20000.0
+    buf[90:95] = -5000.0
+    outputs = {'generator_power_w': gen, 'buffer_power_w': buf, 'pump_power_w': np.full(n, 500.0),
+               'fan_power_w': np.full(n, 300.0), 'generator_overridden': np.zeros(n, bool),
+               'unserved_power_w': np.zeros(n)}
+    road = types.SimpleNamespace(trace=types.SimpleNamespace(engine_speed_rad_per_s=np.full(n, 150.0)))
+    electrical = electrical_operating_points(plant, road, outputs, 1.0)
+    rec = _record('x', 'optimal', 'm1', 5.0, 1.0)
+    rec['summary'].update(coolant_side=coolant, electrical=electrical,
+                          limits={'coolant_min_degc': 70.0, 'coolant_max_degc': 95.0, 'soc_min': 0.2, 'soc_max': 0.9})
+    row = results_table([rec]).iloc[0]
+    assert (row['coolant_rise_k_max'], row['time_above_rise_limit_s']) == (12.0, 30.0)
+    assert (row['coolant_flow_kg_per_s_min'], row['time_below_flow_floor_s']) == (0.3, 20.0)
+    assert row['generator_power_kw_max'] == 9.0 and row['generator_max_power_kw'] == 6.0
+    assert row['generator_current_a_max'] == pytest.approx(9000.0 / 48.0)
+    assert row['buffer_power_kw_max'] == 20.0 and row['buffer_charge_limit_kw'] == 20.0
+    assert row['buffer_power_kw_min'] == -5.0 and row['buffer_discharge_limit_kw'] == -15.0
+    assert row['buffer_at_power_limit_s'] == 10.0
+    ops = operating_point_rows(results_table([rec, _record('y', 'traditional', 'm1', 9.0, 1.0)]))
+    assert [r['config'] for r in ops] == ['optimal', 'traditional']
+    assert (ops[0]['rise_max'], ops[0]['rise_limit'], ops[0]['above_rise_s']) == (12.0, '10', 30.0)
+    assert (ops[0]['gen_max'], ops[0]['gen_rating']) == (9.0, '6.0')
+    assert ops[1]['rise_max'] is None                 # a run without the figures: none invented
+    md = operating_points_markdown(ops).splitlines()
+    assert md[2].startswith('| optimal | 1 | 80.0-90.0 | 70 / 95 | 0.40-0.60 | 0.2 / 0.9 | 0 | 12.0 | 10 | 30 | '
+                            '0.30 | 20 | 0.00 | 9.0 | 6.0 | 188 | 20.0 | 20.0 | -5.0 | -15.0 | 10 |')
+    assert md[3].startswith('| traditional | 1 | 80.0-90.0 | - / - |')
+    # and in the study's report, with the fleet figures
+    from aux_bringup.study_report import write_report
+    spec = types.SimpleNamespace(name='hand', description='', baseline='traditional', vehicle='generic_40t',
+                                 driver='paper', plant='truth')
+    report = write_report(results_table([rec, _record('y', 'traditional', 'm1', 9.0, 1.0)]), tmp_path, spec,
+                          crosscheck=False).read_text()
+    assert '## Operating points behind the figures' in report and md[2] in report
+    assert json.loads((tmp_path / 'report' / 'fleet.json').read_text())['operating_points'][0]['rise_max'] == 12.0
+
+
+# ------------------------------------------------------------------------------------------------
 # A study killed part way and restarted
 
 def _study_cmd(spec, out, workers=2):
