@@ -158,6 +158,38 @@ def test_a_reused_solver_gives_the_results_of_a_new_one(route_profile_road):
     assert not np.array_equal(fresh[0]['u3'], fresh[1]['u3'])   # the two stretches differ: the check can fail
 
 
+@pytest.mark.parametrize('changes', [{}, {'warm_max_iterations': 3}], ids=['plain', 'failing_hard_solves'])
+def test_a_closed_loop_on_cached_solver_instances_runs_as_on_new_ones(route_profile_road, changes):
+    """
+    The same closed loop three times in one process, with another road between: the first on new solver
+    instances (aux_controller.instances emptied), the others on the instances the runs before used, without
+    building any. The same commands, states and energy bit for bit. 'failing_hard_solves': hard solves with
+    three iterations fail again and again, each failure retires its instance and the next solve builds one.
+    The wall-time budget is out of the way (60 s), so that only the instances could make the runs differ.
+    """
+    from aux_controller import instances
+    s = ControllerSettings().replace(horizon_s=120.0, control_horizon_s=20.0, time_budget_s=60.0, **changes)
+    a, b = route_profile_road.slice(0, 200), route_profile_road.slice(300, 500)
+    instances.clear()
+    runs, built, discarded = [], [], []
+    for road in (a, b, a):
+        before = dict(instances.STATS)
+        runs.append(run_closed_loop(road, 'optimal', s))
+        built.append(instances.STATS['built'] - before['built'])
+        discarded.append(instances.STATS['discarded'] - before['discarded'])
+    first, _, again = runs
+    for name in ('u1', 'u2', 'u3', 'x1', 'x2', 'coolant_temp_degc', 'soc', 'energy_j'):
+        if name in first['series']:
+            np.testing.assert_array_equal(again['series'][name], first['series'][name])
+    assert again['summary']['energy_from_engine_kwh'] == first['summary']['energy_from_engine_kwh']
+    trail = [[(st['solver'], st['status'], st['iterations']) for st in run['statuses']] for run in (first, again)]
+    assert trail[0] == trail[1] and any(st[2] > 0 for st in trail[0])
+    if changes:
+        assert discarded[0] > 0 and built[2] == discarded[2]   # only the retired ones were built again
+    else:
+        assert built[0] > 0 and built[1] == built[2] == 0 and discarded == [0, 0, 0]
+
+
 def test_shared_solver_per_formulation():
     from aux_controller import factory
     from aux_controller.model import ControlModelParams

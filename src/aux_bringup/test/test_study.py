@@ -219,6 +219,66 @@ def test_same_results_ignores_timings_and_order_only():
 # ------------------------------------------------------------------------------------------------
 # The operating points behind the figures
 
+def _optimal_pair(tmp_path):
+    spec = load_spec(write_spec(tmp_path, ambient={'values_degc': [10.0, 30.0]}, payload=['full'],
+                                controllers=['optimal'], horizons=[{'horizon_s': 120.0, 'control_horizon_s': 20.0}],
+                                settings={'time_budget_s': 60.0}))
+    tasks = [t for t in expand_tasks(spec) if t['controller'] == 'optimal']
+    assert len(tasks) == 2
+    return tasks, str(tmp_path / 'roads')
+
+
+def _fresh_process_state():
+    from aux_bringup import study_task
+    from aux_controller import factory, instances
+    instances.clear()
+    factory._SOLVERS.clear()
+    study_task._ROADS.clear()
+
+
+_TIMINGS = ['wall_s', 'cpu_s', 'solve_time_ms_median', 'solve_time_ms_p99', 'solve_time_ms_max', 'worker']
+
+
+def test_a_worker_that_ran_other_tasks_first_gives_the_results_of_a_fresh_one_on_new_instances(tmp_path):
+    """
+    Optimal tasks one after the other in one process, the second on the solver object the first used (its
+    warm start reset) but on new fatrop instances, against the second alone in a fresh state: the same row
+    but for the timings. The 30 degC task's hard solves fail often (instances retired and built again).
+    """
+    from aux_controller import factory, instances
+    tasks, roads = _optimal_pair(tmp_path)
+    _fresh_process_state()
+    first = study.run_task(tasks[0], 'code', roads, 'v')
+    instances.clear()
+    for solver in factory._SOLVERS.values():       # the solver objects kept, their instances new
+        for s in (solver, solver._soft_states):
+            if s is not None:
+                s._solvers.clear()
+    after = study.run_task(tasks[1], 'code', roads, 'v')
+    _fresh_process_state()
+    alone = study.run_task(tasks[1], 'code', roads, 'v')
+    assert all(r['status'] == 'ok' for r in (first, after, alone))
+    assert same_results(results_table([after]), results_table([alone]), ignore=_TIMINGS)
+    assert first['summary']['energy_from_engine_kwh'] != after['summary']['energy_from_engine_kwh']
+
+
+@pytest.mark.xfail(strict=True, reason='a fatrop instance carries state from its earlier solves into later ones '
+                                       '(doc/controller.md, section 17): found, not removed')
+def test_a_worker_that_ran_other_tasks_first_on_shared_instances_gives_the_results_of_a_fresh_one(tmp_path):
+    """
+    The same as above on the instances the first task used (this process's cache, aux_controller.instances).
+    Measured: 0.132052 against 0.132289 kWh (-0.18 %); the hard solve of one fixed problem takes 26 iterations
+    on the used instance and 12 on a new one. Strict: when it holds, the cache's documentation changes.
+    """
+    tasks, roads = _optimal_pair(tmp_path)
+    _fresh_process_state()
+    study.run_task(tasks[0], 'code', roads, 'v')
+    after = study.run_task(tasks[1], 'code', roads, 'v')
+    _fresh_process_state()
+    alone = study.run_task(tasks[1], 'code', roads, 'v')
+    assert same_results(results_table([after]), results_table([alone]), ignore=_TIMINGS)
+
+
 def test_the_table_carries_the_operating_points_of_the_run_summaries(tmp_path):
     """
     A task's row has run_route's coolant-side and electrical figures: those of its record's summary, and
