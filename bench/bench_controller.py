@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from aux_common.signals import N_U, N_X
+from aux_controller import instances
 from aux_controller.model import ControlModelParams, rhs
 from aux_controller.nlp import NlpSolver
 from aux_controller.problem import state_bounds
@@ -88,6 +89,7 @@ def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float 
     route = route_profile(horizon_s + shift * (n_solves + 2), settings.problem.step_s, seed=1)
     bounds = state_bounds(settings, route.ambient_degc)
 
+    instances.clear()   # a construction, not this process's cache (aux_controller.instances)
     t_build = time.perf_counter()
     solver = NlpSolver(settings, params)
     solver.prepare()
@@ -200,6 +202,7 @@ def bench_controller_compiled(n_solves: int = 30, shift_s: float = 10.0) -> dict
         try:
             solvers = {}
             for label, flag in (('sx', False), ('compiled_cache_cold', True), ('compiled_cache_warm', True)):
+                instances.clear()   # the compiled library's cache only, not the built instances'
                 t0 = time.perf_counter()
                 solver = NlpSolver(settings.replace(compiled_functions=flag), params)
                 solver.prepare()
@@ -234,6 +237,33 @@ def bench_controller_compiled(n_solves: int = 30, shift_s: float = 10.0) -> dict
     return out
 
 
+def bench_controller_construction(horizon_s: float = 600.0, repeats: int = 2) -> dict:
+    """
+    Building the optimal controller's solver (NlpSolver + prepare: the SX graph, the hard fatrop instance and
+    its soft twin's) for a first controller, on an empty instance cache, against a second controller of the
+    same formulation in the same process (aux_controller.instances: the instances reused, the graph built
+    again); ``repeats`` pairs, medians, beside the load average.
+    """
+    import os
+    settings = ControllerSettings().replace(horizon_s=horizon_s, control_horizon_s=min(100.0, horizon_s))
+    params = ControlModelParams()
+    out = {'stages': settings.problem.n_steps, 'load_avg_1min_start': os.getloadavg()[0]}
+    first, second = [], []
+    for _ in range(repeats):
+        instances.clear()
+        built = instances.STATS['built']
+        for times in (first, second):
+            t0 = time.perf_counter()
+            NlpSolver(settings, params).prepare()
+            times.append(time.perf_counter() - t0)
+        out['instances_per_controller'] = instances.STATS['built'] - built
+    out['first_controller_s'] = float(np.median(first))
+    out['second_controller_s'] = float(np.median(second))
+    out['first_over_second'] = out['first_controller_s'] / out['second_controller_s']
+    out['load_avg_1min_end'] = os.getloadavg()[0]
+    return out
+
+
 SCALING_STAGES = (60, 150, 600, 1500, 6000)
 
 
@@ -258,6 +288,7 @@ def bench_controller_scaling(stages=SCALING_STAGES, shift_s: float = 10.0) -> di
         shift = int(round(shift_s / settings.problem.step_s))
         n_solves = 10 if n <= 600 else (5 if n <= 1500 else 3)
         route = route_profile(float(n) + shift * (n_solves + 2), settings.problem.step_s, seed=1)
+        instances.clear()   # a construction, not a reuse of another benchmark's instance
         t0 = time.perf_counter()
         solver = NlpSolver(settings, params, state_constraints='hard')
         solver._solver('fatrop_warm')

@@ -6,8 +6,10 @@ summary, the road's figures, wall and CPU time, the software version, the task k
 (:func:`write_report`) pairs each controller's run with the baseline's run of the same mission
 and electrical architecture and writes ``report/report.md`` with its plots and ``report/fleet.json``:
 the weighted fleet saving, the saving's distribution per route type, ambient and payload, the
-Table-1 style auxiliary fuel share per mission, and the truck's cross-check against VECTO's
-official declaration results. How the figures are computed: doc/studies.md. Pure computation.
+Table-1 style auxiliary fuel share per mission, the operating points behind the figures (coolant
+rise and flow, retarder, generator and buffer power against their limits, per configuration) and the
+truck's cross-check against VECTO's official declaration results. How the figures are computed:
+doc/studies.md. Pure computation.
 """
 from __future__ import annotations
 

@@ -15,8 +15,10 @@ construction must enter it.
 
 An instance whose solve failed is discarded (:func:`discard`; doc/controller.md, section 6: a failed
 fatrop instance carries state into its next solve), so the next request for its key builds a fresh
-one, for every solver that shares it. What a successful solve leaves in an instance does not change
-the next solve (measured and tested: doc/controller.md, section 17). The cache keeps the
+one, for every solver that shares it. A fatrop instance also carries state from successful solves
+into later ones: where a solve needs that state, a run on a shared instance can differ from a run on
+a new one by a fraction of a percent (measured, and kept as a strict expected failure:
+doc/controller.md, section 17); :func:`clear` gives the process new instances. The cache keeps the
 :data:`KEPT` most recently used instances.
 """
 from __future__ import annotations
