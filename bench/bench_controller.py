@@ -239,10 +239,12 @@ def bench_controller_compiled(n_solves: int = 30, shift_s: float = 10.0) -> dict
 
 def bench_controller_construction(horizon_s: float = 600.0, repeats: int = 2) -> dict:
     """
-    Building the optimal controller's solver (NlpSolver + prepare: the SX graph, the hard fatrop instance and
-    its soft twin's) for a first controller, on an empty instance cache, against a second controller of the
-    same formulation in the same process (aux_controller.instances: the instances reused, the graph built
-    again); ``repeats`` pairs, medians, beside the load average.
+    Building the optimal controller's solver for a first and a second controller of one formulation.
+
+    NlpSolver + prepare (the SX graph, the hard fatrop instance and its soft twin's) for a first controller,
+    on an empty instance cache, against a second controller of the same formulation in the same process
+    (aux_controller.instances: the instances reused, the graph built again); ``repeats`` pairs, medians,
+    beside the load average.
     """
     import os
     settings = ControllerSettings().replace(horizon_s=horizon_s, control_horizon_s=min(100.0, horizon_s))

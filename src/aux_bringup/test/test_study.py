@@ -241,6 +241,8 @@ _TIMINGS = ['wall_s', 'cpu_s', 'solve_time_ms_median', 'solve_time_ms_p99', 'sol
 
 def test_a_worker_that_ran_other_tasks_first_gives_the_results_of_a_fresh_one_on_new_instances(tmp_path):
     """
+    A task after another on the reused solver object with new instances gives the task's results alone.
+
     Optimal tasks one after the other in one process, the second on the solver object the first used (its
     warm start reset) but on new fatrop instances, against the second alone in a fresh state: the same row
     but for the timings. The 30 degC task's hard solves fail often (instances retired and built again).
@@ -281,8 +283,9 @@ def test_a_worker_that_ran_other_tasks_first_on_shared_instances_gives_the_resul
 
 def test_the_table_carries_the_operating_points_of_the_run_summaries(tmp_path):
     """
-    A task's row has run_route's coolant-side and electrical figures: those of its record's summary, and
-    those of the same closed loop run by hand as run_route runs it.
+    A task's row has run_route's coolant-side and electrical figures.
+
+    Those of its record's summary, and those of the same closed loop run by hand as run_route runs it.
     """
     from aux_bringup.closed_loop import RoadData, run_closed_loop
     from aux_bringup.study_report import OPERATING_POINTS, operating_point_rows
@@ -328,6 +331,8 @@ def test_the_table_carries_the_operating_points_of_the_run_summaries(tmp_path):
 
 def test_a_known_violation_shows_in_the_columns_and_the_report(tmp_path):
     """
+    Known violations of a hand-made trace show in the columns, the report's rows, its Markdown and the report.
+
     A hand-made 100 s trace: the coolant rise at 12 K for 30 s (limit 10 K), the flow 0.3 kg/s for 20 s below
     its 0.5 kg/s floor, the generator at 9 kW for 15 s, the buffer at its 20 kW charge limit for 10 s.
     Through run_route's own summaries into the table, the report's rows and its Markdown.

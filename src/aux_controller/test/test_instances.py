@@ -88,8 +88,9 @@ def test_the_key_follows_every_input_of_the_formulation():
 
 def test_solves_on_shared_instances_equal_those_on_new_ones():
     """
-    The receding-horizon solves of a solver on instances another solver used before (warm starts, a
-    whole sequence of solves) are bit for bit those of a solver on new instances.
+    Receding solves on instances another solver used equal those on new instances, bit for bit.
+
+    (Warm starts, a whole sequence of solves.)
     """
     route = route_profile(S.problem.horizon_s + 200.0, 1.0, seed=3)
     fresh = _receding(NlpSolver(S, P), route, 12)
@@ -109,6 +110,8 @@ def test_solves_on_shared_instances_equal_those_on_new_ones():
 
 def test_an_instance_that_failed_is_handed_to_no_solver_again():
     """
+    An instance that failed is retired for every solver that holds it.
+
     Two solvers share the hard instance; the first fails on it (two iterations cannot solve the climb), so
     the instance is retired: the second solver, which holds it too, gets a new one, and solves as a new solver.
     """
