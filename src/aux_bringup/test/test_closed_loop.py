@@ -164,8 +164,9 @@ def test_a_closed_loop_on_cached_solver_instances_runs_as_on_new_ones(route_prof
     The same closed loop three times in one process, with another road between, runs the same each time.
 
     The first on new solver instances (aux_controller.instances emptied), the others on the instances the
-    runs before used, without building any. The same commands, states and energy bit for bit. 'failing_hard_solves': hard solves with
-    three iterations fail again and again, each failure retires its instance and the next solve builds one.
+    runs before used, without building any. The same commands, states and energy bit for bit.
+    'failing_hard_solves': hard solves with three iterations fail again and again, each failure retires its
+    instance and the next solve builds one.
     The wall-time budget is out of the way (60 s), so that only the instances could make the runs differ.
     """
     from aux_controller import instances
