@@ -252,13 +252,14 @@ def bench_controller_construction(horizon_s: float = 600.0, repeats: int = 2) ->
     out = {'stages': settings.problem.n_steps, 'load_avg_1min_start': os.getloadavg()[0]}
     first, second = [], []
     for _ in range(repeats):
-        instances.clear()
-        built = instances.STATS['built']
-        for times in (first, second):
-            t0 = time.perf_counter()
-            NlpSolver(settings, params).prepare()
-            times.append(time.perf_counter() - t0)
-        out['instances_per_controller'] = instances.STATS['built'] - built
+        with instances.enabled():   # off by default (aux_controller.instances)
+            instances.clear()
+            built = instances.STATS['built']
+            for times in (first, second):
+                t0 = time.perf_counter()
+                NlpSolver(settings, params).prepare()
+                times.append(time.perf_counter() - t0)
+            out['instances_per_controller'] = instances.STATS['built'] - built
     out['first_controller_s'] = float(np.median(first))
     out['second_controller_s'] = float(np.median(second))
     out['first_over_second'] = out['first_controller_s'] / out['second_controller_s']

@@ -172,13 +172,15 @@ def test_a_closed_loop_on_cached_solver_instances_runs_as_on_new_ones(route_prof
     from aux_controller import instances
     s = ControllerSettings().replace(horizon_s=120.0, control_horizon_s=20.0, time_budget_s=60.0, **changes)
     a, b = route_profile_road.slice(0, 200), route_profile_road.slice(300, 500)
-    instances.clear()
     runs, built, discarded = [], [], []
-    for road in (a, b, a):
-        before = dict(instances.STATS)
-        runs.append(run_closed_loop(road, 'optimal', s))
-        built.append(instances.STATS['built'] - before['built'])
-        discarded.append(instances.STATS['discarded'] - before['discarded'])
+    with instances.enabled():   # off by default
+        instances.clear()
+        for road in (a, b, a):
+            before = dict(instances.STATS)
+            runs.append(run_closed_loop(road, 'optimal', s))
+            built.append(instances.STATS['built'] - before['built'])
+            discarded.append(instances.STATS['discarded'] - before['discarded'])
+        instances.clear()
     first, _, again = runs
     for name in ('u1', 'u2', 'u3', 'x1', 'x2', 'coolant_temp_degc', 'soc', 'energy_j'):
         if name in first['series']:

@@ -272,12 +272,14 @@ def test_a_worker_that_ran_other_tasks_first_on_shared_instances_gives_the_resul
     Measured: 0.132052 against 0.132289 kWh (-0.18 %); the hard solve of one fixed problem takes 26 iterations
     on the used instance and 12 on a new one. Strict: when it holds, the cache's documentation changes.
     """
+    from aux_controller import instances
     tasks, roads = _optimal_pair(tmp_path)
-    _fresh_process_state()
-    study.run_task(tasks[0], 'code', roads, 'v')
-    after = study.run_task(tasks[1], 'code', roads, 'v')
-    _fresh_process_state()
-    alone = study.run_task(tasks[1], 'code', roads, 'v')
+    with instances.enabled():   # off by default, because of what this test shows
+        _fresh_process_state()
+        study.run_task(tasks[0], 'code', roads, 'v')
+        after = study.run_task(tasks[1], 'code', roads, 'v')
+        _fresh_process_state()
+        alone = study.run_task(tasks[1], 'code', roads, 'v')
     assert same_results(results_table([after]), results_table([alone]), ignore=_TIMINGS)
 
 

@@ -20,11 +20,18 @@ into later ones: where a solve needs that state, a run on a shared instance can 
 a new one by a fraction of a percent (measured, and kept as a strict expected failure:
 doc/controller.md, section 17); :func:`clear` gives the process new instances. The cache keeps the
 :data:`KEPT` most recently used instances.
+
+Because of that carried state the cache is **off by default**: every request builds, and a run's
+results do not depend on what the process solved before. ``AUX_SOLVER_CACHE=1`` in the environment,
+or :func:`enable`, turns it on (faster where many controllers of one formulation run in one process,
+at the price of results that can differ in the last digits with the process's history).
 """
 from __future__ import annotations
 
 import collections
+import contextlib
 import hashlib
+import os
 import threading
 import time
 from typing import Callable
@@ -33,6 +40,7 @@ import weakref
 import casadi as ca
 
 KEPT = 16   # instances kept per process (a formulation uses one to three)
+ENABLED = os.environ.get('AUX_SOLVER_CACHE', '') == '1'   # off by default (the docstring says why)
 _BUILT: collections.OrderedDict[str, ca.Function] = collections.OrderedDict()
 _RETIRED: weakref.WeakSet = weakref.WeakSet()   # instances discarded while a solver may still hold them
 _LOCK = threading.Lock()
@@ -49,8 +57,34 @@ def formulation_key(*parts) -> str:
     return digest.hexdigest()
 
 
+def enable(on: bool = True) -> bool:
+    """Turn the cache on (or off); returns whether it was on. Off empties it."""
+    global ENABLED
+    was, ENABLED = ENABLED, bool(on)
+    if not ENABLED:
+        clear()
+    return was
+
+
+@contextlib.contextmanager
+def enabled(on: bool = True):
+    """The cache on (or off) inside the block, as it was after it."""
+    was = enable(on)
+    try:
+        yield
+    finally:
+        enable(was)
+
+
 def cached(key: str, build: Callable[[], ca.Function]) -> ca.Function:
-    """The instance of ``key``: the one built before in this process, else ``build()``'s, kept."""
+    """The instance of ``key``: the one built before in this process, else ``build()``'s, kept (cache on)."""
+    if not ENABLED:
+        t0 = time.perf_counter()
+        fn = build()
+        with _LOCK:
+            STATS['built'] += 1
+            STATS['build_s'] += time.perf_counter() - t0
+        return fn
     with _LOCK:
         fn = _BUILT.get(key)
         if fn is not None:

@@ -24,9 +24,10 @@ S = ControllerSettings().replace(horizon_s=120.0, control_horizon_s=20.0)   # 12
 
 @pytest.fixture(autouse=True)
 def empty_cache():
-    instances.clear()
-    yield
-    instances.clear()
+    with instances.enabled():   # off by default (aux_controller.instances)
+        instances.clear()
+        yield
+        instances.clear()
 
 
 def _receding(solver: NlpSolver, route, n_solves: int, shift: int = 10):
@@ -40,6 +41,16 @@ def _receding(solver: NlpSolver, route, n_solves: int, shift: int = 10):
         out.append(r)
         x = r.x[shift]
     return out
+
+
+def test_off_by_default_every_solver_builds_its_own():
+    """Without AUX_SOLVER_CACHE=1 the cache is off: a second solver of one formulation builds its instances again."""
+    with instances.enabled(False):
+        before = instances.STATS['built']
+        NlpSolver(S, P).prepare()
+        first = instances.STATS['built'] - before
+        NlpSolver(S, P).prepare()
+        assert first >= 2 and instances.STATS['built'] - before == 2 * first and instances.held() == 0
 
 
 def test_a_second_solver_of_the_same_formulation_builds_nothing():
