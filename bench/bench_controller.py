@@ -234,6 +234,74 @@ def bench_controller_compiled(n_solves: int = 30, shift_s: float = 10.0) -> dict
     return out
 
 
+GRID_VARIANTS = (('uniform', {}), ('graded_10s', {'grid_max_step_s': 10.0}),
+                 ('graded_20s', {'grid_max_step_s': 20.0}), ('graded_50s', {'grid_max_step_s': 50.0}))
+
+
+def bench_controller_grid(n_solves: int = 20, shift_s: float = 10.0, variants=GRID_VARIANTS) -> dict:
+    """
+    The graded grid (``grid: graded``, fine 100 s, growth 2, longest stage 10, 20, 50 s) beside the 1 s grid.
+
+    The bench problem (exact terminal condition), solved as the controller solves it
+    (``solve_with_fallback``, warm, shifted by ``shift_s``) from the same states: those the 1 s grid's
+    plans reach, so every grid solves the same problems. Per grid: stages, construction (NlpSolver +
+    prepare), solve wall median and p99, CPU median, iterations, the summed plan cost against the 1 s
+    grid's and the first second's command off the 1 s grid's (largest over the solves). The solves of
+    the grids interleaved, so all see the same load; timings beside the load average.
+    """
+    import os
+    base = ControllerSettings().replace(terminal='exact')
+    params = ControlModelParams()
+    shift = int(round(shift_s / base.problem.step_s))
+    route = route_profile(base.problem.horizon_s + shift * (n_solves + 2), base.problem.step_s, seed=1)
+    out = {'load_avg_1min_start': os.getloadavg()[0]}
+    solvers = {}
+    for label, changes in variants:
+        settings = base.replace(grid='graded', **changes) if changes else base
+        t0 = time.perf_counter()
+        solver = NlpSolver(settings, params)
+        solver.prepare()
+        out[f'{label}_construct_s'] = time.perf_counter() - t0
+        out[f'{label}_stages'] = solver.n_stages
+        solvers[label] = solver
+    n = base.problem.n_steps
+    rows = {label: [] for label in solvers}
+    x = x_next = np.array([60.0, 0.55])
+    for i in range(n_solves + 1):
+        data = route.window(i * shift, n)
+        for label, solver in solvers.items():
+            if i:
+                solver.shift_warm_start(shift)
+            c0 = time.process_time()
+            r = solver.solve_with_fallback(x, data)
+            rows[label].append((r.solve_time_s, time.process_time() - c0, r.iterations, r.cost_s, r.u[0].copy(),
+                                r.success))
+            if label == variants[0][0] and r.success:
+                x_next = r.x[shift]   # the 1 s grid's plan: where every grid starts the next solve
+        x = x_next
+    return _grid_figures(out, rows, variants[0][0])
+
+
+def _grid_figures(out: dict, rows: dict, ref: str) -> dict:
+    import os
+    for label, rs in rows.items():
+        rs = rs[1:]   # the first solve is cold
+        walls = np.array([r[0] for r in rs]) * 1e3
+        out[f'{label}_median_ms'] = float(np.median(walls))
+        out[f'{label}_p99_ms'] = float(np.percentile(walls, 99))
+        out[f'{label}_cpu_median_ms'] = float(np.median([r[1] for r in rs]) * 1e3)
+        out[f'{label}_median_iterations'] = float(np.median([r[2] for r in rs]))
+        out[f'{label}_solved'] = f'{sum(r[5] for r in rs)}/{len(rs)}'
+        out[f'{label}_cost_sum_s'] = float(np.sum([r[3] for r in rs]))
+        out[f'{label}_first_command_max_abs_diff'] = float(max(np.max(np.abs(r[4] - q[4]))
+                                                               for r, q in zip(rs, rows[ref][1:])))
+    for label in rows:
+        out[f'{label}_cost_over_uniform'] = out[f'{label}_cost_sum_s'] / out[f'{ref}_cost_sum_s']
+        out[f'{label}_cpu_speedup'] = out[f'{ref}_cpu_median_ms'] / out[f'{label}_cpu_median_ms']
+    out['load_avg_1min_end'] = os.getloadavg()[0]
+    return out
+
+
 SCALING_STAGES = (60, 150, 600, 1500, 6000)
 
 

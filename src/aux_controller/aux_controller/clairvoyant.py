@@ -71,7 +71,7 @@ class WholeRouteSolver(NlpSolver):
 
 def bound_settings(base: ControllerSettings, step_s: float, n: int, margins: bool = False) -> ControllerSettings:
     """The controller's settings for the whole-route problem of n stages of step_s."""
-    changes = {'step_s': step_s, 'horizon_s': n * step_s, 'control_horizon_s': n * step_s,
+    changes = {'step_s': step_s, 'horizon_s': n * step_s, 'control_horizon_s': n * step_s, 'grid': 'uniform',
                'max_iterations': BOUND_MAX_ITERATIONS, 'warm_max_iterations': BOUND_MAX_ITERATIONS,
                'state_constraints': 'hard_first', 'electrical_regularisation': BOUND_REGULARISATION}
     if not margins:

@@ -1,7 +1,8 @@
 """
 The discretisation of model (1) shared by the solvers and their checks.
 One step of the model with inputs and external variables held (CasADi 'rk', RK4), a rollout on the
-grid, and the feedback-rule rollout the solvers start cold from.
+grid, the feedback-rule rollout the solvers start cold from, and the NLP's stage grid (uniform or
+graded: what is averaged over a coarse stage and how a plan maps back onto the 1 s grid).
 """
 from __future__ import annotations
 
@@ -14,15 +15,21 @@ from aux_controller.problem import hand_optimum_constant_soc, StateBounds
 from aux_controller.settings import ControllerSettings
 
 
-def step_function(params: ControlModelParams, step_s: float) -> ca.Function:
-    """F(x, u, v) -> x_next: model (1) over one step with inputs and external variables held (RK4)."""
+RK4_MAX_STEP_S = 20.0  # [s] longest RK4 step in a stage (one of 20 s: 1e-5 K off 200 of 0.1 s; doc/controller.md 17)
+
+
+def step_function(params: ControlModelParams, step_s: float, substeps: int = 1) -> ca.Function:
+    """
+    F(x, u, v) -> x_next: model (1) over one step with inputs and external variables held.
+    RK4 in ``substeps`` equal steps.
+    """
     x = ca.SX.sym('x', N_X)
     u = ca.SX.sym('u', N_U)
     v = ca.SX.sym('v', N_V)
     p = ca.vertcat(u, v)
     ode = ca.vertcat(*rhs(x, p[:N_U], p[N_U:], params))
     integ = ca.integrator('rk4', 'rk', {'x': x, 'p': p, 'ode': ode}, 0.0, step_s,
-                          {'simplify': True, 'number_of_finite_elements': 1})
+                          {'simplify': True, 'number_of_finite_elements': int(substeps)})
     xn = integ(x0=x, p=p)['xf']
     return ca.Function('F', [x, u, v], [xn], ['x', 'u', 'v'], ['x_next'])
 
@@ -60,3 +67,87 @@ def feedback_rollout(F: ca.Function, params: ControlModelParams, settings: Contr
         u[k] = (u1, u2, u3)
         x[k + 1] = np.array(F(x[k], u[k], data.v[k])).ravel()
     return x, u
+
+
+def stage_substeps(stage_s: float) -> int:
+    """RK4 steps of a stage of stage_s: one up to RK4_MAX_STEP_S, more for longer stages."""
+    return max(1, int(np.ceil(stage_s / RK4_MAX_STEP_S - 1e-9)))
+
+
+class StageGrid:
+    """
+    The NLP's stages on the grid of step_s: stage j covers ``steps[j]`` grid steps.
+
+    Over a stage the external variables are their mean, delta the fraction of the stage with fuel
+    injected (so the free time, and the free energy of a held u3, are the fine grid's), the braking
+    power and the pump floor their mean, and the generator bound the least over the stage (a held u3
+    then keeps it every second). A plan on the stages maps back onto the grid with the inputs held over
+    each stage and the states linear between the stage ends.
+    """
+
+    def __init__(self, steps, step_s: float):
+        self.steps = np.asarray(steps, dtype=int)
+        if self.steps.ndim != 1 or len(self.steps) == 0 or np.any(self.steps < 1):
+            raise ValueError(f'stage lengths must be whole numbers of grid steps >= 1, got {steps!r}')
+        self.step_s = float(step_s)
+        self.nodes = np.concatenate([[0], np.cumsum(self.steps)])   # stage ends in grid steps
+        self.starts = self.nodes[:-1]
+
+    @property
+    def n_stages(self) -> int:
+        return len(self.steps)
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.nodes[-1])
+
+    @property
+    def stage_s(self) -> np.ndarray:
+        return self.steps * self.step_s
+
+    @property
+    def uniform(self) -> bool:
+        return bool(np.all(self.steps == 1))
+
+    def mean(self, values: np.ndarray) -> np.ndarray:
+        """Per-stage mean of per-step values (rows)."""
+        values = np.asarray(values, dtype=float)
+        if len(values) != self.n_steps:
+            raise ValueError(f'per-step values for the stages: {len(values)} rows, need {self.n_steps} grid steps')
+        sums = np.add.reduceat(values, self.starts, axis=0)
+        return sums / self.steps.reshape((-1,) + (1,) * (values.ndim - 1))
+
+    def least(self, values: np.ndarray) -> np.ndarray:
+        return np.minimum.reduceat(np.asarray(values, dtype=float), self.starts)
+
+    def average(self, data: ExternalSeries) -> ExternalSeries:
+        """The external variables on the stages (data: n_steps samples)."""
+        if self.uniform:
+            return data
+        mean = None if data.braking_w is None else self.mean(data.braking_w)
+        speed = None if data.engine_speed_rad_per_s is None else self.mean(data.engine_speed_rad_per_s)
+        return ExternalSeries(self.mean(data.v), self.mean(data.delta), data.ambient_degc, mean, speed)
+
+    def to_stages(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States at the stage ends and the inputs' mean over each stage, from the grid's."""
+        return np.asarray(x)[self.nodes], self.mean(u)
+
+    def to_grid(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Inputs held over each stage, states linear between the stage ends, on the grid."""
+        if self.uniform:
+            return x, u
+        t = np.arange(self.n_steps + 1)
+        xg = np.column_stack([np.interp(t, self.nodes, x[:, i]) for i in range(x.shape[1])])
+        return xg, np.repeat(u, self.steps, axis=0)
+
+    def shifted(self, n_shift: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """
+        For a plan shifted by n_shift grid steps: per new stage end its time on the old stages
+        (fractional node index, clamped at the end), and per new stage the old stage that holds at its start;
+        per new stage end the old node at or before it.
+        """
+        t = np.minimum(self.nodes + n_shift, self.n_steps)
+        pos = np.interp(t, self.nodes, np.arange(self.n_stages + 1))
+        idx_w = np.minimum(np.searchsorted(self.nodes, t[:-1], side='right') - 1, self.n_stages - 1)
+        idx_x = np.minimum(np.searchsorted(self.nodes, t, side='right') - 1, self.n_stages)
+        return pos, idx_w, idx_x

@@ -15,7 +15,7 @@ import numpy as np
 
 from aux_common.signals import ExternalSeries, N_U, N_V, N_X, V4
 from aux_controller.compiled import compiled
-from aux_controller.discretisation import feedback_rollout, Simulator
+from aux_controller.discretisation import feedback_rollout, Simulator, stage_substeps, StageGrid, step_function
 from aux_controller.model import ControlModelParams, net_buffer_power, psi_c
 from aux_controller.problem import (evaluate, generator_command_max, generator_rating, has_pump_floor, OcpResult,
                                     pump_floor, state_bounds, StateBounds)
@@ -44,11 +44,18 @@ class NlpSolver:
 
     def __init__(self, settings: ControllerSettings, params: ControlModelParams | None = None,
                  n_steps: int | None = None, backend: str | None = None, state_constraints: str | None = None,
-                 warm_instance: bool = True):
+                 warm_instance: bool = True, stage_steps=None):
         self.settings = settings
         self.params = params or ControlModelParams()
-        self.n = int(n_steps if n_steps is not None else settings.problem.n_steps)
         self.h = float(settings.problem.step_s)
+        # The stages (discretisation.StageGrid): the settings' grid over the horizon, uniform for an
+        # explicit n_steps, or the lengths given. n counts the horizon's grid steps (data samples, the
+        # result's rows), n_stages the NLP's stages; they differ on the graded grid only.
+        if stage_steps is None:
+            stage_steps = settings.problem.stage_steps if n_steps is None else (1,) * int(n_steps)
+        self.grid = StageGrid(stage_steps, self.h)
+        self.n = self.grid.n_steps
+        self.n_stages = self.grid.n_stages
         self.backend = backend or settings.solver.nlp_backend
         if state_constraints is None:
             state_constraints = 'hard' if settings.solver.state_constraints == 'hard_first' else 'soft'
@@ -75,16 +82,74 @@ class NlpSolver:
 
     # -- construction ---------------------------------------------------------------------------
     def _build(self):
-        s, p, n, h = self.settings, self.params, self.n, self.h
-        F = self.simulator.F
+        s, n = self.settings, self.n_stages
         # Decision states are scaled by the band widths (z = x / xs) so both are of order one.
         xs = self._xs = np.array([s.problem.coolant_max_degc - s.problem.coolant_min_degc,
                                   s.problem.soc_max - s.problem.soc_min])
         rho1 = s.problem.state_penalty * xs[0]          # per scaled unit of x1 slack
         rho2 = s.problem.state_penalty * xs[0]          # the same weight per band width for x2
+        # One stage as a function per stage length, each mapped over its run of stages (its SX expansion in
+        # C++ instead of a Python loop over the stages; doc/controller.md, section 2).
+        lengths = sorted(set(self.grid.stage_s.tolist()))
+        stages = {h: self._stage(h, rho1, rho2) for h in lengths}
+        # Compiled (aux_controller.compiled): the stage and its derivatives as C, the NLP an MX graph
+        # around the mapped external (not expanded); else the SX NLP, expanded (doc/controller.md 16).
+        self.stage_function = stages[self.grid.stage_s[0]]   # the first stage's SX function (what a compiled
+        #                                                      library is built and keyed from)
+        self.compiled = False
+        if s.solver.compiled_functions:
+            external = {h: compiled(f) for h, f in stages.items()}
+            if all(f is not None for f in external.values()):
+                stages, self.compiled = external, True
+        Sym = ca.MX if self.compiled else ca.SX
+        x0 = Sym.sym('x0', N_X)
+        V = Sym.sym('V', N_V, n)
+        D = Sym.sym('D', n)
+        B = Sym.sym('B', n)   # braking power in units of full generator input power (free_energy: braking)
+        FL = Sym.sym('FL', n)   # the pump's speed floor per stage (problem.pump_floor)
+        band = Sym.sym('band', 4)   # x1min, x1max, x2min, x2max (for the soft terminal penalty only)
+        X = [Sym.sym(f'x_{k}', N_X) for k in range(n + 1)]
+        W = [Sym.sym(f'w_{k}', self.N_W) for k in range(n)]
+        Xm, Wm = ca.horzcat(*X), ca.horzcat(*W)
+        runs, a = [], 0   # runs of equal stage lengths [a, b)
+        stage_s = self.grid.stage_s
+        for b in range(1, n + 1):
+            if b == n or stage_s[b] != stage_s[a]:
+                runs.append((a, b))
+                a = b
+        outs = [stages[stage_s[a]].map(b - a)(Xm[:, a:b], Wm[:, a:b], V[:, a:b], D[a:b].T, B[a:b].T,
+                                              FL[a:b].T, Xm[:, a + 1:b + 1]) for a, b in runs]
+        g_stages, j_stages, jp_stages = (ca.horzcat(*[o[i] for o in outs]) for i in range(3))
+        # The initial state enters as the bounds of X[0] (lbx = ubx = x0), not as a constraint, so
+        # fatrop's structure detection sees only gap-closing equalities between stages. Variables in
+        # stage order (x0, w0, x1, w1, ..., xN), constraints stage by stage (the columns of g_stages).
+        w = [v for k in range(n) for v in (X[k], W[k])]
+        g = [ca.vec(g_stages)]
+        self._g_kind = self._stage_kinds * n
+        J_paper, J = ca.sum2(jp_stages), ca.sum2(j_stages)
+        w.append(X[n])
+        J += self._terminal(x0, X[n], band, g)
+        self._w = ca.vertcat(*w)
+        self._nw = self._w.numel()
+        self._P = ca.vertcat(x0, ca.vec(V), D, band, B, FL)
+        self._nlp = {'x': self._w, 'p': self._P, 'f': J, 'g': ca.vertcat(*g)}
+        self._paper_cost = ca.Function('J', [self._w, self._P], [J_paper])
+        self._g_kind = np.array(self._g_kind)
+        # Index maps into w.
+        stride = N_X + self.N_W
+        self._ix = np.array([[k * stride + i for i in range(N_X)] for k in range(n + 1)])
+        self._iw = np.array([[k * stride + N_X + i for i in range(self.N_W)] for k in range(n)])
+
+    def _stage(self, h: float, rho1: float, rho2: float) -> ca.Function:
+        """
+        One stage of length h as a function: its rows, its cost (weighted by h), its paper cost.
+        (xk, wk, vk, dk, bk, fk, xn): states, controls, the stage's mean external variables, fuelled
+        fraction, braking, pump floor; the next states.
+        """
+        s, p = self.settings, self.params
+        F = self.simulator.F if h == self.h else step_function(p, h, stage_substeps(h))
+        xs = self._xs
         eps_reg = s.problem.electrical_regularisation
-        # One stage as a function, mapped over the horizon (its SX expansion in C++ instead of a
-        # Python loop over the stages; doc/controller.md, section 2).
         xk, xn = ca.SX.sym('xk', N_X), ca.SX.sym('xn', N_X)
         wk, vk, dk, bk = ca.SX.sym('wk', self.N_W), ca.SX.sym('vk', N_V), ca.SX.sym('dk'), ca.SX.sym('bk')
         fk = ca.SX.sym('fk')
@@ -112,45 +177,8 @@ class NlpSolver:
             kinds += ['x1_lo', 'x1_hi', 'x2_lo', 'x2_hi']
             jk += h * (rho1 * s1 + rho2 * s2)
         self._per_stage = len(kinds)
-        stage = ca.Function('stage', [xk, wk, vk, dk, bk, fk, xn], [ca.vertcat(*gk), jk, h * dk * u[2]])
-        # Compiled (aux_controller.compiled): the stage and its derivatives as C, the NLP an MX graph
-        # around the mapped external (not expanded); else the SX NLP, expanded (doc/controller.md 16).
-        self.stage_function = stage   # the SX stage (what a compiled library is built and keyed from)
-        self.compiled = False
-        if s.solver.compiled_functions:
-            external = compiled(stage)
-            if external is not None:
-                stage, self.compiled = external, True
-        Sym = ca.MX if self.compiled else ca.SX
-        x0 = Sym.sym('x0', N_X)
-        V = Sym.sym('V', N_V, n)
-        D = Sym.sym('D', n)
-        B = Sym.sym('B', n)   # braking power in units of full generator input power (free_energy: braking)
-        FL = Sym.sym('FL', n)   # the pump's speed floor per stage (problem.pump_floor)
-        band = Sym.sym('band', 4)   # x1min, x1max, x2min, x2max (for the soft terminal penalty only)
-        X = [Sym.sym(f'x_{k}', N_X) for k in range(n + 1)]
-        W = [Sym.sym(f'w_{k}', self.N_W) for k in range(n)]
-        Xm = ca.horzcat(*X)
-        g_stages, j_stages, jp_stages = stage.map(n)(Xm[:, :n], ca.horzcat(*W), V, D.T, B.T, FL.T, Xm[:, 1:])
-        # The initial state enters as the bounds of X[0] (lbx = ubx = x0), not as a constraint, so
-        # fatrop's structure detection sees only gap-closing equalities between stages. Variables in
-        # stage order (x0, w0, x1, w1, ..., xN), constraints stage by stage (the columns of g_stages).
-        w = [v for k in range(n) for v in (X[k], W[k])]
-        g = [ca.vec(g_stages)]
-        self._g_kind = kinds * n
-        J_paper, J = ca.sum2(jp_stages), ca.sum2(j_stages)
-        w.append(X[n])
-        J += self._terminal(x0, X[n], band, g)
-        self._w = ca.vertcat(*w)
-        self._nw = self._w.numel()
-        self._P = ca.vertcat(x0, ca.vec(V), D, band, B, FL)
-        self._nlp = {'x': self._w, 'p': self._P, 'f': J, 'g': ca.vertcat(*g)}
-        self._paper_cost = ca.Function('J', [self._w, self._P], [J_paper])
-        self._g_kind = np.array(self._g_kind)
-        # Index maps into w.
-        stride = N_X + self.N_W
-        self._ix = np.array([[k * stride + i for i in range(N_X)] for k in range(n + 1)])
-        self._iw = np.array([[k * stride + N_X + i for i in range(self.N_W)] for k in range(n)])
+        self._stage_kinds = kinds
+        return ca.Function('stage', [xk, wk, vk, dk, bk, fk, xn], [ca.vertcat(*gk), jk, h * dk * u[2]])
 
     def _terminal(self, x0, xn, band, g: list):
         """
@@ -196,7 +224,7 @@ class NlpSolver:
 
     # -- bounds and guesses ---------------------------------------------------------------------
     def _bounds(self, bounds: StateBounds, x0: np.ndarray, u3_max=None):
-        s, n = self.settings, self.n
+        s, n = self.settings, self.n_stages
         lbx = np.full(self._nw, -np.inf)
         ubx = np.full(self._nw, np.inf)
         lbx[self._ix[0]] = ubx[self._ix[0]] = x0 / self._xs
@@ -232,16 +260,17 @@ class NlpSolver:
         Unknown braking (None): free whenever delta = 0, the paper's cost.
         """
         if data.braking_w is None:
-            return np.full(self.n, 1e3)
+            return np.full(len(data), 1e3)
         p = self.settings.problem
         return np.minimum(data.braking_w * p.generator_efficiency / p.generator_max_power_w, 1e3)
 
     def initial_guess(self, x0, data: ExternalSeries, bounds: StateBounds, u: np.ndarray | None = None) -> np.ndarray:
         """
-        A rollout of model (1) under ``u``, packed as the solver's initial guess.
+        A rollout of model (1) under ``u`` on the grid of step_s, packed as the solver's initial guess.
         By default under a simple feedback rule that keeps the states near mid-band (pump and fan
         proportional to the temperature above mid-band, generator holding the state of charge), so a
-        cold start begins inside the bounds where that is possible.
+        cold start begins inside the bounds where that is possible. On a graded grid the stages take
+        the states at their ends and the inputs' mean (``StageGrid.to_stages``).
         """
         n = self.n
         if u is None:
@@ -251,34 +280,45 @@ class NlpSolver:
         return self.pack(x, u, bounds)
 
     def pack(self, x: np.ndarray, u: np.ndarray, bounds: StateBounds) -> np.ndarray:
+        """States and inputs on the grid of step_s (n + 1 and n rows), packed as the NLP's variables."""
+        x, u = self.grid.to_stages(x, u)
         w = np.zeros(self._nw)
         w[self._ix.ravel()] = (x / self._xs).ravel()
         w[self._iw[:, :N_U].ravel()] = u.ravel()
         if self.hard:
             return w
-        xk = x[:self.n]
+        xk = x[:self.n_stages]
         w[self._iw[:, 3]] = (np.maximum(np.maximum(bounds.x1_min - xk[:, 0], xk[:, 0] - bounds.x1_max), 0.0)
                              / self._xs[0] + 1e-4)
         w[self._iw[:, 4]] = (np.maximum(np.maximum(bounds.x2_min - xk[:, 1], xk[:, 1] - bounds.x2_max), 0.0)
                              / self._xs[1] + 1e-4)
         return w
 
-    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def unpack_stages(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States at the stage ends and inputs per stage (n_stages + 1 and n_stages rows)."""
         return w[self._ix] * self._xs, w[self._iw[:, :N_U]]
 
+    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States and inputs on the grid of step_s (``StageGrid.to_grid``: inputs held over a stage)."""
+        return self.grid.to_grid(*self.unpack_stages(w))
+
     def shift_warm_start(self, n_shift: int) -> None:
-        """Shift the stored solution by n_shift stages (receding horizon), holding the last stage."""
+        """
+        Shift the stored solution by n_shift grid steps (receding horizon), holding the last stage.
+        On a graded grid a stage end takes the states interpolated at its new time, a stage the inputs
+        (and multipliers) of the old stage that holds at its new start.
+        """
         if self._soft_states is not None:
             self._soft_states.shift_warm_start(n_shift)
         if self._warm is None or n_shift <= 0:
             return
-        n = self.n
+        n = self.n_stages
         w = self._warm['w']
         xs, ws = w[self._ix], w[self._iw]
-        idx_x = np.minimum(np.arange(n + 1) + n_shift, n)
-        idx_w = np.minimum(np.arange(n) + n_shift, n - 1)
+        pos, idx_w, idx_x = self.grid.shifted(n_shift)
         new = np.zeros_like(w)
-        new[self._ix.ravel()] = xs[idx_x].ravel()
+        new[self._ix.ravel()] = np.column_stack([np.interp(pos, np.arange(n + 1), xs[:, i])
+                                                 for i in range(N_X)]).ravel()
         new[self._iw.ravel()] = ws[idx_w].ravel()
         # Multipliers: per-stage blocks in g, same shift.
         lam_g = self._warm['lam_g']
@@ -306,11 +346,15 @@ class NlpSolver:
         x0 = np.asarray(x0, dtype=float)
         bounds = state_bounds(self.settings, data.ambient_degc)
         backend = backend or self.backend
-        u3_max = generator_command_max(self.settings, self.rating, data.engine_speed_rad_per_s, self.n)
+        # On the stages: the mean external variables, the fuelled fraction, the least generator bound
+        # and the mean pump floor of each (StageGrid); the same per-step values on the uniform grid.
+        grid, stage = self.grid, self.grid.average(data)
+        u3_max = grid.least(generator_command_max(self.settings, self.rating, data.engine_speed_rad_per_s, self.n))
+        floor = grid.mean(pump_floor(self.settings, data.v[:self.n, 0]))
         lbx, ubx, lbg, ubg = self._bounds(bounds, x0, u3_max)
-        pvals = np.concatenate([x0, data.v.T.ravel(order='F'), data.delta,
+        pvals = np.concatenate([x0, stage.v.T.ravel(order='F'), stage.delta,
                                 [bounds.x1_min, bounds.x1_max, bounds.x2_min, bounds.x2_max],
-                                self._braking_units(data), pump_floor(self.settings, data.v[:self.n, 0])])
+                                self._braking_units(stage), floor])
         args = {'p': pvals, 'lbx': lbx, 'ubx': ubx, 'lbg': lbg, 'ubg': ubg}
         self._warm_started = guess is None and self._warm is not None
         if guess is not None:
@@ -353,10 +397,11 @@ class NlpSolver:
         if success:
             self._warm = {'w': w, 'lam_g': lam_g, 'lam_x': lam_x}
         ev = evaluate(x, u, data, bounds, self.h)
+        extra = {} if grid.uniform else {'stage_s': grid.stage_s.copy()}
         return OcpResult(solver=solver_name, status=status, success=success, iterations=iterations,
                          solve_time_s=elapsed, step_s=self.h, x=x, u=u, cost_s=ev['cost_s'], objective=objective,
                          violation_s=ev['violation_s'], max_violation=ev['max_violation'],
-                         terminal_residual=ev['terminal_residual'])
+                         terminal_residual=ev['terminal_residual'], extra=extra)
 
     def prepare(self) -> None:
         """Construct the solvers now (construction is not part of any solve time)."""
@@ -372,14 +417,14 @@ class NlpSolver:
 
     def _soft_state_solver(self) -> 'NlpSolver':
         if self._soft_states is None:
-            self._soft_states = NlpSolver(self.settings, self.params, self.n, self.backend, state_constraints='soft',
-                                          warm_instance=False)
+            self._soft_states = NlpSolver(self.settings, self.params, None, self.backend, state_constraints='soft',
+                                          warm_instance=False, stage_steps=self.grid.steps)
         return self._soft_states
 
     def _soft_terminal_solver(self) -> 'NlpSolver':
         if self._soft is None:   # the last resort: soft terminal condition and soft state bounds
-            self._soft = NlpSolver(self.settings.replace(terminal='soft'), self.params, self.n, self.backend,
-                                   state_constraints='soft')
+            self._soft = NlpSolver(self.settings.replace(terminal='soft'), self.params, None, self.backend,
+                                   state_constraints='soft', stage_steps=self.grid.steps)
         return self._soft
 
     def adopt(self, result: OcpResult, bounds: StateBounds) -> None:

@@ -26,6 +26,7 @@ NLP_BACKENDS = ('fatrop', 'ipopt')
 STATE_CONSTRAINTS = ('hard_first', 'soft')
 TERMINALS = ('soft', 'exact')
 FREE_ENERGY = ('paper', 'braking')
+GRIDS = ('uniform', 'graded')
 
 
 class SettingsError(ValueError):
@@ -92,9 +93,20 @@ class ProblemSettings:
     buffer_discharge_power_max_w: float = 1e6  # [W] largest buffer terminal power, discharging (1e6: no limit)
     fan_commanded: bool = True              # false: the fan stays on its viscous clutch; u2 is held at fan_min
     free_energy: str = 'paper'              # 'paper': free when delta = 0; 'braking': free up to the predicted braking
+    # The NLP's grid (doc/controller.md, "The graded grid"): 'uniform' (step_s throughout) or 'graded'
+    # (step_s over the first grid_fine_s, then stages growing by grid_growth up to grid_max_step_s).
+    grid: str = 'uniform'
+    grid_fine_s: float = 100.0              # [s] the graded grid's fine part (step_s stages); >= control_horizon_s
+    grid_max_step_s: float = 20.0           # [s] its longest stage
+    grid_growth: float = 2.0                # [-] each coarse stage this many times the one before (up to the longest)
 
     def __post_init__(self):
         _check_choice(self, 'terminal', TERMINALS)
+        _check_choice(self, 'grid', GRIDS)
+        _check_numbers(self, ('grid_fine_s', 'grid_max_step_s', 'grid_growth'),
+                       positive=('grid_fine_s', 'grid_max_step_s'))
+        if not 1.0 <= self.grid_growth <= 10.0:
+            _bad('grid_growth', self.grid_growth, 'must be in [1, 10]')
         _check_choice(self, 'free_energy', FREE_ENERGY)
         if not isinstance(self.electrical, str):
             _bad('electrical', self.electrical, 'must be a variant name or file (text)')
@@ -120,6 +132,10 @@ class ProblemSettings:
         ratio = self.horizon_s / self.step_s
         if abs(ratio - round(ratio)) > 1e-9:
             _bad('horizon_s', self.horizon_s, f'must be a whole number of grid steps ({self.step_s} s)')
+        for name in ('grid_fine_s', 'grid_max_step_s'):
+            ratio = getattr(self, name) / self.step_s
+            if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
+                _bad(name, getattr(self, name), f'must be a whole number (>= 1) of grid steps ({self.step_s} s)')
         if not self.coolant_min_degc < self.coolant_max_degc:
             _bad('coolant_min_degc', self.coolant_min_degc, f'must be below coolant_max_degc ({self.coolant_max_degc})')
         if not 0 <= self.soc_min < self.soc_max <= 1:
@@ -138,6 +154,21 @@ class ProblemSettings:
     def n_steps(self) -> int:
         """Stages of the horizon."""
         return int(round(self.horizon_s / self.step_s))
+
+    @property
+    def stage_steps(self) -> tuple[int, ...]:
+        """The NLP's stage lengths in grid steps (all 1 on the uniform grid); they sum to n_steps."""
+        n = self.n_steps
+        if self.grid == 'uniform':
+            return (1,) * n
+        fine = min(int(round(self.grid_fine_s / self.step_s)), n)
+        longest = int(round(self.grid_max_step_s / self.step_s))
+        steps, left, length = [1] * fine, n - fine, 1.0
+        while left > 0:
+            length = min(length * self.grid_growth, longest)
+            steps.append(min(max(int(round(length)), 1), left))
+            left -= steps[-1]
+        return tuple(steps)
 
     @property
     def coolant_band_k(self) -> float:
@@ -239,6 +270,12 @@ PARAMETER_INFO: dict[str, tuple[str, str, Any]] = {
     'fan_commanded': ('', 'false: the fan stays on its viscous clutch (u2 held at fan_min)', None),
     'free_energy': ('', 'free generation: paper (whenever no fuel is injected) or braking (up to the braking power)',
                     FREE_ENERGY),
+    'grid': ('', "the NLP's grid: uniform (step_s throughout) or graded (fine, then growing stages; nlp only)",
+             GRIDS),
+    'grid_fine_s': ('s', 'graded grid: the first this many seconds in step_s stages (>= control_horizon_s)',
+                    (0.01, 7200.0)),
+    'grid_max_step_s': ('s', 'graded grid: its longest stage', (0.01, 7200.0)),
+    'grid_growth': ('-', 'graded grid: each coarse stage this many times the one before', (1.0, 10.0)),
     'solver': ('', "nlp (direct multiple shooting) or pmp (the paper's method)", SOLVERS),
     'nlp_backend': ('', 'NLP solver: fatrop (IPOPT is its fallback) or ipopt', NLP_BACKENDS),
     'state_constraints': ('', 'hard_first (soft when infeasible) or soft', STATE_CONSTRAINTS),
@@ -280,6 +317,9 @@ class ControllerSettings:
         ratio = v.control_horizon_s / p.step_s
         if abs(ratio - round(ratio)) > 1e-9:
             _bad('control_horizon_s', v.control_horizon_s, f'must be a whole number of grid steps ({p.step_s} s)')
+        if p.grid == 'graded' and v.control_horizon_s > p.grid_fine_s + 1e-9:
+            _bad('control_horizon_s', v.control_horizon_s,
+                 f'the graded grid applies step_s stages only: at most grid_fine_s ({p.grid_fine_s} s)')
         if not 0 <= 2 * v.guard_band_k < p.coolant_band_k:
             _bad('guard_band_k', v.guard_band_k, 'must be >= 0 (0: no guard) and below half the coolant band')
         if not 0 <= 2 * v.guard_slew_zone_k < p.coolant_band_k:
