@@ -120,6 +120,19 @@ class StageGrid:
     def least(self, values: np.ndarray) -> np.ndarray:
         return np.minimum.reduceat(np.asarray(values, dtype=float), self.starts)
 
+    def excursion(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Per stage: the largest gaps above and below (both >= 0) between the running integral of per-step
+        values and that of their mean.
+
+        Of the heat v1 times c1 [K/J]: how far the coolant can run above and below the straight line a
+        stage's mean heat draws between its ends [K] (0 for a one-step stage); the graded grid's back-off.
+        """
+        values = np.asarray(values, dtype=float)
+        gap = np.cumsum(values - np.repeat(self.mean(values), self.steps)) * self.step_s
+        return (np.maximum(np.maximum.reduceat(gap, self.starts), 0.0),
+                np.maximum(-np.minimum.reduceat(gap, self.starts), 0.0))
+
     def average(self, data: ExternalSeries) -> ExternalSeries:
         """The external variables on the stages (data: n_steps samples)."""
         if self.uniform:

@@ -223,8 +223,15 @@ class NlpSolver:
         return self._solvers[backend]
 
     # -- bounds and guesses ---------------------------------------------------------------------
-    def _bounds(self, bounds: StateBounds, x0: np.ndarray, u3_max=None):
+    def _bounds(self, bounds: StateBounds, x0: np.ndarray, u3_max=None, backoff_k=None):
+        """
+        lbx, ubx, lbg, ubg of a solve. ``backoff_k``: (up, down) per stage end 0..N, the upper and the
+        lower coolant bound tightened by this much there [K] (the graded grid's excursion within its
+        stages; None: 0).
+        """
         s, n = self.settings, self.n_stages
+        band = bounds.x1_max - bounds.x1_min
+        up, down = (np.zeros(n + 1),) * 2 if backoff_k is None else (np.minimum(b, 0.45 * band) for b in backoff_k)
         lbx = np.full(self._nw, -np.inf)
         ubx = np.full(self._nw, np.inf)
         lbx[self._ix[0]] = ubx[self._ix[0]] = x0 / self._xs
@@ -238,14 +245,17 @@ class NlpSolver:
             hi = np.array([bounds.x1_max, bounds.x2_max]) / self._xs
             lbx[self._ix[1:].ravel()] = np.tile(lo, n)
             ubx[self._ix[1:].ravel()] = np.tile(hi, n)
+            lbx[self._ix[1:, 0]] += down[1:] / self._xs[0]
+            ubx[self._ix[1:, 0]] -= up[1:] / self._xs[0]
         else:
             lbx[self._iw[:, 3:].ravel()] = 0.0
         kinds = self._g_kind
         lbg = np.zeros(len(kinds))
         ubg = np.zeros(len(kinds))
         xs = self._xs
-        lbg[kinds == 'x1_lo'], ubg[kinds == 'x1_lo'] = bounds.x1_min / xs[0], np.inf
-        lbg[kinds == 'x1_hi'], ubg[kinds == 'x1_hi'] = -np.inf, bounds.x1_max / xs[0]
+        if not self.hard:   # the soft rows of stage k bound x_k
+            lbg[kinds == 'x1_lo'], ubg[kinds == 'x1_lo'] = (bounds.x1_min + down[:n]) / xs[0], np.inf
+            lbg[kinds == 'x1_hi'], ubg[kinds == 'x1_hi'] = -np.inf, (bounds.x1_max - up[:n]) / xs[0]
         lbg[kinds == 'x2_lo'], ubg[kinds == 'x2_lo'] = bounds.x2_min / xs[1], np.inf
         lbg[kinds == 'x2_hi'], ubg[kinds == 'x2_hi'] = -np.inf, bounds.x2_max / xs[1]
         lbg[kinds == 'buf'] = -s.problem.buffer_discharge_power_max_w / BUFFER_ROW_SCALE_W
@@ -351,7 +361,14 @@ class NlpSolver:
         grid, stage = self.grid, self.grid.average(data)
         u3_max = grid.least(generator_command_max(self.settings, self.rating, data.engine_speed_rad_per_s, self.n))
         floor = grid.mean(pump_floor(self.settings, data.v[:self.n, 0]))
-        lbx, ubx, lbg, ubg = self._bounds(bounds, x0, u3_max)
+        # A stage end's coolant bounds backed off by the excursions above and below the straight line that
+        # the heat of the stages on either side of it can drive (StageGrid.excursion): the bounds then hold
+        # every second, not at the stage ends only (doc/controller.md 17). None on the uniform grid.
+        backoff = None
+        if not grid.uniform:
+            sides = [np.concatenate([[0.0], e * self.params.c1, [0.0]]) for e in grid.excursion(data.v[:self.n, 0])]
+            backoff = [np.maximum(e[:-1], e[1:]) for e in sides]
+        lbx, ubx, lbg, ubg = self._bounds(bounds, x0, u3_max, backoff)
         pvals = np.concatenate([x0, stage.v.T.ravel(order='F'), stage.delta,
                                 [bounds.x1_min, bounds.x1_max, bounds.x2_min, bounds.x2_max],
                                 self._braking_units(stage), floor])

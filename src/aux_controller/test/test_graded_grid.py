@@ -69,6 +69,14 @@ def test_averages_over_coarse_stages_by_hand():
     u3_fine = np.repeat(u3, grid.steps)
     assert np.sum(grid.stage_s * stage.delta * u3) == pytest.approx(np.sum(delta * u3_fine), rel=1e-14)
     assert np.sum(grid.stage_s * (1 - stage.delta) * u3) == pytest.approx(np.sum((1 - delta) * u3_fine), rel=1e-14)
+    # The coolant's excursion off a stage's straight line: the running heat integral against its mean's, by hand
+    # (stage 3: heat 4e3, 5e3, 6e3, 7e3 W, mean 5.5e3: the gap -1.5e3, -2e3, -1.5e3, 0 J).
+    up, down = grid.excursion(v[:, 0])
+    np.testing.assert_allclose(down, [0.0, 0.0, 500.0, 2000.0])    # rising heat: below the line
+    np.testing.assert_allclose(up, 0.0)
+    up, down = grid.excursion(v[::-1, 0])
+    np.testing.assert_allclose(up, [0.0, 0.0, 500.0, 2000.0])      # falling heat: above it
+    np.testing.assert_allclose(down, 0.0)
     with pytest.raises(ValueError, match='8 grid steps'):
         grid.average(ExternalSeries(v[:2], delta[:2], 20.0))
     uniform = StageGrid([1] * 8, 1.0)
@@ -170,8 +178,9 @@ def test_graded_plan_against_the_1_s_plan_bounds_held_on_coarse_stages(graded_pa
     1 s grid's.
 
     The plan's cost is not the 1 s grid's: a coarse stage across the end of the climb averages its heat with the
-    cooler road after it (measured: 44.2 against 49.7 s on the climb, 22.7 against 21.8 s on the flat road;
-    doc/controller.md 17); the closed loop re-plans on the fine grid before it gets there.
+    cooler road after it (44.2 against 49.7 s on the climb without a back-off), and the back-off that keeps the bound
+    every second within it is conservative (60.1 s with it; doc/controller.md 17); the closed loop re-plans on the
+    fine grid before it gets there.
     """
     s, fine, graded = graded_pair
     x0, data = scenario(name)
@@ -180,14 +189,18 @@ def test_graded_plan_against_the_1_s_plan_bounds_held_on_coarse_stages(graded_pa
     rf = fine.solve_with_fallback(x0, data)
     rg = graded.solve_with_fallback(x0, data)
     assert rf.success and rg.success, (rf.status, rg.status)
-    assert rg.cost_s == pytest.approx(rf.cost_s, rel=0.15)
+    assert rg.cost_s == pytest.approx(rf.cost_s, rel=0.25)
     np.testing.assert_allclose(rg.u[0], rf.u[0], atol=0.1)
     assert rg.violation_s == 0.0
     b = state_bounds(s, data.ambient_degc)
     nodes = graded.grid.nodes
     xs = rg.x[nodes]
     tol = 1e-6
-    assert np.all((xs[1:, 0] >= b.x1_min - tol) & (xs[1:, 0] <= b.x1_max + tol))
+    # the coolant bounds backed off at each stage end by the excursion its stages' heat can drive (c1 x J)
+    up, down = (np.maximum(e[:-1], e[1:]) for e in (np.concatenate([[0.0], side * P.c1, [0.0]])
+                                                    for side in graded.grid.excursion(data.v[:, 0])))
+    assert max(up.max(), down.max()) > 0.1   # a coarse stage spans a change of heat in both scenarios
+    assert np.all((xs[1:, 0] >= b.x1_min + down[1:] - tol) & (xs[1:, 0] <= b.x1_max - up[1:] + tol))
     assert np.all((xs[1:, 1] >= b.x2_min - tol) & (xs[1:, 1] <= b.x2_max + tol))
     np.testing.assert_allclose(rg.x[-1], b.x_mid, atol=1e-4)                # the exact terminal condition
     assert np.all(rg.u[:, 2] <= s.problem.generator_command_max + tol) and np.all(rg.u[:, :3] >= -tol)
