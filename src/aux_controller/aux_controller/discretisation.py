@@ -122,11 +122,11 @@ class StageGrid:
 
     def excursion(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """
-        Per stage: the largest gaps above and below (both >= 0) between the running integral of per-step
-        values and that of their mean.
+        Per stage: the largest gaps above and below (both >= 0) of the running integral off its mean's.
 
-        Of the heat v1 times c1 [K/J]: how far the coolant can run above and below the straight line a
-        stage's mean heat draws between its ends [K] (0 for a one-step stage); the graded grid's back-off.
+        The running integral of per-step values against that of their mean. Of the heat v1 times c1
+        [K/J]: how far the coolant can run above and below the straight line a stage's mean heat draws
+        between its ends [K] (0 for a one-step stage); the graded grid's back-off.
         """
         values = np.asarray(values, dtype=float)
         gap = np.cumsum(values - np.repeat(self.mean(values), self.steps)) * self.step_s
@@ -155,9 +155,10 @@ class StageGrid:
 
     def shifted(self, n_shift: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """
-        For a plan shifted by n_shift grid steps: per new stage end its time on the old stages
-        (fractional node index, clamped at the end), and per new stage the old stage that holds at its start;
-        per new stage end the old node at or before it.
+        Index maps for a plan shifted by n_shift grid steps.
+
+        Per new stage end its time on the old stages (fractional node index, clamped at the end), per
+        new stage the old stage that holds at its start, per new stage end the old node at or before it.
         """
         t = np.minimum(self.nodes + n_shift, self.n_steps)
         pos = np.interp(t, self.nodes, np.arange(self.n_stages + 1))

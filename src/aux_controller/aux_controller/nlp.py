@@ -225,9 +225,10 @@ class NlpSolver:
     # -- bounds and guesses ---------------------------------------------------------------------
     def _bounds(self, bounds: StateBounds, x0: np.ndarray, u3_max=None, backoff_k=None):
         """
-        lbx, ubx, lbg, ubg of a solve. ``backoff_k``: (up, down) per stage end 0..N, the upper and the
-        lower coolant bound tightened by this much there [K] (the graded grid's excursion within its
-        stages; None: 0).
+        Bounds of a solve: lbx, ubx, lbg, ubg.
+
+        ``backoff_k``: (up, down) per stage end 0..N, the upper and the lower coolant bound tightened by
+        this much there [K] (the graded grid's excursion within its stages; None: 0).
         """
         s, n = self.settings, self.n_stages
         band = bounds.x1_max - bounds.x1_min

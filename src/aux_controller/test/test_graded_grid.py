@@ -173,9 +173,10 @@ def test_zero_cost_without_fuel_on_the_graded_grid(graded_pair):
 @pytest.mark.parametrize('name', ['flat', 'climb'])
 def test_graded_plan_against_the_1_s_plan_bounds_held_on_coarse_stages(graded_pair, name):
     """
-    The climb and the flat road: every stage end (and so the plan's states between them, linear) inside the bounds,
-    the exact terminal condition met, the inputs held over each coarse stage, the first second's command near the
-    1 s grid's.
+    The climb and the flat road on the graded grid: bounds, terminal condition, held inputs, first command.
+
+    Every stage end (and so the plan's states between them, linear) inside the bounds backed off, the exact terminal
+    condition met, the inputs held over each coarse stage, the first second's command near the 1 s grid's.
 
     The plan's cost is not the 1 s grid's: a coarse stage across the end of the climb averages its heat with the
     cooler road after it (44.2 against 49.7 s on the climb without a back-off), and the back-off that keeps the bound
