@@ -33,11 +33,14 @@ FAST = ['-m', 'not slow and not processes and not linter']
 # module name -> (package, file in the package, test paths relative to the workspace, extra pytest arguments)
 MODULES = {
     'audit': ('aux_truck', 'audit.py', ['src/aux_truck/test/test_audit.py'], FAST),
-    'vehicle': ('aux_truck', 'vehicle.py', ['src/aux_truck/test/test_vehicle.py'], FAST),
-    'powertrain': ('aux_truck', 'powertrain.py', ['src/aux_truck/test/test_vehicle.py'], FAST),
+    'vehicle': ('aux_truck', 'vehicle.py',
+                ['src/aux_truck/test/test_vehicle.py', 'src/aux_truck/test/test_vecto_class5.py'], FAST),
+    'powertrain': ('aux_truck', 'powertrain.py',
+                   ['src/aux_truck/test/test_powertrain.py', 'src/aux_truck/test/test_vehicle.py'], FAST),
     'simulation': ('aux_truck', 'simulation.py', ['src/aux_truck/test/test_vehicle.py'], FAST),
     'cooling': ('aux_plant', 'cooling.py',
-                ['src/aux_plant/test/test_cooling.py', 'src/aux_plant/test/test_properties.py'], FAST),
+                ['src/aux_plant/test/test_cooling_hand.py', 'src/aux_plant/test/test_cooling.py',
+                 'src/aux_plant/test/test_properties.py'], FAST),
     'electrical': ('aux_plant', 'electrical.py',
                    ['src/aux_plant/test/test_electrical.py', 'src/aux_plant/test/test_properties.py'], FAST),
     'model': ('aux_controller', 'model.py',

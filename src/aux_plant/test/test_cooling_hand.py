@@ -1,0 +1,134 @@
+"""
+Cooling-system pieces by hand, on the compiled equations (no route runs): the thermostat's flow split, the electric
+pump's rise control, the sub-stepping of a long step.
+
+Every expected figure is computed here from the parameter files, so the tests hold while the parameters change.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from aux_plant.cooling import CoolingModel, FLOOR_RISE_MARGIN_K, IDX, IN, N_INPUT, OUT
+from aux_plant.plant_params import load_plant_params
+
+
+@pytest.fixture(scope='module')
+def mech():
+    return CoolingModel(load_plant_params('mechanical'))
+
+
+@pytest.fixture(scope='module')
+def elec():
+    return CoolingModel(load_plant_params('electric'))
+
+
+def _input(n_eng, u1=0.0, u2=0.0, commanded=1.0, q_eng=50e3, speed=20.0, t_amb=20.0):
+    u = np.zeros(N_INPUT)
+    u[IN['speed_mps']], u[IN['engine_speed_rad_per_s']], u[IN['engine_heat_w']] = speed, n_eng, q_eng
+    u[IN['ambient_temp_degc']] = t_amb
+    u[IN['pump_command']], u[IN['fan_command']], u[IN['commanded']] = u1, u2, commanded
+    return u
+
+
+def _outputs(model, x, u):
+    return np.asarray(model.outputs(x, u), dtype=float).ravel()
+
+
+@pytest.mark.parametrize('opening', [0.0, 0.35, 1.0])
+def test_thermostat_splits_the_pump_flow_between_radiator_and_bypass_by_hand(mech, opening):
+    # Radiator path and bypass as parallel quadratic resistances, the leak opening on both, in series with the engine
+    # and the retarder; the pump's head curve against the total (its own operating point, components.py).
+    p = mech.params
+    x = mech.initial_state(85.0, 20.0)
+    x[IDX['thermostat_opening']] = opening
+    n_eng = 150.0
+    out = _outputs(mech, x, _input(n_eng))
+    leak = p['thermostat.leak_opening']
+    r_rad = (p['radiator.coolant_flow_resistance_pa_s2_per_m6']
+             + p['thermostat.open_flow_resistance_pa_s2_per_m6'] / (leak + (1 - leak) * opening) ** 2)
+    r_bp = p['thermostat.bypass_flow_resistance_pa_s2_per_m6'] / (leak + (1 - leak) * (1 - opening)) ** 2
+    g_rad, g_bp = r_rad ** -0.5, r_bp ** -0.5
+    r_total = (p['engine.flow_resistance_pa_s2_per_m6'] + p['retarder.flow_resistance_pa_s2_per_m6']
+               + (g_rad + g_bp) ** -2)
+    pump = p.pump()
+    speed = min(n_eng * pump.drive_ratio, pump.max_speed_rad_per_s)
+    m_cool = p['coolant.density_kg_per_m3'] * float(pump.operating_flow_m3_per_s(speed, r_total))
+    assert out[OUT['coolant_flow_kg_per_s']] == pytest.approx(m_cool, rel=1e-9)
+    assert out[OUT['radiator_coolant_flow_kg_per_s']] == pytest.approx(m_cool * g_rad / (g_rad + g_bp), rel=1e-9)
+    # the flow through each path: the same pressure drop across both (parallel)
+    m_rad = out[OUT['radiator_coolant_flow_kg_per_s']]
+    rho = p['coolant.density_kg_per_m3']
+    assert r_rad * (m_rad / rho) ** 2 == pytest.approx(r_bp * ((m_cool - m_rad) / rho) ** 2, rel=1e-9)
+
+
+def test_thermostat_opening_moves_flow_to_the_radiator(mech):
+    x = mech.initial_state(85.0, 20.0)
+    shares = []
+    for opening in (0.0, 0.2, 0.5, 0.8, 1.0):
+        x[IDX['thermostat_opening']] = opening
+        out = _outputs(mech, x, _input(150.0))
+        shares.append(out[OUT['radiator_coolant_flow_kg_per_s']] / out[OUT['coolant_flow_kg_per_s']])
+    assert np.all(np.diff(shares) > 0.0)
+    assert 0.0 < shares[0] < 0.2 and 0.8 < shares[-1] < 1.0   # leaks both ways when closed or fully open
+
+
+def _hot_metal_state(model, metal_above_k):
+    x = model.initial_state(90.0, 20.0)
+    x[IDX['engine_metal_temp_degc']] = 90.0 + metal_above_k
+    return x
+
+
+def _least_flow_for_rise(params, metal_above_k):
+    # All volumes but the metal at the coolant temperature: the jacket inlet is at the coolant temperature and
+    # rise(m) = (1 - exp(-UA / (m cp))) dT; the least flow for rise = target, solved for m by hand.
+    target = params['engine.max_coolant_rise_k'] - FLOOR_RISE_MARGIN_K
+    ua, cp = params['engine.metal_to_coolant_ua_w_per_k'], params['coolant.specific_heat_j_per_kg_k']
+    return ua / (cp * -math.log(1.0 - target / metal_above_k)), target
+
+
+@pytest.mark.parametrize('n_eng', [150.0, 5.0])
+def test_the_electric_pump_runs_the_least_flow_that_holds_the_jacket_rise(elec, n_eng):
+    # 15 K of metal above the coolant with the radiator flow asked for at almost nothing: at the floor flow the rise
+    # would be 13.8 K against a 10 K limit, so the pump's control finds the least flow for the limit less its margin.
+    # Also with the engine stopped (no floor: the heat soak after a stop), where only the rise control runs the pump.
+    p = elec.params
+    m_hand, target = _least_flow_for_rise(p, 15.0)
+    x = _hot_metal_state(elec, 15.0)
+    out = _outputs(elec, x, _input(n_eng, u1=0.01, q_eng=0.0))
+    assert out[OUT['coolant_flow_kg_per_s']] > p['engine.min_coolant_flow_kg_per_s'] + 1.0
+    assert out[OUT['coolant_flow_kg_per_s']] == pytest.approx(m_hand, rel=1e-3)
+    assert target - 0.01 < out[OUT['engine_coolant_rise_k']] <= target + 1e-6
+    # the valve still sends the radiator only what u1 asks for; the rest bypasses it
+    assert out[OUT['radiator_coolant_flow_kg_per_s']] < 0.02 * out[OUT['coolant_flow_kg_per_s']]
+
+
+def test_the_electric_pump_keeps_the_command_when_it_already_holds_the_rise(elec):
+    # 5 K of metal above the coolant: the floor flow holds the rise; a command above the floor is kept as it is.
+    p = elec.params
+    x = _hot_metal_state(elec, 5.0)
+    low = _outputs(elec, x, _input(150.0, u1=0.01, q_eng=0.0))
+    assert low[OUT['coolant_flow_kg_per_s']] == pytest.approx(p['engine.min_coolant_flow_kg_per_s'], rel=1e-9)
+    high = _outputs(elec, x, _input(150.0, u1=0.6, q_eng=0.0))
+    assert high[OUT['pump_speed']] == pytest.approx(0.6, rel=1e-9)
+    # and without floor protection the pump runs at the command, however hot the metal
+    raw = CoolingModel(p.replace({'electric_drive.pump_floor_protection': False}))
+    out = _outputs(raw, _hot_metal_state(raw, 15.0), _input(150.0, u1=0.2, q_eng=0.0))
+    assert out[OUT['pump_speed']] == pytest.approx(0.2, rel=1e-9)
+
+
+@pytest.mark.parametrize('dt_s', [0.5, 3.0, 4.0, 10.0, 31.0])
+def test_a_step_is_its_sub_steps_in_chunks_of_at_most_eight(elec, dt_s):
+    # As the docstring says: ceil(dt / max_substep) RK sub-steps, a step of more than 8 split into equal chunks of at
+    # most 8 (the sub-step count rounded up per chunk).
+    x = _hot_metal_state(elec, 8.0)
+    u = _input(150.0, u1=0.4, u2=0.3)
+    n = math.ceil(dt_s / elec.max_substep_s - 1e-9)
+    assert elec.substeps(dt_s) == n
+    chunks = math.ceil(n / 8)
+    f = elec.integrator(math.ceil(n / chunks))
+    want = x
+    for _ in range(chunks):
+        want = f(want, u, dt_s / chunks)
+    np.testing.assert_allclose(elec.step(x, u, dt_s), np.asarray(want, dtype=float).ravel(), rtol=1e-13, atol=1e-9)
+    assert elec.substeps(1e-3) == 1
