@@ -1,6 +1,7 @@
 """
-Cooling-system pieces by hand, on the compiled equations (no route runs): the thermostat's flow split, the electric
-pump's rise control, the sub-stepping of a long step.
+Cooling-system pieces by hand, on the compiled equations (no route runs).
+
+The thermostat's flow split, the electric pump's rise control, the sub-stepping of a long step.
 
 Every expected figure is computed here from the parameter files, so the tests hold while the parameters change.
 """
