@@ -168,3 +168,97 @@ def test_oracle_of_one_sample_holds_it_and_of_none_is_refused():
     with pytest.raises(ForecastError) as exc:
         OracleForecaster(one.slice(0, 0))
     assert str(exc.value) == 'the oracle needs a trace with at least one sample'
+
+
+def _load_model(time_s, ambient_temp_degc):
+    """A stand-in v4 model with a known value on the route's clock: 100 W per second of route time + ambient."""
+    return 100.0 * np.asarray(time_s, dtype=float) + ambient_temp_degc
+
+
+def test_the_map_forecast_carries_the_load_model_on_the_routes_clock():
+    # The simulation counts from 0 at the start; the load model runs on the time since the route's start
+    # (start.time_s): v4 at grid step k is the model at start.time_s + k.
+    route = synthetic.straight_route()
+    grid = np.arange(0.0, 60.0, 1.0)
+    start = ForecastStart(stamp_s=9.0, distance_m=3000.0, speed_mps=20.0, ambient_temp_degc=25.0, time_s=500.0)
+    fc = MapForecaster(route, simulate=FakeSimulation(), electrical_load=_load_model).forecast(grid, start)
+    np.testing.assert_allclose(fc.v4_electrical_load_w, 100.0 * (500.0 + grid) + 25.0, rtol=1e-12)
+    # route time unknown: the simulation's own v4 (zero in the stand-in)
+    unknown = ForecastStart(stamp_s=9.0, distance_m=3000.0, speed_mps=20.0, ambient_temp_degc=25.0)
+    fc = MapForecaster(route, simulate=FakeSimulation(), electrical_load=_load_model).forecast(grid, unknown)
+    assert np.all(fc.v4_electrical_load_w == 0.0)
+    # a stand-in simulation without a load model keeps its own v4, route time known or not
+    fc = MapForecaster(route, simulate=FakeSimulation()).forecast(grid, start)
+    assert np.all(fc.v4_electrical_load_w == 0.0)
+
+
+class StopSimulation:
+    """A stand-in simulation of a truck at a scheduled stop: 1 m/s to the stop, stands its duration, then 10 m/s."""
+
+    def __init__(self, stop_m, stop_s, stands=True):
+        self.stop_m, self.stop_s, self.stands, self.calls = stop_m, stop_s, stands, []
+
+    def __call__(self, route, start_distance_m, start_speed_mps, duration_s, vehicle, dt_s, ambient_temp_degc):
+        self.calls.append((start_distance_m, start_speed_mps, duration_s))
+        t = np.arange(0.0, duration_s + 1e-9, dt_s)
+        arrive = max(self.stop_m - start_distance_m, 0.0) / 1.0 if start_distance_m < self.stop_m else 0.0
+        leave = arrive + (self.stop_s if self.stands and start_distance_m <= self.stop_m else 0.0)
+        speed = np.where(t < arrive, 1.0, np.where(t < leave, 0.0, 10.0))
+        if not self.stands:
+            speed = np.where(t < arrive, 1.0, 10.0)
+        distance = start_distance_m + np.concatenate([[0.0], np.cumsum(speed[:-1] * dt_s)])
+        fields = {name: np.zeros(len(t)) for name in TRACE_FIELDS}
+        fields.update(time_s=100.0 + t, speed_mps=speed, distance_m=distance,
+                      ambient_temp_degc=np.full(len(t), ambient_temp_degc))
+        return VehicleTrace(route.name, **fields)
+
+
+def _route_with_stop(stop_m, stop_s):
+    import dataclasses
+    route = synthetic.straight_route()
+    stops = np.where(np.isclose(route.distance_m, stop_m), stop_s, 0.0)
+    assert stops.max() == stop_s
+    return dataclasses.replace(route, stop_duration_s=stops)
+
+
+@pytest.mark.parametrize('stood_s', [0.0, 30.0, 119.0, math.nan])
+def test_standing_at_a_stop_the_simulation_starts_just_before_it_and_the_forecast_stands_the_rest(stood_s):
+    # A 120 s stop at 5000 m; the truck stands 10 m short of it (within the snap distance) having stood stood_s.
+    route = _route_with_stop(5000.0, 120.0)
+    sim = StopSimulation(5000.0, 120.0)
+    grid = np.arange(0.0, 200.0, 1.0)
+    start = ForecastStart(stamp_s=0.0, distance_m=4990.0, speed_mps=0.0, standstill_s=stood_s)
+    fc = MapForecaster(route, simulate=sim).forecast(grid, start)
+    assert len(sim.calls) == 1
+    s0, v0, duration = sim.calls[0]
+    assert 4990.0 < s0 < 5000.0 and v0 == 0.0          # just before the stop, from standstill
+    assert duration >= grid[-1] + 1.0 + 120.0           # long enough for the whole stop and the horizon after it
+    rest = 120.0 - (0.0 if math.isnan(stood_s) else stood_s)
+    standing = fc.v3_vehicle_speed_mps == 0.0
+    np.testing.assert_array_equal(standing, grid < rest)
+    assert np.all(fc.v3_vehicle_speed_mps[~standing] == 10.0)
+
+
+def test_a_simulation_that_does_not_stand_at_the_stop_gives_the_moving_off_forecast():
+    route = _route_with_stop(5000.0, 120.0)
+    sim = StopSimulation(5000.0, 120.0, stands=False)
+    grid = np.arange(0.0, 60.0, 1.0)
+    fc = MapForecaster(route, simulate=sim).forecast(grid, ForecastStart(stamp_s=0.0, distance_m=4990.0,
+                                                                         speed_mps=0.0))
+    assert len(sim.calls) == 2 and sim.calls[1] == (4990.0, 0.0, 60.0)   # the second from where it stands
+    assert fc.v3_vehicle_speed_mps[0] == 1.0
+
+
+def test_a_stop_already_stood_out_or_out_of_reach_is_forecast_as_moving_off():
+    route = _route_with_stop(5000.0, 120.0)
+    grid = np.arange(0.0, 60.0, 1.0)
+    for start in (ForecastStart(stamp_s=0.0, distance_m=4990.0, speed_mps=0.0, standstill_s=120.0),  # stood out
+                  ForecastStart(stamp_s=0.0, distance_m=4900.0, speed_mps=0.0),      # 100 m short: not at it
+                  ForecastStart(stamp_s=0.0, distance_m=4990.0, speed_mps=2.0)):     # moving
+        sim = StopSimulation(5000.0, 120.0)
+        MapForecaster(route, simulate=sim).forecast(grid, start)
+        assert sim.calls == [(start.distance_m, start.speed_mps, 60.0)]
+    # a stop at the very start of the route: no room to start the simulation before it
+    sim = StopSimulation(0.0, 120.0)
+    MapForecaster(_route_with_stop(0.0, 120.0), simulate=sim).forecast(grid, ForecastStart(0.0, 0.0, 0.0))
+    assert sim.calls == [(0.0, 0.0, 60.0)]
