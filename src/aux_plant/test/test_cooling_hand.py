@@ -14,12 +14,12 @@ from aux_plant.cooling import CoolingModel, FLOOR_RISE_MARGIN_K, IDX, IN, N_INPU
 from aux_plant.plant_params import load_plant_params
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture
 def mech():
     return CoolingModel(load_plant_params('mechanical'))
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture
 def elec():
     return CoolingModel(load_plant_params('electric'))
 

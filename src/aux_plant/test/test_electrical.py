@@ -7,7 +7,7 @@ from aux_plant.electrical import ElectricalSystem
 from aux_plant.plant_params import load_plant_params
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture
 def elec():
     return ElectricalSystem(load_plant_params('electric'))
 
@@ -138,3 +138,19 @@ def test_controller_reads_the_rating_curve_the_plant_caps_with(variant):
     plant = np.asarray(e.generator.available_power_w(speed), dtype=float)
     assert plant.max() > 0.0 and plant.min() == 0.0    # the curve and the cut-off are both in the range
     assert np.asarray(load_electrical_variant(variant).available_power_w(speed)) == pytest.approx(plant, abs=1e-9)
+
+
+def test_regulator_charge_power_ramps_over_its_band_below_the_target(elec):
+    # The reference regulator: the loads, plus the charge power in full from REGULATOR_BAND below the target, ramped
+    # linearly to none at the target, none above it.
+    from aux_plant.electrical import REGULATOR_BAND
+    target, charge = elec.soc_target, elec.charge_power_w
+    assert charge > 0.0
+    assert elec.regulator_power_w(target - 5 * REGULATOR_BAND, 1500.0) == pytest.approx(1500.0 + charge)
+    assert elec.regulator_power_w(target - REGULATOR_BAND, 1500.0) == pytest.approx(1500.0 + charge)
+    assert elec.regulator_power_w(target - 0.25 * REGULATOR_BAND, 1500.0) == pytest.approx(1500.0 + 0.25 * charge)
+    assert elec.regulator_power_w(target, 1500.0) == pytest.approx(1500.0)
+    assert elec.regulator_power_w(target + 0.1, 1500.0) == pytest.approx(1500.0)
+    # and the step asks the generator for it (within the rating, the buffer not at a limit)
+    b = elec.step(target - 5 * REGULATOR_BAND, 1.0, 1500.0, 215.0, None)
+    assert b.generator_power_w == pytest.approx(min(1500.0 + charge, float(elec.generator.available_power_w(215.0))))
