@@ -53,9 +53,13 @@ MODULES = {
     'discretisation': ('aux_controller', 'discretisation.py',
                        ['src/aux_controller/test/test_discretisation.py',
                         'src/aux_controller/test/test_model_properties.py'], FAST),
-    'nlp': ('aux_controller', 'nlp.py', ['src/aux_controller/test/test_optima.py'], FAST),
+    # every nlp test builds fatrop solvers: scored on a budget (doc/testing.md); the 120-stage ones first
+    'nlp': ('aux_controller', 'nlp.py',
+            ['src/aux_controller/test/test_electrical_limits.py', 'src/aux_controller/test/test_optima.py'], FAST),
+    # the stand-in solver's supervision tests (fast) and the ones with a 120-stage NLP
     'receding_horizon': ('aux_controller', 'receding_horizon.py',
-                         ['src/aux_controller/test/test_receding_horizon.py'], FAST),
+                         ['src/aux_controller/test/test_receding_horizon_supervision.py',
+                          'src/aux_controller/test/test_receding_horizon.py'], FAST),
     'guard': ('aux_controller', 'guard.py', ['src/aux_controller/test/test_guard.py'], FAST),
     'forecast': ('aux_predictor', 'forecast.py',
                  ['src/aux_predictor/test/test_forecast.py', 'src/aux_predictor/test/test_forecast_vehicle.py'], FAST),

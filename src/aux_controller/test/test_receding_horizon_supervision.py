@@ -1,0 +1,155 @@
+"""
+The receding-horizon controller's supervision with a stand-in solver (no NLP built, fast).
+
+Which stage of the plan holds when, the re-solve when the measured state leaves the plan, the warm-start shift and the
+prediction window handed to the solver, and the input checks: on a 2 s grid with a solve at t = 10 s, so an index
+taken with the wrong step, origin or rounding shows.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from aux_common.interfaces import PlantSnapshot, Prediction
+from aux_controller.guard import clip_command
+from aux_controller.problem import OcpResult
+from aux_controller.receding_horizon import OptimalController
+from aux_controller.scenarios import route_profile
+from aux_controller.settings import ControllerSettings
+
+STEP_S = 2.0
+S = ControllerSettings().replace(horizon_s=120.0, step_s=STEP_S, control_horizon_s=20.0, guard_band_k=0.0,
+                                 time_budget_s=30.0)
+N = S.problem.n_steps
+ROUTE = route_profile(600.0, STEP_S, seed=3)
+X1_PER_STAGE_K = 0.5        # the stand-in plan's coolant rise per stage
+SOC_PER_STAGE = 0.004       # and its charge rise
+
+
+class PlanSolver:
+    """A stand-in solver with a known plan: every stage's command differs, the states climb linearly from x0."""
+
+    rating = None
+
+    def __init__(self):
+        self.solves, self.shifts, self.resets = [], [], 0
+
+    def reset(self):
+        self.resets += 1
+
+    def shift_warm_start(self, n_shift):
+        self.shifts.append(n_shift)
+
+    def solve_with_fallback(self, x0, data):
+        self.solves.append((np.array(x0, dtype=float), data))
+        n = len(data)
+        k = np.arange(n) / n
+        u = np.column_stack([0.2 + 0.6 * k, 0.1 + 0.5 * k, 0.9 - 0.8 * k])
+        stages = np.arange(n + 1)
+        x = np.column_stack([x0[0] + X1_PER_STAGE_K * stages, x0[1] + SOC_PER_STAGE * stages])
+        return OcpResult(solver='stand-in', status='ok', success=True, iterations=1, solve_time_s=1e-3, step_s=STEP_S,
+                         x=x, u=u, cost_s=0.0, objective=0.0, violation_s=0.0, max_violation={},
+                         terminal_residual=np.zeros(2))
+
+
+def _snap(t, temp=85.0, soc=0.55):
+    return PlantSnapshot(t, temp, soc, 25.0, 1200.0)
+
+
+def _solved_at_10():
+    solver = PlanSolver()
+    ctrl = OptimalController(S, solver=solver)
+    st = ctrl.update(10.0, _snap(10.0), Prediction(10.0, ROUTE.window(5, N)))
+    assert not st.fallback_active and len(solver.solves) == 1
+    return ctrl, solver
+
+
+def test_the_stage_in_force_counts_grid_steps_from_the_solve():
+    ctrl, _ = _solved_at_10()
+    plan = ctrl.last_result.u
+
+    def stages(*ks):
+        return [clip_command(plan[k], S) for k in ks]
+    assert ctrl.plan_ahead(14.0, 3) == stages(2, 3, 4)      # (14 - 10) / 2 = stage 2
+    assert ctrl.plan_ahead(15.9, 3) == stages(2, 3, 4)      # stage 2 holds over [14, 16)
+    assert ctrl.plan_ahead(16.0, 1) == stages(3)
+    assert ctrl.plan_ahead(9.0, 2) == stages(0, 1)         # before the solve: the plan's first stage
+    assert ctrl.plan_ahead(14.0, 0) == [] and ctrl.plan_ahead(14.0, -1) == []
+    assert ctrl.plan_ahead(10.0 + STEP_S * (N - 2), 5) == stages(N - 2, N - 1)   # cut at the plan's end
+    c = ctrl.command_at(15.0, _snap(15.0))
+    assert (c.pump_speed, c.fan_speed, c.generator_power) == stages(2)[0] and c.mode == 'optimal'
+    c = ctrl.command_at(10.0 + STEP_S * N + 30.0, _snap(0.0))   # past the plan: its last stage held
+    assert (c.pump_speed, c.fan_speed, c.generator_power) == stages(N - 1)[0]
+
+
+def _planned(ctrl, t_s):
+    """The coolant [degC] and charge the plan predicts at t_s (its stage rounded to the grid)."""
+    k = int(round((t_s - 10.0) / STEP_S))
+    x = ctrl.last_result.x[k]
+    return x[0] + ROUTE.ambient_degc, x[1]
+
+
+@pytest.mark.parametrize('d_temp, d_soc, resolves', [
+    (0.0, 0.0, False), (1.4, 0.0, False), (-1.4, 0.0, False), (1.6, 0.0, True), (-1.6, 0.0, True),
+    (0.0, 0.019, False), (0.0, -0.019, False), (0.0, 0.021, True), (0.0, -0.021, True)])
+def test_a_state_off_the_plan_by_more_than_the_thresholds_is_solved_for_at_once(d_temp, d_soc, resolves):
+    # Thresholds 1.5 K and 0.02 (the defaults); at t = 14 s, before the control horizon ends (30 s). The plan's
+    # coolant climbs 0.5 K a stage, so a measurement compared with the wrong stage (or without the ambient) is off.
+    assert (S.supervision.resolve_coolant_error_k, S.supervision.resolve_soc_error) == (1.5, 0.02)
+    ctrl, solver = _solved_at_10()
+    temp, soc = _planned(ctrl, 14.0)
+    ctrl.update(14.0, _snap(14.0, temp + d_temp, soc + d_soc), Prediction(14.0, ROUTE.window(7, N)))
+    assert len(solver.solves) == (2 if resolves else 1)
+    if resolves:   # from the measurement, the warm start shifted by the two stages gone
+        np.testing.assert_allclose(solver.solves[1][0], [temp + d_temp - ROUTE.ambient_degc, soc + d_soc])
+        assert solver.shifts[-1] == 2
+
+
+def test_on_the_plan_it_solves_again_only_when_the_control_horizon_has_passed():
+    ctrl, solver = _solved_at_10()
+    for t in np.arange(12.0, 30.0, STEP_S):
+        ctrl.update(t, _snap(t, *_planned(ctrl, t)), Prediction(t, ROUTE.window(int(t / STEP_S), N)))
+    assert len(solver.solves) == 1
+    ctrl.update(30.0, _snap(30.0, *_planned(ctrl, 30.0)), Prediction(30.0, ROUTE.window(15, N)))
+    assert len(solver.solves) == 2 and solver.shifts == [0, 10]    # (30 - 10) / 2 stages shifted
+
+
+def test_the_solver_gets_the_prediction_from_now_on_and_the_state_against_its_ambient():
+    # A prediction stamped 4 s before the solve: its window starts two stages in.
+    solver = PlanSolver()
+    ctrl = OptimalController(S, solver=solver)
+    base = ROUTE.window(3, N + 10)
+    ramp = np.arange(len(base), dtype=float)     # every sample distinct: a window from the wrong stage shows
+    pred = Prediction(6.0, dataclasses.replace(base, v=base.v + ramp[:, None], delta=(ramp % 3 == 0).astype(float)))
+    ctrl.update(10.0, _snap(10.0, 88.0, 0.6), pred)
+    x0, data = solver.solves[0]
+    want = pred.data.window(2, N)
+    np.testing.assert_array_equal(data.v, want.v)
+    np.testing.assert_array_equal(data.delta, want.delta)
+    np.testing.assert_allclose(x0, [88.0 - want.ambient_degc, 0.6])
+
+
+@pytest.mark.parametrize('temp, soc', [(math.nan, 0.5), (85.0, math.nan), (-5.0, 0.5), (121.0, 0.5), (85.0, -0.01),
+                                       (85.0, 1.01), (math.inf, 0.5)])
+def test_a_state_outside_the_models_range_falls_back_without_solving(temp, soc):
+    solver = PlanSolver()
+    ctrl = OptimalController(S, solver=solver)
+    st = ctrl.update(10.0, _snap(10.0, temp, soc), Prediction(10.0, ROUTE.window(5, N)))
+    assert st.fallback_active and 'state outside the model range' in st.fallback_reason
+    assert solver.solves == []
+    assert ctrl.command_at(10.0, _snap(10.0)).mode == 'fallback'
+
+
+@pytest.mark.parametrize('stamp_s, stale', [(10.0 + STEP_S + 0.5, True), (10.0 + STEP_S, False), (11.0, False),
+                                            (10.0 - S.supervision.prediction_max_age_s, False),
+                                            (10.0 - S.supervision.prediction_max_age_s - 0.5, True)])
+def test_a_prediction_from_further_ahead_than_a_step_or_older_than_the_limit_is_stale(stamp_s, stale):
+    solver = PlanSolver()
+    ctrl = OptimalController(S, solver=solver)
+    st = ctrl.update(10.0, _snap(10.0), Prediction(stamp_s, ROUTE.window(5, N + 20)))
+    assert st.fallback_active == stale and len(solver.solves) == (0 if stale else 1)
+    if stale:
+        assert 'stale prediction' in st.fallback_reason
