@@ -154,3 +154,20 @@ def test_regulator_charge_power_ramps_over_its_band_below_the_target(elec):
     # and the step asks the generator for it (within the rating, the buffer not at a limit)
     b = elec.step(target - 5 * REGULATOR_BAND, 1.0, 1500.0, 215.0, None)
     assert b.generator_power_w == pytest.approx(min(1500.0 + charge, float(elec.generator.available_power_w(215.0))))
+
+
+def test_a_full_buffer_without_load_stops_the_generator_and_the_flags_are_booleans(elec):
+    b = elec.step(elec.buffer.soc_max, 1.0, 0.0, 130.0, 1.0)
+    assert b.generator_power_w == 0.0 and b.buffer_power_w == 0.0 and b.generator_input_power_w == 0.0
+    assert b.soc == elec.buffer.soc_max and b.generator_overridden is True
+    free = elec.step(0.5, 1.0, 2000.0, 130.0, 0.3)     # within every limit: the command as it is
+    assert free.generator_overridden is False and free.unserved_power_w == 0.0
+    assert free.generator_power_w == pytest.approx(0.3 * elec.generator.max_power_w)
+
+
+def test_without_efficiency_the_step_leaves_the_engine_power_unknown(elec):
+    # with_efficiency=False skips the efficiency map (the engine-side power is NaN); the bus is the same.
+    a = elec.step(0.5, 1.0, 2000.0, 130.0, 0.3)
+    b = elec.step(0.5, 1.0, 2000.0, 130.0, 0.3, with_efficiency=False)
+    assert np.isnan(b.generator_input_power_w) and a.generator_input_power_w > a.generator_power_w
+    assert (b.soc, b.generator_power_w, b.buffer_power_w) == (a.soc, a.generator_power_w, a.buffer_power_w)
