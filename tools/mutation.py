@@ -34,7 +34,8 @@ FAST = ['-m', 'not slow and not processes and not linter']
 MODULES = {
     'audit': ('aux_truck', 'audit.py', ['src/aux_truck/test/test_audit.py'], FAST),
     'vehicle': ('aux_truck', 'vehicle.py',
-                ['src/aux_truck/test/test_vehicle.py', 'src/aux_truck/test/test_vecto_class5.py'], FAST),
+                ['src/aux_truck/test/test_vehicle_params.py', 'src/aux_truck/test/test_vehicle.py',
+                 'src/aux_truck/test/test_vecto_class5.py'], FAST),
     'powertrain': ('aux_truck', 'powertrain.py',
                    ['src/aux_truck/test/test_powertrain.py', 'src/aux_truck/test/test_vehicle.py'], FAST),
     'simulation': ('aux_truck', 'simulation.py', ['src/aux_truck/test/test_vehicle.py'], FAST),
