@@ -67,3 +67,44 @@ def test_declared_auxiliaries_by_name_or_directory_and_a_missing_file_named(tmp_
         vehicle_auxiliaries_w('vecto_class5_tractor', 'urban_night')
     with pytest.raises(VehicleError, match=r'declaration\.yaml: cannot read declaration facts'):
         vehicle_auxiliaries_w(tmp_path, 'long_haul')
+
+
+def test_the_class5_tractor_read_through_its_job_against_its_files_read_here():
+    import json
+    v = load_vehicle('vecto_class5_tractor')
+
+    def body(name):
+        return json.loads((CLASS5_DIR / name).read_text(encoding='utf-8-sig'))['Body']
+    veh, eng = body('Class5_Tractor.vveh'), body('Engine_325kW_12.7l.veng')
+    fld = np.loadtxt(CLASS5_DIR / '325kW.vfld', delimiter=',', skiprows=1, encoding='utf-8-sig')
+    rpm = math.pi / 30.0
+    assert v.name == CLASS5_DIR.name
+    assert v.idle_speed_rad_per_s == pytest.approx(float(veh['IdlingSpeed'] or eng['IdlingSpeed']) * rpm)
+    np.testing.assert_allclose(v.full_load_speed_rad_per_s, fld[:, 0] * rpm)
+    np.testing.assert_allclose(v.full_load_torque_nm, fld[:, 1])
+    assert v.max_engine_speed_rad_per_s == pytest.approx(fld[-1, 0] * rpm)
+    assert v.displacement_m3 == pytest.approx(float(eng['Displacement']) * 1e-6)
+    # the fuel map in kg/s: its fuel at the map's own points [g/h] / 3.6e6 (the speed lines merged within 1 rpm)
+    vmap = np.loadtxt(CLASS5_DIR / '325kW.vmap', delimiter=',', skiprows=1, encoding='utf-8-sig')
+    np.testing.assert_allclose(np.sort(v.fuel_map[:, 2]), np.sort(vmap[:, 2]) / 3.6e6, rtol=1e-12)
+    assert np.max(np.abs(np.sort(v.fuel_map[:, 0]) - np.sort(vmap[:, 0]) * rpm)) < 1.0 * rpm
+    # rolling resistance at the full 40 t by VECTO's formula with the long-haul axle shares
+    assert v.rolling_resistance == pytest.approx(
+        decl.vecto_rolling_resistance(v.mass_kg, v.axle_loads['long_haul'], 0.9), rel=1e-12)
+    assert set(v.axle_loads) == {'long_haul', 'other'}
+    # the wheel radius from the tyre and rim tables (the .vveh gives none)
+    assert float(veh.get('rdyn') or 0.0) == 0.0 and 0.45 < v.wheel_radius_m < 0.55
+    # standard-value losses (declaration.yaml): direct gear 14 + 0.012 max(n, 600) + 0.01 (|T| - 200) N m, axle
+    # 45.6 + 0.02 |T| N m: their affine fits within a few N m at 1200 rpm and 2000 N m
+    c = v.gearbox_loss_direct
+    assert c[0] + c[1] * 1200 * rpm + c[2] * 2000 == pytest.approx(14.0 + 0.012 * 1200 + 0.01 * 1800, abs=3.0)
+    c = v.axle_loss
+    assert c[0] + c[1] * 1200 * rpm + c[2] * 2000 == pytest.approx(45.6 + 0.02 * 2000, abs=3.0)
+    assert c[1] == pytest.approx(0.0, abs=1e-6)         # no speed term in the axle's standard values
+    # the retarder's drag map (the 2015 truck's, declaration.yaml) reproduced by its quadratic fit
+    table = np.loadtxt(VECTO_DIR / 'Retarder.vrlm', delimiter=',', skiprows=1, encoding='utf-8-sig')
+    d = v.retarder_drag
+    np.testing.assert_allclose(d[0] + d[1] * table[:, 0] * rpm + d[2] * (table[:, 0] * rpm) ** 2, table[:, 1],
+                               rtol=0.01)
+    # the cross-wind CdA curve of its segment
+    assert v.cda_curve is not None and np.all(np.asarray(v.cda_curve[1]) >= v.cda_m2)
