@@ -22,7 +22,8 @@ if TYPE_CHECKING:
     from aux_truck.vehicle import VehicleParams
 
 
-_INTERPOLATORS: dict[int, RegularGridInterpolator] = {}
+# id(fuel map) -> (the map, its interpolator); the map is kept so that its id cannot be reused by another array
+_INTERPOLATORS: dict[int, tuple[np.ndarray, RegularGridInterpolator]] = {}
 
 
 def fuel_interpolator(vehicle: VehicleParams) -> RegularGridInterpolator:
@@ -35,9 +36,9 @@ def fuel_interpolator(vehicle: VehicleParams) -> RegularGridInterpolator:
     RegularGridInterpolator interpolates bilinearly between lines. Unlike a Delaunay triangulation of
     the scattered points, this keeps the fuel strictly increasing with torque at every speed.
     """
-    key = id(vehicle.fuel_map)
+    fmap = vehicle.fuel_map
+    key = id(fmap)
     if key not in _INTERPOLATORS:
-        fmap = vehicle.fuel_map
         speeds = np.unique(fmap[:, 0])
         torques = np.unique(fmap[:, 1])
         grid = np.empty((len(speeds), len(torques)))
@@ -51,8 +52,9 @@ def fuel_interpolator(vehicle: VehicleParams) -> RegularGridInterpolator:
             values[above] = f_line[-1] + slope * (torques[above] - t_line[-1])
             values[torques < t_line[0]] = 0.0
             grid[i] = values
-        _INTERPOLATORS[key] = RegularGridInterpolator((speeds, torques), grid, bounds_error=False, fill_value=None)
-    return _INTERPOLATORS[key]
+        _INTERPOLATORS[key] = (fmap, RegularGridInterpolator((speeds, torques), grid, bounds_error=False,
+                                                             fill_value=None))
+    return _INTERPOLATORS[key][1]
 
 
 def torque_loss_nm(c, n, t):

@@ -175,3 +175,15 @@ def test_charge_air_heat_by_hand_and_its_bounds(veh):
     assert got[4] == 0.0 and got[5] == 0.0   # no air flow; no boost (the cooler outlet is above the intake)
     # a warmer day: the same compression from a warmer intake, more heat
     assert float(charge_air_heat_w(veh, 140.0, t_max, 35.0)) > got[1]
+
+
+def test_each_fuel_map_gets_its_own_interpolator_after_others_are_gone(veh):
+    # Trucks loaded and dropped one after another (a study over trucks): each one's fuel is its own map's, never the
+    # interpolator of an earlier map whose memory (and id) the new one happens to reuse.
+    import dataclasses
+    for k in range(1, 12):
+        fmap = veh.fuel_map.copy()
+        fmap[:, 2] *= k
+        truck = dataclasses.replace(veh, fuel_map=fmap)
+        np.testing.assert_allclose(fuel_interpolator(truck)(fmap[:, :2]), fmap[:, 2], rtol=1e-12, atol=1e-15)
+        del truck, fmap
