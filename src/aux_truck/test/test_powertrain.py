@@ -45,6 +45,7 @@ def test_input_torque_at_the_sign_change(veh):
     assert input_torque_for_output_nm(c, n, -9.0) == pytest.approx(0.0, abs=1e-12)
     assert input_torque_for_output_nm(c, n, -10.0) == pytest.approx(-1.0 / 1.2)
     assert input_torque_for_output_nm(c, n, -8.0) == pytest.approx(1.0 / 0.8)
+    assert input_torque_for_output_nm(c, n, -8.8) == pytest.approx(0.2 / 0.8)    # a small positive input torque
 
 
 def test_the_direct_gear_takes_the_direct_loss_map(veh):
@@ -62,9 +63,11 @@ def test_retarder_drag_reproduces_its_loss_map(veh):
     table = np.loadtxt(VECTO_DIR / 'Retarder.vrlm', delimiter=',', skiprows=1, encoding='utf-8-sig')
     fit = retarder_drag_nm(veh, table[:, 0] * RPM)
     np.testing.assert_allclose(fit, table[:, 1], rtol=0.01)
-    c = veh.retarder_drag
-    assert retarder_drag_nm(veh, 0.0) == pytest.approx(c[0])
-    assert retarder_drag_nm(veh, 200.0) == pytest.approx(c[0] + 200.0 * c[1] + 4e4 * c[2])
+    # the map's own fit has no linear term (1e-16): a truck with one, by hand
+    import dataclasses
+    other = dataclasses.replace(veh, retarder_drag=(10.0, 0.05, 2e-4))
+    assert retarder_drag_nm(other, 0.0) == pytest.approx(10.0)
+    assert retarder_drag_nm(other, 200.0) == pytest.approx(10.0 + 200.0 * 0.05 + 4e4 * 2e-4)
 
 
 def _trace(**fields):
@@ -94,17 +97,21 @@ def _hand_losses(veh, gear, v_mean, w_e, t_e, p_ret):
 
 
 def test_driveline_losses_by_hand_and_the_power_books_close(veh):
-    # Three steps: top (direct) gear with slip and acceleration, an indirect gear with the retarder braking while
-    # motoring, and neutral (no driveline loss).
+    # Four steps: top (direct) gear with slip and acceleration, an indirect gear with the retarder braking while
+    # motoring, creeping in first with a little retarder power, and neutral (no driveline loss). The bundled maps'
+    # fits have no speed term in the axle and retarder losses (1e-16): a truck with one, so that a sign shows.
+    import dataclasses
+    veh = dataclasses.replace(veh, axle_loss=(40.0, 0.03, 0.015), retarder_drag=(10.0, 0.02, 2e-4))
     top = len(veh.gear_ratios)
-    tr = _trace(gear=[top, 3, 0], speed_mps=[20.0, 8.0, 5.0], acceleration_mps2=[0.4, -0.5, 0.0], dt_s=0.5,
-                engine_speed_rad_per_s=[0.0, 0.0, 90.0], engine_torque_nm=[1200.0, -150.0, 300.0],
-                retarder_power_w=[0.0, 60e3, 0.0])
-    v_mean = [20.0 + 0.5 * 0.4 * 0.5, 8.0 - 0.5 * 0.5 * 0.5]
-    w_gin = [v / veh.wheel_radius_m * veh.axle_ratio * veh.gear_ratios[g - 1] for v, g in zip(v_mean, (top, 3))]
-    tr.engine_speed_rad_per_s[:2] = [w_gin[0] + 4.0, w_gin[1]]     # 4 rad/s of clutch slip in the first step
+    creep = 0.5 * veh.wheel_radius_m / veh.axle_ratio       # a propeller shaft at 0.5 rad/s
+    tr = _trace(gear=[top, 3, 1, 0], speed_mps=[20.0, 8.0, creep, 5.0], acceleration_mps2=[0.4, -0.5, 0.0, 0.0],
+                dt_s=0.5, engine_speed_rad_per_s=[0.0, 0.0, 0.0, 90.0], engine_torque_nm=[1200.0, -150.0, 20.0, 300.0],
+                retarder_power_w=[0.0, 60e3, 100.0, 0.0])
+    v_mean = [20.0 + 0.5 * 0.4 * 0.5, 8.0 - 0.5 * 0.5 * 0.5, creep]
+    w_gin = [v / veh.wheel_radius_m * veh.axle_ratio * veh.gear_ratios[g - 1] for v, g in zip(v_mean, (top, 3, 1))]
+    tr.engine_speed_rad_per_s[:3] = [w_gin[0] + 4.0, w_gin[1], w_gin[2]]   # 4 rad/s of clutch slip in the first
     got = driveline_losses_w(veh, tr)
-    for k, (g, p_ret) in enumerate([(top, 0.0), (3, 60e3)]):
+    for k, (g, p_ret) in enumerate([(top, 0.0), (3, 60e3), (1, 100.0)]):
         parts, wheel_w = _hand_losses(veh, g, v_mean[k], tr.engine_speed_rad_per_s[k], tr.engine_torque_nm[k], p_ret)
         assert got[k] == pytest.approx(sum(parts.values()), rel=1e-12)
         # engine power = driveline losses + retarder power + power at the wheels
@@ -112,7 +119,7 @@ def test_driveline_losses_by_hand_and_the_power_books_close(veh):
         assert engine_w == pytest.approx(got[k] + p_ret + wheel_w, rel=1e-9)
     assert parts['axle'] > 0.0 and parts['retarder'] > 0.0
     assert got[0] > 4.0 * 1200.0    # the slip term is in
-    assert got[2] == 0.0
+    assert got[3] == 0.0
 
 
 def test_driveline_losses_take_the_mean_speed_over_the_step_never_below_standstill(veh):
