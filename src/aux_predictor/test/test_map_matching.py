@@ -239,3 +239,70 @@ def test_a_return_trip_is_ambiguous_until_the_vehicle_moves():
     _feed(m, route, np.arange(0.0, 5.0), np.full(5, 4000.0), speed=0.0)
     e = m.estimate(4.0)
     assert e.state == ACQUIRING and e.confidence <= 0.25
+
+
+def _feed_without_speed(matcher, route, t_fix, s_fix):
+    polyline = route_polyline(route)
+    lat, lon = position_at_distance(route, s_fix, polyline=polyline)
+    return [matcher.update_fix(tk, la, lo) for tk, la, lo in zip(t_fix, lat, lon)]
+
+
+@pytest.mark.parametrize('start_m', [3000.0, 17000.0])
+def test_a_return_trip_is_told_apart_by_the_motion_without_speed_readings(start_m):
+    # No speed sensor: each branch may advance from -2 m/s to the top speed; the other carriageway is passed the
+    # other way (its route distance falls), so the motion rules it out. Fixes every 2 s, late on the clock. (Between
+    # fixes closer than about 1.3 s apart at 22 m/s the backward advance stays inside the fixes' noise slack, 28 m at
+    # 5 m, and the branches are told apart only by max_ambiguous_fixes: doc/testing.md.)
+    route = out_and_back_route()
+    m = MapMatcher(route)
+    t = 1000.0 + 2.0 * np.arange(8)
+    results = _feed_without_speed(m, route, t, start_m + 22.0 * (t - t[0]))
+    assert all(r.accepted for r in results)
+    e = m.estimate(t[-1])
+    assert e.state == LOCKED and e.confidence > 0.5
+    assert e.distance_m == pytest.approx(start_m + 22.0 * (t[-1] - t[0]), abs=10.0)
+
+
+@pytest.mark.parametrize('dt_s', [1.0, 3.0])
+def test_a_return_trip_with_speed_readings_settles_on_the_branch_that_moves_with_them(dt_s):
+    route = out_and_back_route()
+    for start_m in (6500.0, 13500.0):
+        m = MapMatcher(route)
+        t = 500.0 + dt_s * np.arange(int(24 / dt_s))
+        _feed(m, route, t, start_m + 22.0 * (t - t[0]), speed=22.0)
+        e = m.estimate(t[-1])
+        assert e.state == LOCKED
+        assert e.distance_m == pytest.approx(start_m + 22.0 * (t[-1] - t[0]), abs=5.0)
+
+
+def test_standing_on_a_return_trip_the_branches_are_dropped_after_max_ambiguous_fixes():
+    # Standing still both carriageways fit; after cfg.max_ambiguous_fixes fixes the hypotheses are given up and the
+    # filter's own branch locks.
+    from aux_predictor.map_matching import MatcherConfig
+    route = out_and_back_route()
+    m = MapMatcher(route, MatcherConfig(max_ambiguous_fixes=10))
+    t = np.arange(0.0, 10.0)
+    _feed(m, route, t, np.full(len(t), 4000.0), speed=0.0)    # the first fix starts; 9 more are ambiguous
+    e = m.estimate(9.0)
+    assert e.state == ACQUIRING and e.confidence <= 0.25      # half the trust of acquiring, shared by two branches
+    _feed(m, route, [10.0], [4000.0], speed=0.0)              # the 10th ambiguous fix
+    e = m.estimate(10.0)
+    assert e.state == LOCKED and e.confidence > 0.5
+    assert min(abs(e.distance_m - 4000.0), abs(e.distance_m - (route.length_m - 4000.0))) < 5.0
+
+
+def test_every_rejection_is_counted_and_names_its_candidate(straight):
+    m = MapMatcher(straight)
+    assert (m.n_accepted, m.n_rejected) == (0, 0)
+    m.record_rejection('receiver reports no fix')
+    assert m.n_rejected == 1 and m.estimate().last_rejection == 'receiver reports no fix'
+    proj = LocalProjection.about(*route_polyline(straight))
+    lat, lon = proj.to_wgs84(0.0, 3000.0)   # far off the road
+    res = m.update_fix(0.0, float(lat), float(lon))
+    assert m.n_rejected == 2 and not res.accepted
+    assert math.isfinite(res.candidate_distance_m) and res.cross_track_m > 1000.0
+    res = m.update_fix(1.0, float('nan'), 8.0)
+    assert m.n_rejected == 3 and 'not finite' in res.reason
+    t = np.arange(2.0, 6.0)
+    _feed(m, straight, t, 1000.0 + 22.0 * (t - 2.0))
+    assert (m.n_accepted, m.n_rejected) == (4, 3)
