@@ -54,9 +54,9 @@ MODULES = {
     'discretisation': ('aux_controller', 'discretisation.py',
                        ['src/aux_controller/test/test_discretisation.py',
                         'src/aux_controller/test/test_model_properties.py'], FAST),
-    # every nlp test builds fatrop solvers: scored on a budget (doc/testing.md); the 120-stage ones first
-    'nlp': ('aux_controller', 'nlp.py',
-            ['src/aux_controller/test/test_electrical_limits.py', 'src/aux_controller/test/test_optima.py'], FAST),
+    # every nlp test builds fatrop solvers: the smallest ones (120 stages, 30 s for the file), on a budget
+    # (doc/testing.md); test_optima.py (several minutes) covers it in `make test`
+    'nlp': ('aux_controller', 'nlp.py', ['src/aux_controller/test/test_electrical_limits.py'], FAST),
     # the stand-in solver's supervision tests (fast) and the ones with a 120-stage NLP
     'receding_horizon': ('aux_controller', 'receding_horizon.py',
                          ['src/aux_controller/test/test_receding_horizon_supervision.py',
