@@ -11,7 +11,7 @@ import pytest
 
 from aux_common.units import G_MPS2
 from aux_truck import declaration as decl
-from aux_truck.vehicle import CLASS5_DIR, load_vehicle, vehicle_auxiliaries_w, VECTO_DIR, VehicleError
+from aux_truck.vehicle import CLASS5_DIR, load_vehicle, VECTO_DIR, vehicle_auxiliaries_w, VehicleError
 
 
 @pytest.mark.parametrize('grade', [0.0, 0.03, -0.05])
