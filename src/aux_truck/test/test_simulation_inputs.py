@@ -1,0 +1,99 @@
+"""
+The simulation's inputs and small outputs: the ranges it accepts (edges included), what it passes on, fuel per 100 km.
+
+Short routes (a few hundred metres), so each run costs well under a second; the expected figures are computed from
+the inputs.
+"""
+import dataclasses
+import math
+import types
+
+import numpy as np
+import pytest
+
+from aux_common.signals import Route
+from aux_truck.driver import DriverOptions, VECTO_DRIVER
+from aux_truck.simulation import simulate_from, simulate_route, trace_fuel_l_per_100km
+from aux_truck.vehicle import load_vehicle, VECTO_DIR, VehicleError
+
+
+def _route(length_m=800.0, grade=0.0, limit_kmh=60.0):
+    s = np.array([0.0, length_m / 2, length_m])
+    return Route(name='short', distance_m=s, altitude_m=grade * s, grade=np.full(3, grade),
+                 speed_limit_mps=np.full(3, limit_kmh / 3.6), stop_duration_s=np.zeros(3))
+
+
+def test_fuel_per_100km_is_the_fuel_over_the_distance_with_the_last_step_by_hand():
+    veh = load_vehicle(VECTO_DIR)
+    trace = types.SimpleNamespace(fuel_rate_kg_per_s=np.array([0.004, 0.006, 0.005, 0.0]), dt_s=2.0,
+                                  distance_m=np.array([1000.0, 1040.0, 1090.0, 1130.0]),
+                                  speed_mps=np.array([20.0, 25.0, 20.0, 15.0]))
+    fuel_l = (0.004 + 0.006 + 0.005) * 2.0 / veh.fuel_density_kg_per_l
+    dist_m = 1130.0 - 1000.0 + 15.0 * 2.0     # the last sample's step is driven too
+    assert trace_fuel_l_per_100km(trace, veh) == pytest.approx(fuel_l / dist_m * 1e5, rel=1e-12)
+    assert trace_fuel_l_per_100km(trace) == pytest.approx(fuel_l / dist_m * 1e5, rel=1e-12)   # the default truck
+    other = dataclasses.replace(veh, fuel_density_kg_per_l=0.8)
+    assert trace_fuel_l_per_100km(trace, other) == pytest.approx(
+        (0.015 * 2.0 / 0.8) / dist_m * 1e5, rel=1e-12)
+
+
+def test_the_edges_of_the_accepted_ranges_are_accepted():
+    route = _route()
+    assert len(simulate_from(route, 0.0, 0.0, 5.0)) == 5              # from the route's start, standing
+    assert len(simulate_from(route, 400.0, 10.0, 0.5, dt_s=0.5)) == 1
+    assert len(simulate_from(route, route.length_m, 0.0, 5.0)) <= 1  # at its end: accepted, nothing left to drive
+    assert len(simulate_route(route, dt_s=10.0)) > 0
+    for ambient in (-50.0, 60.0):
+        assert np.all(simulate_route(route, ambient_temp_degc=ambient).ambient_temp_degc == ambient)
+    assert len(simulate_route(route, aux_power_w=99e3)) > 0
+
+
+@pytest.mark.parametrize('call, match', [
+    (lambda r: simulate_from(r, -1.0, 0.0, 5.0), 'start_distance_m -1.0 outside route short'),
+    (lambda r: simulate_from(r, r.length_m + 1.0, 0.0, 5.0), 'outside route short'),
+    (lambda r: simulate_from(r, 10.0, -0.1, 5.0), 'start_speed_mps must be >= 0, got -0.1'),
+    (lambda r: simulate_from(r, 10.0, math.nan, 5.0), 'start_speed_mps must be >= 0, got nan'),
+    (lambda r: simulate_from(r, 10.0, 0.0, 0.0), 'duration_s must be > 0, got 0.0'),
+    (lambda r: simulate_route(r, dt_s=10.5), r'dt_s must be in \(0, 10\] s, got 10.5'),
+    (lambda r: simulate_route(r, ambient_temp_degc=-50.5), 'ambient_temp_degc must be in -50..60 degC, got -50.5'),
+    (lambda r: simulate_route(r, ambient_temp_degc=60.5), 'ambient_temp_degc must be in -50..60 degC'),
+    (lambda r: simulate_route(r, ambient_temp_degc=math.nan), 'ambient_temp_degc must be in -50..60 degC'),
+    (lambda r: simulate_route(r, aux_power_w=100e3), 'aux_power_w must be in 0..100 kW, got 100000.0'),
+    (lambda r: simulate_route(r, aux_power_w=math.inf), 'aux_power_w must be in 0..100 kW, got inf'),
+])
+def test_out_of_range_inputs_are_refused_with_the_value(call, match):
+    with pytest.raises(VehicleError, match=match):
+        call(_route())
+
+
+def test_the_defaults_are_20_degc_and_no_auxiliary_power_and_the_given_truck_and_driver_are_used():
+    route = _route(3000.0, grade=0.02, limit_kmh=80.0)
+    base = simulate_route(route)
+    assert np.all(base.ambient_temp_degc == 20.0)
+    same = simulate_route(route, vehicle=load_vehicle(), ambient_temp_degc=20.0, aux_power_w=0.0, driver='paper')
+    for name in ('speed_mps', 'engine_torque_nm', 'fuel_rate_kg_per_s', 'charge_air_heat_w'):
+        np.testing.assert_array_equal(getattr(base, name), getattr(same, name))
+    # 20 kW of auxiliaries off the full-load torque: a slower climb from standstill
+    aux = simulate_route(route, aux_power_w=20e3)
+    assert aux.time_s[-1] > base.time_s[-1]
+    # a lighter truck climbs faster; the VECTO driver drives differently
+    light = simulate_route(route, vehicle=load_vehicle().at_mass(20000.0))
+    assert light.time_s[-1] < base.time_s[-1]
+    vecto = simulate_route(route, driver='vecto')
+    assert not np.array_equal(vecto.speed_mps, base.speed_mps[:len(vecto)])
+    # the forecast from mid-route takes the truck and the driver too
+    fc = simulate_from(route, 1000.0, 15.0, 30.0, vehicle=load_vehicle().at_mass(20000.0), driver=VECTO_DRIVER)
+    ref = simulate_from(route, 1000.0, 15.0, 30.0)
+    assert not np.array_equal(fc.speed_mps, ref.speed_mps)
+
+
+def test_the_engine_inertia_adds_to_the_accelerated_mass_only_for_a_driver_that_asks_for_it():
+    # The VECTO driver's engine inertia, (i_gear i_axle / r)^2 J on top of the mass in each gear: with a heavy flywheel
+    # the truck starts slower; the paper's driver ignores it.
+    route = _route(600.0, limit_kmh=60.0)
+    heavy = dataclasses.replace(load_vehicle(), engine_inertia_kg_m2=20.0)
+    with_j = DriverOptions(name='with_inertia', engine_inertia=True)
+    assert simulate_route(route, vehicle=heavy, driver=with_j).time_s[-1] > \
+        simulate_route(route, vehicle=load_vehicle(), driver=with_j).time_s[-1]
+    np.testing.assert_array_equal(simulate_route(route, vehicle=heavy).speed_mps,
+                                  simulate_route(route, vehicle=load_vehicle()).speed_mps)
