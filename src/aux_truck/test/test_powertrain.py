@@ -131,8 +131,10 @@ def test_driveline_losses_take_the_mean_speed_over_the_step_never_below_standsti
 
 
 def test_fuel_map_grid_holds_the_nodes_extends_above_full_load_and_cuts_below_drag(veh):
-    fmap = veh.fuel_map
-    f = fuel_interpolator(veh)
+    # A copy of the map: the truck's own interpolator, built here (not one cached by an earlier test)
+    import dataclasses
+    fmap = veh.fuel_map.copy()
+    f = fuel_interpolator(dataclasses.replace(veh, fuel_map=fmap))
     speeds = np.unique(fmap[:, 0])
     torques = np.unique(fmap[:, 1])
     np.testing.assert_allclose(f(fmap[:, :2]), fmap[:, 2], rtol=1e-12, atol=1e-15)
@@ -158,6 +160,10 @@ def test_fuel_map_grid_holds_the_nodes_extends_above_full_load_and_cuts_below_dr
     hi = fmap[np.isclose(fmap[:, 0], speeds[2]) & (fmap[:, 1] == t), 2][0]
     mid = 0.25 * speeds[1] + 0.75 * speeds[2]
     assert float(f([[mid, t]])[0]) == pytest.approx(0.25 * lo + 0.75 * hi, rel=1e-12)
+    # outside the grid the interpolator extrapolates linearly instead of refusing (the callers clip first)
+    top = [[speeds[-1], torques[-1]], [speeds[-1], torques[-1] + 100.0], [speeds[-1] + 10.0, torques[-1]]]
+    out = f(top)
+    assert np.all(np.isfinite(out)) and out[1] > out[0]
 
 
 def _hand_charge_air_w(veh, w, t, ambient_degc):
