@@ -153,3 +153,23 @@ def test_a_prediction_from_further_ahead_than_a_step_or_older_than_the_limit_is_
     assert st.fallback_active == stale and len(solver.solves) == (0 if stale else 1)
     if stale:
         assert 'stale prediction' in st.fallback_reason
+
+
+@pytest.mark.parametrize('temp, soc', [(0.0, 0.5), (120.0, 0.5), (85.0, 0.0), (85.0, 1.0)])
+def test_the_edges_of_the_models_range_are_in_it(temp, soc):
+    solver = PlanSolver()
+    ctrl = OptimalController(S, solver=solver)
+    st = ctrl.update(10.0, _snap(10.0, temp, soc), Prediction(10.0, ROUTE.window(5, N)))
+    assert not st.fallback_active and len(solver.solves) == 1
+
+
+def test_a_stale_prediction_after_a_plan_hands_the_commands_to_the_fallback():
+    # The plan in force is kept for later, but while the inputs are bad the rule-based fallback commands.
+    ctrl, solver = _solved_at_10()
+    st = ctrl.update(12.0, _snap(12.0), Prediction(12.0 - S.supervision.prediction_max_age_s - 1.0,
+                                                  ROUTE.window(0, N + 20)))
+    assert st.fallback_active and 'stale' in st.fallback_reason
+    assert ctrl.command_at(12.0, _snap(12.0)).mode == 'fallback' and ctrl.plan_ahead(12.0, 3) == []
+    st = ctrl.update(14.0, _snap(14.0), Prediction(14.0, ROUTE.window(7, N)))
+    assert not st.fallback_active and len(solver.solves) == 2        # good inputs again: solved at once
+    assert ctrl.command_at(14.0, _snap(14.0)).mode == 'optimal'
