@@ -166,8 +166,8 @@ def test_the_edges_of_the_models_range_are_in_it(temp, soc):
 def test_a_stale_prediction_after_a_plan_hands_the_commands_to_the_fallback():
     # The plan in force is kept for later, but while the inputs are bad the rule-based fallback commands.
     ctrl, solver = _solved_at_10()
-    st = ctrl.update(12.0, _snap(12.0), Prediction(12.0 - S.supervision.prediction_max_age_s - 1.0,
-                                                  ROUTE.window(0, N + 20)))
+    old = Prediction(12.0 - S.supervision.prediction_max_age_s - 1.0, ROUTE.window(0, N + 20))
+    st = ctrl.update(12.0, _snap(12.0), old)
     assert st.fallback_active and 'stale' in st.fallback_reason
     assert ctrl.command_at(12.0, _snap(12.0)).mode == 'fallback' and ctrl.plan_ahead(12.0, 3) == []
     st = ctrl.update(14.0, _snap(14.0), Prediction(14.0, ROUTE.window(7, N)))
