@@ -57,7 +57,9 @@ MODULES = {
                         'src/aux_controller/test/test_model_properties.py'], FAST),
     # every nlp test builds fatrop solvers: the smallest ones (120 stages, 30 s for the file), on a budget
     # (doc/testing.md); test_optima.py (several minutes) covers it in `make test`
-    'nlp': ('aux_controller', 'nlp.py', ['src/aux_controller/test/test_electrical_limits.py'], FAST),
+    'nlp': ('aux_controller', 'nlp.py',
+            ['src/aux_controller/test/test_nlp_fallback_chain.py', 'src/aux_controller/test/test_electrical_limits.py'],
+            FAST),
     # the stand-in solver's supervision tests (fast) and the ones with a 120-stage NLP
     'receding_horizon': ('aux_controller', 'receding_horizon.py',
                          ['src/aux_controller/test/test_receding_horizon_supervision.py',
