@@ -33,11 +33,16 @@ FAST = ['-m', 'not slow and not processes and not linter']
 # module name -> (package, file in the package, test paths relative to the workspace, extra pytest arguments)
 MODULES = {
     'audit': ('aux_truck', 'audit.py', ['src/aux_truck/test/test_audit.py'], FAST),
-    'vehicle': ('aux_truck', 'vehicle.py', ['src/aux_truck/test/test_vehicle.py'], FAST),
-    'powertrain': ('aux_truck', 'powertrain.py', ['src/aux_truck/test/test_vehicle.py'], FAST),
-    'simulation': ('aux_truck', 'simulation.py', ['src/aux_truck/test/test_vehicle.py'], FAST),
+    'vehicle': ('aux_truck', 'vehicle.py',
+                ['src/aux_truck/test/test_vehicle_params.py', 'src/aux_truck/test/test_vehicle.py',
+                 'src/aux_truck/test/test_vecto_class5.py'], FAST),
+    'powertrain': ('aux_truck', 'powertrain.py',
+                   ['src/aux_truck/test/test_powertrain.py', 'src/aux_truck/test/test_vehicle.py'], FAST),
+    'simulation': ('aux_truck', 'simulation.py',
+                   ['src/aux_truck/test/test_simulation_inputs.py', 'src/aux_truck/test/test_vehicle.py'], FAST),
     'cooling': ('aux_plant', 'cooling.py',
-                ['src/aux_plant/test/test_cooling.py', 'src/aux_plant/test/test_properties.py'], FAST),
+                ['src/aux_plant/test/test_cooling_hand.py', 'src/aux_plant/test/test_cooling.py',
+                 'src/aux_plant/test/test_properties.py'], FAST),
     'electrical': ('aux_plant', 'electrical.py',
                    ['src/aux_plant/test/test_electrical.py', 'src/aux_plant/test/test_properties.py'], FAST),
     'model': ('aux_controller', 'model.py',
@@ -50,9 +55,15 @@ MODULES = {
     'discretisation': ('aux_controller', 'discretisation.py',
                        ['src/aux_controller/test/test_discretisation.py',
                         'src/aux_controller/test/test_model_properties.py'], FAST),
-    'nlp': ('aux_controller', 'nlp.py', ['src/aux_controller/test/test_optima.py'], FAST),
+    # every nlp test builds fatrop solvers: the smallest ones (120 stages, 30 s for the file), on a budget
+    # (doc/testing.md); test_optima.py (several minutes) covers it in `make test`
+    'nlp': ('aux_controller', 'nlp.py',
+            ['src/aux_controller/test/test_nlp_fallback_chain.py', 'src/aux_controller/test/test_electrical_limits.py'],
+            FAST),
+    # the stand-in solver's supervision tests (fast) and the ones with a 120-stage NLP
     'receding_horizon': ('aux_controller', 'receding_horizon.py',
-                         ['src/aux_controller/test/test_receding_horizon.py'], FAST),
+                         ['src/aux_controller/test/test_receding_horizon_supervision.py',
+                          'src/aux_controller/test/test_receding_horizon.py'], FAST),
     'guard': ('aux_controller', 'guard.py', ['src/aux_controller/test/test_guard.py'], FAST),
     'forecast': ('aux_predictor', 'forecast.py',
                  ['src/aux_predictor/test/test_forecast.py', 'src/aux_predictor/test/test_forecast_vehicle.py'], FAST),

@@ -1,0 +1,110 @@
+"""
+The truck's parameter object by hand: road load, the truck at another mass, the declared auxiliaries' file.
+
+Expected figures are computed here from the parameters as read, so the tests hold for any truck the files describe.
+"""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from aux_common.units import G_MPS2
+from aux_truck import declaration as decl
+from aux_truck.vehicle import CLASS5_DIR, load_vehicle, VECTO_DIR, vehicle_auxiliaries_w, VehicleError
+
+
+@pytest.mark.parametrize('grade', [0.0, 0.03, -0.05])
+def test_road_load_is_grade_rolling_and_air_resistance_by_hand(grade):
+    v = load_vehicle(VECTO_DIR)
+    speed = np.array([0.0, 10.0, 24.0])
+    a = math.atan(grade)
+    want = (v.mass_kg * G_MPS2 * (math.sin(a) + v.rolling_resistance * math.cos(a))
+            + 0.5 * v.air_density_kg_per_m3 * v.cda_m2 * speed ** 2)
+    np.testing.assert_allclose(v.road_load_n(speed, grade), want, rtol=1e-12)
+    assert v.cda_at(17.0) == v.cda_m2          # the generic truck: a constant CdA
+
+
+def test_road_load_of_the_class5_tractor_takes_the_crosswind_cda_at_each_speed():
+    v = load_vehicle('vecto_class5_tractor')
+    speeds, cdas = v.cda_curve
+    s = np.array([speeds[1], 0.5 * (speeds[2] + speeds[3]), 22.0])
+    cda = np.interp(s, speeds, cdas)
+    assert not np.allclose(cda, v.cda_m2)      # the curve differs from the constant
+    np.testing.assert_allclose(v.cda_at(s), cda, rtol=1e-12)
+    want = v.mass_kg * G_MPS2 * v.rolling_resistance + 0.5 * v.air_density_kg_per_m3 * cda * s ** 2
+    np.testing.assert_allclose(v.road_load_n(s, 0.0), want, rtol=1e-12)
+
+
+def test_the_class5_tractor_at_another_mass_takes_the_missions_axle_loads():
+    v = load_vehicle('vecto_class5_tractor')
+    for mission, group in (('long_haul', 'long_haul'), ('regional_delivery', 'other'), ('urban_delivery', 'other')):
+        light = v.at_mass(25000.0, mission)
+        assert light.mass_kg == 25000.0 and isinstance(light.mass_kg, float)
+        want = decl.vecto_rolling_resistance(25000.0, v.axle_loads[group], v.rolling_resistance_exponent)
+        assert light.rolling_resistance == pytest.approx(want, rel=1e-12)
+        assert dataclasses.replace(light, mass_kg=v.mass_kg, rolling_resistance=v.rolling_resistance) == v
+    assert v.axle_loads['long_haul'] != v.axle_loads['other']
+    assert v.at_mass(25000.0).rolling_resistance != v.at_mass(25000.0, 'regional_delivery').rolling_resistance
+    # a load-dependent RRC: the lighter truck rolls with a higher coefficient (VECTO's exponent 0.9 < 1)
+    assert v.at_mass(25000.0).rolling_resistance > v.at_mass(40000.0).rolling_resistance
+
+
+@pytest.mark.parametrize('mass', [7100.0, 0.0, math.nan, math.inf, '30000'])
+def test_a_mass_at_or_below_the_curb_mass_or_not_a_number_is_refused(mass):
+    v = load_vehicle('vecto_class5_tractor')
+    curb = v.curb_mass_kg
+    with pytest.raises(VehicleError, match=f'must be above the curb mass {curb:g} kg'):
+        v.at_mass(curb if mass == 7100.0 else mass)
+
+
+def test_declared_auxiliaries_by_name_or_directory_and_a_missing_file_named(tmp_path):
+    by_name = vehicle_auxiliaries_w('vecto_class5_tractor', 'long_haul')
+    assert by_name and all(isinstance(w, float) and w > 0.0 for w in by_name.values())
+    assert vehicle_auxiliaries_w(CLASS5_DIR, 'long_haul') == by_name
+    assert vehicle_auxiliaries_w(str(CLASS5_DIR), 'long_haul') == by_name
+    with pytest.raises(VehicleError, match='no auxiliary powers for mission .urban_night'):
+        vehicle_auxiliaries_w('vecto_class5_tractor', 'urban_night')
+    with pytest.raises(VehicleError, match=r'declaration\.yaml: cannot read declaration facts'):
+        vehicle_auxiliaries_w(tmp_path, 'long_haul')
+
+
+def test_the_class5_tractor_read_through_its_job_against_its_files_read_here():
+    import json
+    v = load_vehicle('vecto_class5_tractor')
+
+    def body(name):
+        return json.loads((CLASS5_DIR / name).read_text(encoding='utf-8-sig'))['Body']
+    veh, eng = body('Class5_Tractor.vveh'), body('Engine_325kW_12.7l.veng')
+    fld = np.loadtxt(CLASS5_DIR / '325kW.vfld', delimiter=',', skiprows=1, encoding='utf-8-sig')
+    rpm = math.pi / 30.0
+    assert v.name == CLASS5_DIR.name
+    assert v.idle_speed_rad_per_s == pytest.approx(float(veh['IdlingSpeed'] or eng['IdlingSpeed']) * rpm)
+    np.testing.assert_allclose(v.full_load_speed_rad_per_s, fld[:, 0] * rpm)
+    np.testing.assert_allclose(v.full_load_torque_nm, fld[:, 1])
+    assert v.max_engine_speed_rad_per_s == pytest.approx(fld[-1, 0] * rpm)
+    assert v.displacement_m3 == pytest.approx(float(eng['Displacement']) * 1e-6)
+    # the fuel map in kg/s: its fuel at the map's own points [g/h] / 3.6e6 (the speed lines merged within 1 rpm)
+    vmap = np.loadtxt(CLASS5_DIR / '325kW.vmap', delimiter=',', skiprows=1, encoding='utf-8-sig')
+    np.testing.assert_allclose(np.sort(v.fuel_map[:, 2]), np.sort(vmap[:, 2]) / 3.6e6, rtol=1e-12)
+    assert np.max(np.abs(np.sort(v.fuel_map[:, 0]) - np.sort(vmap[:, 0]) * rpm)) < 1.0 * rpm
+    # rolling resistance at the full 40 t by VECTO's formula with the long-haul axle shares
+    assert v.rolling_resistance == pytest.approx(
+        decl.vecto_rolling_resistance(v.mass_kg, v.axle_loads['long_haul'], 0.9), rel=1e-12)
+    assert set(v.axle_loads) == {'long_haul', 'other'}
+    # the wheel radius from the tyre and rim tables (the .vveh gives none)
+    assert float(veh.get('rdyn') or 0.0) == 0.0 and 0.45 < v.wheel_radius_m < 0.55
+    # standard-value losses (declaration.yaml): direct gear 14 + 0.012 max(n, 600) + 0.01 (|T| - 200) N m, axle
+    # 45.6 + 0.02 |T| N m: their affine fits within a few N m at 1200 rpm and 2000 N m
+    c = v.gearbox_loss_direct
+    assert c[0] + c[1] * 1200 * rpm + c[2] * 2000 == pytest.approx(14.0 + 0.012 * 1200 + 0.01 * 1800, abs=3.0)
+    c = v.axle_loss
+    assert c[0] + c[1] * 1200 * rpm + c[2] * 2000 == pytest.approx(45.6 + 0.02 * 2000, abs=3.0)
+    assert c[1] == pytest.approx(0.0, abs=1e-6)         # no speed term in the axle's standard values
+    # the retarder's drag map (the 2015 truck's, declaration.yaml) reproduced by its quadratic fit
+    table = np.loadtxt(VECTO_DIR / 'Retarder.vrlm', delimiter=',', skiprows=1, encoding='utf-8-sig')
+    d = v.retarder_drag
+    np.testing.assert_allclose(d[0] + d[1] * table[:, 0] * rpm + d[2] * (table[:, 0] * rpm) ** 2, table[:, 1],
+                               rtol=0.01)
+    # the cross-wind CdA curve of its segment
+    assert v.cda_curve is not None and np.all(np.asarray(v.cda_curve[1]) >= v.cda_m2)
