@@ -255,6 +255,7 @@ class Prediction:
     data: ExternalSeries       # sample k holds from stamp + k h
     source: str = 'oracle'
     confidence: float = 1.0
+    trusted_horizon_s: float = math.inf   # [s] beyond this the forecast is not trusted (Prediction.msg)
 
 
 class Controller(Protocol):
@@ -293,7 +294,8 @@ class Controller(Protocol):
 # The fields of aux_msgs/msg/Prediction.msg that Forecast carries, in the message's order.
 PREDICTION_FIELDS = ('source', 'confidence', 'distance_m', 'time_from_stamp_s', 'distance_ahead_m',
                      'v1_heat_to_coolant_w', 'v2_charge_air_heat_w', 'v3_vehicle_speed_mps',
-                     'v4_electrical_load_w', 'fuel_injected', 'ambient_temp_degc', 'engine_speed_rad_per_s')
+                     'v4_electrical_load_w', 'fuel_injected', 'ambient_temp_degc', 'engine_speed_rad_per_s',
+                     'trusted_horizon_s')
 
 
 class ForecastError(ValueError):
@@ -332,6 +334,7 @@ class Forecast:
     drive_power_w: np.ndarray             # [W] at the wheels, negative when braking (not in the message)
     retarder_power_w: np.ndarray          # [W] >= 0 (not in the message)
     engine_speed_rad_per_s: np.ndarray | None = None   # [rad/s] crankshaft; None: unknown (empty in the message)
+    trusted_horizon_s: float = math.inf   # [s] how far ahead the forecast is trusted; inf: all of it
 
     def external_variables(self) -> tuple[np.ndarray, np.ndarray]:
         """(v [n, 4] in the control model's EXTERNAL order v1..v4, delta [n] as 0/1 floats)."""

@@ -85,6 +85,21 @@ def engine_speed(msg, n: int) -> np.ndarray | None:
     return speed
 
 
+def trusted_horizon(msg) -> float:
+    """
+    The trusted horizon [s] of an aux_msgs/Prediction.
+
+    inf when the message has no such field (older bags) or it is NaN (unknown); a negative value is a
+    MessageError.
+    """
+    value = float(getattr(msg, 'trusted_horizon_s', math.inf))
+    if math.isnan(value):
+        return math.inf
+    if value < 0.0:
+        raise MessageError(f'trusted_horizon_s must be >= 0, got {value}')
+    return value
+
+
 def prediction(msg, stamp_s: float, step_s: float) -> Prediction:
     """The controller's Prediction from an aux_msgs/Prediction on a grid of step_s, stamped stamp_s."""
     grid = np.asarray(msg.time_from_stamp_s, dtype=float)
@@ -106,4 +121,4 @@ def prediction(msg, stamp_s: float, step_s: float) -> Prediction:
         data = ExternalSeries(v, delta, float(msg.ambient_temp_degc), engine_speed_rad_per_s=speed)
     except ExternalSeriesError as exc:
         raise MessageError(str(exc)) from None
-    return Prediction(stamp_s, data, msg.source, float(msg.confidence))
+    return Prediction(stamp_s, data, msg.source, float(msg.confidence), trusted_horizon(msg))

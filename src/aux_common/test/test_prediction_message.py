@@ -7,6 +7,8 @@ the field.
 """
 from __future__ import annotations
 
+import dataclasses
+import math
 import types
 
 import numpy as np
@@ -52,9 +54,10 @@ def test_message_without_the_field_is_read_as_before():
     """A Prediction recorded before the field existed (rosbags gives the old definition's attributes)."""
     full = fill_prediction(PredictionMsg(), _forecast())
     old = types.SimpleNamespace(**{name: getattr(full, name) for name in PREDICTION_FIELDS
-                                   if name != 'engine_speed_rad_per_s'})
+                                   if name not in ('engine_speed_rad_per_s', 'trusted_horizon_s')})
     p = prediction(old, 40.0, 1.0)
     assert p.data.engine_speed_rad_per_s is None
+    assert p.trusted_horizon_s == math.inf     # trusted all the way, as before the field
     assert p.data.v[:, 2] == pytest.approx(20.0 + 0.1 * np.arange(N))
 
 
@@ -69,3 +72,44 @@ def test_bad_engine_speed_is_one_message_error(speed, words):
     with pytest.raises(MessageError, match='engine_speed_rad_per_s') as err:
         prediction(msg, 40.0, 1.0)
     assert words in str(err.value) and '\n' not in str(err.value)
+
+
+def test_trusted_horizon_round_trips_and_nan_or_negative():
+    msg = fill_prediction(PredictionMsg(), dataclasses.replace(_forecast(), trusted_horizon_s=42.0))
+    assert msg.trusted_horizon_s == 42.0 and prediction(msg, 40.0, 1.0).trusted_horizon_s == 42.0
+    assert prediction(fill_prediction(PredictionMsg(), _forecast()), 40.0, 1.0).trusted_horizon_s == math.inf
+    msg.trusted_horizon_s = float('nan')
+    assert prediction(msg, 40.0, 1.0).trusted_horizon_s == math.inf
+    msg.trusted_horizon_s = -3.0
+    with pytest.raises(MessageError, match='trusted_horizon_s') as err:
+        prediction(msg, 40.0, 1.0)
+    assert '\n' not in str(err.value)
+
+
+def test_a_bag_recorded_with_the_old_definition_is_read_with_the_field_as_inf(tmp_path):
+    """A results bag whose Prediction definition predates trusted_horizon_s (rosbags reads the bag's own)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+
+    from aux_common.bagio import aux_msgs_dir, read_messages
+    text = (aux_msgs_dir() / 'Prediction.msg').read_text()
+    old_text = '\n'.join(line for line in text.splitlines() if 'trusted_horizon_s' not in line) + '\n'
+    assert old_text != text
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg(old_text, 'aux_msgs/msg/Prediction'))
+    cls = store.types['aux_msgs/msg/Prediction']
+    fc = _forecast()
+    fields = {name: value for name, value in fc.message_fields().items() if name != 'trusted_horizon_s'}
+    fields = {k: (np.asarray(v, dtype=bool if k == 'fuel_injected' else float) if isinstance(v, np.ndarray) else v)
+              for k, v in fields.items()}
+    Time = store.types['builtin_interfaces/msg/Time']
+    Header = store.types['std_msgs/msg/Header']
+    msg = cls(header=Header(stamp=Time(sec=40, nanosec=0), frame_id=''), **fields)
+    with Writer(tmp_path / 'old', version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/predictor/prediction', 'aux_msgs/msg/Prediction', typestore=store)
+        writer.write(conn, 40_000_000_000, store.serialize_cdr(msg, 'aux_msgs/msg/Prediction'))
+    (topic, _, read), = list(read_messages(tmp_path / 'old'))
+    assert topic == '/predictor/prediction' and not hasattr(read, 'trusted_horizon_s')
+    p = prediction(read, 40.0, 1.0)
+    assert p.trusted_horizon_s == math.inf
+    assert p.data.v[:, 0] == pytest.approx(fc.v1_heat_to_coolant_w)

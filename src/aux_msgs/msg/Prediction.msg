@@ -15,3 +15,4 @@ float64[] v4_electrical_load_w    # [W] predicted v4
 bool[] fuel_injected              # predicted delta
 float64 ambient_temp_degc         # [degC] ambient temperature assumed over the horizon
 float64[] engine_speed_rad_per_s   # [rad/s] predicted crankshaft speed (the generator's rating depends on it); empty: unknown
+float64 trusted_horizon_s          # [s] how far ahead the predictor trusts the forecast, from its recent error; inf: all of it (older bags: read as inf)

@@ -8,6 +8,8 @@ import sys
 
 from aux_common.bagio import BagError
 from aux_predictor.evaluation import DEFAULT_ROUTES, evaluate_route, format_tables, GpsScenario, load_route_and_trace
+from aux_predictor.forecast import MapForecaster
+from aux_predictor.traffic import TrafficConfig
 
 
 def _positive(text: str) -> float:
@@ -30,13 +32,14 @@ def main(argv=None) -> int:
 
         ros2 run aux_predictor evaluate_predictor [--routes koblenz_trier sodertalje_norrkoping]
             [--seed 0] [--every-s 60] [--noise-m 5] [--outlier-share 0.01] [--dropout-s 30]
-            [--truth-mass-kg M] [--bags DIR]
+            [--truth-mass-kg M] [--bags DIR] [--traffic-tau-s 180 | --no-traffic]
 
     With --bags, each route is read from the road bag DIR/<route>/ (its route profile, its vehicle
     states as the truth and its noise-free GPS fixes, degraded as asked); else the route is loaded and
     simulated with the road bags' vehicle model. The truth is the road bags' vehicle simulation of each
     route; with --truth-mass-kg it is simulated with that gross mass while the predictor keeps assuming
-    the default 40 t truck (unknown payload).
+    the default 40 t truck (unknown payload). --no-traffic turns the map forecast's traffic factor off
+    (the forecast as before it), --traffic-tau-s sets its decay time constant.
     """
     from aux_common.cli import parser as cli_parser
     parser = cli_parser('aux_predictor', 'evaluate_predictor', __doc__)
@@ -49,7 +52,11 @@ def main(argv=None) -> int:
     parser.add_argument('--truth-mass-kg', type=_positive, default=None,
                         help="[kg] gross mass of the simulated truth (default: the predictor's own vehicle)")
     parser.add_argument('--bags', default=None, help='directory holding the road bags <route>/ (default: simulate)')
+    parser.add_argument('--traffic-tau-s', type=_positive, default=TrafficConfig().decay_tau_s,
+                        help="[s] decay time constant of the map forecast's traffic factor")
+    parser.add_argument('--no-traffic', action='store_true', help='the map forecast without the traffic factor')
     args = parser.parse_args(argv)
+    traffic = None if args.no_traffic else dataclasses.replace(TrafficConfig(), decay_tau_s=args.traffic_tau_s)
     if args.bags is not None and args.truth_mass_kg is not None:
         parser.error('--truth-mass-kg needs the simulated truth, not --bags')
     scenario = dataclasses.replace(GpsScenario(), noise_sigma_m=args.noise_m, outlier_share=args.outlier_share,
@@ -68,7 +75,7 @@ def main(argv=None) -> int:
             # a bag is named by its directory: drives of one route (aux_truck make_drive) share its map's name
             key = name if args.bags is not None else route.name
             results[key] = evaluate_route(route, trace, seed=args.seed, scenario=scenario, every_s=args.every_s,
-                                          base_fixes=base_fixes)
+                                          base_fixes=base_fixes, forecaster=MapForecaster(route, traffic=traffic))
         except (ValueError, OSError, BagError) as exc:
             print(f'evaluate_predictor: route {name!r}: {exc}', file=sys.stderr)
             return 2

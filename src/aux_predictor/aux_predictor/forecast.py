@@ -13,7 +13,10 @@ Sample k of the grid holds from time_from_stamp_s[k] to [k+1]: continuous variab
 the simulation samples in the interval, delta is true when fuel is injected for at least half of it;
 past the end of the trace the last sample is held with fuel injected (the engine speed too: the
 engine is taken to run on as at the last sample). A vehicle standing at a
-scheduled stop is forecast to stand for the rest of it. The rules in full: doc/predictor.md.
+scheduled stop is forecast to stand for the rest of it. The map forecaster keeps the positions of
+its starts and scales the map's speed limits by a traffic factor (aux_predictor.traffic): the recent
+measured speed against the map's expectation, decaying toward 1 over the horizon. The rules in full:
+doc/predictor.md.
 """
 from __future__ import annotations
 
@@ -25,6 +28,8 @@ import numpy as np
 
 from aux_common.interfaces import Forecast, ForecastError, ForecastStart, PREDICTION_FIELDS  # noqa: F401 - re-exported
 from aux_common.signals import Route, VehicleTrace
+from aux_predictor.traffic import (ReferenceDrive, scaled_route, TrafficConfig, TrafficEstimator, TrustConfig,
+                                   TrustedHorizon)
 
 
 def validate_grid(time_grid_s) -> np.ndarray:
@@ -124,13 +129,23 @@ class MapForecaster:
     ``electrical_load(time_since_route_start_s, ambient_temp_degc) -> W`` is the v4 model evaluated on
     the route's clock when the start's time_s is known (default, with the default simulation:
     aux_truck.auxiliaries.default_electrical_load_w, the model the traces carry).
+
+    Each forecast's start (stamp, distance) is kept as the recent drive; ``traffic`` (default
+    TrafficConfig(); None: off) scales the map's limits by the traffic factor those positions give
+    against ``reference`` (default: aux_truck.simulation.simulate_route of the route with ``vehicle``,
+    built at the first forecast that has half a window of history); ``trust`` (default TrustConfig();
+    None: off) sets each forecast's trusted_horizon_s from the error of the forecast made about a
+    window before (aux_predictor.traffic.TrustedHorizon). Forecasts are therefore to be asked for in
+    stamp order, as the predictor does.
     """
 
     source = 'map'
 
     def __init__(self, route: Route, vehicle=None, dt_s: float = 1.0,
                  simulate: Callable[..., VehicleTrace] | None = None,
-                 electrical_load: Callable[..., np.ndarray] | None = None):
+                 electrical_load: Callable[..., np.ndarray] | None = None,
+                 traffic: TrafficConfig | None = TrafficConfig(), reference: ReferenceDrive | None = None,
+                 trust: TrustConfig | None = TrustConfig()):
         if not (math.isfinite(dt_s) and dt_s > 0.0):
             raise ForecastError(f'dt_s must be finite and > 0, got {dt_s}')
         self.route = route
@@ -138,6 +153,33 @@ class MapForecaster:
         self.dt_s = float(dt_s)
         self._simulate = simulate
         self._electrical_load = electrical_load
+        self.traffic_config = traffic
+        self._reference = reference
+        self._traffic: TrafficEstimator | None = None
+        self.last_traffic_factor = 1.0     # [-] the factor of the last forecast (1: the map as it is)
+        self._trust = TrustedHorizon(trust) if trust is not None else None
+
+    def _traffic_factor(self, start: ForecastStart) -> float:
+        """Record the start's position and return the traffic factor f0 for this forecast."""
+        cfg = self.traffic_config
+        if cfg is None or not cfg.enabled:
+            return 1.0
+        if self._traffic is None:
+            self._traffic = TrafficEstimator(self._reference, cfg)
+        est = self._traffic
+        est.observe(start.stamp_s, start.distance_m)
+        if not est.ready():
+            return 1.0
+        if est.reference is None:
+            from aux_truck.simulation import simulate_route
+            self._reference = est.reference = ReferenceDrive.of_trace(simulate_route(self.route, self._vehicle()))
+        return est.factor(start.stamp_s)
+
+    def _vehicle(self):
+        if self.vehicle is None and (self._simulate is None or self._simulate is _default_simulator()):
+            from aux_truck.vehicle import load_vehicle   # once, not on every forecast
+            self.vehicle = load_vehicle()
+        return self.vehicle
 
     def _with_load_clock(self, trace: VehicleTrace, t0_s: float, start: ForecastStart) -> VehicleTrace:
         """
@@ -159,12 +201,26 @@ class MapForecaster:
     def forecast(self, time_grid_s, start: ForecastStart) -> Forecast:
         grid = validate_grid(time_grid_s)
         _check_start(start, self.route.length_m)
+        fc = self._forecast(grid, start)
+        if self._trust is None:
+            return fc
+        trusted = self._trust.horizon_s(start.stamp_s, start.distance_m)
+        self._trust.record(start.stamp_s, fc.time_from_stamp_s, fc.distance_ahead_m)
+        # all of the horizon trusted: inf, as the message says
+        return dataclasses.replace(fc, trusted_horizon_s=trusted if trusted < horizon_s(grid) else math.inf)
+
+    def _forecast(self, grid: np.ndarray, start: ForecastStart) -> Forecast:
         stop = self._stop_at(start)
+        f0 = self.last_traffic_factor = self._traffic_factor(start)
         if stop is not None:
             fc = self._forecast_from_stop(grid, start, *stop)
             if fc is not None:
                 return fc
-        trace = self._run(start.distance_m, start.speed_mps, horizon_s(grid), start)
+        route = self.route
+        if f0 != 1.0:
+            route = scaled_route(route, start.distance_m, f0, self.traffic_config, self._traffic.reference,
+                                 horizon_s(grid))
+        trace = self._run(start.distance_m, start.speed_mps, horizon_s(grid), start, route)
         return forecast_from_trace(self.source, self._with_load_clock(trace, 0.0, start), 0.0, grid, start)
 
     # A vehicle standing within STOP_SNAP_M of a scheduled stop is taken to be at that stop.
@@ -206,14 +262,13 @@ class MapForecaster:
         trace = self._with_load_clock(dataclasses.replace(trace, time_s=t), t_cut, start)
         return forecast_from_trace(self.source, trace, t_cut, grid, start)
 
-    def _run(self, start_distance_m: float, start_speed_mps: float, duration_s: float, start: ForecastStart):
+    def _run(self, start_distance_m: float, start_speed_mps: float, duration_s: float, start: ForecastStart,
+             route: Route | None = None):
         if self._simulate is None:
             self._simulate = _default_simulator()
-            if self.vehicle is None:
-                from aux_truck.vehicle import load_vehicle   # once, not on every forecast
-                self.vehicle = load_vehicle()
+            self._vehicle()
         try:
-            trace = self._simulate(self.route, start_distance_m=float(start_distance_m),
+            trace = self._simulate(route or self.route, start_distance_m=float(start_distance_m),
                                    start_speed_mps=float(start_speed_mps), duration_s=float(duration_s),
                                    vehicle=self.vehicle, dt_s=self.dt_s,
                                    ambient_temp_degc=float(start.ambient_temp_degc))
