@@ -182,7 +182,7 @@ def map_predictions(road: RoadData, route, step_s: float, n_steps: int, forecast
             speed = None if speed is None else np.concatenate([speed, np.full(pad, speed[-1])])
         speed = None if speed is None else speed[:n_steps]
         return Prediction(t_s, ExternalSeries(v[:n_steps], delta[:n_steps], ambient, engine_speed_rad_per_s=speed),
-                          'map', float(fc.confidence))
+                          'map', float(fc.confidence), float(fc.trusted_horizon_s))
     return predict
 
 

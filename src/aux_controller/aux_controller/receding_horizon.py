@@ -11,7 +11,9 @@ once, released slowly, and near a limit a rate limit on pump and fan moving towa
 
 Interface shared by all controllers: ``reset()``, ``update(t_s, state, prediction) -> ControllerStatus``,
 ``command_at(t_s, state) -> Command | None``, ``status()``. The measured choices (tc, early re-solve,
-time budget): doc/controller.md, section 7.
+time budget): doc/controller.md, section 7. Beyond the prediction's trusted horizon the forecast's
+fuel flag counts as fuel injected (``distrust_beyond``: nothing beyond it is assumed free;
+doc/predictor.md, section 7).
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ import math
 import numpy as np
 
 from aux_common.interfaces import Command, ControllerStatus, PlantSnapshot, Prediction
+from aux_common.signals import ExternalSeries
 from aux_controller.baselines import RuleBasedController
 from aux_controller.guard import clip_command, CoolantGuard
 from aux_controller.model import ControlModelParams
@@ -30,6 +33,16 @@ from aux_controller.settings import ControllerSettings
 
 # The model's range: outside it the control model is not trusted (estimates).
 MODEL_COOLANT_RANGE_DEGC = (0.0, 120.0)
+
+
+def distrust_beyond(data: ExternalSeries, trusted_s: float, step_s: float) -> ExternalSeries:
+    """The series with delta = 1 (fuel injected) from the first step starting at or past trusted_s."""
+    first = max(0, math.ceil(trusted_s / step_s - 1e-9)) if math.isfinite(trusted_s) else len(data)
+    if first >= len(data):
+        return data
+    delta = np.asarray(data.delta, dtype=float).copy()
+    delta[first:] = 1.0
+    return ExternalSeries(data.v, delta, data.ambient_degc, data.braking_w, data.engine_speed_rad_per_s)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -140,7 +153,8 @@ class OptimalController:
         shift = int(round((t_s - self._plan_start_s) / s.problem.step_s)) if math.isfinite(self._plan_start_s) else 0
         self.solver.shift_warm_start(shift)
         offset = int(round(max(age, 0.0) / s.problem.step_s))
-        data = prediction.data.window(offset, s.problem.n_steps)
+        data = distrust_beyond(prediction.data.window(offset, s.problem.n_steps),
+                               prediction.trusted_horizon_s - max(age, 0.0), s.problem.step_s)
         x0 = np.array([state.coolant_temp_degc - data.ambient_degc, state.soc])
         result = self.solver.solve_with_fallback(x0, data)
         elapsed = result.solve_time_s
