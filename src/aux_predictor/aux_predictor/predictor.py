@@ -26,6 +26,7 @@ from aux_common.road_bag import route_from_profile, RouteProfileError  # noqa: F
 from aux_common.signals import Route, VehicleTrace
 from aux_predictor.forecast import MapForecaster, OracleForecaster
 from aux_predictor.map_matching import FixResult, MapMatcher, MatcherConfig, RouteGeometryError, UNINITIALISED
+from aux_predictor.traffic import TrafficConfig, TrustConfig
 
 # diagnostic_msgs/DiagnosticStatus levels.
 OK, WARN, ERROR = 0, 1, 2
@@ -51,6 +52,8 @@ class PredictorConfig:
     min_confidence: float = 0.3           # [-] status WARN below this matching confidence
     max_state_age_s: float = 5.0          # [s] a vehicle speed older than this is not used as the start speed
     matcher: MatcherConfig = dataclasses.field(default_factory=MatcherConfig)
+    traffic: TrafficConfig = dataclasses.field(default_factory=TrafficConfig)
+    trust: TrustConfig = dataclasses.field(default_factory=TrustConfig)
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -62,34 +65,53 @@ class PredictorConfig:
             raise ValueError(f'PredictorConfig.min_confidence must be in [0, 1], got {self.min_confidence}')
 
 
+# The nested settings groups and their flat-name prefixes ('matcher.gps_sigma_m', 'traffic.decay_tau_s', ...).
+_GROUPS = {'matcher': MatcherConfig, 'traffic': TrafficConfig, 'trust': TrustConfig}
+
+
+def _convert(value, kind):
+    if kind in (bool, 'bool'):
+        if not isinstance(value, bool):
+            raise ValueError(f'must be true or false, got {value!r}')
+        return value
+    return int(value) if kind in (int, 'int') else float(value)
+
+
 def config_from_parameters(params: dict) -> PredictorConfig:
     """
     A PredictorConfig from flat parameter names as a ROS node holds them.
-    Names as 'mode', 'sim_dt_s', 'matcher.gps_sigma_m', ...; missing names keep their defaults.
-    Raises ValueError naming an unknown parameter or a bad value.
+
+    Names as 'mode', 'sim_dt_s', 'matcher.gps_sigma_m', 'traffic.decay_tau_s', 'trust.error_m', ...;
+    missing names keep their defaults. Raises ValueError naming an unknown parameter or a bad value.
     """
-    top = {f.name for f in dataclasses.fields(PredictorConfig)} - {'matcher'}
-    sub = {f.name: f.type for f in dataclasses.fields(MatcherConfig)}
-    top_values, matcher_values = {}, {}
+    top = {f.name for f in dataclasses.fields(PredictorConfig)} - set(_GROUPS)
+    fields = {group: {f.name: f.type for f in dataclasses.fields(cls)} for group, cls in _GROUPS.items()}
+    top_values = {}
+    group_values = {group: {} for group in _GROUPS}
     for key, value in params.items():
+        group, _, name = key.partition('.')
         if key in top:
             top_values[key] = value
-        elif key.startswith('matcher.') and key[len('matcher.'):] in sub:
-            name = key[len('matcher.'):]
-            matcher_values[name] = int(value) if sub[name] in (int, 'int') else float(value)
+        elif group in fields and name in fields[group]:
+            try:
+                group_values[group][name] = _convert(value, fields[group][name])
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f'predictor parameter {key}: {exc}') from None
         else:
             raise ValueError(f'unknown predictor parameter {key!r}')
     for key in ('sim_dt_s', 'default_ambient_temp_degc', 'max_fix_age_s', 'min_confidence', 'max_state_age_s'):
         if key in top_values:
             top_values[key] = float(top_values[key])
-    return PredictorConfig(matcher=MatcherConfig(**matcher_values), **top_values)
+    return PredictorConfig(**{group: cls(**group_values[group]) for group, cls in _GROUPS.items()}, **top_values)
 
 
 def parameter_defaults() -> dict:
     """Every parameter config_from_parameters accepts, with its default (for declaring them)."""
     cfg = PredictorConfig()
-    out = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg) if f.name != 'matcher'}
-    out.update({f'matcher.{f.name}': getattr(cfg.matcher, f.name) for f in dataclasses.fields(cfg.matcher)})
+    out = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg) if f.name not in _GROUPS}
+    for group in _GROUPS:
+        sub = getattr(cfg, group)
+        out.update({f'{group}.{f.name}': getattr(sub, f.name) for f in dataclasses.fields(sub)})
     return out
 
 
@@ -158,7 +180,8 @@ class Predictor:
             # The same map again (latched topic re-delivered): keep the estimate.
             matcher = self.matcher
         self.route, self.matcher = route, matcher
-        self._forecaster = MapForecaster(route, self.vehicle, self.config.sim_dt_s, self._simulate)
+        self._forecaster = MapForecaster(route, self.vehicle, self.config.sim_dt_s, self._simulate,
+                                         traffic=self.config.traffic, trust=self.config.trust)
         return True
 
     def set_route_profile(self, name: str, distance_m, altitude_m, grade, speed_limit_mps, stop_duration_s,

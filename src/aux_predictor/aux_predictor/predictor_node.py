@@ -58,6 +58,17 @@ SETTINGS_INFO = {
                                         (0.01, 100.0)),
     'matcher.max_speed_mps': ('m/s', 'no truck goes faster (bounds the advance of a hypothesis)', (0.1, 100.0)),
     'matcher.max_ambiguous_fixes': ('', 'fixes after which unresolved branch hypotheses are dropped', (1, 100000)),
+    'traffic.enabled': ('', 'scale the map forecast by the traffic factor (recent speed against the map)', ()),
+    'traffic.window_s': ('s', 'the recent stretch the traffic factor measures the speed over', (1.0, 3600.0)),
+    'traffic.decay_tau_s': ('s', "time constant of the traffic factor's decay toward 1 over the horizon",
+                            (1.0, 86400.0)),
+    'traffic.min_factor': ('-', 'floor of the traffic factor (a standing truck is forecast to creep)', (0.01, 1.0)),
+    'traffic.max_factor': ('-', 'ceiling of the traffic factor', (1.0, 3.0)),
+    'traffic.deadband': ('-', 'a traffic factor this close to 1 counts as 1', (0.0, 0.5)),
+    'traffic.grid_m': ('m', 'spacing of the map points the scaled limits are written on', (1.0, 10000.0)),
+    'trust.enabled': ('', 'set the trusted horizon from the recent forecast error (else: all trusted)', ()),
+    'trust.window_s': ('s', 'the forecast compared with the position is about this old', (1.0, 3600.0)),
+    'trust.error_m': ('m', 'forecast position error at which the forecast stops being trusted', (1.0, 1e6)),
 }
 
 NODE_PARAMETERS = (
@@ -76,9 +87,9 @@ def settings_parameters() -> tuple:
     specs = []
     for name, default in parameter_defaults().items():
         unit, text, allowed = SETTINGS_INFO[name]
-        choices = allowed if isinstance(allowed[0], str) else ()
+        choices = allowed if allowed and isinstance(allowed[0], str) else ()
         specs.append(ParamSpec(name, float(default) if isinstance(default, float) else default, text, unit,
-                               None if choices else allowed, choices, read_only=True))
+                               None if choices or not allowed else allowed, choices, read_only=True))
     return tuple(specs)
 
 

@@ -30,3 +30,15 @@ predictor:
       initial_speed_sigma_mps: 15.0
       max_speed_mps: 35.0
       max_ambiguous_fixes: 60
+    traffic:                      # traffic factor of the map forecast (doc/predictor.md, section 7)
+      enabled: true
+      window_s: 60.0
+      decay_tau_s: 180.0
+      min_factor: 0.05
+      max_factor: 1.2
+      deadband: 0.03
+      grid_m: 50.0
+    trust:                        # trusted horizon in the Prediction (doc/predictor.md, section 7)
+      enabled: true
+      window_s: 60.0
+      error_m: 250.0

@@ -127,8 +127,10 @@ def test_parameters_round_trip_through_the_yaml_and_unknown_names_are_refused():
     from aux_predictor.predictor import config_from_parameters, parameter_defaults
     path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'predictor.yaml'
     doc = yaml.safe_load(path.read_text())['predictor']['ros__parameters']
-    flat = {k: v for k, v in doc.items() if k != 'matcher'}
-    flat.update({f'matcher.{k}': v for k, v in doc['matcher'].items()})
+    groups = ('matcher', 'traffic', 'trust')
+    flat = {k: v for k, v in doc.items() if k not in groups}
+    for group in groups:
+        flat.update({f'{group}.{k}': v for k, v in doc[group].items()})
     assert flat == parameter_defaults()
     assert config_from_parameters(flat) == PredictorConfig()
     cfg = config_from_parameters({'mode': 'oracle', 'matcher.gps_sigma_m': 3})
@@ -139,3 +141,9 @@ def test_parameters_round_trip_through_the_yaml_and_unknown_names_are_refused():
         config_from_parameters({'mode': 'crystal_ball'})
     with pytest.raises(ValueError, match='gps_sigma_m'):
         config_from_parameters({'matcher.gps_sigma_m': -1.0})
+    cfg = config_from_parameters({'traffic.decay_tau_s': 300, 'trust.enabled': False})
+    assert cfg.traffic.decay_tau_s == 300.0 and not cfg.trust.enabled
+    with pytest.raises(ValueError, match='traffic.enabled'):
+        config_from_parameters({'traffic.enabled': 'yes'})
+    with pytest.raises(ValueError, match='decay_tau_s'):
+        config_from_parameters({'traffic.decay_tau_s': -1.0})
