@@ -255,7 +255,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
                     x0=None, fault=None, clairvoyant_step_s: float | None = None,
                     record: bool = True, plant: str = 'model', clairvoyant_replan_s: float | None = None,
                     map_route=None, prediction_period_s: float = 10.0, plant_params=None,
-                    electrical: str | None = None, reuse_solver: bool = False) -> dict:
+                    electrical: str | None = None, reuse_solver: bool = False, forecaster=None) -> dict:
     """
     Simulate the route; returns {'summary': JSON dict, 'series': arrays, ...}.
 
@@ -268,6 +268,8 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     controller alike; None: the controller setting ``electrical`` (truth plant) or none (model plant).
     ``reuse_solver``: the optimal controller's solver is this process's one of its formulation
     (aux_controller.factory.shared_solver), built once for many runs; the same results.
+    ``forecaster``: with predictor 'map', the map forecaster to use (default: aux_predictor's
+    MapForecaster on map_route with its defaults).
     """
     from aux_controller.factory import apply_electrical, build_controller, fitted_model
     if plant not in ('truth', 'model'):
@@ -308,7 +310,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     if predictor == 'map':
         if map_route is None:
             raise ValueError("--predictor map needs the route (the road bag's route/profile or --route)")
-        predict = map_predictions(road, map_route, h, s.problem.n_steps)
+        predict = map_predictions(road, map_route, h, s.problem.n_steps, forecaster=forecaster)
     else:
         predict = oracle_predictions(road, s.problem.n_steps)
     coolant0, soc0 = (85.0, 0.55) if x0 is None else x0
