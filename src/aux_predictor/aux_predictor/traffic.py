@@ -41,10 +41,11 @@ class TrafficConfig:
     min_factor: float = 0.05      # [-] floor: a standing truck is forecast to creep, the simulation needs a limit > 0
     max_factor: float = 1.2       # [-] ceiling: faster than the map only where the limit is below the limiter
     deadband: float = 0.03        # [-] |f0 - 1| below this counts as 1 (the map forecast unchanged)
+    min_reference_speed_mps: float = 5.0  # [m/s] no factor where the map's driver is slower at either end (see below)
     grid_m: float = 50.0          # [m] spacing of the map points the scaled limits are written on
 
     def __post_init__(self):
-        for name in ('window_s', 'decay_tau_s', 'grid_m'):
+        for name in ('window_s', 'decay_tau_s', 'grid_m', 'min_reference_speed_mps'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f'TrafficConfig.{name} must be finite and > 0, got {value}')
@@ -83,20 +84,26 @@ class ReferenceDrive:
     stretch over a scheduled stop is expected to take the stop's time too, as the truck stands there.
     """
 
-    def __init__(self, distance_m, time_s):
+    def __init__(self, distance_m, time_s, speed_mps=None):
         d = np.asarray(distance_m, dtype=float)
         t = np.asarray(time_s, dtype=float)
         if d.ndim != 1 or d.shape != t.shape or d.size < 2 or not np.all(np.diff(d) > 0.0):
             raise ValueError('the reference drive needs two 1-D arrays of the same length >= 2, '
                              'the distance strictly increasing')
         self.distance_m, self.time_s = d, t
+        # [m/s] the reference's speed at each point (default: from the clock)
+        self.speed_mps = np.gradient(d, t) if speed_mps is None else np.asarray(speed_mps, dtype=float)
 
     @classmethod
     def of_trace(cls, trace) -> 'ReferenceDrive':
         """From a whole-route VehicleTrace: the first sample at each distance (standing repeats one)."""
         d = np.asarray(trace.distance_m, dtype=float)
         keep = np.concatenate([[True], np.diff(d) > 1e-6])
-        return cls(d[keep], np.asarray(trace.time_s, dtype=float)[keep])
+        return cls(d[keep], np.asarray(trace.time_s, dtype=float)[keep],
+                   np.asarray(trace.speed_mps, dtype=float)[keep])
+
+    def speed_at(self, distance_m) -> np.ndarray:
+        return np.interp(np.asarray(distance_m, dtype=float), self.distance_m, self.speed_mps)
 
     def time_at(self, distance_m) -> np.ndarray:
         return np.interp(np.asarray(distance_m, dtype=float), self.distance_m, self.time_s)
@@ -107,7 +114,8 @@ class TrafficEstimator:
     The recent positions of the truck and the traffic factor f0 they give against the reference drive.
 
     ``observe(stamp_s, distance_m)`` in stamp order (matched positions); ``factor(stamp_s)`` is f0
-    (clipped to [min_factor, max_factor], 1 inside the dead band or without half a window of history);
+    (clipped to [min_factor, max_factor], 1 inside the dead band, without half a window of history or
+    where the reference drive is slower than min_reference_speed_mps at either end of the stretch);
     ``reset()`` forgets the history (done by observe after a jump of the position).
     """
 
@@ -150,6 +158,10 @@ class TrafficEstimator:
         if stamp_s is not None and stamp_s - t_now > self.config.window_s:
             return math.nan       # the history is stale
         t_then, s_then = self._history[0]
+        # Where the map's driver itself is slow (starting from the route's start or a scheduled stop),
+        # its clock is steep: a few metres of matching error are seconds of it. No factor there.
+        if np.min(self.reference.speed_at([s_then, s_now])) < self.config.min_reference_speed_mps:
+            return math.nan
         t_ref = self.reference.time_at([s_then, max(s_now, s_then)])
         return float((t_ref[1] - t_ref[0]) / (t_now - t_then))
 

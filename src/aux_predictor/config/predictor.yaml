@@ -37,6 +37,7 @@ predictor:
       min_factor: 0.05
       max_factor: 1.2
       deadband: 0.03
+      min_reference_speed_mps: 5.0
       grid_m: 50.0
     trust:                        # trusted horizon in the Prediction (doc/predictor.md, section 7)
       enabled: true

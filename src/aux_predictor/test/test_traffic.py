@@ -72,13 +72,27 @@ def test_reference_drive_counts_the_scheduled_stop_in_the_stretch_over_it():
     class Trace:
         time_s = np.arange(7.0)
         distance_m = np.array([0.0, 10.0, 20.0, 20.0, 20.0, 30.0, 40.0])
+        speed_mps = np.array([10.0, 10.0, 0.0, 0.0, 0.0, 10.0, 10.0])
     ref = ReferenceDrive.of_trace(Trace)
     assert np.array_equal(ref.distance_m, [0, 10, 20, 30, 40]) and np.array_equal(ref.time_s, [0, 1, 2, 5, 6])
     # a truck that stood there as long as the map says made the map's speed over the stretch
-    est = TrafficEstimator(ref, TrafficConfig(window_s=6.0))
+    est = TrafficEstimator(ref, TrafficConfig(window_s=6.0, min_reference_speed_mps=1.0))
     for t, s in zip(Trace.time_s, Trace.distance_m):
         est.observe(t, s)
     assert est.raw_factor(6.0) == pytest.approx(1.0)
+
+
+def test_no_factor_where_the_map_driver_starts_from_standstill():
+    """Near the route's start the reference is slow: 7 m of matching error would read as 7 % slower."""
+    d = np.array([0.0, 5.0, 20.0, 100.0, 1000.0, 3000.0])
+    t = np.array([0.0, 3.0, 6.0, 12.0, 56.0, 156.0])
+    ref = ReferenceDrive(d, t, speed_mps=[0.0, 3.0, 6.0, 15.0, 20.0, 20.0])
+    est = TrafficEstimator(ref, TrafficConfig(window_s=60.0))
+    est.observe(0.0, 7.0)               # standing at the start, the fix 7 m off
+    est.observe(60.0, 1000.0)
+    assert math.isnan(est.raw_factor(60.0)) and est.factor(60.0) == 1.0
+    est.observe(120.0, 2200.0)          # from 1000 m on the map's driver cruises: measured (20 / 20 m/s)
+    assert est.raw_factor(120.0) == pytest.approx(1.0)
 
 
 def test_scaled_route_scales_the_limits_ahead_only():
