@@ -65,7 +65,7 @@ SETTINGS_INFO = {
     'traffic.min_factor': ('-', 'floor of the traffic factor (a standing truck is forecast to creep)', (0.01, 1.0)),
     'traffic.max_factor': ('-', 'ceiling of the traffic factor', (1.0, 3.0)),
     'traffic.deadband': ('-', 'a traffic factor this close to 1 counts as 1', (0.0, 0.5)),
-    'traffic.min_reference_speed_mps': ('m/s', "no traffic factor where the map's driver is slower (its clock is steep)",
+    'traffic.min_reference_speed_mps': ('m/s', "no traffic factor where the map's driver is slower than this",
                                         (0.1, 30.0)),
     'traffic.grid_m': ('m', 'spacing of the map points the scaled limits are written on', (1.0, 10000.0)),
     'trust.enabled': ('', 'set the trusted horizon from the recent forecast error (else: all trusted)', ()),
