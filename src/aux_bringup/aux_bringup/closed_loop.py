@@ -182,7 +182,7 @@ def map_predictions(road: RoadData, route, step_s: float, n_steps: int, forecast
             speed = None if speed is None else np.concatenate([speed, np.full(pad, speed[-1])])
         speed = None if speed is None else speed[:n_steps]
         return Prediction(t_s, ExternalSeries(v[:n_steps], delta[:n_steps], ambient, engine_speed_rad_per_s=speed),
-                          'map', float(fc.confidence))
+                          'map', float(fc.confidence), float(fc.trusted_horizon_s))
     return predict
 
 
@@ -258,7 +258,8 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
                     x0=None, fault=None, clairvoyant_step_s: float | None = None,
                     record: bool = True, plant: str = 'model', clairvoyant_replan_s: float | None = None,
                     map_route=None, prediction_period_s: float = 10.0, plant_params=None,
-                    electrical: str | None = None, reuse_solver: bool = False, progress=None) -> dict:
+                    electrical: str | None = None, reuse_solver: bool = False, forecaster=None,
+                    progress=None) -> dict:
     """
     Simulate the route; returns {'summary': JSON dict, 'series': arrays, ...}.
 
@@ -271,6 +272,8 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     controller alike; None: the controller setting ``electrical`` (truth plant) or none (model plant).
     ``reuse_solver``: the optimal controller's solver is this process's one of its formulation
     (aux_controller.factory.shared_solver), built once for many runs; the same results.
+    ``forecaster``: with predictor 'map', the map forecaster to use (default: aux_predictor's
+    MapForecaster on map_route with its defaults).
     ``progress(done, total, t_s)``: called after every simulated step (simulate).
     """
     from aux_controller.factory import apply_electrical, build_controller, fitted_model
@@ -312,7 +315,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     if predictor == 'map':
         if map_route is None:
             raise ValueError("--predictor map needs the route (the road bag's route/profile or --route)")
-        predict = map_predictions(road, map_route, h, s.problem.n_steps)
+        predict = map_predictions(road, map_route, h, s.problem.n_steps, forecaster=forecaster)
     else:
         predict = oracle_predictions(road, s.problem.n_steps)
     coolant0, soc0 = (85.0, 0.55) if x0 is None else x0
