@@ -78,28 +78,23 @@ def enabled(on: bool = True):
 
 def cached(key: str, build: Callable[[], ca.Function]) -> ca.Function:
     """The instance of ``key``: the one built before in this process, else ``build()``'s, kept (cache on)."""
-    if not ENABLED:
-        t0 = time.perf_counter()
-        fn = build()
+    if ENABLED:
         with _LOCK:
-            STATS['built'] += 1
-            STATS['build_s'] += time.perf_counter() - t0
-        return fn
-    with _LOCK:
-        fn = _BUILT.get(key)
-        if fn is not None:
-            _BUILT.move_to_end(key)
-            STATS['reused'] += 1
-            return fn
+            fn = _BUILT.get(key)
+            if fn is not None:
+                _BUILT.move_to_end(key)
+                STATS['reused'] += 1
+                return fn
     t0 = time.perf_counter()
     fn = build()
     with _LOCK:
         STATS['built'] += 1
         STATS['build_s'] += time.perf_counter() - t0
-        _BUILT[key] = fn
-        _BUILT.move_to_end(key)
-        while len(_BUILT) > KEPT:
-            _BUILT.popitem(last=False)
+        if ENABLED:
+            _BUILT[key] = fn
+            _BUILT.move_to_end(key)
+            while len(_BUILT) > KEPT:
+                _BUILT.popitem(last=False)
     return fn
 
 
