@@ -14,6 +14,7 @@ import sys
 import casadi as ca
 import numpy as np
 import pytest
+from support.receding import receding_solves
 
 from aux_common.signals import ExternalSeries
 from aux_controller import compiled
@@ -34,24 +35,13 @@ def cache(tmp_path, monkeypatch):
     return tmp_path / 'cache'
 
 
-def _receding(solver: NlpSolver, route: ExternalSeries, n_solves: int, shift: int = 10):
-    x = np.array([60.0, 0.55])
-    out = []
-    for i in range(n_solves):
-        solver.shift_warm_start(shift)
-        r = solver.solve_with_fallback(x, route.window(i * shift, solver.n))
-        out.append(r)
-        x = r.x[shift]
-    return out
-
-
 def test_compiled_and_uncompiled_give_the_same_optimum_on_the_bench_problem(cache):
     route = route_profile(600.0 + 10 * 4, 1.0, seed=1)
     plain = NlpSolver(BENCH, P)
     built = NlpSolver(BENCH.replace(compiled_functions=True), P)
     assert not plain.compiled and built.compiled
     assert len(list(cache.glob('stage_*.so'))) == 1
-    for a, b in zip(_receding(plain, route, 4), _receding(built, route, 4)):
+    for a, b in zip(receding_solves(plain, route, 4), receding_solves(built, route, 4)):
         assert a.success and b.success
         assert b.cost_s == pytest.approx(a.cost_s, rel=1e-6, abs=1e-6)
         assert np.allclose(b.u, a.u, atol=1e-5)

@@ -10,6 +10,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from support.receding import receding_solves
 
 from aux_controller import instances
 from aux_controller.clairvoyant import WholeRouteSolver
@@ -28,19 +29,6 @@ def empty_cache():
         instances.clear()
         yield
         instances.clear()
-
-
-def _receding(solver: NlpSolver, route, n_solves: int, shift: int = 10):
-    """Receding-horizon solves along the route from a cold coolant (the fallback chain included)."""
-    x = np.array([60.0, 0.55])
-    out = []
-    solver.reset()
-    for i in range(n_solves):
-        solver.shift_warm_start(shift)
-        r = solver.solve_with_fallback(x, route.window(i * shift, solver.n))
-        out.append(r)
-        x = r.x[shift]
-    return out
 
 
 def test_off_by_default_every_solver_builds_its_own():
@@ -104,12 +92,12 @@ def test_solves_on_shared_instances_equal_those_on_new_ones():
     (Warm starts, a whole sequence of solves.)
     """
     route = route_profile(S.problem.horizon_s + 200.0, 1.0, seed=3)
-    fresh = _receding(NlpSolver(S, P), route, 12)
+    fresh = receding_solves(NlpSolver(S, P), route, 12)
     used = instances.STATS['built']
-    again = _receding(NlpSolver(S, P), route, 12)
+    again = receding_solves(NlpSolver(S, P), route, 12)
     assert instances.STATS['built'] == used                  # nothing built for the second
     instances.clear()
-    new = _receding(NlpSolver(S, P), route, 12)               # new instances, built again
+    new = receding_solves(NlpSolver(S, P), route, 12)               # new instances, built again
     assert instances.STATS['built'] > used
     for a, b, c in zip(fresh, again, new):
         assert (a.solver, a.status, a.iterations) == (b.solver, b.status, b.iterations)
