@@ -91,11 +91,21 @@ def test_graph_agrees_with_the_in_process_closed_loop(graph_run, in_process_runs
     assert rms <= 0.5, f'coolant RMS difference {rms:.3f} K'
 
 
-# Reruns: beside another worker the short run twice ended before the recorder's metadata showed 50 plant states (the
-# SIGINT came after a clean exit); alone it passes in 21 s. The cause is open (closing note, issue 19).
-@pytest.mark.flaky(reruns=2)
-def test_ctrl_c_during_a_graph_run_leaves_a_readable_bag(short_hill_bag, tmp_path):
-    proc = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'run_graph', '--bag', str(short_hill_bag), '--controller',
+@pytest.fixture(scope='module')
+def long_hill_bag(tmp_path_factory):
+    """
+    The short hill followed by 85 km of flat road (about 75 minutes of driving).
+
+    Long enough that a graph run is still playing when the test interrupts it, however fast the machine: the
+    short hill's 15 minutes sometimes played out before the recorder's metadata showed 50 plant states, so the
+    interrupt came after a clean exit.
+    """
+    from support.road_bags import write_short_hill_bag
+    return write_short_hill_bag(tmp_path_factory.mktemp('road') / 'long_hill', length_m=100000.0)
+
+
+def test_ctrl_c_during_a_graph_run_leaves_a_readable_bag(long_hill_bag, tmp_path):
+    proc = subprocess.Popen(['ros2', 'run', 'aux_bringup', 'run_graph', '--bag', str(long_hill_bag), '--controller',
                              'rule_based', '--output', str(tmp_path)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     bag = tmp_path / 'rule_based_oracle'
@@ -108,6 +118,7 @@ def test_ctrl_c_during_a_graph_run_leaves_a_readable_bag(short_hill_bag, tmp_pat
         except (OSError, TypeError, KeyError):
             pass
         time.sleep(0.2)
+    assert proc.poll() is None, f'the run ended (exit {proc.returncode}) before it could be interrupted'
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode != 0 and 'interrupted' in err
