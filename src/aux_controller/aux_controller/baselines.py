@@ -19,13 +19,15 @@ from aux_controller.settings import ControllerSettings
 @dataclasses.dataclass(frozen=True)
 class RuleBasedSettings:
     """
-    Thermostat-like feedback (estimates, after a thermostat and a viscous clutch; doc/sources.md).
+    Thermostat-like feedback (after the reference truck's thermostat and viscous clutch; doc/sources.md).
 
     Pump and fan leave their minimum and reach full speed between the temperatures below; the
-    generator charges below the state-of-charge set point.
+    generator charges below the state-of-charge set point. The pump starts where the reference
+    truck's thermostat starts to open, so the electric truck runs its engine as warm as the truck it
+    replaces (doc/controller.md, section 9).
     """
 
-    pump_start_degc: float = 80.0     # [degC] pump leaves its minimum
+    pump_start_degc: float = 84.0     # [degC] pump leaves its minimum: the thermostat's opening start
     pump_full_degc: float = 92.0      # [degC] pump at full speed
     fan_start_degc: float = 86.0      # [degC] fan leaves its minimum
     fan_full_degc: float = 95.0       # [degC] fan at full speed
