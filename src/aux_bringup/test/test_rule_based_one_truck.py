@@ -23,8 +23,10 @@ def test_the_pump_starts_where_the_reference_thermostat_starts_to_open():
     assert RuleBasedSettings().pump_full_degc < ControllerSettings().problem.coolant_max_degc
 
 
-@pytest.mark.parametrize('temp_degc, share', [(70.0, 0.0), (84.0, 0.0), (86.0, 0.25), (90.0, 0.75), (92.0, 1.0),
-                                               (99.0, 1.0)])
+RAMP_BY_HAND = [(70.0, 0.0), (84.0, 0.0), (86.0, 0.25), (90.0, 0.75), (92.0, 1.0), (99.0, 1.0)]
+
+
+@pytest.mark.parametrize('temp_degc, share', RAMP_BY_HAND)
 def test_pump_ramp_by_hand(temp_degc, share):
     settings = ControllerSettings()
     rb = RuleBasedController(settings, ControlModelParams())   # the default ramp: 84 to 92 degC
