@@ -40,9 +40,9 @@ def _bound_holds(road, s, params=None):
     for 846 s that way, 0 s with the budget).
     """
     s = s.replace(time_budget_s=60.0)
-    opt = run_closed_loop(road, 'optimal', s, params=params, record=False)['summary']
+    opt_run = run_closed_loop(road, 'optimal', s, params=params, record=False)
     clv_run = run_closed_loop(road, 'clairvoyant', s, params=params, record=False)
-    clv = clv_run['summary']
+    opt, clv = opt_run['summary'], clv_run['summary']
     key = ('energy_from_engine_soc_corrected_kwh' if s.problem.free_energy == 'braking'
            else 'energy_from_engine_paper_soc_corrected_kwh')
     assert opt['constraint_violation_s'] == 0.0, 'optimal leaves the limits: no bound to compare with'
@@ -52,8 +52,13 @@ def _bound_holds(road, s, params=None):
     # on sodertalje_norrkoping (the run's charge ends higher than planned, so its energy is lower)
     planned = clv_run['bound']['energy_from_engine_soc_corrected_kwh']
     assert planned * (1 - 5e-3) - 1e-6 <= clv[key] <= planned * (1 + 1e-6) + 1e-6
-    assert opt[key] >= clv[key] - 1e-3 * abs(clv[key])
-    return opt[key], clv[key]
+    opt_kwh, clv_kwh = opt[key], clv[key]
+    if s.problem.cold_running:   # both minimise the ledger plus the cost's cold-running term: judged on both
+        opt_cold, clv_cold = (_cold_cost_kwh(r, road, s) for r in (opt_run, clv_run))
+        assert clv_run['bound']['cold_friction_kwh'] == pytest.approx(clv_cold, rel=1e-3, abs=1e-6)
+        opt_kwh, clv_kwh = opt_kwh + opt_cold, clv_kwh + clv_cold
+    assert opt_kwh >= clv_kwh - 1e-3 * abs(clv_kwh)
+    return opt_kwh, clv_kwh
 
 
 @pytest.mark.parametrize('free_energy', ['paper', 'braking'])
@@ -66,6 +71,30 @@ def test_clairvoyant_is_a_lower_bound_on_the_model(route_profile_road, free_ener
     s = ControllerSettings().replace(horizon_s=300.0, control_horizon_s=50.0, free_energy=free_energy)
     opt, clv = _bound_holds(route_profile_road, s)
     assert opt > clv, 'a causal controller on a 300 s horizon matched the whole-route optimum: the test cannot fail'
+
+
+def _cold_cost_kwh(run, road, s):
+    """[kWh] the cost's cold-running term (aux_controller's, smoothed) over a run's coolant, paid while fuelled."""
+    from aux_controller.model import cold_friction_power_w, ColdRunning
+    from aux_controller.problem import cold_running_inputs
+    ser, cr = run['series'], ColdRunning()
+    inputs = cold_running_inputs(road.external, len(ser['time_s']), cr)
+    power_w = cold_friction_power_w(ser['coolant_temp_degc'] - inputs[:, 0], inputs[:, 0], inputs[:, 1], cr)
+    return float(np.sum(ser['delta'] * power_w) * s.problem.step_s / 3.6e6)
+
+
+def test_clairvoyant_is_a_lower_bound_with_the_cold_running_cost(route_profile_road):
+    """
+    The whole-route optimum still bounds the receding-horizon controller with the cold-running term in the cost.
+
+    On the control model, both judged on the paper's ledger plus that term (setting cold_running).
+    """
+    s = ControllerSettings().replace(horizon_s=300.0, control_horizon_s=50.0, cold_running=True)
+    opt, clv = _bound_holds(route_profile_road, s)
+    assert opt > clv, 'a causal controller on a 300 s horizon matched the whole-route optimum: the test cannot fail'
+    # the term matters on this road: without it the same bound is lower (measured: see doc/controller.md 18)
+    plain = _bound_holds(route_profile_road, s.replace(cold_running=False))
+    assert plain[1] < clv
 
 
 LONG = pytest.mark.skipif(not os.environ.get('AUX_LONG_TESTS'),

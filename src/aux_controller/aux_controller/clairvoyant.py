@@ -31,7 +31,7 @@ from aux_controller.baselines import RuleBasedController
 from aux_controller.guard import clip_command, CoolantGuard
 from aux_controller.model import ControlModelParams
 from aux_controller.nlp import NlpSolver
-from aux_controller.problem import state_bounds
+from aux_controller.problem import cold_running, cold_running_cost, cold_running_inputs, state_bounds
 from aux_controller.settings import ControllerSettings
 
 BOUND_REGULARISATION = 1e-6   # [-] electrical_regularisation of the bound (the controller's 1e-3 is not the ledger)
@@ -175,7 +175,14 @@ class ClairvoyantController:
         paid_s = ledger_cost_s(r.u[:, 2], data, p.free_energy, s, self.step_s)
         soc_fix_s = (r.x[0, 1] - r.x[-1, 1]) / self.params.c8
         to_kwh = p.generator_max_power_w / p.generator_efficiency / 3.6e6
-        return {'energy_from_engine_soc_corrected_kwh': (paid_s + soc_fix_s) * to_kwh,
+        extra = {}
+        cr = cold_running(s)
+        if cr is not None:   # the cost's cold-running term of the plan (smoothed, fuelled time only), beside the ledger
+            inputs = cold_running_inputs(data, len(r.u), cr)
+            cold_s = self.step_s * float(np.sum(cold_running_cost(s, cr, r.x[:len(r.u), 0], inputs.T, data.delta)))
+            extra = {'cold_friction_kwh': cold_s * to_kwh,
+                     'energy_with_cold_running_kwh': (paid_s + soc_fix_s + cold_s) * to_kwh}
+        return {**extra, 'energy_from_engine_soc_corrected_kwh': (paid_s + soc_fix_s) * to_kwh,
                 'ledger': 'physical' if p.free_energy == 'braking' else 'paper',
                 'objective_kwh': r.objective * to_kwh, 'solver': r.solver, 'status': r.status,
                 'iterations': r.iterations, 'solve_time_s': r.solve_time_s, 'stages': len(r.u),

@@ -27,8 +27,10 @@ import math
 import pathlib
 from typing import Any
 
+from aux_common.cold_friction import ColdFriction
 from aux_common.config import read_yaml
 from aux_common.signals import V1, V2, V3, V4
+from aux_common.units import RPM
 
 
 # The generator the default constants describe: c8 = 10 kW over a 1 kWh buffer (c8 default below).
@@ -248,3 +250,55 @@ def rhs_clutch_fan(x, u, v, c, p: ControlModelParams, cf: ClutchFan):
     """
     u2 = clutch_fan_speed(x[0], c[0], c[1], cf)
     return (f1(x[0], u[0], u2, v[V1], v[V2], v[V3], p), f2(u[0], 0.0, u[2], v[V4], p))
+
+
+# -- The engine's cold-running friction (the cost's term for coolant below the warm engine) ------------------------
+
+@dataclasses.dataclass(frozen=True)
+class ColdRunning:
+    """
+    The engine's extra friction below its warm temperature as the cost (2) sees it: the truck's law, smoothed.
+
+    The law is aux_common.cold_friction's (the one aux_truck.cold_running books in the run summaries): extra power
+    rubbing_share |M_drag(w)| w ((nu(T_oil) / nu(T_ref,oil))^n - 1) below the reference, nothing above it. Here the
+    min(T, T_ref) is smoothed, T_ref - softplus(T_ref - T) of width smoothing_k, so the NLP has second derivatives
+    at the reference: the smoothed temperature is at most smoothing_k ln 2 below the true one (at T_ref), and the
+    term is never negative. M_drag is the generic 40 t truck's motoring torque (VECTO 40t_Long_Haul_Truck.vfld,
+    Mdrag; the truck's plant reads the same file: aux_bringup's test_cold_running_one_truck holds them equal).
+    Deviation and measurements: doc/controller.md, section 18.
+    """
+
+    law: ColdFriction = dataclasses.field(default_factory=ColdFriction)
+    smoothing_k: float = 0.5     # [K] softplus width of min(T, T_ref): T_ref - 0.35 K at T_ref, < 0.01 K 2 K off it
+    drag_speed_rpm: tuple = (560.0, 600.0, 800.0, 1000.0, 1200.0, 1400.0, 1600.0, 1800.0, 2000.0, 2100.0)
+    drag_torque_nm: tuple = (-149.0, -148.0, -149.0, -160.0, -179.0, -203.0, -235.0, -264.0, -301.0, -320.0)
+
+    def __post_init__(self):
+        if isinstance(self.smoothing_k, bool) or not isinstance(self.smoothing_k, (int, float)) or not (
+                math.isfinite(self.smoothing_k) and 0.0 < self.smoothing_k <= 5.0):
+            raise ControlModelParamsError(f'cold running smoothing_k must be in (0, 5] K, got {self.smoothing_k!r}')
+        speeds, torques = tuple(map(float, self.drag_speed_rpm)), tuple(map(float, self.drag_torque_nm))
+        if (len(speeds) < 2 or len(speeds) != len(torques) or not all(map(math.isfinite, speeds + torques))
+                or any(b <= a for a, b in zip(speeds, speeds[1:])) or any(t > 0 for t in torques)):
+            raise ControlModelParamsError('cold running: the drag curve needs >= 2 increasing speeds [rpm] and as '
+                                          'many finite torques <= 0 N m')
+
+
+def warm_rubbing_power_w(engine_speed_rad_per_s, cr: ColdRunning):
+    """[W] the warm engine's rubbing friction at an engine speed: rubbing_share |M_drag(w)| w (NumPy)."""
+    import numpy as np
+    speed = np.maximum(np.asarray(engine_speed_rad_per_s, dtype=float), 0.0)
+    drag = np.interp(speed / RPM, cr.drag_speed_rpm, cr.drag_torque_nm)
+    return cr.law.rubbing_share * np.abs(np.minimum(drag, 0.0)) * speed
+
+
+def cold_friction_power_w(x1, ambient_degc, warm_rubbing_w, cr: ColdRunning):
+    """
+    [W] the engine's extra friction at x1 (coolant minus ambient [K]).
+
+    The warm rubbing power times (the rubbing ratio at the smoothed min(T, T_ref), less 1). Floats, NumPy arrays
+    and CasADi symbols alike.
+    """
+    ref = cr.law.reference_degc
+    temp = ref - _softplus(ref - (x1 + ambient_degc), cr.smoothing_k)
+    return warm_rubbing_w * (cr.law.rubbing_ratio(temp) - 1.0)

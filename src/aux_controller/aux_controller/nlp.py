@@ -18,8 +18,9 @@ from aux_controller import instances
 from aux_controller.compiled import compiled
 from aux_controller.discretisation import feedback_rollout, Simulator, stage_substeps, StageGrid, step_function
 from aux_controller.model import ControlModelParams, net_buffer_power, psi_c
-from aux_controller.problem import (clutch_fan, clutch_fan_cost, clutch_fan_inputs, evaluate, generator_command_max,
-                                    generator_rating, has_pump_floor, OcpResult, pump_floor, state_bounds, StateBounds)
+from aux_controller.problem import (clutch_fan, clutch_fan_cost, clutch_fan_inputs, cold_running, cold_running_cost,
+                                    cold_running_inputs, evaluate, generator_command_max, generator_rating,
+                                    has_pump_floor, OcpResult, pump_floor, state_bounds, StateBounds)
 from aux_controller.settings import ControllerSettings
 
 
@@ -77,6 +78,7 @@ class NlpSolver:
         self.simulator = Simulator(self.params, self.h)
         self.rating = generator_rating(settings)   # the variant's rating over engine speed (u3 bound), or None
         self.clutch = clutch_fan(settings)   # the fan on its viscous clutch in model (1) and the cost, or None
+        self.cold = cold_running(settings)   # the engine's cold-running friction in the cost, or None
         self._build()
         self._solvers: dict[str, Any] = {}   # the instances in use, from this process's cache (instances)
         self.instances_rebuilt = 0   # fatrop instances dropped after a failed solve (rebuilt at their next use)
@@ -118,6 +120,7 @@ class NlpSolver:
         FL = Sym.sym('FL', n)   # the pump's speed floor per stage (problem.pump_floor)
         band = Sym.sym('band', 4)   # x1min, x1max, x2min, x2max (for the soft terminal penalty only)
         CF = Sym.sym('CF', 2, n) if self.clutch else None   # the clutch fan's ambient and engine speed per stage
+        CR = Sym.sym('CR', 2, n) if self.cold else None   # cold running: ambient and warm rubbing friction per stage
         X = [Sym.sym(f'x_{k}', N_X) for k in range(n + 1)]
         W = [Sym.sym(f'w_{k}', self.N_W) for k in range(n)]
         Xm, Wm = ca.horzcat(*X), ca.horzcat(*W)
@@ -128,7 +131,8 @@ class NlpSolver:
                 runs.append((a, b))
                 a = b
         outs = [stages[stage_s[a]].map(b - a)(Xm[:, a:b], Wm[:, a:b], V[:, a:b], D[a:b].T, B[a:b].T, FL[a:b].T,
-                                              Xm[:, a + 1:b + 1], *([CF[:, a:b]] if self.clutch else []))
+                                              Xm[:, a + 1:b + 1], *([CF[:, a:b]] if self.clutch else []),
+                                              *([CR[:, a:b]] if self.cold else []))
                 for a, b in runs]
         g_stages, j_stages, jp_stages = (ca.horzcat(*[o[i] for o in outs]) for i in range(3))
         # The initial state enters as the bounds of X[0] (lbx = ubx = x0), not as a constraint, so
@@ -142,7 +146,8 @@ class NlpSolver:
         J += self._terminal(x0, X[n], band, g)
         self._w = ca.vertcat(*w)
         self._nw = self._w.numel()
-        self._P = ca.vertcat(x0, ca.vec(V), D, band, B, FL, *([ca.vec(CF)] if self.clutch else []))
+        self._P = ca.vertcat(x0, ca.vec(V), D, band, B, FL, *([ca.vec(CF)] if self.clutch else []),
+                             *([ca.vec(CR)] if self.cold else []))
         self._nlp = {'x': self._w, 'p': self._P, 'f': J, 'g': ca.vertcat(*g)}
         self._paper_cost = ca.Function('J', [self._w, self._P], [J_paper])
         self._g_kind = np.array(self._g_kind)
@@ -156,7 +161,8 @@ class NlpSolver:
         One stage of length h as a function: its rows, its cost (weighted by h), its paper cost.
         (xk, wk, vk, dk, bk, fk, xn): states, controls, the stage's mean external variables, fuelled
         fraction, braking, pump floor; the next states. With a clutch fan also ck: its ambient and engine
-        speed (problem.clutch_fan_inputs).
+        speed (problem.clutch_fan_inputs); with cold running rk: the ambient and the warm rubbing friction
+        (problem.cold_running_inputs).
         """
         s, p = self.settings, self.params
         if self.clutch:
@@ -169,6 +175,7 @@ class NlpSolver:
         wk, vk, dk, bk = ca.SX.sym('wk', self.N_W), ca.SX.sym('vk', N_V), ca.SX.sym('dk'), ca.SX.sym('bk')
         fk = ca.SX.sym('fk')
         ck = ca.SX.sym('ck', 2) if self.clutch else None
+        rk = ca.SX.sym('rk', 2) if self.cold else None
         u = wk[:N_U]
         ve = vk   # the external variables the dynamics see
         if has_pump_floor(s) and p.c9 > 0:
@@ -183,6 +190,8 @@ class NlpSolver:
         paid = dk * u[2] + ((1 - dk) * beyond if s.problem.free_energy == 'braking' else 0.0)
         if self.clutch:   # the clutch fan's engine power while fuel is injected (problem.clutch_fan_cost)
             paid += clutch_fan_cost(s, self.clutch, xk[0] * xs[0], ck, dk)
+        if self.cold:   # the engine's cold-running friction while fuel is injected (problem.cold_running_cost)
+            paid += cold_running_cost(s, self.cold, xk[0] * xs[0], rk, dk)
         jk = h * (paid + eps_reg * (psi_c(u[0], u[1], p) / p.c8 + 0.1 * u[2] ** 2))
         # The buffer's charge and discharge power limits (an electrical variant's C-rates), in 10 kW.
         self._buffer_rows = min(s.problem.buffer_charge_power_max_w, s.problem.buffer_discharge_power_max_w) < 1e6
@@ -196,7 +205,8 @@ class NlpSolver:
             jk += h * (rho1 * s1 + rho2 * s2)
         self._per_stage = len(kinds)
         self._stage_kinds = kinds
-        return ca.Function('stage', [xk, wk, vk, dk, bk, fk, xn, *([ck] if self.clutch else [])],
+        return ca.Function('stage', [xk, wk, vk, dk, bk, fk, xn, *([ck] if self.clutch else []),
+                                     *([rk] if self.cold else [])],
                            [ca.vertcat(*gk), jk, h * dk * u[2]])
 
     def _terminal(self, x0, xn, band, g: list):
@@ -421,6 +431,8 @@ class NlpSolver:
                                 self._braking_units(stage), floor])
         if self.clutch:
             pvals = np.concatenate([pvals, grid.mean(clutch_fan_inputs(data, self.n)).ravel()])
+        if self.cold:
+            pvals = np.concatenate([pvals, grid.mean(cold_running_inputs(data, self.n, self.cold)).ravel()])
         args = {'p': pvals, 'lbx': lbx, 'ubx': ubx, 'lbg': lbg, 'ubg': ubg}
         self._warm_started = guess is None and self._warm is not None
         if guess is not None:

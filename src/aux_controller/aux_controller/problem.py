@@ -15,7 +15,8 @@ import numpy as np
 
 from aux_common.signals import ExternalSeries
 from aux_common.units import RPM
-from aux_controller.model import clutch_fan_engine_power_w, ClutchFan, ControlModelParams, psi_c
+from aux_controller.model import (clutch_fan_engine_power_w, ClutchFan, cold_friction_power_w, ColdRunning,
+                                  ControlModelParams, psi_c, warm_rubbing_power_w)
 from aux_controller.settings import ControllerSettings
 
 
@@ -87,12 +88,7 @@ def clutch_fan_inputs(data: ExternalSeries, n: int) -> np.ndarray:
     Per step [n, 2]: the ambient temperature [degC] and the engine speed [rad/s] the clutch fan sees.
     The predicted engine speed, or the motorway cruise speed (aux_common.config) where none is predicted.
     """
-    from aux_common.config import CRUISE_ENGINE_SPEED_RPM
-    if data.engine_speed_rad_per_s is None:
-        speed = np.full(n, CRUISE_ENGINE_SPEED_RPM * RPM)
-    else:
-        speed = np.asarray(data.engine_speed_rad_per_s, dtype=float)[:n]
-    return np.column_stack([np.full(n, float(data.ambient_degc)), speed])
+    return np.column_stack([np.full(n, float(data.ambient_degc)), _engine_speed(data, n)])
 
 
 def clutch_fan_cost(settings: ControllerSettings, cf: ClutchFan, x1, inputs, delta):
@@ -105,6 +101,40 @@ def clutch_fan_cost(settings: ControllerSettings, cf: ClutchFan, x1, inputs, del
     p = settings.problem
     power_w = clutch_fan_engine_power_w(x1, inputs[0], inputs[1], cf)
     return delta * power_w * p.generator_efficiency / p.generator_max_power_w
+
+
+def cold_running(settings: ControllerSettings) -> ColdRunning | None:
+    """The engine's cold-running friction that the cost sees (setting ``cold_running``), or None."""
+    return ColdRunning() if settings.problem.cold_running else None
+
+
+def _engine_speed(data: ExternalSeries, n: int) -> np.ndarray:
+    """[rad/s] the predicted engine speed per step, or the motorway cruise speed where none is predicted."""
+    from aux_common.config import CRUISE_ENGINE_SPEED_RPM
+    if data.engine_speed_rad_per_s is None:
+        return np.full(n, CRUISE_ENGINE_SPEED_RPM * RPM)
+    return np.asarray(data.engine_speed_rad_per_s, dtype=float)[:n]
+
+
+def cold_running_inputs(data: ExternalSeries, n: int, cr: ColdRunning) -> np.ndarray:
+    """
+    Per step [n, 2]: the ambient temperature [degC] and the warm engine's rubbing friction [W].
+
+    The friction at the predicted engine speed (model.warm_rubbing_power_w; the cruise speed where none is predicted).
+    """
+    return np.column_stack([np.full(n, float(data.ambient_degc)), warm_rubbing_power_w(_engine_speed(data, n), cr)])
+
+
+def cold_running_cost(settings: ControllerSettings, cr: ColdRunning, x1, inputs, delta):
+    """
+    The engine's cold-running friction in the cost's unit (u3 seconds per second, cost (2)) while fuel is injected.
+    delta times its crankshaft power as generator output of the same fuel, P_cold eta_gen / P_gen,max (as the
+    clutch fan and the braking power); free without fuel, as the other loads and the paper's ledger.
+    ``inputs`` is (ambient [degC], warm rubbing friction [W]) as cold_running_inputs gives them.
+    """
+    p = settings.problem
+    return delta * cold_friction_power_w(x1, inputs[0], inputs[1], cr) * p.generator_efficiency \
+        / p.generator_max_power_w
 
 
 def state_bounds(settings: ControllerSettings, ambient_degc: float) -> StateBounds:

@@ -93,6 +93,7 @@ class ProblemSettings:
     buffer_discharge_power_max_w: float = 1e6  # [W] largest buffer terminal power, discharging (1e6: no limit)
     fan_commanded: bool = True              # false: the fan stays on its viscous clutch; u2 is held at fan_min
     free_energy: str = 'paper'              # 'paper': free when delta = 0; 'braking': free up to the predicted braking
+    cold_running: bool = False              # the engine's extra friction below its warm temperature in the cost (2)
     # The NLP's grid (doc/controller.md, "The graded grid"): 'uniform' (step_s throughout) or 'graded'
     # (step_s over the first grid_fine_s, then stages growing by grid_growth up to grid_max_step_s).
     grid: str = 'uniform'
@@ -112,6 +113,8 @@ class ProblemSettings:
             _bad('electrical', self.electrical, 'must be a variant name or file (text)')
         if not isinstance(self.fan_commanded, bool):
             _bad('fan_commanded', self.fan_commanded, 'must be true or false')
+        if not isinstance(self.cold_running, bool):
+            _bad('cold_running', self.cold_running, 'must be true or false')
         _check_numbers(self, ('generator_command_max', 'buffer_charge_power_max_w', 'buffer_discharge_power_max_w'),
                        positive=('generator_command_max', 'buffer_charge_power_max_w', 'buffer_discharge_power_max_w'))
         if self.generator_command_max > 1:
@@ -270,6 +273,8 @@ PARAMETER_INFO: dict[str, tuple[str, str, Any]] = {
     'fan_commanded': ('', 'false: the fan stays on its viscous clutch (u2 held at fan_min)', None),
     'free_energy': ('', 'free generation: paper (whenever no fuel is injected) or braking (up to the braking power)',
                     FREE_ENERGY),
+    'cold_running': ('', "the engine's extra friction below its warm temperature (84 degC) in the cost, paid "
+                     'while fuel is injected', None),
     'grid': ('', "the NLP's grid: uniform (step_s throughout) or graded (fine, then growing stages; nlp only)",
              GRIDS),
     'grid_fine_s': ('s', 'graded grid: the first this many seconds in step_s stages (>= control_horizon_s)',

@@ -47,3 +47,4 @@ controller:
     electrical: 48v_bsg_li_ion  # electrical variant (aux_plant config/electrical_*.yaml; doc/controller.md, section 13)
     generator_efficiency: 0.7   # [-] VECTO ALT-Tech (doc/sources.md)
     free_energy: paper          # paper: free whenever delta = 0 | braking: free up to the predicted braking (doc/controller.md, 13)
+    cold_running: true          # the engine's extra friction below 84 degC in the cost (measured: doc/controller.md 18)
