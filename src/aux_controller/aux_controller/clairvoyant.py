@@ -170,7 +170,12 @@ class ClairvoyantController:
         return self._status
 
     def _bound(self, r, data: ExternalSeries, s: ControllerSettings) -> dict:
-        """The bound's figures: the ledger's SOC-corrected engine energy of the plan [kWh], and how it was solved."""
+        """
+        The bound's figures: the ledger's SOC-corrected engine energy of the plan [kWh], and how it was solved.
+
+        With the setting cold_running also the cost's cold-running term of the plan (``cold_friction_kwh``), which
+        the whole-route problem minimises with the ledger, and their sum (``energy_with_cold_running_kwh``).
+        """
         p = s.problem
         paid_s = ledger_cost_s(r.u[:, 2], data, p.free_energy, s, self.step_s)
         soc_fix_s = (r.x[0, 1] - r.x[-1, 1]) / self.params.c8
