@@ -193,6 +193,7 @@ class ExternalSeries:
     ambient_degc: float         # [degC] ambient temperature over the series
     braking_w: np.ndarray | None = None   # [N] W, retarder + service brakes (>= 0); None: unknown
     engine_speed_rad_per_s: np.ndarray | None = None   # [N] rad/s, crankshaft (>= 0); None: unknown
+    end_step: int | None = None   # the first sample past the end of the route (held from there on); None: none
 
     def __post_init__(self):
         v = np.asarray(self.v, dtype=float)
@@ -213,6 +214,10 @@ class ExternalSeries:
         object.__setattr__(self, 'v', v)
         object.__setattr__(self, 'delta', delta)
         object.__setattr__(self, 'ambient_degc', float(self.ambient_degc))
+        if self.end_step is not None:
+            if not 0 <= int(self.end_step) or int(self.end_step) != self.end_step:
+                raise ExternalSeriesError(f'end_step must be an integer >= 0, got {self.end_step!r}')
+            object.__setattr__(self, 'end_step', int(self.end_step))
 
     def __len__(self) -> int:
         return self.v.shape[0]
@@ -222,7 +227,8 @@ class ExternalSeries:
         The n samples from start; past the end the last sample is held (delta there = pad_delta if given).
 
         The engine speed is held too: after the route's end the engine is taken to run on as at its
-        last sample.
+        last sample. ``pad_delta`` given (the caller says this series ends with the route) or ``end_step``
+        set: the window's ``end_step`` is the first of its samples past that end (None if none is).
         """
         raw = np.arange(start, start + n)
         idx = np.minimum(raw, len(self) - 1)
@@ -231,4 +237,7 @@ class ExternalSeries:
             delta[raw >= len(self)] = pad_delta
         braking = None if self.braking_w is None else self.braking_w[idx]
         speed = None if self.engine_speed_rad_per_s is None else self.engine_speed_rad_per_s[idx]
-        return ExternalSeries(self.v[idx], delta, self.ambient_degc, braking, speed)
+        end = len(self) if self.end_step is None else min(self.end_step, len(self))
+        marked = pad_delta is not None or self.end_step is not None
+        end_step = max(end - start, 0) if marked and start + n > end else None
+        return ExternalSeries(self.v[idx], delta, self.ambient_degc, braking, speed, end_step)

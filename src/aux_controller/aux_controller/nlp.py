@@ -27,6 +27,8 @@ BUFFER_ROW_SCALE_W = 1e4   # [W] scale of the buffer power rows
 FREE_SMOOTHING = 1e-3      # [-] smoothing of max(u3 - braking, 0) in the 'braking' cost
 PUMP_FLOOR_SMOOTHING = 5e-2  # [-] smoothing of the pump speed max(u1, floor), over by at most half of it
 #                             (1e-2 did not converge in 200 iterations: doc/controller.md)
+PAST_END_WIDENING = 10.0   # [band widths] the state bounds past the route's end widen by this much each way
+#                            (free in effect, finite so that no variable changes from bounded to free)
 U3_OPEN = 1e-6   # [-] least width of u3's bounds: a generator without rating (u3_max 0) gets [0, 1e-6]
 #                  (6 mW at 6 kW), never lbx = ubx, so the NLP's structure never changes between solves
 #                  (a change makes fatrop drop its options under CasADi 3.8.2: doc/controller.md, section 6)
@@ -266,12 +268,14 @@ class NlpSolver:
                                          self._g_kind.tobytes())
 
     # -- bounds and guesses ---------------------------------------------------------------------
-    def _bounds(self, bounds: StateBounds, x0: np.ndarray, u3_max=None, backoff_k=None):
+    def _bounds(self, bounds: StateBounds, x0: np.ndarray, u3_max=None, backoff_k=None, past_end=None):
         """
         Bounds of a solve: lbx, ubx, lbg, ubg.
 
         ``backoff_k``: (up, down) per stage end 0..N, the upper and the lower coolant bound tightened by
-        this much there [K] (the graded grid's excursion within its stages; None: 0).
+        this much there [K] (the graded grid's excursion within its stages; None: 0). ``past_end``: per
+        stage end 0..N, True past the route's end, where the state bounds are widened by
+        ``PAST_END_WIDENING`` band widths each way (finite: the NLP's structure stays that of every solve).
         """
         s, n = self.settings, self.n_stages
         band = bounds.x1_max - bounds.x1_min
@@ -284,24 +288,28 @@ class NlpSolver:
         lbx[self._iw[:, 1]], ubx[self._iw[:, 1]] = s.problem.fan_min, fan_max
         lbx[self._iw[:, 2]] = 0.0
         ubx[self._iw[:, 2]] = np.maximum(s.problem.generator_command_max if u3_max is None else u3_max, U3_OPEN)
+        # The state bounds per stage end 0..N (widened past the route's end).
+        lo1, hi1, lo2, hi2 = (np.full(n + 1, b) for b in (bounds.x1_min, bounds.x1_max, bounds.x2_min, bounds.x2_max))
+        if past_end is not None:
+            for lo, hi in ((lo1, hi1), (lo2, hi2)):
+                span = PAST_END_WIDENING * (hi[0] - lo[0])
+                lo[past_end] -= span
+                hi[past_end] += span
+        xs = self._xs
         if self.hard:
-            lo = np.array([bounds.x1_min, bounds.x2_min]) / self._xs
-            hi = np.array([bounds.x1_max, bounds.x2_max]) / self._xs
-            lbx[self._ix[1:].ravel()] = np.tile(lo, n)
-            ubx[self._ix[1:].ravel()] = np.tile(hi, n)
-            lbx[self._ix[1:, 0]] += down[1:] / self._xs[0]
-            ubx[self._ix[1:, 0]] -= up[1:] / self._xs[0]
+            lbx[self._ix[1:, 0]] = (lo1[1:] + down[1:]) / xs[0]
+            ubx[self._ix[1:, 0]] = (hi1[1:] - up[1:]) / xs[0]
+            lbx[self._ix[1:, 1]], ubx[self._ix[1:, 1]] = lo2[1:] / xs[1], hi2[1:] / xs[1]
         else:
             lbx[self._iw[:, 3:].ravel()] = 0.0
         kinds = self._g_kind
         lbg = np.zeros(len(kinds))
         ubg = np.zeros(len(kinds))
-        xs = self._xs
         if not self.hard:   # the soft rows of stage k bound x_k
-            lbg[kinds == 'x1_lo'], ubg[kinds == 'x1_lo'] = (bounds.x1_min + down[:n]) / xs[0], np.inf
-            lbg[kinds == 'x1_hi'], ubg[kinds == 'x1_hi'] = -np.inf, (bounds.x1_max - up[:n]) / xs[0]
-        lbg[kinds == 'x2_lo'], ubg[kinds == 'x2_lo'] = bounds.x2_min / xs[1], np.inf
-        lbg[kinds == 'x2_hi'], ubg[kinds == 'x2_hi'] = -np.inf, bounds.x2_max / xs[1]
+            lbg[kinds == 'x1_lo'], ubg[kinds == 'x1_lo'] = (lo1[:n] + down[:n]) / xs[0], np.inf
+            lbg[kinds == 'x1_hi'], ubg[kinds == 'x1_hi'] = -np.inf, (hi1[:n] - up[:n]) / xs[0]
+            lbg[kinds == 'x2_lo'], ubg[kinds == 'x2_lo'] = lo2[:n] / xs[1], np.inf
+            lbg[kinds == 'x2_hi'], ubg[kinds == 'x2_hi'] = -np.inf, hi2[:n] / xs[1]
         lbg[kinds == 'buf'] = -s.problem.buffer_discharge_power_max_w / BUFFER_ROW_SCALE_W
         ubg[kinds == 'buf'] = s.problem.buffer_charge_power_max_w / BUFFER_ROW_SCALE_W
         if np.any(kinds == 'term'):
@@ -415,7 +423,10 @@ class NlpSolver:
         if not grid.uniform:
             sides = [np.concatenate([[0.0], e * self.params.c1, [0.0]]) for e in grid.excursion(data.v[:self.n, 0])]
             backoff = [np.maximum(e[:-1], e[1:]) for e in sides]
-        lbx, ubx, lbg, ubg = self._bounds(bounds, x0, u3_max, backoff)
+        # Past the route's end (data.end_step) the states are left free in effect: the mission is over there,
+        # and bounds held over a padded tail (engine heat 0, fuel injected) cannot be met (doc/controller.md 6).
+        past_end = None if data.end_step is None else self.grid.nodes > data.end_step
+        lbx, ubx, lbg, ubg = self._bounds(bounds, x0, u3_max, backoff, past_end)
         pvals = np.concatenate([x0, stage.v.T.ravel(order='F'), stage.delta,
                                 [bounds.x1_min, bounds.x1_max, bounds.x2_min, bounds.x2_max],
                                 self._braking_units(stage), floor])
@@ -471,6 +482,10 @@ class NlpSolver:
         if success:
             self._warm = {'w': w, 'lam_g': lam_g, 'lam_x': lam_x}
         ev = evaluate(x, u, data, bounds, self.h)
+        if data.end_step is not None and data.end_step < self.n:   # violations count up to the route's end
+            e = data.end_step
+            ev.update({k: v for k, v in evaluate(x[:e + 1], u[:e], data.window(0, e), bounds, self.h).items()
+                       if k in ('violation_s', 'max_violation')})
         extra = {} if grid.uniform else {'stage_s': grid.stage_s.copy()}
         return OcpResult(solver=solver_name, status=status, success=success, iterations=iterations,
                          solve_time_s=elapsed, step_s=self.h, x=x, u=u, cost_s=ev['cost_s'], objective=objective,
