@@ -42,7 +42,8 @@ def distrust_beyond(data: ExternalSeries, trusted_s: float, step_s: float) -> Ex
         return data
     delta = np.asarray(data.delta, dtype=float).copy()
     delta[first:] = 1.0
-    return ExternalSeries(data.v, delta, data.ambient_degc, data.braking_w, data.engine_speed_rad_per_s)
+    return ExternalSeries(data.v, delta, data.ambient_degc, data.braking_w, data.engine_speed_rad_per_s,
+                          data.end_step)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,6 +96,7 @@ class OptimalController:
         self._plan_ambient_degc = math.nan
         self._plan_start_s = -math.inf
         self._next_solve_s = -math.inf
+        self._late_solves = 0   # consecutive solves later than the time budget (their retry backs off)
         self._fallback_reason = 'no plan yet'
         self._input_fault = True
         self.last_result: OcpResult | None = None
@@ -174,15 +176,23 @@ class OptimalController:
                                         success=result.success, iterations=result.iterations,
                                         solve_time_s=elapsed,
                                         predicted_cost_j=result.cost_j(s.problem.generator_max_power_w))
-        if not result.success or elapsed > s.supervision.time_budget_s:
+        late = elapsed > s.supervision.time_budget_s
+        self._late_solves = self._late_solves + 1 if late else 0
+        if not result.success or late:
             self._set_fallback(f'solve failed: {result.status}' if not result.success else
                                f'solve late: {elapsed * 1e3:.0f} ms > budget '
                                f'{s.supervision.time_budget_s * 1e3:.0f} ms')
             self._plan = None
-            # Try again at the next step, not a whole control horizon later: the fallback lasts as
-            # short as the solver allows. A failed solve restarts cold; a late one keeps its solution
-            # as the warm start (shifted from now on).
-            self._next_solve_s = t_s + s.problem.step_s
+            # A failed solve is tried again at the next step, not a whole control horizon later: the
+            # fallback lasts as short as the solver allows; it restarts cold. A late one keeps its solution
+            # as the warm start (shifted from now on), and its retry backs off: 1, 2, 4, ... steps after
+            # consecutive late solves, at most a control horizon, so a slow stretch is not solved at every
+            # step (doc/controller.md, section 7).
+            retry_s = s.problem.step_s
+            if late:
+                retry_s = min(s.problem.step_s * 2.0 ** min(self._late_solves - 1, 60),
+                              max(s.supervision.control_horizon_s, s.problem.step_s))
+            self._next_solve_s = t_s + retry_s
             if result.success:
                 self._plan_start_s = t_s
             else:

@@ -91,6 +91,29 @@ def test_fallback_on_slow_stale_and_bad_state(solver_120):
     assert not st.fallback_active   # back as soon as the inputs are good and the solve succeeds
 
 
+def test_a_late_solve_backs_off_instead_of_solving_at_every_step(solver_120):
+    """
+    Solves late (a delay injected) from 0 to 60 s: retried 1, 2, 4, 8 steps later, then every control horizon.
+
+    Not at every step as before (60 solves); the fallback's commands meanwhile; the first solve on time after
+    the fault is optimal control again and resets the back-off.
+    """
+    s = ControllerSettings().replace(horizon_s=120.0, control_horizon_s=20.0, time_budget_s=0.5)
+    route = route_profile(400.0, 1.0, seed=3)
+    ctrl = _controller(s, solver_120, fault=FaultInjection('slow', from_s=0.0, until_s=60.0, delay_s=5.0))
+    solved, modes = [], {}
+    for t in range(0, 120):
+        n = len(ctrl.solve_times_s)
+        st = ctrl.update(float(t), _snap(t), Prediction(float(t), route.window(t, s.problem.n_steps)))
+        if len(ctrl.solve_times_s) > n:
+            solved.append(t)
+        modes[t] = (ctrl.command_at(float(t), _snap(t)).mode, st.fallback_active)
+    # late at 0, 1, 3, 7, 15, 31 (16 s after), then a control horizon apart: 51; on time at 71, then every tc
+    assert solved == [0, 1, 3, 7, 15, 31, 51, 71, 91, 111]
+    assert all(modes[t] == ('fallback', True) for t in range(0, 71))
+    assert all(modes[t] == ('optimal', False) for t in range(71, 120))
+
+
 def test_plan_ahead_is_the_plan_the_commands_follow(solver_120):
     s = ControllerSettings().replace(horizon_s=120.0, control_horizon_s=20.0, guard_band_k=0.0, time_budget_s=30.0)
     route = route_profile(400.0, 1.0, seed=3)
