@@ -230,7 +230,7 @@ class NlpSolver:
                 opts = {'expand': not self.compiled, 'structure_detection': 'auto', 'equality': equality,
                         'print_time': False, 'debug': False,
                         'fatrop': {'print_level': 0, 'max_iter': limit, 'tol': s.solver.tolerance,
-                                   'mu_init': s.solver.barrier_init}}
+                                   'mu_init': s.solver.barrier_init if self.hard else s.solver.soft_barrier_init}}
             elif backend == 'ipopt':
                 opts = {'expand': not self.compiled, 'print_time': False,
                         'ipopt': {'print_level': 0, 'max_iter': s.solver.max_iterations,

@@ -186,15 +186,17 @@ class SolverOptions:
     warm_max_iterations: int = 60           # limit of warm fatrop solves and hard-problem solves (measured)
     tolerance: float = 1e-4                 # [-] fatrop's scaled KKT tolerance; IPOPT min(this, 1e-6) (measured)
     barrier_init: float = 1e-3              # [-] fatrop's initial barrier parameter mu_init (measured)
+    soft_barrier_init: float = 1e-1         # [-] the same for the soft problem (measured, doc/controller.md 5)
     compiled_functions: bool = False        # the NLP's stage functions as compiled C (aux_controller.compiled)
 
     def __post_init__(self):
         _check_choice(self, 'method', SOLVERS)
         _check_choice(self, 'nlp_backend', NLP_BACKENDS)
         _check_choice(self, 'state_constraints', STATE_CONSTRAINTS)
-        _check_numbers(self, ('tolerance', 'barrier_init'))
-        if not 1e-9 <= self.barrier_init <= 1.0:
-            _bad('barrier_init', self.barrier_init, 'must be in [1e-9, 1]')
+        _check_numbers(self, ('tolerance', 'barrier_init', 'soft_barrier_init'))
+        for name in ('barrier_init', 'soft_barrier_init'):
+            if not 1e-9 <= getattr(self, name) <= 1.0:
+                _bad(name, getattr(self, name), 'must be in [1e-9, 1]')
         if not 1e-12 <= self.tolerance <= 1e-1:
             _bad('tolerance', self.tolerance, 'must be in [1e-12, 0.1]')
         _check_integers(self, ('max_iterations', 'warm_max_iterations'))
@@ -283,6 +285,7 @@ PARAMETER_INFO: dict[str, tuple[str, str, Any]] = {
     'warm_max_iterations': ('', 'iteration limit of warm fatrop solves and hard-problem solves', (1, 100000)),
     'solver_tolerance': ('-', "fatrop's scaled KKT tolerance (IPOPT: min(this, 1e-6))", (1e-12, 0.1)),
     'barrier_init': ('-', "fatrop's initial barrier parameter mu_init", (1e-9, 1.0)),
+    'soft_barrier_init': ('-', "fatrop's mu_init for the problem with soft state bounds", (1e-9, 1.0)),
     'compiled_functions': ('', "the NLP's stage functions and their derivatives as compiled C, cached "
                            '(false: CasADi SX, expanded)', None),
     'control_horizon_s': ('s', 'control horizon tc: a solve every tc (paper: 100 s)', (0.01, 7200.0)),

@@ -38,6 +38,7 @@ controller:
     resolve_coolant_error_k: 1.5  # [K] re-solve before tc this far off the plan (measured, doc/controller.md)
     resolve_soc_error: 0.02     # [-] the same for the state of charge
     barrier_init: 1.0e-3        # [-] fatrop's mu_init (measured, doc/controller.md)
+    soft_barrier_init: 0.1      # [-] the same for the soft problem (measured, doc/controller.md 5)
     warm_max_iterations: 60     # warm fatrop and hard-problem solves; past it: cold, then soft (measured)
     compiled_functions: false   # stage functions as compiled C: slower with fatrop here (measured, doc/controller.md 16)
     state_penalty: 100.0        # [1/(K s)] L1 weight of state-bound violations
