@@ -32,14 +32,16 @@ def main(argv=None) -> int:
 
         ros2 run aux_predictor evaluate_predictor [--routes koblenz_trier sodertalje_norrkoping]
             [--seed 0] [--every-s 60] [--noise-m 5] [--outlier-share 0.01] [--dropout-s 30]
-            [--truth-mass-kg M] [--bags DIR] [--traffic-tau-s 180 | --no-traffic]
+            [--truth-mass-kg M] [--estimate-mass] [--bags DIR] [--traffic-tau-s 180 | --no-traffic]
 
     With --bags, each route is read from the road bag DIR/<route>/ (its route profile, its vehicle
     states as the truth and its noise-free GPS fixes, degraded as asked); else the route is loaded and
     simulated with the road bags' vehicle model. The truth is the road bags' vehicle simulation of each
     route; with --truth-mass-kg it is simulated with that gross mass while the predictor keeps assuming
     the default 40 t truck (unknown payload). --no-traffic turns the map forecast's traffic factor off
-    (the forecast as before it), --traffic-tau-s sets its decay time constant.
+    (the forecast as before it), --traffic-tau-s sets its decay time constant. --estimate-mass feeds
+    the truth's vehicle states to the online mass estimate and forecasts with its mass once trusted
+    (the predictor's estimate_mass), and prints the estimate's trajectory (doc/predictor.md, section 9).
     """
     from aux_common.cli import parser as cli_parser
     parser = cli_parser('aux_predictor', 'evaluate_predictor', __doc__)
@@ -51,6 +53,8 @@ def main(argv=None) -> int:
     parser.add_argument('--dropout-s', type=_positive, default=30.0, help='[s] length of the GPS dropout')
     parser.add_argument('--truth-mass-kg', type=_positive, default=None,
                         help="[kg] gross mass of the simulated truth (default: the predictor's own vehicle)")
+    parser.add_argument('--estimate-mass', action='store_true',
+                        help='forecast with the online mass estimate once trusted (default: the assumed mass)')
     parser.add_argument('--bags', default=None, help='directory holding the road bags <route>/ (default: simulate)')
     parser.add_argument('--traffic-tau-s', type=_positive, default=TrafficConfig().decay_tau_s,
                         help="[s] decay time constant of the map forecast's traffic factor")
@@ -62,6 +66,7 @@ def main(argv=None) -> int:
     scenario = dataclasses.replace(GpsScenario(), noise_sigma_m=args.noise_m, outlier_share=args.outlier_share,
                                    dropout_duration_s=args.dropout_s)
     results = {}
+    mass_lines = []
     for name in args.routes:
         try:
             base_fixes = None
@@ -74,13 +79,39 @@ def main(argv=None) -> int:
                 route, trace = load_route_and_trace(name, args.truth_mass_kg)
             # a bag is named by its directory: drives of one route (aux_truck make_drive) share its map's name
             key = name if args.bags is not None else route.name
+            estimator = _mass_estimator() if args.estimate_mass else None
             results[key] = evaluate_route(route, trace, seed=args.seed, scenario=scenario, every_s=args.every_s,
-                                          base_fixes=base_fixes, forecaster=MapForecaster(route, traffic=traffic))
+                                          base_fixes=base_fixes, forecaster=MapForecaster(route, traffic=traffic),
+                                          mass_estimator=estimator)
+            if estimator is not None:
+                mass_lines.append(_mass_line(key, trace, args.truth_mass_kg))
         except (ValueError, OSError, BagError) as exc:
             print(f'evaluate_predictor: route {name!r}: {exc}', file=sys.stderr)
             return 2
     print(format_tables(results))
+    if mass_lines:
+        print('\nOnline mass estimate over the whole drive (doc/predictor.md, section 9):\n')
+        print('\n'.join(mass_lines))
     return 0
+
+
+def _mass_estimator():
+    from aux_predictor.mass_estimation import MassEstimator
+    from aux_truck.vehicle import load_vehicle
+    return MassEstimator(load_vehicle())
+
+
+def _mass_line(name, trace, truth_mass_kg) -> str:
+    from aux_predictor.evaluation import mass_trajectory, settled_distance_m
+    from aux_truck.vehicle import load_vehicle
+    truth = truth_mass_kg or load_vehicle().mass_kg
+    traj = mass_trajectory(trace, _mass_estimator())
+    trusted = traj['trusted'] > 0.5
+    first_trusted = f"{traj['distance_m'][trusted][0] / 1e3:.1f} km" if trusted.any() else 'never'
+    settled_km = settled_distance_m(traj, truth, 0.02) / 1e3
+    return (f"{name}: truth {truth:.0f} kg, final {traj['mass_kg'][-1]:.0f} kg (std {traj['std_kg'][-1]:.0f} kg, "
+            f"{traj['n_samples'][-1]:.0f} of {len(trace)} states used), trusted from {first_trusted}, "
+            f'within 2 % from {settled_km:.2f} km')
 
 
 if __name__ == '__main__':

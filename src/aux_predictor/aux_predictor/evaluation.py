@@ -175,8 +175,41 @@ def matching_figures(run: MatchingRun, scenario: GpsScenario, error_bound_m: flo
 HORIZONS_S = (60.0, 120.0, 300.0, 600.0)
 
 
+def feed_mass_estimator(estimator, trace, k_from: int, k_to: int) -> None:
+    """The trace's samples k_from..k_to-1 as vehicle states into a MassEstimator, as the predictor feeds it."""
+    for k in range(k_from, k_to):
+        estimator.update(trace.time_s[k], trace.speed_mps[k], trace.acceleration_mps2[k], trace.grade[k],
+                         int(trace.gear[k]), trace.drive_power_w[k], bool(trace.fuel_injected[k]),
+                         trace.retarder_power_w[k])
+
+
+def mass_trajectory(trace, estimator) -> dict[str, np.ndarray]:
+    """The estimate after each sample of the trace: time_s, distance_m, mass_kg, std_kg, n_samples, trusted."""
+    n = len(trace)
+    out = {key: np.empty(n) for key in ('mass_kg', 'std_kg', 'n_samples', 'trusted')}
+    for k in range(n):
+        feed_mass_estimator(estimator, trace, k, k + 1)
+        est = estimator.estimate()
+        out['mass_kg'][k], out['std_kg'][k] = est.mass_kg, est.std_kg
+        out['n_samples'][k], out['trusted'][k] = est.n_samples, est.trusted
+    out['time_s'] = np.asarray(trace.time_s, dtype=float)
+    out['distance_m'] = np.asarray(trace.distance_m, dtype=float)
+    return out
+
+
+def settled_distance_m(trajectory: dict, truth_kg: float, tolerance: float = 0.02) -> float:
+    """The distance from which the estimate stays within tolerance of truth_kg (inf: it never does)."""
+    outside = np.flatnonzero(np.abs(trajectory['mass_kg'] / truth_kg - 1.0) > tolerance)
+    if len(outside) == 0:
+        return float(trajectory['distance_m'][0])
+    if outside[-1] == len(trajectory['mass_kg']) - 1:
+        return math.inf
+    return float(trajectory['distance_m'][outside[-1] + 1])
+
+
 def forecast_errors(route: Route, trace, horizons_s=HORIZONS_S, every_s: float = 60.0, grid_dt_s: float = 1.0,
-                    start_distance_m=None, forecaster=None) -> dict[float, dict[str, float]]:
+                    start_distance_m=None, forecaster=None, mass_estimator=None
+                    ) -> dict[float, dict[str, float]]:
     """
     Forecast error against what then happened, per horizon length.
 
@@ -188,7 +221,9 @@ def forecast_errors(route: Route, trace, horizons_s=HORIZONS_S, every_s: float =
     figures in context. Returns {horizon_s: {rmse_v1_kw, rmse_v3_mps, delta_right_share,
     persist_rmse_v1_kw, persist_rmse_v3_mps, persist_delta_right_share, rmse_v2_kw, rmse_v4_w,
     n_starts, n_failed, first_failed_s}}; a start the map forecaster refuses (ForecastError) is left out of
-    the figures and counted in n_failed.
+    the figures and counted in n_failed. With ``mass_estimator`` (a MassEstimator) the trace's states
+    up to each start are fed to it and the forecaster simulates with its mass once it is trusted, as
+    the predictor does.
     """
     from aux_common.interfaces import ForecastStart
     from aux_predictor.forecast import ForecastError, MapForecaster, OracleForecaster
@@ -200,8 +235,14 @@ def forecast_errors(route: Route, trace, horizons_s=HORIZONS_S, every_s: float =
     starts = np.arange(t[0], t[-1] - h_max + 1e-9, every_s)
     err_v1, err_v3, right, p_v1, p_v3, p_right, err_v2, err_v4 = [], [], [], [], [], [], [], []
     failed = []
+    k_fed = 0
     for t0 in starts:
         k = int(np.searchsorted(t, t0 - 1e-9))
+        if mass_estimator is not None:
+            feed_mass_estimator(mass_estimator, trace, k_fed, k + 1)
+            k_fed = k + 1
+            est = mass_estimator.estimate()
+            forecaster.set_mass_kg(est.mass_kg if est.trusted else None)
         s0 = float(trace.distance_m[k]) if start_distance_m is None else float(start_distance_m(t0))
         moving = np.flatnonzero(np.asarray(trace.speed_mps[:k + 1]) >= 0.1)
         standstill = 0.0 if len(moving) and moving[-1] == k else float(t[k] - (t[moving[-1]] if len(moving) else t[0]))
@@ -248,12 +289,13 @@ DEFAULT_ROUTES = ('koblenz_trier', 'sodertalje_norrkoping')
 
 
 def evaluate_route(route: Route, trace, seed: int = 0, scenario: GpsScenario | None = None,
-                   every_s: float = 60.0, horizons_s=HORIZONS_S, forecaster=None, base_fixes=None) -> dict:
+                   every_s: float = 60.0, horizons_s=HORIZONS_S, forecaster=None, base_fixes=None,
+                   mass_estimator=None) -> dict:
     """
     Matching figures for two runs and the forecast errors started from the matched position.
     The runs: the whole trace with a dropout mid-route; a start at a random point with a dropout
     10 min later. ``base_fixes`` (time_s, lat, lon): clean fixes to degrade (a road bag's) instead
-    of the road's.
+    of the road's. ``mass_estimator``: as forecast_errors.
     """
     rng = np.random.default_rng(seed)
     t = np.asarray(trace.time_s, dtype=float)
@@ -275,7 +317,7 @@ def evaluate_route(route: Route, trace, seed: int = 0, scenario: GpsScenario | N
     def start_distance(t0):
         return float(np.interp(t0, matched.stamp_s, np.nan_to_num(matched.estimate_m, nan=0.0)))
     forecast = forecast_errors(route, trace, horizons_s, every_s, start_distance_m=start_distance,
-                               forecaster=forecaster)
+                               forecaster=forecaster, mass_estimator=mass_estimator)
     return {'matching': runs, 'forecast': forecast}
 
 

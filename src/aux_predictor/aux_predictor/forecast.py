@@ -158,6 +158,26 @@ class MapForecaster:
         self._traffic: TrafficEstimator | None = None
         self.last_traffic_factor = 1.0     # [-] the factor of the last forecast (1: the map as it is)
         self._trust = TrustedHorizon(trust) if trust is not None else None
+        self._assumed_vehicle = None       # the vehicle as given, before set_mass_kg
+
+    def set_mass_kg(self, mass_kg: float | None) -> None:
+        """
+        Simulate with this gross mass from the next forecast on (None: the vehicle's own mass).
+        The vehicle is the given (or default) one at that mass (VehicleParams.at_mass); a stand-in
+        simulation without a vehicle is left as it is.
+        """
+        if self._assumed_vehicle is None:
+            self._assumed_vehicle = self._vehicle()
+        base = self._assumed_vehicle
+        if base is None:
+            return
+        if mass_kg is None or mass_kg == base.mass_kg:
+            self.vehicle = base
+        elif mass_kg != self.vehicle.mass_kg:
+            try:
+                self.vehicle = base.at_mass(float(mass_kg))
+            except ValueError:     # not a gross mass of this truck (e.g. at or below its curb mass)
+                self.vehicle = base
 
     def _traffic_factor(self, start: ForecastStart) -> float:
         """Record the start's position and return the traffic factor f0 for this forecast."""

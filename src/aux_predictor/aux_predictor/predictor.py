@@ -5,7 +5,9 @@ Pure Python (no rclpy); the ROS node is a thin shell that converts messages and 
 
     p = Predictor(PredictorConfig(mode='map'))
     p.set_route(route)                    # or p.set_route_profile(...) with RouteProfile.msg's arrays
-    p.update_vehicle_state(stamp_s, speed_mps, ambient_temp_degc, time_s)   # VehicleState.msg
+    p.update_vehicle_state(stamp_s, speed_mps, ambient_temp_degc, time_s,   # VehicleState.msg
+                           acceleration_mps2=..., grade=..., gear=..., drive_power_w=...,
+                           fuel_injected=..., retarder_power_w=...)      # optional: the mass estimate
     p.update_fix(stamp_s, lat, lon, status, position_covariance, covariance_type)  # NavSatFix
     fc = p.predict(stamp_s, time_grid_s)  # Forecast or None (then p.status().last_error says why)
     st = p.status(stamp_s)                # level / message / key_values for /diagnostics
@@ -26,6 +28,7 @@ from aux_common.road_bag import route_from_profile, RouteProfileError  # noqa: F
 from aux_common.signals import Route, VehicleTrace
 from aux_predictor.forecast import MapForecaster, OracleForecaster
 from aux_predictor.map_matching import FixResult, MapMatcher, MatcherConfig, RouteGeometryError, UNINITIALISED
+from aux_predictor.mass_estimation import MassConfig, MassEstimate, MassEstimator
 from aux_predictor.traffic import TrafficConfig, TrustConfig
 
 # diagnostic_msgs/DiagnosticStatus levels.
@@ -54,10 +57,16 @@ class PredictorConfig:
     matcher: MatcherConfig = dataclasses.field(default_factory=MatcherConfig)
     traffic: TrafficConfig = dataclasses.field(default_factory=TrafficConfig)
     trust: TrustConfig = dataclasses.field(default_factory=TrustConfig)
+    # estimate the gross mass online from speed and drive power and forecast with it once trusted
+    # (doc/predictor.md, section 9); false: always the assumed vehicle's mass, as before
+    estimate_mass: bool = True
+    mass: MassConfig = dataclasses.field(default_factory=MassConfig)
 
     def __post_init__(self):
         if self.mode not in MODES:
             raise ValueError(f'PredictorConfig.mode must be one of {MODES}, got {self.mode!r}')
+        if not isinstance(self.estimate_mass, bool):
+            raise ValueError(f'PredictorConfig.estimate_mass must be true or false, got {self.estimate_mass!r}')
         for name in ('sim_dt_s', 'max_fix_age_s', 'max_state_age_s'):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
                 raise ValueError(f'PredictorConfig.{name} must be finite and > 0, got {getattr(self, name)}')
@@ -66,7 +75,7 @@ class PredictorConfig:
 
 
 # The nested settings groups and their flat-name prefixes ('matcher.gps_sigma_m', 'traffic.decay_tau_s', ...).
-_GROUPS = {'matcher': MatcherConfig, 'traffic': TrafficConfig, 'trust': TrustConfig}
+_GROUPS = {'matcher': MatcherConfig, 'traffic': TrafficConfig, 'trust': TrustConfig, 'mass': MassConfig}
 
 
 def _convert(value, kind):
@@ -132,14 +141,21 @@ class PredictorStatus:
     fixes_rejected: int
     last_rejection: str
     last_error: str
+    mass: MassEstimate | None = None     # the online mass estimate (None: not estimated)
+    mass_in_use_kg: float = math.nan     # [kg] the mass the map forecast simulates with (NaN: the vehicle's)
+    mass_last_rejection: str = ''        # why the last refused vehicle state was not a mass sample
 
     def key_values(self) -> list[tuple[str, str]]:
         """(key, value) string pairs for diagnostic_msgs/KeyValue."""
+        mass = [] if self.mass is None else [
+            ('mass_kg', f'{self.mass.mass_kg:.0f}'), ('mass_std_kg', f'{self.mass.std_kg:.0f}'),
+            ('mass_samples', str(self.mass.n_samples)), ('mass_trusted', str(self.mass.trusted).lower()),
+            ('mass_in_use_kg', f'{self.mass_in_use_kg:.0f}'), ('mass_last_rejection', self.mass_last_rejection)]
         return [('mode', self.mode), ('route', self.route_name), ('matcher_state', self.matcher_state),
                 ('distance_m', f'{self.distance_m:.1f}'), ('sigma_m', f'{self.sigma_m:.1f}'),
                 ('confidence', f'{self.confidence:.3f}'), ('age_of_last_fix_s', f'{self.age_of_last_fix_s:.1f}'),
                 ('fixes_accepted', str(self.fixes_accepted)), ('fixes_rejected', str(self.fixes_rejected)),
-                ('last_rejection', self.last_rejection), ('last_error', self.last_error)]
+                ('last_rejection', self.last_rejection), ('last_error', self.last_error)] + mass
 
 
 class Predictor:
@@ -159,6 +175,8 @@ class Predictor:
         self._route_time = (math.nan, math.nan)     # (stamp_s, time_s since the route's start)
         self._ambient_degc = self.config.default_ambient_temp_degc
         self._standing_since_s = math.nan           # stamp at which the vehicle stopped (NaN: moving)
+        self._mass: MassEstimator | None = None     # built at the first mass sample
+        self.mass_last_rejection = ''
         if route is not None:
             self.set_route(route)
         if oracle_trace is not None:
@@ -203,8 +221,15 @@ class Predictor:
         return True
 
     def update_vehicle_state(self, stamp_s: float, speed_mps: float, ambient_temp_degc: float = math.nan,
-                             time_s: float = math.nan) -> bool:
-        """A VehicleState: speed for dead reckoning and as the forecast's start speed; ambient; route time."""
+                             time_s: float = math.nan, *, acceleration_mps2=None, grade=None, gear=None,
+                             drive_power_w=None, fuel_injected=None, retarder_power_w=None) -> bool:
+        """
+        A VehicleState: speed for dead reckoning and as the forecast's start speed; ambient; route time.
+
+        With drive_power_w (and the other keyword fields of VehicleState.msg) the state is also a
+        sample of the online mass estimate (estimate_mass); a sample that is bad input is refused
+        with the reason in status().mass_last_rejection and does not make the state refused.
+        """
         stamp_s, speed_mps = float(stamp_s), float(speed_mps)
         if not math.isfinite(stamp_s):
             return self._error(f'vehicle state refused: stamp_s is not finite ({stamp_s})')
@@ -221,7 +246,31 @@ class Predictor:
             self._standing_since_s = stamp_s
         if self.matcher is not None:
             self.matcher.update_speed(stamp_s, speed_mps)
+        if drive_power_w is not None and self.config.estimate_mass and self.config.mode == 'map':
+            reason = self._mass_estimator().update(
+                stamp_s, speed_mps, acceleration_mps2, grade, gear, drive_power_w,
+                True if fuel_injected is None else bool(fuel_injected),
+                0.0 if retarder_power_w is None else retarder_power_w)
+            if reason.startswith('mass sample refused'):
+                self.mass_last_rejection = reason
         return True
+
+    def _mass_estimator(self) -> MassEstimator:
+        if self._mass is None:
+            vehicle = self.vehicle
+            if vehicle is None:
+                from aux_truck.vehicle import load_vehicle    # the forecast's default vehicle
+                vehicle = load_vehicle()
+            self._mass = MassEstimator(vehicle, config=self.config.mass)
+        return self._mass
+
+    def mass_estimate(self) -> MassEstimate | None:
+        """The online mass estimate (None before the first mass sample or with estimate_mass off)."""
+        return None if self._mass is None else self._mass.estimate()
+
+    def _mass_for_forecast(self) -> float | None:
+        est = self.mass_estimate()
+        return est.mass_kg if est is not None and est.trusted else None
 
     def update_fix(self, stamp_s: float, latitude_deg: float, longitude_deg: float,
                    status: int = 0, position_covariance=None,
@@ -281,6 +330,8 @@ class Predictor:
             start = self._start(stamp_s)
             if start is None:
                 return None
+            if self.config.estimate_mass:
+                self._forecaster.set_mass_kg(self._mass_for_forecast())
             return self._forecaster.forecast(time_grid_s, start)
         except ForecastError as exc:
             self.last_error = f'no prediction: {exc}'
@@ -306,6 +357,9 @@ class Predictor:
             level, msg = WARN, f'low matching confidence {est.confidence:.2f} ({est.state})'
         else:
             level, msg = OK, f'{est.state} at {est.distance_m:.0f} m'
+        in_use = self._mass_for_forecast() if cfg.estimate_mass else None
         return PredictorStatus(level, msg, cfg.mode, self.route.name, est.state, est.distance_m, est.sigma_m,
                                est.confidence, est.age_of_last_fix_s, self.matcher.n_accepted,
-                               self.matcher.n_rejected, est.last_rejection, self.last_error)
+                               self.matcher.n_rejected, est.last_rejection, self.last_error,
+                               self.mass_estimate(), math.nan if in_use is None else in_use,
+                               self.mass_last_rejection)

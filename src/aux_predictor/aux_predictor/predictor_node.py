@@ -71,6 +71,19 @@ SETTINGS_INFO = {
     'trust.enabled': ('', 'set the trusted horizon from the recent forecast error (else: all trusted)', ()),
     'trust.window_s': ('s', 'the forecast compared with the position is about this old', (1.0, 3600.0)),
     'trust.error_m': ('m', 'forecast position error at which the forecast stops being trusted', (1.0, 1e6)),
+    'estimate_mass': ('', 'estimate the gross mass from speed and drive power; forecast with it once trusted', ()),
+    'mass.forgetting': ('-', "forgetting factor of the mass estimate's least squares, per used sample",
+                        (0.5, 1.0)),
+    'mass.min_speed_mps': ('m/s', 'slower vehicle states are no mass samples', (0.1, 50.0)),
+    'mass.min_drive_power_w': ('W', 'less drive power is no mass sample (no brake hidden in it)', (1.0, 1e6)),
+    'mass.max_retarder_power_w': ('W', 'more retarder power is no mass sample', (1e-3, 1e6)),
+    'mass.min_excitation_mps2': ('m/s^2', 'a sample needs |a + g sin(grade angle)| of at least this', (1e-4, 5.0)),
+    'mass.min_mass_kg': ('kg', 'floor of the mass estimate', (1.0, 1e6)),
+    'mass.max_mass_kg': ('kg', 'ceiling of the mass estimate', (1.0, 1e6)),
+    'mass.max_step_s': ('s', 'a longer gap between states: the step mean speed is not known', (1e-3, 3600.0)),
+    'mass.trust_samples': ('', 'mass samples before the estimate is trusted', (1, 1000000)),
+    'mass.trust_relative_std': ('-', 'the estimate is trusted once its std is below this share of it', (1e-6, 1.0)),
+    'mass.initial_p': ('kg^2 s^4/m^2', 'start value of the least squares gain (inverse prior weight)', (1e-6, 1e12)),
 }
 
 NODE_PARAMETERS = (
@@ -180,7 +193,11 @@ class PredictorNode(Node):
             if not result.accepted and 'no route' not in result.reason:
                 self.get_logger().warning(f'GPS fix at {t_fix / 1e9:.1f} s rejected: {result.reason}',
                                           throttle_duration_sec=10.0)
-        if not self.predictor.update_vehicle_state(stamp / 1e9, msg.speed_mps, msg.ambient_temp_degc, msg.time_s):
+        if not self.predictor.update_vehicle_state(
+                stamp / 1e9, msg.speed_mps, msg.ambient_temp_degc, msg.time_s,
+                acceleration_mps2=msg.acceleration_mps2, grade=msg.grade, gear=msg.gear,
+                drive_power_w=msg.drive_power_w, fuel_injected=msg.fuel_injected,
+                retarder_power_w=msg.retarder_power_w):
             self._problem(self.predictor.last_error)
             return
         if self.first_stamp_ns is None:

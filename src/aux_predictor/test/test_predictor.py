@@ -127,7 +127,7 @@ def test_parameters_round_trip_through_the_yaml_and_unknown_names_are_refused():
     from aux_predictor.predictor import config_from_parameters, parameter_defaults
     path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'predictor.yaml'
     doc = yaml.safe_load(path.read_text())['predictor']['ros__parameters']
-    groups = ('matcher', 'traffic', 'trust')
+    groups = ('matcher', 'traffic', 'trust', 'mass')
     flat = {k: v for k, v in doc.items() if k not in groups}
     for group in groups:
         flat.update({f'{group}.{k}': v for k, v in doc[group].items()})
@@ -147,3 +147,41 @@ def test_parameters_round_trip_through_the_yaml_and_unknown_names_are_refused():
         config_from_parameters({'traffic.enabled': 'yes'})
     with pytest.raises(ValueError, match='decay_tau_s'):
         config_from_parameters({'traffic.decay_tau_s': -1.0})
+
+
+@pytest.mark.parametrize('estimate_mass', [True, False])
+def test_vehicle_states_with_drive_power_weigh_the_truck_and_the_forecast_uses_the_mass(route, estimate_mass):
+    from test_mass_estimation import hand_samples
+
+    from aux_truck.vehicle import load_vehicle
+    veh = load_vehicle()
+    sim = FakeSimulation()
+    p = Predictor(PredictorConfig(estimate_mass=estimate_mass), route=route, vehicle=veh, simulate=sim)
+    for t, v, a, grade, gear, power in hand_samples(veh, 52000.0, 80):
+        assert p.update_vehicle_state(t, v, 28.0, t, acceleration_mps2=a, grade=grade, gear=gear,
+                                      drive_power_w=power, fuel_injected=True, retarder_power_w=0.0)
+    # a bad sample is refused for the estimate, named in the status, and the state itself still counts
+    assert p.update_vehicle_state(80.0, 20.0, 28.0, 80.0, acceleration_mps2=0.2, grade=0.0, gear=12,
+                                  drive_power_w=math.nan, fuel_injected=True, retarder_power_w=0.0)
+    drive(p, route, 110.0, t0=80.0)
+    assert p.predict(110.0, np.arange(0.0, 60.0)) is not None
+    kv = dict(p.status(110.0).key_values())
+    if estimate_mass:
+        assert sim.calls[-1]['vehicle'].mass_kg == pytest.approx(52000.0, abs=2.0)
+        assert kv['mass_trusted'] == 'true' and abs(float(kv['mass_kg']) - 52000.0) <= 2.0
+        assert kv['mass_in_use_kg'] == kv['mass_kg']
+        assert 'drive_power_w is not a finite number' in kv['mass_last_rejection']
+    else:   # off: the assumed vehicle itself, nothing estimated
+        assert sim.calls[-1]['vehicle'] is veh and 'mass_kg' not in kv and p.mass_estimate() is None
+
+
+def test_vehicle_states_without_drive_power_keep_the_assumed_vehicle(route):
+    from aux_truck.vehicle import load_vehicle
+    veh = load_vehicle()
+    sim = FakeSimulation()
+    p = Predictor(PredictorConfig(), route=route, vehicle=veh, simulate=sim)
+    drive(p, route, 30.0)
+    assert p.predict(30.0, np.arange(0.0, 60.0)) is not None
+    assert sim.calls[-1]['vehicle'] is veh and p.mass_estimate() is None
+    with pytest.raises(ValueError, match='estimate_mass'):
+        PredictorConfig(estimate_mass='yes')
