@@ -110,8 +110,8 @@ def _mass_line(name, trace, truth_mass_kg) -> str:
     first_trusted = f"{traj['distance_m'][trusted][0] / 1e3:.1f} km" if trusted.any() else 'never'
     settled_km = settled_distance_m(traj, truth, 0.02) / 1e3
     return (f"{name}: truth {truth:.0f} kg, final {traj['mass_kg'][-1]:.0f} kg (std {traj['std_kg'][-1]:.0f} kg, "
-            f"{traj['n_samples'][-1]:.0f} of {len(trace)} states used), trusted from {first_trusted}, "
-            f'within 2 % from {settled_km:.2f} km')
+            f"{traj['n_samples'][-1]:.0f} windows of {traj['n_states'][-1]:.0f} of {len(trace)} states used), "
+            f'trusted from {first_trusted}, within 2 % from {settled_km:.2f} km')
 
 
 if __name__ == '__main__':

@@ -178,20 +178,24 @@ HORIZONS_S = (60.0, 120.0, 300.0, 600.0)
 def feed_mass_estimator(estimator, trace, k_from: int, k_to: int) -> None:
     """The trace's samples k_from..k_to-1 as vehicle states into a MassEstimator, as the predictor feeds it."""
     for k in range(k_from, k_to):
-        estimator.update(trace.time_s[k], trace.speed_mps[k], trace.acceleration_mps2[k], trace.grade[k],
-                         int(trace.gear[k]), trace.drive_power_w[k], bool(trace.fuel_injected[k]),
-                         trace.retarder_power_w[k])
+        estimator.update(trace.time_s[k], trace.speed_mps[k], trace.grade[k], int(trace.gear[k]),
+                         trace.drive_power_w[k], bool(trace.fuel_injected[k]), trace.retarder_power_w[k])
 
 
 def mass_trajectory(trace, estimator) -> dict[str, np.ndarray]:
-    """The estimate after each sample of the trace: time_s, distance_m, mass_kg, std_kg, n_samples, trusted."""
+    """
+    The estimate after each sample of the trace.
+
+    Returns arrays time_s, distance_m, mass_kg, std_kg, n_samples (windows used), n_states (states in
+    them) and trusted.
+    """
     n = len(trace)
-    out = {key: np.empty(n) for key in ('mass_kg', 'std_kg', 'n_samples', 'trusted')}
+    out = {key: np.empty(n) for key in ('mass_kg', 'std_kg', 'n_samples', 'n_states', 'trusted')}
     for k in range(n):
         feed_mass_estimator(estimator, trace, k, k + 1)
         est = estimator.estimate()
         out['mass_kg'][k], out['std_kg'][k] = est.mass_kg, est.std_kg
-        out['n_samples'][k], out['trusted'][k] = est.n_samples, est.trusted
+        out['n_samples'][k], out['n_states'][k], out['trusted'][k] = est.n_samples, est.n_states, est.trusted
     out['time_s'] = np.asarray(trace.time_s, dtype=float)
     out['distance_m'] = np.asarray(trace.distance_m, dtype=float)
     return out

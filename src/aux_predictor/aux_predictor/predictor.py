@@ -228,7 +228,8 @@ class Predictor:
 
         With drive_power_w (and the other keyword fields of VehicleState.msg) the state is also a
         sample of the online mass estimate (estimate_mass); a sample that is bad input is refused
-        with the reason in status().mass_last_rejection and does not make the state refused.
+        with the reason in status().mass_last_rejection and does not make the state refused. The
+        estimate works on speed changes, so acceleration_mps2 is accepted but not used.
         """
         stamp_s, speed_mps = float(stamp_s), float(speed_mps)
         if not math.isfinite(stamp_s):
@@ -248,7 +249,7 @@ class Predictor:
             self.matcher.update_speed(stamp_s, speed_mps)
         if drive_power_w is not None and self.config.estimate_mass and self.config.mode == 'map':
             reason = self._mass_estimator().update(
-                stamp_s, speed_mps, acceleration_mps2, grade, gear, drive_power_w,
+                stamp_s, speed_mps, grade, gear, drive_power_w,
                 True if fuel_injected is None else bool(fuel_injected),
                 0.0 if retarder_power_w is None else retarder_power_w)
             if reason.startswith('mass sample refused'):

@@ -45,7 +45,8 @@ predictor:
       error_m: 250.0
     estimate_mass: true           # online mass estimate (doc/predictor.md, section 9)
     mass:
-      forgetting: 0.9995
+      forgetting: 0.999
+      window_s: 10.0
       min_speed_mps: 5.0
       min_drive_power_w: 20000.0
       max_retarder_power_w: 1.0
@@ -53,6 +54,6 @@ predictor:
       min_mass_kg: 7100.0
       max_mass_kg: 80000.0
       max_step_s: 5.0
-      trust_samples: 30
+      trust_samples: 5
       trust_relative_std: 0.02
       initial_p: 10000.0

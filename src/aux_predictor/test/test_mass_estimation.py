@@ -22,79 +22,96 @@ def vehicle():
     return load_vehicle()
 
 
-def drive_power_w(vehicle, mass_kg, v, a, grade, dt_s=DT_S):
-    """The wheel power of the balance in the simulation's convention, computed by hand from its terms."""
+def drive_power_w(vehicle, mass_kg, v, v_next, grade, dt_s=DT_S):
+    """The wheel power of the balance for a step v -> v_next in the simulation's convention, by hand."""
     angle = math.atan(grade)
     m_eff = mass_kg + vehicle.wheel_inertia_kg_m2 / vehicle.wheel_radius_m ** 2
-    force = (m_eff * a + mass_kg * G_MPS2 * (math.sin(angle) + vehicle.rolling_resistance * math.cos(angle))
+    force = (m_eff * (v_next - v) / dt_s
+             + mass_kg * G_MPS2 * (math.sin(angle) + vehicle.rolling_resistance * math.cos(angle))
              + 0.5 * vehicle.air_density_kg_per_m3 * vehicle.cda_m2 * v * v)
-    return force * (v + 0.5 * a * dt_s)
+    return force * 0.5 * (v + v_next)
 
 
 def hand_samples(vehicle, mass_kg, n, seed=0):
-    """Up to n states at 1 s: speeds 10-25 m/s, grades -1..+3 %, accelerations +/-0.3 m/s^2 (traction positive)."""
+    """
+    Give n states (t, v, grade, gear, P) at 1 s of a drive.
+
+    Speeds 10-25 m/s, accelerations +/-0.3 m/s^2 held 5 s, grades -1..+3 % held 20 s; the power of each
+    state is that of its step to the next.
+    """
     rng = np.random.default_rng(seed)
+    v = rng.uniform(12.0, 22.0)
     out = []
     for k in range(n):
-        v, grade, a = rng.uniform(10.0, 25.0), rng.uniform(-0.01, 0.03), rng.uniform(-0.3, 0.3)
-        out.append((k * DT_S, v, a, grade, 12, drive_power_w(vehicle, mass_kg, v, a, grade)))
+        if k % 5 == 0:
+            a = rng.uniform(-0.3, 0.3) if 10.0 < v < 25.0 else (0.2 if v <= 10.0 else -0.2)
+        if k % 20 == 0:
+            grade = rng.uniform(-0.01, 0.03)
+        v_next = v + a * DT_S
+        out.append((k * DT_S, v, grade, 12, drive_power_w(vehicle, mass_kg, v, v_next, grade)))
+        v = v_next
     return out
 
 
 def informative(sample):
-    """Whether the estimator is to use a hand sample: traction clearly positive, excited."""
-    cfg = MassConfig()
-    return (sample[-1] >= cfg.min_drive_power_w
-            and abs(sample[2] + G_MPS2 * math.sin(math.atan(sample[3]))) >= cfg.min_excitation_mps2)
+    """Whether the estimator is to take a hand state's step: traction clearly positive."""
+    return sample[-1] >= MassConfig().min_drive_power_w
 
 
 def test_exact_samples_give_the_mass_back(vehicle):
     est = MassEstimator(vehicle)
     assert est.estimate().mass_kg == vehicle.mass_kg and est.estimate().n_samples == 0
-    samples = hand_samples(vehicle, 52000.0, 80)
+    samples = hand_samples(vehicle, 52000.0, 400)
     for s in samples:
         assert (est.update(*s) == '') == informative(s)
     e = est.estimate()
-    assert e.mass_kg == pytest.approx(52000.0, abs=1.0)     # the 40 t prior weighs 1e-4 of one sample
-    assert e.n_samples == sum(map(informative, samples)) > 30 and e.trusted and e.std_kg < 1.0
+    assert e.mass_kg == pytest.approx(52000.0, abs=1.0)     # the 40 t prior weighs 1e-4 of one window
+    assert e.n_samples >= 10 and e.trusted and e.std_kg < 1.0
+    assert 10 * e.n_samples <= e.n_states <= sum(map(informative, samples))
 
 
-def test_noisy_drive_power_converges_and_its_std_covers_the_error(vehicle):
+def test_noisy_drive_power_and_speed_converge_and_the_std_covers_the_error(vehicle):
     rng = np.random.default_rng(1)
     est = MassEstimator(vehicle)
-    for t, v, a, grade, gear, p in hand_samples(vehicle, 52000.0, 1500, seed=2):
-        # 5 kW white noise on the measured power (about 2.5 % of a typical 200 kW)
-        est.update(t, v, a, grade, gear, p + rng.normal(0.0, 5e3))
+    for t, v, grade, gear, p in hand_samples(vehicle, 52000.0, 3000, seed=2):
+        # 5 kW white noise on the measured power (about 2.5 % of a typical 200 kW), 0.05 m/s on the speed
+        est.update(t, v + rng.normal(0.0, 0.05), grade, gear, p + rng.normal(0.0, 5e3))
     e = est.estimate()
     assert abs(e.mass_kg - 52000.0) < 0.01 * 52000.0
-    assert abs(e.mass_kg - 52000.0) < 4.0 * e.std_kg and e.std_kg < 300.0 and e.trusted
+    assert abs(e.mass_kg - 52000.0) < 4.0 * e.std_kg and e.std_kg < 500.0 and e.trusted
+
+
+# 12 s of a 130 t truck (300 kW at a steady 15 m/s up 2 %): as it is, it moves the estimate far
+POISON = {'v': 15.0, 'grade': 0.02, 'gear': 12, 'p': 300e3, 'fuel': True, 'ret': 0.0}
 
 
 @pytest.mark.parametrize('change, reason', [
-    ({'v': 0.0, 'p': 0.0}, 'speed'),  # standing
-    ({'gear': 0}, 'no gear'),  # neutral
-    ({'fuel': False}, 'no fuel'),  # motoring
-    ({'p': -80e3}, 'drive power'),  # braking
+    (None, ''),                                          # the poison as it is: used
+    ({'v': 0.0, 'p': 0.0}, 'speed'),                     # standing
+    ({'gear': 0}, 'no gear'),                            # neutral
+    ({'fuel': False}, 'no fuel'),                        # motoring
+    ({'p': -80e3}, 'drive power'),                       # braking
     ({'ret': 50e3}, 'retarder'),
-    ({'a': 0.0, 'grade': 0.0}, 'no excitation'),  # steady on the flat
+    ({'grade': 0.0}, ''),                                # steady on the flat: taken, but the window is not
     ({'p': math.nan}, 'drive_power_w is not a finite number'),
-    ({'a': math.inf}, 'acceleration_mps2 is not a finite number'),
     ({'grade': 0.9}, 'grade 0.9 outside'),
     ({'v': 120.0}, 'speed_mps 120.0 outside'),
     ({'gear': None}, 'gear is not a finite number'),
 ])
 def test_uninformative_or_bad_samples_do_not_move_the_estimate(vehicle, change, reason):
     est = MassEstimator(vehicle)
-    for s in hand_samples(vehicle, 52000.0, 40):
+    for s in hand_samples(vehicle, 52000.0, 100):
         est.update(*s)
     before = est.estimate()
-    # 300 kW at 15 m/s on the flat would be a 130 t truck: used, it would move the estimate far
-    sample = {'t': 100.0, 'v': 15.0, 'a': 0.2, 'grade': 0.0, 'gear': 12, 'p': 300e3, 'fuel': True, 'ret': 0.0}
-    sample.update(change)
-    got = est.update(sample['t'], sample['v'], sample['a'], sample['grade'], sample['gear'], sample['p'],
-                     sample['fuel'], sample['ret'])
-    assert reason in got
-    assert est.estimate() == before
+    assert before.mass_kg == pytest.approx(52000.0, abs=5.0)
+    sample = dict(POISON, **(change or {}))
+    for t in np.arange(200.0, 212.0):
+        got = est.update(t, sample['v'], sample['grade'], sample['gear'], sample['p'], sample['fuel'], sample['ret'])
+        assert reason in got and (got == '') == (reason == '')
+    if change is None:
+        assert est.estimate().mass_kg > 53000.0     # one 76 t window among eight of 52 t
+    else:
+        assert est.estimate() == before
 
 
 def test_the_estimate_stays_within_its_bounds(vehicle):
@@ -125,7 +142,7 @@ def test_a_simulated_heavy_drive_is_weighed_within_a_percent_after_two_kilometre
     trusted = np.flatnonzero(traj['trusted'] > 0.5)
     assert len(trusted) and traj['distance_m'][trusted[0]] < 5000.0
     # the states it leaves out: standing at the start, motoring down hills, steady cruise
-    assert 0 < traj['n_samples'][-1] < 0.6 * len(trace)
+    assert 0 < traj['n_states'][-1] < 0.6 * len(trace)
 
 
 def test_settled_distance():

@@ -157,15 +157,15 @@ def test_vehicle_states_with_drive_power_weigh_the_truck_and_the_forecast_uses_t
     veh = load_vehicle()
     sim = FakeSimulation()
     p = Predictor(PredictorConfig(estimate_mass=estimate_mass), route=route, vehicle=veh, simulate=sim)
-    for t, v, a, grade, gear, power in hand_samples(veh, 52000.0, 80):
-        assert p.update_vehicle_state(t, v, 28.0, t, acceleration_mps2=a, grade=grade, gear=gear,
+    for t, v, grade, gear, power in hand_samples(veh, 52000.0, 300):
+        assert p.update_vehicle_state(t, v, 28.0, t, acceleration_mps2=0.0, grade=grade, gear=gear,
                                       drive_power_w=power, fuel_injected=True, retarder_power_w=0.0)
     # a bad sample is refused for the estimate, named in the status, and the state itself still counts
-    assert p.update_vehicle_state(80.0, 20.0, 28.0, 80.0, acceleration_mps2=0.2, grade=0.0, gear=12,
+    assert p.update_vehicle_state(300.0, 20.0, 28.0, 300.0, acceleration_mps2=0.2, grade=0.0, gear=12,
                                   drive_power_w=math.nan, fuel_injected=True, retarder_power_w=0.0)
-    drive(p, route, 110.0, t0=80.0)
-    assert p.predict(110.0, np.arange(0.0, 60.0)) is not None
-    kv = dict(p.status(110.0).key_values())
+    drive(p, route, 330.0, t0=300.0)
+    assert p.predict(330.0, np.arange(0.0, 60.0)) is not None
+    kv = dict(p.status(330.0).key_values())
     if estimate_mass:
         assert sim.calls[-1]['vehicle'].mass_kg == pytest.approx(52000.0, abs=2.0)
         assert kv['mass_trusted'] == 'true' and abs(float(kv['mass_kg']) - 52000.0) <= 2.0
