@@ -84,7 +84,8 @@ def main(argv=None) -> int:
                                           base_fixes=base_fixes, forecaster=MapForecaster(route, traffic=traffic),
                                           mass_estimator=estimator)
             if estimator is not None:
-                mass_lines.append(_mass_line(key, trace, args.truth_mass_kg))
+                # a bag's mass is not known here; the simulated truth's is --truth-mass-kg or the vehicle's
+                mass_lines.append(_mass_line(key, trace, args.truth_mass_kg, simulated=args.bags is None))
         except (ValueError, OSError, BagError) as exc:
             print(f'evaluate_predictor: route {name!r}: {exc}', file=sys.stderr)
             return 2
@@ -101,13 +102,17 @@ def _mass_estimator():
     return MassEstimator(load_vehicle())
 
 
-def _mass_line(name, trace, truth_mass_kg) -> str:
+def _mass_line(name, trace, truth_mass_kg, simulated=True) -> str:
     from aux_predictor.evaluation import mass_trajectory, settled_distance_m
     from aux_truck.vehicle import load_vehicle
-    truth = truth_mass_kg or load_vehicle().mass_kg
+    truth = truth_mass_kg or (load_vehicle().mass_kg if simulated else None)
     traj = mass_trajectory(trace, _mass_estimator())
     trusted = traj['trusted'] > 0.5
     first_trusted = f"{traj['distance_m'][trusted][0] / 1e3:.1f} km" if trusted.any() else 'never'
+    if truth is None:
+        return (f"{name}: final {traj['mass_kg'][-1]:.0f} kg (std {traj['std_kg'][-1]:.0f} kg, "
+                f"{traj['n_samples'][-1]:.0f} windows of {traj['n_states'][-1]:.0f} of {len(trace)} states used), "
+                f'trusted from {first_trusted} (the true mass is not known here)')
     settled_km = settled_distance_m(traj, truth, 0.02) / 1e3
     return (f"{name}: truth {truth:.0f} kg, final {traj['mass_kg'][-1]:.0f} kg (std {traj['std_kg'][-1]:.0f} kg, "
             f"{traj['n_samples'][-1]:.0f} windows of {traj['n_states'][-1]:.0f} of {len(trace)} states used), "

@@ -180,3 +180,20 @@ def test_the_forecast_with_the_estimated_mass(vehicle, heavy_drive):
     err_est = np.abs(fc.v1_heat_to_coolant_w - heavy_truth.v1_heat_to_coolant_w).mean()
     err_plain = np.abs(plain.v1_heat_to_coolant_w - heavy_truth.v1_heat_to_coolant_w).mean()
     assert err_est < 0.01 * err_plain
+
+
+@pytest.mark.slow
+def test_forecast_errors_with_the_estimate_on_a_heavy_drive(vehicle, heavy_drive):
+    from aux_predictor.evaluation import feed_mass_estimator, forecast_errors
+    route, heavy = heavy_drive
+    # the drive from 200 s on (about 4 km), the estimator having weighed the truck over the first 200 s
+    est = MassEstimator(vehicle)
+    feed_mass_estimator(est, heavy, 0, 200)
+    assert est.estimate().trusted
+    rest = heavy.slice(200, len(heavy))
+    kw = {'horizons_s': (60.0, 120.0), 'every_s': 60.0}
+    assumed = forecast_errors(route, rest, forecaster=MapForecaster(route, vehicle), **kw)
+    estimated = forecast_errors(route, rest, forecaster=MapForecaster(route, vehicle), mass_estimator=est, **kw)
+    for h in (60.0, 120.0):
+        assert estimated[h]['n_starts'] == assumed[h]['n_starts'] >= 9
+        assert assumed[h]['rmse_v1_kw'] > 10.0 and estimated[h]['rmse_v1_kw'] < 0.5
