@@ -18,7 +18,7 @@ next request for its key builds a fresh one, for every solver that shares it. Be
 solves an instance carries nothing into the next one as long as the NLP's structure (its fixed
 variables and equality rows) stays the same, which ``nlp.U3_OPEN`` ensures: a change made CasADi 3.8.2
 rebuild the fatrop solver inside the instance without its options (doc/controller.md, sections 6 and
-17). :func:`clear` gives the process new instances. The cache keeps the :data:`KEPT` most recently
+19). :func:`clear` gives the process new instances. The cache keeps the :data:`KEPT` most recently
 used instances.
 
 The cache is **on by default**; ``AUX_SOLVER_CACHE=0`` in the environment, or :func:`enable` with
