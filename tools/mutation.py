@@ -56,10 +56,11 @@ MODULES = {
     'discretisation': ('aux_controller', 'discretisation.py',
                        ['src/aux_controller/test/test_discretisation.py',
                         'src/aux_controller/test/test_model_properties.py'], FAST),
-    # every nlp test builds fatrop solvers: the smallest ones (120 stages, 30 s for the file), on a budget
-    # (doc/testing.md); test_optima.py (several minutes) covers it in `make test`
+    # 2-4 stage NLPs with optima by hand (test_nlp_small.py, 32 tests in 7 s) and the scripted fallback chain; not
+    # the 120-stage files (test_electrical_limits.py, test_instances.py, test_nlp_solver_state.py: 60 s together,
+    # each mutant of _build would run them all) nor test_optima.py (minutes), which cover it in `make test`
     'nlp': ('aux_controller', 'nlp.py',
-            ['src/aux_controller/test/test_nlp_fallback_chain.py', 'src/aux_controller/test/test_electrical_limits.py'],
+            ['src/aux_controller/test/test_nlp_small.py', 'src/aux_controller/test/test_nlp_fallback_chain.py'],
             FAST),
     # the stand-in solver's supervision tests (fast) and the ones with a 120-stage NLP
     'receding_horizon': ('aux_controller', 'receding_horizon.py',

@@ -1,0 +1,517 @@
+"""
+NlpSolver on problems of 2-4 stages whose optimum follows from the cost and the bounds (fast: no 120-stage NLP).
+
+The coolant is held steady by a heat that model (1) balances at the least pump and fan speed, so the cheapest plan
+keeps both at their lower bounds; with the exact terminal condition and a constant load the state of charge must
+end where it started, and the convex cost makes the generator's share equal over the stages. On that: the bounds
+(inputs, hard and soft state bounds, the generator's bound, the buffer's power limit), the terminal condition (exact
+and soft), the free stage of the 'paper' and 'braking' costs, the pump floor, the graded grid, the packing of the
+variables, the warm start and its shift, the instances (iteration limits, the structure safeguard, the cache), and
+the fallback from the hard to the soft problem. Every instance cache is emptied around each test, so a test builds
+the NLP it solves.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aux_common.signals import ExternalSeries
+from aux_controller import instances, nlp
+from aux_controller.model import ControlModelParams, f1, net_buffer_power, psi_c
+from aux_controller.nlp import NlpSolver
+from aux_controller.problem import state_bounds
+from aux_controller.settings import ControllerSettings
+
+P = ControlModelParams()
+AMBIENT_DEGC = 20.0
+S = ControllerSettings().replace(horizon_s=3.0, control_horizon_s=1.0)   # 3 stages of 1 s
+B = state_bounds(S, AMBIENT_DEGC)            # coolant 51-74 K above ambient, SOC 0.2-0.9
+MID = B.x_mid
+V2_W, V3_M_PER_S = 5e3, 20.0                 # charge-air heat, vehicle speed
+PUMP_MIN, FAN_MIN = S.problem.pump_min, S.problem.fan_min
+
+
+@pytest.fixture(autouse=True)
+def new_instances():
+    instances.clear()
+    yield
+    instances.clear()
+
+
+def steady_heat_w(x1_k, u1=PUMP_MIN, u2=FAN_MIN):
+    """The engine heat v1 [W] at which model (1) holds the coolant at x1_k under pump u1 and fan u2."""
+    return -f1(x1_k, u1, u2, 0.0, V2_W, V3_M_PER_S, P) / P.c1
+
+
+def series(v1_w, v4_w, delta=(1.0, 1.0, 1.0), braking_w=None) -> ExternalSeries:
+    n = len(delta)
+    v = np.tile([v1_w, V2_W, V3_M_PER_S, v4_w], (n, 1))
+    return ExternalSeries(v, np.asarray(delta, dtype=float), AMBIENT_DEGC, braking_w)
+
+
+def balance_u3(v4_w, u1=PUMP_MIN, u2=FAN_MIN):
+    """The generator command at which the buffer neither charges nor discharges (psi_n = 0)."""
+    return (P.c9 * v4_w + psi_c(u1, u2, P)) / P.c8
+
+
+@pytest.mark.parametrize('constraints', ['hard', 'soft'])
+@pytest.mark.parametrize('steps', [(1, 1, 1), (1, 2)])
+def test_exact_terminal_steady_coolant_the_least_cost_plan(constraints, steps):
+    """
+    From mid-band with the balancing heat: pump and fan at their least, the generator covering the load exactly.
+
+    J = sum h u3 (fuel injected throughout) and the objective J + h eps (psi_c / c8 + 0.1 u3^2) per stage.
+    """
+    s = S.replace(terminal='exact')
+    solver = NlpSolver(s, P, state_constraints=constraints, stage_steps=steps)
+    r = solver.solve(MID, series(steady_heat_w(MID[0]), 1e3))
+    assert r.success
+    u3 = balance_u3(1e3)
+    assert r.u.shape == (3, 3) and r.x.shape == (4, 2)
+    # u3's share per stage is all but free (0.1 eps u3^2, within the tolerance): its sum is the optimum's
+    np.testing.assert_allclose(r.u[:, :2], np.tile([PUMP_MIN, FAN_MIN], (3, 1)), atol=2e-5)
+    assert np.sum(r.u[:, 2]) == pytest.approx(3 * u3, rel=1e-4) and np.all(r.u[:, 2] > 0.5 * u3)
+    np.testing.assert_allclose(r.x[:, 0], MID[0], atol=1e-6)
+    np.testing.assert_allclose(r.x[:, 1], MID[1], atol=1e-4)   # the shares of u3 move the charge by this much
+    np.testing.assert_allclose(r.terminal_residual, 0.0, atol=1e-6)
+    assert r.cost_s == pytest.approx(3 * u3, rel=1e-4) and r.violation_s == 0.0
+    eps = s.problem.electrical_regularisation
+    objective = 3 * u3 + eps * np.sum(psi_c(PUMP_MIN, FAN_MIN, P) / P.c8 + 0.1 * r.u[:, 2] ** 2)
+    if constraints == 'hard':
+        assert r.objective == pytest.approx(objective, rel=1e-4)
+    else:   # plus the L1 cost of the interior point's slacks (1e-6 of the band at 2300 per band width and s)
+        assert objective - 1e-5 < r.objective < objective + 0.01
+    assert r.solver == 'nlp/fatrop' and r.step_s == 1.0
+    if steps == (1, 1, 1):
+        assert 'stage_s' not in r.extra
+    else:
+        np.testing.assert_array_equal(r.extra['stage_s'], [1.0, 2.0])
+
+
+def test_the_exact_terminal_condition_brings_both_states_to_mid_band():
+    """From 0.3 K above mid-band and a charge 0.005 below, with free generation: x_N is mid-band exactly."""
+    s = S.replace(terminal='exact')
+    x0 = MID + [0.3, -0.005]
+    r = NlpSolver(s, P, state_constraints='hard').solve(x0, series(steady_heat_w(x0[0]), 1e3, delta=(0, 0, 0)))
+    assert r.success
+    np.testing.assert_allclose(r.x[-1], MID, atol=1e-6)
+    np.testing.assert_allclose(r.x[0], x0)
+    assert r.cost_s == pytest.approx(0.0, abs=1e-9)   # no fuel injected: generation is free in J
+
+
+@pytest.mark.parametrize('constraints', ['hard', 'soft'])
+def test_the_soft_terminal_condition_pulls_both_states_towards_mid_band(constraints):
+    """
+    Coolant 0.5 K above mid-band, held there by the heat at the least cooling; charge 0.005 below mid-band.
+
+    The generator is free (a full one makes 0.008 in 3 s), so the charge ends at mid-band; cooling is almost free
+    (eps psi_c), so the plan cools.
+    """
+    x0 = MID + [0.5, -0.005]
+    r = NlpSolver(S, P, state_constraints=constraints).solve(x0, series(steady_heat_w(x0[0]), 1e3, (0, 0, 0)))
+    assert r.success
+    assert r.x[-1, 0] < x0[0] - 0.05 and r.x[-1, 0] > MID[0] - 0.05
+    assert r.x[-1, 1] == pytest.approx(MID[1], abs=1e-4)
+    assert np.all(r.u[:, 0] > PUMP_MIN + 1e-3) or np.all(r.u[:, 1] > FAN_MIN + 1e-3)
+
+
+@pytest.mark.parametrize('constraints', ['hard', 'soft'])
+def test_the_generator_runs_in_the_free_stage_only(constraints):
+    """
+    Fuel injected in stages 1 and 2, not in 3 ('paper': free when delta = 0): all the charge is made in stage 3.
+
+    With free_energy='braking' the free stage is free up to the braking power: with 100 kW of braking the plan is
+    the paper's; with none, generating there is paid too and the free stage is not preferred.
+    """
+    data = series(steady_heat_w(MID[0]), 3e3, delta=(1, 1, 0))
+    r = NlpSolver(S, P, state_constraints=constraints).solve(MID, data)
+    assert r.success
+    assert np.all(r.u[:2, 2] < 1e-3) and r.u[2, 2] > 0.5
+    assert r.x[-1, 1] == pytest.approx(MID[1], abs=1e-4)
+    assert r.cost_s == pytest.approx(float(np.sum(r.u[:2, 2])), abs=1e-9)
+    braking = S.replace(free_energy='braking')
+    heavy = NlpSolver(braking, P, state_constraints=constraints).solve(
+        MID, ExternalSeries(data.v, data.delta, AMBIENT_DEGC, np.full(3, 1e5)))
+    assert heavy.success
+    np.testing.assert_allclose(heavy.u, r.u, atol=1e-4)
+    none = NlpSolver(braking, P, state_constraints=constraints).solve(
+        MID, ExternalSeries(data.v, data.delta, AMBIENT_DEGC, np.zeros(3)))
+    assert none.success and np.all(none.u[:, 2] < 1e-3)
+
+
+def test_the_braking_power_in_generator_units():
+    """Unknown braking: 1e3 (free whenever delta = 0); known: braking x efficiency / rating, at most 1e3."""
+    solver = NlpSolver(S, P, state_constraints='hard')
+    data = series(0.0, 0.0)
+    np.testing.assert_array_equal(solver._braking_units(data), [1e3] * 3)
+    known = ExternalSeries(data.v, data.delta, AMBIENT_DEGC, np.array([0.0, 2e3, 1e9]))
+    p = S.problem
+    np.testing.assert_allclose(solver._braking_units(known),
+                               [0.0, 2e3 * p.generator_efficiency / p.generator_max_power_w, 1e3])
+
+
+@pytest.mark.parametrize('constraints', ['hard', 'soft'])
+def test_state_bounds_hold_where_they_bind(constraints):
+    """
+    Coolant and charge on their bounds, pushed out, a negligible terminal penalty: the plan holds and runs on them.
+
+    The heat needs more than the least cooling; 3 kW of load, paid generation. Hard: x_1..x_N inside. Soft: the L1
+    rows bound x_0..x_{N-1} (x_N is the terminal condition's), the exact penalty holding them too.
+    """
+    s = S.replace(terminal_penalty=1e-6)
+    x0 = np.array([B.x1_max, B.x2_min])
+    r = NlpSolver(s, P, state_constraints=constraints).solve(x0, series(steady_heat_w(B.x1_max, 0.5), 3e3))
+    assert r.success
+    held = r.x[1:] if constraints == 'hard' else r.x[:-1]
+    assert np.all(held[:, 0] <= B.x1_max + 1e-4) and np.all(held[:, 1] >= B.x2_min - 1e-6)
+    assert held[:, 0].max() > B.x1_max - 0.05 and held[:, 1].min() < B.x2_min + 1e-4   # on the bounds
+    assert np.all(r.u[:-1, 0] > 0.2) and np.all(r.u[:-1, 2] > 0.5 * balance_u3(3e3))
+    assert r.violation_s == 0.0
+
+
+def test_the_generator_bound_and_the_buffer_power_limit():
+    """
+    Free generation, a charge 0.05 below mid-band: the generator's bound or the buffer's limit stops the charging.
+
+    Each on its limit in every stage: generator_command_max 0.05, the buffer's charge limit 800 W.
+    """
+    x0 = MID - [0.0, 0.05]
+    data = series(steady_heat_w(MID[0]), 0.0, delta=(0, 0, 0))
+    capped = NlpSolver(S.replace(generator_command_max=0.05), P, state_constraints='hard').solve(x0, data)
+    assert capped.success
+    assert np.all(capped.u[:, 2] <= 0.05 + 1e-8) and np.all(capped.u[:, 2] > 0.05 - 1e-4)
+    limited = NlpSolver(S.replace(buffer_charge_power_max_w=800.0, buffer_discharge_power_max_w=5e3), P,
+                        state_constraints='hard').solve(x0, data)
+    assert limited.success
+    power_w = net_buffer_power(limited.u[:, 0], limited.u[:, 1], limited.u[:, 2], 0.0, P) / P.c9
+    assert np.all(power_w <= 800.0 + 1e-3) and np.all(power_w > 800.0 - 5.0)
+
+
+def test_the_buffer_discharge_limit():
+    """3 kW of load, paid generation, a negligible terminal penalty: the buffer gives at most 1 kW, the rest is made."""
+    s = S.replace(terminal_penalty=1e-6, buffer_charge_power_max_w=5e3, buffer_discharge_power_max_w=1e3)
+    r = NlpSolver(s, P, state_constraints='soft').solve(MID, series(steady_heat_w(MID[0]), 3e3))
+    assert r.success
+    power_w = net_buffer_power(r.u[:, 0], r.u[:, 1], r.u[:, 2], 3e3, P) / P.c9
+    assert np.all(power_w >= -1e3 - 1e-3) and np.all(power_w < -1e3 + 5.0)
+
+
+def test_the_pump_floor_is_a_bus_load_not_a_radiator_flow():
+    """
+    A pump floor of 0.3: u1 (the radiator flow) stays at its least, the generator covers the pump's power too.
+
+    The pump runs at the smoothed max(u1, floor): c10 (pump^3 - u1^3) more load.
+    """
+    s = S.replace(terminal='exact', pump_floor_min=0.3)
+    r = NlpSolver(s, P, state_constraints='hard').solve(MID, series(steady_heat_w(MID[0]), 1e3))
+    assert r.success
+    k = nlp.PUMP_FLOOR_SMOOTHING
+    pump = 0.5 * (PUMP_MIN + 0.3 + np.sqrt((PUMP_MIN - 0.3) ** 2 + k ** 2))
+    u3 = balance_u3(1e3) + P.c10 * (pump ** 3 - PUMP_MIN ** 3) / P.c8
+    np.testing.assert_allclose(r.u, np.tile([PUMP_MIN, FAN_MIN, u3], (3, 1)), atol=2e-5)
+
+
+@pytest.mark.parametrize('constraints', ['hard', 'soft'])
+def test_pack_and_unpack_are_inverse(constraints):
+    """Any states and inputs on the grid survive pack -> unpack; the soft slacks cover each bound violation."""
+    solver = NlpSolver(S, P, state_constraints=constraints)
+    rng = np.random.default_rng(3)
+    x = np.column_stack([rng.uniform(40.0, 85.0, 4), rng.uniform(0.1, 0.95, 4)])
+    x[0] = [B.x1_max + 2.0, B.x2_min - 0.05]
+    x[1] = [B.x1_min - 1.0, B.x2_max + 0.02]
+    u = rng.uniform(0.0, 1.0, (3, 3))
+    w = solver.pack(x, u, B)
+    assert w.shape == (4 * 2 + 3 * solver.N_W,)
+    xb, ub = solver.unpack(w)
+    np.testing.assert_allclose(xb, x, rtol=1e-14)
+    np.testing.assert_allclose(ub, u, rtol=1e-14)
+    if constraints == 'soft':
+        slack = w[solver._iw[:, 3:]] * solver._xs
+        over = np.column_stack([np.maximum(np.maximum(B.x1_min - x[:3, 0], x[:3, 0] - B.x1_max), 0.0),
+                                np.maximum(np.maximum(B.x2_min - x[:3, 1], x[:3, 1] - B.x2_max), 0.0)])
+        assert over[0, 0] == pytest.approx(2.0) and over[1, 1] == pytest.approx(0.02)
+        assert np.all(slack >= over) and np.all(slack <= over + 1e-3 * solver._xs)
+        assert np.all(slack > 0.0)
+
+
+def test_pack_on_a_graded_grid_takes_the_stage_ends_and_the_input_means():
+    solver = NlpSolver(S, P, state_constraints='hard', stage_steps=(1, 2))
+    x = np.array([[60.0, 0.5], [61.0, 0.51], [62.0, 0.52], [63.0, 0.53]])
+    u = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6], [0.6, 0.7, 0.8]])
+    xs, us = solver.unpack_stages(solver.pack(x, u, B))
+    np.testing.assert_allclose(xs, x[[0, 1, 3]])
+    np.testing.assert_allclose(us, [[0.1, 0.2, 0.3], [0.5, 0.6, 0.7]])
+    xg, ug = solver.unpack(solver.pack(x, u, B))
+    np.testing.assert_allclose(xg, [[60.0, 0.5], [61.0, 0.51], [62.0, 0.52], [63.0, 0.53]])
+    np.testing.assert_allclose(ug, [[0.1, 0.2, 0.3], [0.5, 0.6, 0.7], [0.5, 0.6, 0.7]])
+
+
+def test_an_initial_guess_under_given_inputs_is_their_rollout():
+    solver = NlpSolver(S, P, state_constraints='soft')
+    data = series(steady_heat_w(MID[0]), 1e3)
+    u = np.array([[0.1, 0.2, 0.3], [0.4, 0.5, 0.6], [0.7, 0.8, 0.9]])
+    x, ub = solver.unpack(solver.initial_guess(MID, data, B, u))
+    np.testing.assert_allclose(ub, u)
+    np.testing.assert_allclose(x, solver.simulator.rollout(MID, u, data.v))
+    assert x[-1, 1] > MID[1]   # 0.3-0.9 of the generator against 1 kW: charging
+    x, ub = solver.unpack(solver.initial_guess(MID, data, B))   # the feedback rule: inside the bounds
+    assert np.all((x[:, 0] >= B.x1_min) & (x[:, 0] <= B.x1_max) & (x[:, 1] >= B.x2_min) & (x[:, 1] <= B.x2_max))
+    assert np.all((ub[:, 0] >= PUMP_MIN) & (ub[:, 1] >= FAN_MIN) & (ub[:, 2] >= 0.0))
+
+
+def test_the_data_beyond_the_horizon_is_ignored_and_short_data_is_held():
+    solver = NlpSolver(S, P, state_constraints='hard')
+    data = series(steady_heat_w(MID[0]), 1e3)
+    ref = solver.solve(MID, data)
+    long = series(steady_heat_w(MID[0]), 1e3, delta=(1, 1, 1, 0, 0))
+    long = ExternalSeries(np.vstack([data.v, [[9e4, 0.0, 0.0, 9e3]] * 2]), long.delta, AMBIENT_DEGC)
+    solver.reset()
+    r_long = solver.solve(MID, long)
+    solver.reset()
+    r_short = solver.solve(MID, data.window(0, 1))
+    for r in (r_long, r_short):
+        assert r.success and r.u.shape == (3, 3)
+        np.testing.assert_allclose(r.u, ref.u, atol=1e-9)
+
+
+def test_a_solve_warm_starts_the_next_from_its_plan_and_reset_forgets_it():
+    solver = NlpSolver(S, P, state_constraints='soft')
+    data = series(steady_heat_w(MID[0]), 2e3, delta=(1, 0, 1))
+    first = solver.solve(MID, data)
+    assert first.success and not solver._warm_started
+    xw, uw = solver.unpack(solver._warm['w'])
+    np.testing.assert_allclose(xw, first.x)
+    np.testing.assert_allclose(uw, first.u)
+    x0 = MID + [0.2, 0.01]
+    warm = solver.solve(x0, data)
+    assert solver._warm_started and warm.success
+    np.testing.assert_allclose(warm.x[0], x0)
+    solver.reset()
+    assert solver._warm is None
+    cold = solver.solve(x0, data)
+    assert not solver._warm_started and cold.success
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-2)   # the same optimum from either start
+    np.testing.assert_allclose(warm.x[-1], cold.x[-1], atol=1e-3)
+    guessed = solver.solve(x0, data, guess=solver.pack(cold.x, cold.u, B))
+    assert not solver._warm_started and guessed.success
+
+
+@pytest.mark.parametrize('terminal', ['soft', 'exact'])
+def test_the_warm_start_shifts_by_whole_steps_holding_the_last_stage(terminal):
+    solver = NlpSolver(S.replace(horizon_s=4.0, terminal=terminal), P, state_constraints='soft')
+    v = np.column_stack([steady_heat_w(MID[0]) * np.array([0.8, 1.0, 1.3, 1.1]), np.full(4, V2_W),
+                         np.full(4, V3_M_PER_S), [500.0, 3e3, 1e3, 2e3]])
+    assert solver.solve(MID, ExternalSeries(v, np.array([1.0, 0.0, 1.0, 1.0]), AMBIENT_DEGC)).success
+    old = {k: a.copy() for k, a in solver._warm.items()}
+    solver.shift_warm_start(0)
+    for k in old:
+        np.testing.assert_array_equal(solver._warm[k], old[k])
+    solver.shift_warm_start(1)
+    new = solver._warm
+    ix, iw = solver._ix, solver._iw
+    np.testing.assert_array_equal(new['w'][ix[:4]], old['w'][ix[1:]])
+    np.testing.assert_array_equal(new['w'][ix[4]], old['w'][ix[4]])
+    np.testing.assert_array_equal(new['w'][iw[:3]], old['w'][iw[1:]])
+    np.testing.assert_array_equal(new['w'][iw[3]], old['w'][iw[3]])
+    np.testing.assert_array_equal(new['lam_x'][ix[:4]], old['lam_x'][ix[1:]])
+    np.testing.assert_array_equal(new['lam_x'][iw[:3]], old['lam_x'][iw[1:]])
+    np.testing.assert_array_equal(new['lam_x'][iw[3]], old['lam_x'][iw[3]])
+    per = solver._per_stage
+    blocks = old['lam_g'][:4 * per].reshape(4, per)
+    np.testing.assert_array_equal(new['lam_g'][:4 * per].reshape(4, per), blocks[[1, 2, 3, 3]])
+    np.testing.assert_array_equal(new['lam_g'][4 * per:], old['lam_g'][4 * per:])   # the terminal rows
+    assert len(new['lam_g']) == len(old['lam_g']) == 4 * per + (2 if terminal == 'exact' else 0)
+    solver.shift_warm_start(10)   # past the horizon: the last stage held everywhere
+    np.testing.assert_array_equal(solver._warm['w'][iw[0]], old['w'][iw[3]])
+    solver.reset()
+    solver.shift_warm_start(1)
+    assert solver._warm is None
+
+
+def test_a_hard_solve_hands_its_plan_to_the_soft_twin_and_the_shift_reaches_the_twin():
+    solver = NlpSolver(S, P, state_constraints='hard')
+    r = solver.solve_with_fallback(MID, series(steady_heat_w(MID[0]), 1e3, delta=(1, 0, 1)))
+    assert r.success and r.solver == 'nlp/fatrop'
+    twin = solver._soft_states
+    assert twin is not None and not twin.hard
+    xt, ut = twin.unpack(twin._warm['w'])
+    np.testing.assert_allclose(xt, r.x)
+    np.testing.assert_allclose(ut, r.u)
+    assert np.all(twin._warm['lam_g'] == 0.0) and len(twin._warm['lam_g']) == len(twin._g_kind)
+    assert np.all(twin._warm['lam_x'] == 0.0) and len(twin._warm['lam_x']) == twin._nw
+    before = twin._warm['w'].copy()
+    solver.shift_warm_start(1)
+    np.testing.assert_array_equal(twin._warm['w'][twin._iw[0]], before[twin._iw[1]])
+    solver.reset()
+    assert solver._warm is None and twin._warm is None
+
+
+def test_outside_the_bounds_the_hard_solver_goes_to_the_soft_problem_and_stays_there_while_its_plan_leaves_them():
+    """
+    The coolant 1 K below its lower bound with no heat: the hard problem has no solution.
+
+    Model (1) cools it further at the least cooling. The soft problem's plan leaves the bounds; the next solve from
+    inside skips the hard problem; after reset it is tried again, fails, and the soft problem's result carries that
+    attempt.
+    """
+    solver = NlpSolver(S, P, state_constraints='hard')
+    cold = series(0.0, 1e3)
+    r = solver.solve_with_fallback([B.x1_min - 1.0, MID[1]], cold)
+    assert r.success and r.solver == 'nlp/fatrop (soft state bounds)' and r.violation_s > 0.0
+    assert 'attempts' not in r.extra and solver.hard_skipped == 0 and solver._hard_infeasible
+    xs, us = solver.unpack(solver._warm['w'])   # the soft plan is the hard solver's warm start
+    np.testing.assert_allclose(us, r.u)
+    r2 = solver.solve_with_fallback([B.x1_min + 0.01, MID[1]], cold)
+    assert solver.hard_skipped == 1 and r2.solver.endswith('(soft state bounds)') and 'attempts' not in r2.extra
+    solver.reset()
+    assert not solver._hard_infeasible
+    r3 = solver.solve_with_fallback([B.x1_min + 0.01, MID[1]], cold)
+    assert solver.hard_skipped == 1 and r3.solver.endswith('(soft state bounds)')
+    (name, status, time_s), *rest = r3.extra['attempts']
+    assert name == 'nlp/fatrop' and time_s > 0.0 and r3.solve_time_s > time_s
+    assert solver.instances_rebuilt == 1   # the failed hard instance is not used again
+    # a soft plan inside the bounds: the hard problem again next time
+    warm = series(steady_heat_w(MID[0]), 1e3)
+    inside = solver.solve_with_fallback(MID, warm)
+    assert inside.success and inside.violation_s == 0.0 and not solver._hard_infeasible and solver.hard_skipped == 2
+    ok = solver.solve_with_fallback(MID, warm)
+    assert ok.success and ok.solver == 'nlp/fatrop' and solver.hard_skipped == 2
+
+
+def test_iteration_limits_of_the_warm_and_the_cold_instances():
+    """
+    With warm_max_iterations=1 a soft solver's warm-started solve stops, its cold solve does not.
+
+    A hard solver (or a soft twin, warm_instance=False) has one limit for both, the hard one's the warm one.
+    """
+    s = S.replace(warm_max_iterations=1)
+    data = series(steady_heat_w(MID[0]), 2e3, delta=(1, 0, 1))
+    soft = NlpSolver(s, P, state_constraints='soft')
+    first = soft.solve(MID, data)
+    assert first.success and first.iterations > 1
+    again = soft.solve(MID + [1.0, 0.05], data)
+    assert soft._warm_started and not again.success and again.iterations <= 2
+    twin = NlpSolver(s, P, state_constraints='soft', warm_instance=False)
+    assert twin.solve(MID, data).success
+    assert twin.solve(MID + [1.0, 0.05], data).success
+    hard = NlpSolver(s, P, state_constraints='hard')
+    failed = hard.solve(MID, data)
+    assert not failed.success and failed.iterations <= 2
+    assert hard.instances_rebuilt == 1 and hard._warm is None
+    ipopt = NlpSolver(s, P, state_constraints='soft', backend='ipopt')
+    assert ipopt.solve(MID, data).success and ipopt.solve(MID + [1.0, 0.05], data).success
+
+
+def test_a_failed_solve_discards_its_fatrop_instance_for_every_solver_that_shares_it():
+    s = S.replace(warm_max_iterations=1, max_iterations=1)
+    data = series(steady_heat_w(MID[0]), 2e3, delta=(1, 0, 1))
+    a, b = NlpSolver(s, P, state_constraints='soft'), NlpSolver(s, P, state_constraints='soft')
+    a.prepare()
+    b.prepare()
+    shared = a._solvers['fatrop']
+    assert b._solvers['fatrop'] is shared
+    r = a.solve(MID, data)
+    assert not r.success and a.instances_rebuilt == 1 and instances.retired(shared)
+    assert 'fatrop' not in a._solvers
+    np.testing.assert_allclose(r.x[0], MID)   # the initial guess's states, finite
+    assert np.all(np.isfinite(r.x)) and np.isfinite(r.objective)
+
+
+def test_an_unknown_backend_is_a_failed_solve_with_its_reason():
+    solver = NlpSolver(S, P, state_constraints='soft')
+    r = solver.solve(MID, series(steady_heat_w(MID[0]), 1e3), backend='nonexistent')
+    assert not r.success and r.status.startswith('exception: unknown NLP backend')
+    assert r.iterations == -1 and np.isnan(r.objective) and solver.instances_rebuilt == 0
+    assert r.solver == 'nlp/nonexistent' and np.all(np.isfinite(r.u))
+    with pytest.raises(ValueError, match="state_constraints must be 'hard' or 'soft'"):
+        NlpSolver(S, P, state_constraints='both')
+
+
+def test_prepare_builds_every_instance_the_solves_use():
+    """After prepare() no solve builds: hard and its soft twin; soft with an exact terminal and its soft twin."""
+    cases = [(S, 'hard', [MID, [B.x1_min - 1.0, MID[1]]]), (S.replace(terminal='exact'), 'soft', [MID, MID]),
+             (S.replace(nlp_backend='ipopt'), 'soft', [MID])]
+    for settings, constraints, starts in cases:
+        instances.clear()
+        solver = NlpSolver(settings, P, state_constraints=constraints)
+        solver.prepare()
+        built = instances.STATS['built']
+        for x0 in starts:
+            assert solver.solve_with_fallback(x0, series(steady_heat_w(MID[0]), 1e3)).success
+        assert instances.STATS['built'] == built, (settings.solver.nlp_backend, constraints)
+        if settings.problem.terminal == 'exact':
+            assert solver._soft is not None and solver._soft._solvers   # built, not yet used
+
+
+def test_a_second_solver_of_the_same_formulation_reuses_the_instances_and_solves_alike():
+    data = series(steady_heat_w(MID[0]), 2e3, delta=(1, 0, 1))
+    first = NlpSolver(S, P, state_constraints='soft')
+    r1 = first.solve(MID, data)
+    built = instances.STATS['built']
+    second = NlpSolver(S, P, state_constraints='soft')
+    r2 = second.solve(MID, data)
+    assert instances.STATS['built'] == built and second._solvers['fatrop'] is first._solvers['fatrop']
+    np.testing.assert_array_equal(r1.u, r2.u)
+    other = NlpSolver(S.replace(terminal_penalty=35.0), P, state_constraints='soft')
+    other.solve(MID, data)
+    assert instances.STATS['built'] == built + 1
+
+
+def test_u3_open_keeps_the_structure_when_the_generator_has_no_rating():
+    """
+    u3_max = 0 (an engine stop on a rated generator) gives u3 the bounds [0, U3_OPEN]: only x_0 is fixed.
+
+    So the structure is the running engine's. Without U3_OPEN the fixed variables change, and the fatrop instances are
+    retired (the safeguard), counted in structure_changes; IPOPT's are kept.
+    """
+    solver = NlpSolver(S, P, state_constraints='hard')
+    data = series(steady_heat_w(MID[0]), 1e3)
+    assert solver.solve(MID, data).success
+    solver._solver('ipopt')
+    running = solver._bounds(B, MID, np.ones(3))
+    stopped = solver._bounds(B, MID, np.zeros(3))
+    np.testing.assert_array_equal(stopped[1][solver._iw[:, 2]], [nlp.U3_OPEN] * 3)
+    for lbx, ubx, _, _ in (running, stopped):
+        fixed = np.flatnonzero(lbx == ubx)
+        np.testing.assert_array_equal(fixed, solver._ix[0])
+    fatrop = solver._solvers['fatrop_warm']
+    solver._keep_structure(*running)
+    solver._keep_structure(*stopped)
+    assert solver.structure_changes == 0 and solver._solvers['fatrop_warm'] is fatrop
+    lbx, ubx, lbg, ubg = stopped
+    ubx = ubx.copy()
+    ubx[solver._iw[:, 2]] = 0.0
+    solver._keep_structure(lbx, ubx, lbg, ubg)
+    assert solver.structure_changes == 1 and instances.retired(fatrop)
+    assert 'fatrop_warm' not in solver._solvers and 'ipopt' in solver._solvers
+    solver._keep_structure(lbx, ubx, lbg, ubg)   # the same again: no change
+    assert solver.structure_changes == 1
+    lbg = lbg.copy()
+    lbg[0] = -1.0
+    solver._keep_structure(lbx, ubx, lbg, ubg)   # an equality row no longer one
+    assert solver.structure_changes == 2
+
+
+def test_the_input_bounds_of_a_solve():
+    """The pump in [pump_min, 1], the fan in [fan_min, 1], u3 in [0, its bound per stage]; the state rows."""
+    solver = NlpSolver(S, P, state_constraints='soft')
+    lbx, ubx, lbg, ubg = solver._bounds(B, MID, np.array([0.2, 0.5, 1.0]))
+    iw, ix = solver._iw, solver._ix
+    np.testing.assert_array_equal(lbx[iw[:, :3]], np.tile([PUMP_MIN, FAN_MIN, 0.0], (3, 1)))
+    np.testing.assert_array_equal(ubx[iw[:, :3]], [[1.0, 1.0, 0.2], [1.0, 1.0, 0.5], [1.0, 1.0, 1.0]])
+    np.testing.assert_array_equal(lbx[iw[:, 3:]], 0.0)
+    assert np.all(np.isinf(ubx[iw[:, 3:]])) and np.all(np.isinf(lbx[ix[1:]]))
+    np.testing.assert_allclose(lbx[ix[0]] * solver._xs, MID)
+    kinds = solver._g_kind
+    np.testing.assert_allclose(lbg[kinds == 'x1_lo'] * solver._xs[0], B.x1_min)
+    np.testing.assert_allclose(ubg[kinds == 'x1_hi'] * solver._xs[0], B.x1_max)
+    np.testing.assert_allclose(lbg[kinds == 'x2_lo'] * solver._xs[1], B.x2_min)
+    np.testing.assert_allclose(ubg[kinds == 'x2_hi'] * solver._xs[1], B.x2_max)
+    assert np.all(np.isinf(ubg[kinds == 'x1_lo'])) and np.all(np.isinf(lbg[kinds == 'x1_hi']))
+    assert np.all(lbg[kinds == 'dyn'] == 0.0) and np.all(ubg[kinds == 'dyn'] == 0.0)
+    default = solver._bounds(B, MID)[1]
+    np.testing.assert_array_equal(default[iw[:, 2]], S.problem.generator_command_max)
+    hard = NlpSolver(S, P, state_constraints='hard')
+    lbx, ubx, _, _ = hard._bounds(B, MID)
+    np.testing.assert_allclose(lbx[hard._ix[1:]] * hard._xs, np.tile([B.x1_min, B.x2_min], (3, 1)))
+    np.testing.assert_allclose(ubx[hard._ix[1:]] * hard._xs, np.tile([B.x1_max, B.x2_max], (3, 1)))
