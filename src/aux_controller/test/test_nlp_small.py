@@ -515,3 +515,33 @@ def test_the_input_bounds_of_a_solve():
     lbx, ubx, _, _ = hard._bounds(B, MID)
     np.testing.assert_allclose(lbx[hard._ix[1:]] * hard._xs, np.tile([B.x1_min, B.x2_min], (3, 1)))
     np.testing.assert_allclose(ubx[hard._ix[1:]] * hard._xs, np.tile([B.x1_max, B.x2_max], (3, 1)))
+
+
+def test_a_rated_generator_is_bounded_by_its_rating_at_each_stage_s_engine_speed():
+    """
+    The 48 V variant, free generation, a charge 0.05 below mid-band: u3 on its bound, the rating at the speed.
+
+    700 rpm: 1.8 kW + 4.2 kW x (700 - 600) / (2000 - 600) = 2.1 kW of 6 kW; 2000 rpm: 6 kW; a stopped engine:
+    nothing (U3_OPEN).
+    """
+    from aux_controller.factory import apply_electrical
+    s, p = apply_electrical(S, P, '48v_bsg_li_ion')
+    rad_per_s = np.array([700.0, 2000.0, 0.0]) * 2.0 * np.pi / 60.0
+    v = np.tile([steady_heat_w(MID[0]), V2_W, V3_M_PER_S, 0.0], (3, 1))
+    data = ExternalSeries(v, np.zeros(3), AMBIENT_DEGC, engine_speed_rad_per_s=rad_per_s)
+    r = NlpSolver(s, p, state_constraints='hard').solve(MID - [0.0, 0.05], data)
+    assert r.success
+    assert r.u[0, 2] <= 2.1 / 6.0 + 1e-8 and r.u[0, 2] > 2.1 / 6.0 - 1e-3
+    assert r.u[1, 2] > 0.999
+    assert r.u[2, 2] <= nlp.U3_OPEN + 1e-12
+
+
+def test_a_fan_on_its_clutch_is_held_at_fan_min():
+    s = S.replace(fan_commanded=False)
+    solver = NlpSolver(s, P, state_constraints='hard')
+    assert solver.clutch is not None
+    r = solver.solve(MID, series(steady_heat_w(MID[0]), 1e3))
+    assert r.success
+    np.testing.assert_array_equal(r.u[:, 1], FAN_MIN)
+    lbx, ubx, _, _ = solver._bounds(B, MID)
+    np.testing.assert_array_equal(ubx[solver._iw[:, 1]], FAN_MIN)
