@@ -236,6 +236,8 @@ def read_messages(path: str | os.PathLike, topics: list[str] | None = None) -> I
             wanted = None if topics is None else {relative(t): t for t in topics}
             conns = [c for c in reader.connections if wanted is None or relative(c.topic) in wanted]
             check_topic_types(path, conns)
+            if not conns:   # none of the topics asked for (rosbags reads every connection for an empty list)
+                return
             for conn, timestamp, raw in reader.messages(connections=conns):
                 name = conn.topic if wanted is None else wanted[relative(conn.topic)]
                 yield name, timestamp, reader.deserialize(raw, conn.msgtype)

@@ -34,3 +34,15 @@ def test_the_finite_check_names_the_first_bad_value_and_lets_nan_through_only_wh
         check_finite_columns('b.mcap', '/t', {'b': [math.inf, math.nan]}, allow_nan=('b',))
     with pytest.raises(BagError, match='message 2: c is -inf'):
         check_finite_columns('b.mcap', '/t', {'c': [1, 2, -math.inf]})    # integers first: read as floats
+
+
+def test_topics_asked_for_that_the_bag_does_not_hold_give_no_messages(tmp_path):
+    """Not every message of the bag (rosbags reads all connections when given none), and no KeyError."""
+    from aux_common.bagio import BagWriter, read_messages
+    store = typestore()
+    clock = store.types['rosgraph_msgs/msg/Clock'](clock=store.types['builtin_interfaces/msg/Time'](sec=1, nanosec=0))
+    with BagWriter(tmp_path / 'bag') as w:
+        w.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+        w.write('/clock', 5, clock)
+    assert list(read_messages(tmp_path / 'bag', ['vehicle/state', 'clock'])) == []
+    assert [t for t, _, _ in read_messages(tmp_path / 'bag', ['/clock'])] == ['/clock']
