@@ -413,6 +413,9 @@ def test_a_failed_solve_discards_its_fatrop_instance_for_every_solver_that_share
     r = a.solve(MID, data)
     assert not r.success and a.instances_rebuilt == 1 and instances.retired(shared)
     assert 'fatrop' not in a._solvers
+    built = instances.STATS['built']
+    b.solve(MID, data)   # b held the retired instance: it builds its own
+    assert instances.STATS['built'] == built + 1
     np.testing.assert_allclose(r.x[0], MID)   # the initial guess's states, finite
     assert np.all(np.isfinite(r.x)) and np.isfinite(r.objective)
 
@@ -545,3 +548,150 @@ def test_a_fan_on_its_clutch_is_held_at_fan_min():
     np.testing.assert_array_equal(r.u[:, 1], FAN_MIN)
     lbx, ubx, _, _ = solver._bounds(B, MID)
     np.testing.assert_array_equal(ubx[solver._iw[:, 1]], FAN_MIN)
+
+
+def test_after_attempts_puts_the_failed_attempts_ahead_of_those_the_result_carries():
+    def result(name, time_s, attempts=None):
+        from aux_controller.problem import OcpResult
+        out = OcpResult(solver=name, status='s', success=True, iterations=1, solve_time_s=time_s, step_s=1.0,
+                        x=np.zeros((2, 2)), u=np.zeros((1, 3)), cost_s=0.0, objective=0.0, violation_s=0.0,
+                        max_violation={}, terminal_residual=np.zeros(2))
+        if attempts:
+            out.extra['attempts'] = attempts
+        return out
+    inner = result('soft', 0.5, attempts=[('soft first', 'failed', 0.25)])
+    out = nlp._after_attempts(inner, [result('hard', 2.0)])
+    assert out is inner and out.extra['attempts'] == [('hard', 's', 2.0), ('soft first', 'failed', 0.25)]
+    assert out.solve_time_s == pytest.approx(2.5)   # the result's own time (which holds its attempts') + the new
+    alone = result('one', 1.0)
+    assert nlp._after_attempts(alone, []).solve_time_s == 1.0 and 'attempts' not in alone.extra
+
+
+class Renamed(NlpSolver):
+    """Another solver class in the nlp module's name (its instances must not be NlpSolver's)."""
+
+
+Renamed.__module__ = NlpSolver.__module__
+NlpSolverHere = type('NlpSolver', (NlpSolver,), {})   # the same class name in this module
+
+
+def test_every_part_of_the_formulation_enters_the_instance_key():
+    """Solvers that differ in one thing get different instances; the same formulation gets one key."""
+    key = NlpSolver(S, P, state_constraints='soft', stage_steps=(1, 2))._formulation()
+    assert NlpSolver(S, P, state_constraints='soft', stage_steps=(1, 2))._formulation() == key
+    others = {
+        'class name': Renamed(S, P, state_constraints='soft', stage_steps=(1, 2)),
+        'class module': NlpSolverHere(S, P, state_constraints='soft', stage_steps=(1, 2)),
+        'problem': NlpSolver(S.replace(terminal_penalty=35.0), P, state_constraints='soft', stage_steps=(1, 2)),
+        'solver options': NlpSolver(S.replace(solver_tolerance=1e-5), P, state_constraints='soft', stage_steps=(1, 2)),
+        'model constants': NlpSolver(S, ControlModelParams(c9=2 * P.c9), state_constraints='soft',
+                                     stage_steps=(1, 2)),
+        'grid steps (the second stage longer)': NlpSolver(S, P, state_constraints='soft', stage_steps=(1, 3)),
+        'stage lengths (the first stage longer)': NlpSolver(S, P, state_constraints='soft', stage_steps=(2, 1)),
+        'hard state bounds': NlpSolver(S, P, state_constraints='hard', stage_steps=(1, 2)),
+    }
+    for what, solver in others.items():
+        assert solver._formulation() != key, what
+
+
+def test_a_twin_is_the_same_nlp_with_soft_state_bounds_and_the_last_resort_also_a_soft_terminal():
+    """Of a hard solver on a graded grid, with IPOPT and other model constants: the twins keep all of them."""
+    p = ControlModelParams(c9=2 * P.c9)
+    s = S.replace(terminal='exact')
+    solver = NlpSolver(s, p, backend='ipopt', state_constraints='hard', stage_steps=(1, 2))
+    states, terminal = solver._soft_state_solver(), solver._soft_terminal_solver()
+    assert solver._soft_state_solver() is states and solver._soft_terminal_solver() is terminal
+    for twin in (states, terminal):
+        assert not twin.hard and twin.params is p and twin.backend == 'ipopt'
+        assert tuple(twin.grid.steps) == (1, 2) and twin.n == 3 and twin.n_stages == 2
+    assert states.settings is s and terminal.settings.problem.terminal == 'soft'
+    assert terminal.settings.replace(terminal='exact') == s
+    assert states._instance == {'warm': 'fatrop', 'cold': 'fatrop'}   # one instance, the full iteration limit
+    assert terminal._instance == {'warm': 'fatrop_warm', 'cold': 'fatrop'}
+
+
+def test_prepare_with_one_iteration_limit_builds_one_fatrop_instance():
+    s = S.replace(warm_max_iterations=50, max_iterations=50, terminal='soft')
+    solver = NlpSolver(s, P, state_constraints='soft')
+    solver.prepare()
+    assert set(solver._solvers) == {'fatrop'}
+    solver = NlpSolver(s.replace(warm_max_iterations=49), P, state_constraints='soft')
+    solver.prepare()
+    assert set(solver._solvers) == {'fatrop', 'fatrop_warm'}
+
+
+def test_the_chain_retries_with_the_same_start_and_data():
+    """
+    Each retry of the chain solves the same problem: its plan starts at x0 and holds the bounds.
+
+    A warm start limited to one iteration fails and the cold retry succeeds; fatrop failing to build, IPOPT on the
+    same problem; both failing, the soft-terminal twin.
+    """
+    data = series(steady_heat_w(MID[0]), 2e3, delta=(1, 0, 1))
+    x0 = MID + [1.0, 0.05]
+    solver = NlpSolver(S.replace(warm_max_iterations=1), P, state_constraints='soft')
+    assert solver.solve_with_fallback(MID, data).success
+    r = solver.solve_with_fallback(x0, data)
+    assert r.success and r.solver == 'nlp/fatrop (cold start)'
+    np.testing.assert_allclose(r.x[0], x0)
+    for terminal, expected in (('soft', 'nlp/ipopt'), ('exact', 'nlp/fatrop (soft terminal)')):
+        solver = NlpSolver(S.replace(terminal=terminal), P, state_constraints='soft')
+        build = solver._solver
+
+        def broken(backend, build=build, terminal=terminal):
+            if backend.startswith('fatrop') or terminal == 'exact':
+                raise RuntimeError(f'no {backend} today')
+            return build(backend)
+
+        solver._solver = broken
+        r = solver.solve_with_fallback(x0, data)
+        assert r.success and r.solver == expected, r.status
+        np.testing.assert_allclose(r.x[0], x0)
+        assert r.extra['attempts'][0][1] == 'exception: no fatrop today'
+
+
+def test_when_both_problems_fail_the_hard_solver_keeps_no_warm_start():
+    solver = NlpSolver(S, P, state_constraints='hard')
+    data = series(steady_heat_w(MID[0]), 1e3)
+    assert solver.solve_with_fallback(MID, data).success and solver._warm is not None
+    twin = solver._soft_state_solver()
+
+    def broken(backend):
+        raise RuntimeError('down')
+
+    solver._solver = twin._solver = broken
+    twin._soft_terminal_solver()._solver = broken
+    r = solver.solve_with_fallback(MID, data)
+    assert not r.success and r.solver.endswith('(soft state bounds)')
+    assert solver._warm is None and not solver._hard_infeasible
+    assert [a[0] for a in r.extra['attempts']][:1] == ['nlp/fatrop']
+
+
+@pytest.mark.parametrize('corner', ['x1_min', 'x1_max', 'x2_min', 'x2_max'])
+def test_a_start_on_a_bound_is_inside_it_the_hard_problem_is_tried(corner):
+    x0 = MID.copy()
+    i = 0 if corner.startswith('x1') else 1
+    x0[i] = getattr(B, corner)
+    solver = NlpSolver(S, P, state_constraints='hard')
+    heat = steady_heat_w(x0[0], 0.5) if corner == 'x1_max' else steady_heat_w(x0[0])
+    r = solver.solve_with_fallback(x0, series(heat, 1e3 if corner != 'x2_min' else 0.0, delta=(0, 1, 1)))
+    assert r.success and r.solver == 'nlp/fatrop', r.status
+    assert solver.hard_skipped == 0
+
+
+def test_a_solve_prints_nothing(capfd):
+    """Neither fatrop nor IPOPT write to the terminal of a node (no banner, no iterations, no timings)."""
+    data = series(steady_heat_w(MID[0]), 1e3)
+    for backend in ('fatrop', 'ipopt'):
+        solver = NlpSolver(S, P, backend=backend, state_constraints='soft')
+        assert solver.solve(MID, data).success and solver.solve(MID + [0.1, 0.0], data).success
+    out, err = capfd.readouterr()
+    assert out == '' and err == ''
+
+
+def test_ipopt_solves_to_its_own_tolerance():
+    """The least-cost plan by IPOPT (its tolerance min(tolerance, 1e-6)): pump and fan to 1e-6 of their bounds."""
+    s = S.replace(terminal='exact')
+    r = NlpSolver(s, P, backend='ipopt', state_constraints='hard').solve(MID, series(steady_heat_w(MID[0]), 1e3))
+    assert r.success and r.solver == 'nlp/ipopt'
+    np.testing.assert_allclose(r.u[:, :2], np.tile([PUMP_MIN, FAN_MIN], (3, 1)), atol=1e-6)
