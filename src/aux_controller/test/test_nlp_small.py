@@ -695,3 +695,18 @@ def test_ipopt_solves_to_its_own_tolerance():
     r = NlpSolver(s, P, backend='ipopt', state_constraints='hard').solve(MID, series(steady_heat_w(MID[0]), 1e3))
     assert r.success and r.solver == 'nlp/ipopt'
     np.testing.assert_allclose(r.u[:, :2], np.tile([PUMP_MIN, FAN_MIN], (3, 1)), atol=1e-6)
+
+
+def test_a_bound_that_becomes_finite_or_infinite_is_a_structure_change():
+    """A free state (soft bounds) given an upper bound; a soft row's (lbg, inf) made free (-inf, inf)."""
+    solver = NlpSolver(S, P, state_constraints='soft')
+    lbx, ubx, lbg, ubg = solver._bounds(B, MID)
+    solver._keep_structure(lbx, ubx, lbg, ubg)
+    one_sided = ubx.copy()
+    one_sided[solver._ix[2, 0]] = 2.0   # was (-inf, inf)
+    solver._keep_structure(lbx, one_sided, lbg, ubg)
+    assert solver.structure_changes == 1
+    row = lbg.copy()
+    row[np.flatnonzero(solver._g_kind == 'x1_lo')[0]] = -np.inf   # a soft row (lbg, inf) now free
+    solver._keep_structure(lbx, one_sided, row, ubg)
+    assert solver.structure_changes == 2
