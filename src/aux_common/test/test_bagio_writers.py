@@ -50,9 +50,12 @@ def chunk_compressions(mcap_path):
         return {c.compression for c in make_reader(f).get_summary().chunk_indexes}
 
 
-def written(path, flushes, consolidate=True, interval_s=1e6):
+def written(path, flushes, consolidate=True, interval_s=1e6, stale=False):
     """Five /clock messages (raw) and two texts (serialised here), flush() after the message indices given."""
     w = bagio.SegmentedBagWriter(path, flush_interval_s=interval_s)
+    if stale:   # the temporary of a consolidation that was killed: replaced by the next
+        (path / '.consolidated').mkdir()
+        (path / '.consolidated' / 'junk.mcap').write_text('x')
     w.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
     w.add_topic('gps/fix', 'sensor_msgs/msg/NavSatFix')   # never written: not in the bag
     w.add_topic('test/text', 'std_msgs/msg/String')
@@ -74,7 +77,7 @@ def written(path, flushes, consolidate=True, interval_s=1e6):
 def test_a_clean_close_merges_the_segments_into_one_zstd_file(tmp_path, flushes):
     """Two or three segments (flushes after the messages given, and the close) become one file."""
     path = tmp_path / 'run'
-    w, sent = written(path, flushes=flushes)
+    w, sent = written(path, flushes=flushes, stale=True)
     assert w.counts == {'/clock': 5, '/gps/fix': 0, '/test/text': 2}
     info = meta(path)
     assert info['relative_file_paths'] == ['run_0.mcap'] and info['message_count'] == 7
@@ -84,6 +87,9 @@ def test_a_clean_close_merges_the_segments_into_one_zstd_file(tmp_path, flushes)
     assert chunk_compressions(path / 'run_0.mcap') == {'zstd'}
     counts = {t['topic_metadata']['name']: t['message_count'] for t in info['topics_with_message_count']}
     assert counts == {'/clock': 5, '/test/text': 2}
+    with Reader(path) as reader:   # the offered QoS kept through the merge
+        qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
+    assert [q.depth for q in qos['/clock']] == [10000] and len(qos['/test/text']) == 1
 
 
 def test_without_consolidation_the_segments_stay_and_the_metadata_lists_them_all(tmp_path):
@@ -167,9 +173,10 @@ def test_a_writer_refuses_an_existing_bag_unless_told_to_overwrite(tmp_path):
         bw.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
         bw.add_topic('clock', 'rosgraph_msgs/msg/Clock')   # the same topic: kept once
         bw.write_raw('clock', 10, clock_cdr(1))
+        bw.write_raw('clock', 15, clock_cdr(3))
         bw.write('/clock', 20, CLOCK(clock=TIME(sec=2, nanosec=14)))
-    assert not (path / 'old.txt').exists() and bw.counts == {'/clock': 2}
-    assert messages(path) == [('/clock', 10, clock_cdr(1)), ('/clock', 20, clock_cdr(2))]
+    assert not (path / 'old.txt').exists() and bw.counts == {'/clock': 3}
+    assert messages(path) == [('/clock', 10, clock_cdr(1)), ('/clock', 15, clock_cdr(3)), ('/clock', 20, clock_cdr(2))]
     info = meta(path)
     assert info['ros_distro'] == 'jazzy'
     assert chunk_compressions(path / info['relative_file_paths'][0]) == {'zstd'}
@@ -246,9 +253,11 @@ def test_read_messages_selects_topics_in_either_spelling_and_names_them_as_asked
         list(bagio.read_messages(tmp_path / 'none'))
 
 
-def test_the_message_files_are_found_without_the_ament_index(monkeypatch):
+def test_the_message_files_are_found_without_the_ament_index(monkeypatch, tmp_path):
+    """The installed share directory first; else aux_msgs/msg in src/ or beside a parent of the module."""
     import ament_index_python.packages as index
     installed = bagio.aux_msgs_dir()
+    assert installed == bagio.pathlib.Path(index.get_package_share_directory('aux_msgs')) / 'msg'
     assert (installed / 'AuxCommand.msg').is_file()
 
     def missing(name):
@@ -258,3 +267,15 @@ def test_the_message_files_are_found_without_the_ament_index(monkeypatch):
     source = bagio.aux_msgs_dir()
     assert source.name == 'msg' and source.parent.name == 'aux_msgs'
     assert sorted(p.stem for p in source.glob('*.msg')) == sorted(bagio.AUX_MSG_TYPES)
+
+    module = tmp_path / 'ws' / 'lib' / 'aux_common' / 'bagio.py'
+    monkeypatch.setattr(bagio, '__file__', str(module))
+    with pytest.raises(bagio.BagError, match=r'^cannot find the aux_msgs \.msg files \(neither installed nor in the '
+                                             r'source tree\)$'):
+        bagio.aux_msgs_dir()
+    beside = tmp_path / 'ws' / 'lib' / 'aux_msgs' / 'msg'
+    beside.mkdir(parents=True)
+    assert bagio.aux_msgs_dir() == beside
+    in_src = tmp_path / 'ws' / 'lib' / 'aux_common' / 'src' / 'aux_msgs' / 'msg'
+    in_src.mkdir(parents=True)
+    assert bagio.aux_msgs_dir() == in_src   # the nearer parent first
