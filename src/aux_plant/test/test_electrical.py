@@ -191,3 +191,32 @@ def test_efficiency_map_below_a_quarter_load_and_held_at_every_edge_of_its_grid(
         assert float(gen.efficiency(power, speeds[2] * rpm_w)) == pytest.approx(table[2, col]), power
     # half a watt is still taken from the engine (nothing is free above zero output)
     assert float(gen.input_power_w(0.5, speeds[2] * rpm_w)) == pytest.approx(0.5 / table[2, 0], rel=1e-3)
+
+
+def test_terminal_power_for_a_stored_rate_inverts_the_loss_parabola(elec):
+    """P - k P^2 = rate: the smaller root for either sign; beyond the apex (rate >= 1 / 4k) the apex P = 1 / 2k."""
+    b = elec.buffer
+    k = b.k_per_w
+    assert k > 0.0
+    for rate_w in (-20e3, -1e3, 0.0, 1e3, 20e3, 0.9 / (4.0 * k)):
+        p = b.terminal_power_for_rate_w(rate_w)
+        assert float(b.stored_rate_w(p)) == pytest.approx(rate_w, rel=1e-12, abs=1e-9)
+        assert abs(p) <= 1.0 / (2.0 * k)   # the root of smaller magnitude
+    assert b.terminal_power_for_rate_w(1.0 / (4.0 * k)) == pytest.approx(1.0 / (2.0 * k), rel=1e-6)
+    assert b.terminal_power_for_rate_w(2.0 / k) == 1.0 / (2.0 * k)
+
+
+def test_power_limits_over_a_step_of_two_seconds(elec):
+    """The room to each SOC limit over dt (E (soc_max - soc) / dt up), as terminal power, within the C-rate limits."""
+    b = elec.buffer
+    b.soc_min, b.soc_max = 0.2, 0.9   # a window off 0 and 1, so soc - soc_min and soc_max - soc are not soc alone
+    soc = b.soc_min + 1e-4
+    low, high = b.power_limits_w(soc, 2.0)
+    room_down_w = (soc - b.soc_min) * b.capacity_j / 2.0
+    assert float(b.stored_rate_w(low)) == pytest.approx(-room_down_w, rel=1e-9)
+    assert high == pytest.approx(min(b.terminal_power_for_rate_w((b.soc_max - soc) * b.capacity_j / 2.0),
+                                     b.charge_power_max_w), rel=1e-12)
+    soc = b.soc_max - 1e-4
+    low, high = b.power_limits_w(soc, 2.0)
+    assert float(b.stored_rate_w(high)) == pytest.approx((b.soc_max - soc) * b.capacity_j / 2.0, rel=1e-9)
+    assert low == pytest.approx(-b.discharge_power_max_w)
