@@ -196,14 +196,16 @@ def test_the_buffer_discharge_limit():
     assert np.all(power_w >= -1e3 - 1e-3) and np.all(power_w < -1e3 + 5.0)
 
 
-def test_the_pump_floor_is_a_bus_load_not_a_radiator_flow():
+@pytest.mark.parametrize('floor_from', ['pump_floor_min', 'pump_rise_heat_w'])
+def test_the_pump_floor_is_a_bus_load_not_a_radiator_flow(floor_from):
     """
     A pump floor of 0.3: u1 (the radiator flow) stays at its least, the generator covers the pump's power too.
 
     The pump runs at the smoothed max(u1, floor): c10 (pump^3 - u1^3) more load.
     """
-    s = S.replace(terminal='exact', pump_floor_min=0.3)
-    r = NlpSolver(s, P, state_constraints='hard').solve(MID, series(steady_heat_w(MID[0]), 1e3))
+    heat_w = steady_heat_w(MID[0])   # the floor fixed, or the share of the full flow that carries this heat
+    s = S.replace(terminal='exact', **{floor_from: 0.3 if floor_from == 'pump_floor_min' else heat_w / 0.3})
+    r = NlpSolver(s, P, state_constraints='hard').solve(MID, series(heat_w, 1e3))
     assert r.success
     k = nlp.PUMP_FLOOR_SMOOTHING
     pump = 0.5 * (PUMP_MIN + 0.3 + np.sqrt((PUMP_MIN - 0.3) ** 2 + k ** 2))
