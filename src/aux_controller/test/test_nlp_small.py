@@ -62,7 +62,9 @@ def test_exact_terminal_steady_coolant_the_least_cost_plan(constraints, steps):
 
     J = sum h u3 (fuel injected throughout) and the objective J + h eps (psi_c / c8 + 0.1 u3^2) per stage.
     """
-    s = S.replace(terminal='exact')
+    # The soft problem to a tighter tolerance: at the default 1e-4 its slacks end where the barrier's start leaves
+    # them (soft_barrier_init 0.1: 0.6 of slack cost in the objective, u3's sum 3e-4 off), not at the optimum.
+    s = S.replace(terminal='exact', **({'solver_tolerance': 1e-6} if constraints == 'soft' else {}))
     solver = NlpSolver(s, P, state_constraints=constraints, stage_steps=steps)
     r = solver.solve(MID, series(steady_heat_w(MID[0]), 1e3))
     assert r.success
@@ -79,8 +81,8 @@ def test_exact_terminal_steady_coolant_the_least_cost_plan(constraints, steps):
     objective = 3 * u3 + eps * np.sum(psi_c(PUMP_MIN, FAN_MIN, P) / P.c8 + 0.1 * r.u[:, 2] ** 2)
     if constraints == 'hard':
         assert r.objective == pytest.approx(objective, rel=1e-4)
-    else:   # plus the L1 cost of the interior point's slacks (1e-6 of the band at 2300 per band width and s)
-        assert objective - 1e-5 < r.objective < objective + 0.01
+    else:   # a relaxation with an exact penalty: the same optimum, to the tolerance's reach (measured 4.6e-4 below)
+        assert r.objective == pytest.approx(objective, rel=1e-3)
     assert r.solver == 'nlp/fatrop' and r.step_s == 1.0
     if steps == (1, 1, 1):
         assert 'stage_s' not in r.extra
