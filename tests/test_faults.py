@@ -191,8 +191,16 @@ def test_ten_percent_dropped_messages_keep_constraints_and_energy(bundled_bag, t
     # commands of 1800 steps; 388 steps went on without an answer within the player's 0.15 s)
     n_clean, n_lossy = (len(load_results(tmp_path / k / 'results')['command']['t_s']) for k in ('clean', 'lossy'))
     assert n_lossy <= 0.95 * n_clean, (n_clean, n_lossy)
-    e0, e1 = clean['energy_from_engine_kwh'], lossy['energy_from_engine_kwh']
-    assert abs(e1 - e0) <= 0.05 * e0, (e0, e1)   # measured: 1.073 vs 1.083 kWh (+0.9 %)
+    # Compared with the charge left in the buffer put back (as the headline is): a lost command moves charging in
+    # time, which the raw count books and the corrected one does not. Since the optimal plan prices cold running
+    # it charges less in these 30 minutes, and the raw count moved by 7.8 % (0.471 against 0.508 kWh) where it
+    # moved by 0.9 % before. The correction's kWh per unit of charge comes from the clean run (same plant).
+    soc0, soc_end_lossy = 0.55, float(load_results(g.bag_out)['plant']['soc'][-1])
+    kwh_per_soc = ((clean['energy_from_engine_soc_corrected_kwh'] - clean['energy_from_engine_kwh'])
+                   / (soc0 - clean['soc_end']))
+    e0 = clean['energy_from_engine_soc_corrected_kwh']
+    e1 = lossy['energy_from_engine_kwh'] + kwh_per_soc * (soc0 - soc_end_lossy)
+    assert abs(e1 - e0) <= 0.05 * e0, (e0, e1)
     assert lossy['constraint_violation_s'] <= clean['constraint_violation_s'] + 10.0, (clean, lossy)
     assert lossy['coolant_temp_c']['max'] < 100.0
 
