@@ -100,8 +100,15 @@ def trusted_horizon(msg) -> float:
     return value
 
 
-def prediction(msg, stamp_s: float, step_s: float) -> Prediction:
-    """The controller's Prediction from an aux_msgs/Prediction on a grid of step_s, stamped stamp_s."""
+def prediction(msg, stamp_s: float, step_s: float, n_steps: int | None = None) -> Prediction:
+    """
+    The controller's Prediction from an aux_msgs/Prediction on a grid of step_s, stamped stamp_s.
+
+    With n_steps (the controller's horizon in steps), a forecast shorter than that ends with the route: the
+    predictor cuts its forecast there. It is then padded to n_steps as the in-process closed loop pads it
+    (the last sample held, fuel injected) and its ``end_step`` marks the route's end, so the graph's
+    controller plans as the in-process one does (doc/controller.md, section 6).
+    """
     grid = np.asarray(msg.time_from_stamp_s, dtype=float)
     n = grid.size
     arrays = [np.asarray(a, dtype=float) for a in (msg.v1_heat_to_coolant_w, msg.v2_charge_air_heat_w,
@@ -117,8 +124,15 @@ def prediction(msg, stamp_s: float, step_s: float) -> Prediction:
     if not np.all(np.isfinite(v)) or not math.isfinite(msg.ambient_temp_degc):
         raise MessageError('non-finite external variables')
     speed = engine_speed(msg, n)
+    end_step = None
+    if n_steps is not None and n < n_steps:
+        end_step, pad = n, n_steps - n
+        v = np.vstack([v, np.tile(v[-1], (pad, 1))])
+        delta = np.concatenate([delta, np.ones(pad)])
+        speed = None if speed is None else np.concatenate([speed, np.full(pad, speed[-1])])
     try:
-        data = ExternalSeries(v, delta, float(msg.ambient_temp_degc), engine_speed_rad_per_s=speed)
+        data = ExternalSeries(v, delta, float(msg.ambient_temp_degc), engine_speed_rad_per_s=speed,
+                              end_step=end_step)
     except ExternalSeriesError as exc:
         raise MessageError(str(exc)) from None
     return Prediction(stamp_s, data, msg.source, float(msg.confidence), trusted_horizon(msg))

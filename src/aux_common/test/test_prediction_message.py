@@ -113,3 +113,19 @@ def test_a_bag_recorded_with_the_old_definition_is_read_with_the_field_as_inf(tm
     p = prediction(read, 40.0, 1.0)
     assert p.trusted_horizon_s == math.inf
     assert p.data.v[:, 0] == pytest.approx(fc.v1_heat_to_coolant_w)
+
+
+def test_a_forecast_shorter_than_the_horizon_ends_with_the_route():
+    """Padded as the in-process loop pads it (last sample held, fuel injected), its end marked; a full one is not."""
+    fc = _forecast()
+    msg = fill_prediction(PredictionMsg(), fc)
+    p = prediction(msg, 40.0, 1.0, n_steps=N + 3)
+    assert len(p.data) == N + 3 and p.data.end_step == N
+    np.testing.assert_array_equal(p.data.v[N:], np.tile(p.data.v[N - 1], (3, 1)))
+    np.testing.assert_array_equal(p.data.delta, [1, 1, 0, 0, 1, 1, 1, 1, 1])
+    np.testing.assert_array_equal(p.data.engine_speed_rad_per_s[N:], [fc.engine_speed_rad_per_s[-1]] * 3)
+    # the controller's window from the stamp keeps the mark where the route ends
+    assert p.data.window(2, N + 3).end_step == N - 2
+    for n_steps in (None, N, N - 2):
+        full = prediction(msg, 40.0, 1.0, n_steps=n_steps)
+        assert len(full.data) == N and full.data.end_step is None

@@ -173,7 +173,8 @@ class ControllerNode(Node):
         stamp = time_to_ns(msg.header.stamp)
         t0_ns = stamp if self.t0_ns is None else self.t0_ns
         try:
-            prediction = prediction_from_message(msg, (stamp - t0_ns) / 1e9, self.settings.problem.step_s)
+            problem = self.settings.problem
+            prediction = prediction_from_message(msg, (stamp - t0_ns) / 1e9, problem.step_s, problem.n_steps)
         except MessageError as exc:
             return self.reject('prediction', str(exc))
         self.t0_ns = t0_ns

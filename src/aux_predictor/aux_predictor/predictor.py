@@ -323,8 +323,9 @@ class Predictor:
                 if not math.isfinite(time_s):
                     self.last_error = 'no prediction: oracle mode needs a vehicle state with time_s'
                     return None
-                return self._oracle.forecast(time_grid_s, ForecastStart(stamp_s, math.nan, math.nan,
-                                                                        self._ambient_degc, time_s))
+                fc = self._oracle.forecast(time_grid_s, ForecastStart(stamp_s, math.nan, math.nan,
+                                                                      self._ambient_degc, time_s))
+                return _cut_at_trace_end(fc, float(self._oracle.trace.time_s[-1]) - time_s)
             if self.matcher is None:
                 self.last_error = 'no prediction: no route yet'
                 return None
@@ -364,3 +365,20 @@ class Predictor:
                                self.matcher.n_rejected, est.last_rejection, self.last_error,
                                self.mass_estimate(), math.nan if in_use is None else in_use,
                                self.mass_last_rejection)
+
+
+def _cut_at_trace_end(fc: Forecast, left_s: float) -> Forecast:
+    """
+    The oracle's forecast without the samples past the recorded trace's end (left_s ahead of the stamp).
+
+    The forecaster holds the last sample there; cut, the message is shorter than the controller's horizon,
+    which tells the controller that the route ends (aux_common.messages.prediction), as the in-process
+    closed loop's oracle marks it. At least two samples are kept (the message's least).
+    """
+    grid = np.asarray(fc.time_from_stamp_s, dtype=float)
+    n = max(int(np.count_nonzero(grid <= left_s + 1e-9)), 2)
+    if n >= grid.size:
+        return fc
+    cut = {f.name: getattr(fc, f.name)[:n] for f in dataclasses.fields(fc)
+           if isinstance(getattr(fc, f.name), np.ndarray) and getattr(fc, f.name).shape[:1] == grid.shape}
+    return dataclasses.replace(fc, **cut)

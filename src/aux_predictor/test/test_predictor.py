@@ -117,6 +117,14 @@ def test_oracle_mode_reads_the_recorded_future_by_route_time(route):
     fc = p.predict(1010.0, np.arange(0.0, 10.0))
     assert np.array_equal(fc.v3_vehicle_speed_mps, trace.speed_mps[210:220])
     assert fc.source == 'oracle' and p.status().level == OK
+    # near the trace's end the forecast stops with it (the message then tells the controller the route ends)
+    n = len(trace)
+    end_time_s = float(trace.time_s[-1])
+    p.update_vehicle_state(2000.0, 20.0, time_s=end_time_s - 4.0)
+    fc = p.predict(2000.0, np.arange(0.0, 10.0))
+    assert len(fc.time_from_stamp_s) == 5 and len(fc.fuel_injected) == 5 and len(fc.drive_power_w) == 5
+    assert np.array_equal(fc.v3_vehicle_speed_mps, trace.speed_mps[n - 5:])
+    assert len(p.predict(2000.0, np.arange(0.0, 4.0)).time_from_stamp_s) == 4   # all inside: nothing cut
 
 
 def test_parameters_round_trip_through_the_yaml_and_unknown_names_are_refused():
