@@ -124,15 +124,10 @@ def prediction(msg, stamp_s: float, step_s: float, n_steps: int | None = None) -
     if not np.all(np.isfinite(v)) or not math.isfinite(msg.ambient_temp_degc):
         raise MessageError('non-finite external variables')
     speed = engine_speed(msg, n)
-    end_step = None
-    if n_steps is not None and n < n_steps:
-        end_step, pad = n, n_steps - n
-        v = np.vstack([v, np.tile(v[-1], (pad, 1))])
-        delta = np.concatenate([delta, np.ones(pad)])
-        speed = None if speed is None else np.concatenate([speed, np.full(pad, speed[-1])])
     try:
-        data = ExternalSeries(v, delta, float(msg.ambient_temp_degc), engine_speed_rad_per_s=speed,
-                              end_step=end_step)
+        data = ExternalSeries(v, delta, float(msg.ambient_temp_degc), engine_speed_rad_per_s=speed)
     except ExternalSeriesError as exc:
         raise MessageError(str(exc)) from None
+    if n_steps is not None and n < n_steps:
+        data = data.window(0, n_steps, pad_delta=1.0)   # held, fuel injected, end_step at n
     return Prediction(stamp_s, data, msg.source, float(msg.confidence), trusted_horizon(msg))
