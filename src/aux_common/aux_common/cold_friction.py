@@ -84,8 +84,26 @@ class ColdFriction:
         Not clipped at the reference (below 1 above it): the ledger and the cost each say what they credit there.
         """
         warm = float(self.oil_viscosity_mm2_per_s(self.reference_degc + self.oil_above_coolant_k))
+        if _symbolic(coolant_temp_degc):
+            return self._rubbing_ratio_symbolic(coolant_temp_degc, warm)
         return (self.oil_viscosity_mm2_per_s(coolant_temp_degc + self.oil_above_coolant_k) / warm) \
             ** self.viscosity_exponent
+
+    def _rubbing_ratio_symbolic(self, coolant_temp_degc, warm: float):
+        """
+        rubbing_ratio for a CasADi symbol, in exp and log only (the same values to rounding).
+
+        10^(10^(a - b log10 T)) - 0.7 is exp(exp(a ln 10 - b ln T) ln 10) - 0.7, and (nu / nu_warm)^n is
+        exp(n (ln nu - ln nu_warm)): no pow, whose derivatives in the NLP's Hessian cost more
+        (doc/controller.md, section 18).
+        """
+        import casadi as ca
+        a, b = self._walther()
+        ln10 = math.log(10.0)
+        temp_k = coolant_temp_degc + self.oil_above_coolant_k + 273.15
+        nu = ca.exp(ln10 * ca.exp(a * ln10 - b * ca.log(temp_k))) - 0.7
+        n = self.viscosity_exponent
+        return ca.exp(n * ca.log(nu) - n * math.log(warm))
 
 
 COLD_FRICTION = ColdFriction()

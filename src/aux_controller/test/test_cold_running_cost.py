@@ -60,6 +60,23 @@ def test_extra_friction_by_hand_below_at_and_above_the_reference(coolant_degc, e
     assert got >= 0.0
 
 
+def test_the_nlp_s_symbolic_term_is_the_ledger_s_law_to_rounding():
+    # The CasADi form (exp and log only, no pow: cheaper derivatives) against the NumPy law the ledger books,
+    # 40-110 degC and two other oils; and the cost's function against cold_friction_power_w on floats.
+    import casadi as ca
+    temps = np.linspace(40.0, 110.0, 701)
+    x = ca.SX.sym('x')
+    for law in (ColdFriction(), ColdFriction(oil_viscosity_40c_mm2_per_s=60.0, oil_viscosity_100c_mm2_per_s=10.0),
+                ColdFriction(friction_ratio_80_over_50=0.4, oil_above_coolant_k=0.0)):
+        symbolic = np.array(ca.Function('r', [x], [law.rubbing_ratio(x)])(temps[None, :])).ravel()
+        np.testing.assert_allclose(symbolic, law.rubbing_ratio(temps), rtol=1e-12)
+        assert 'pow' not in str(law.rubbing_ratio(x))
+    term = ca.Function('p', [x], [cold_friction_power_w(x, AMBIENT_DEGC, WARM_RUBBING_W, CR)])
+    np.testing.assert_allclose(np.array(term(temps[None, :] - AMBIENT_DEGC)).ravel(),
+                               cold_friction_power_w(temps - AMBIENT_DEGC, AMBIENT_DEGC, WARM_RUBBING_W, CR),
+                               rtol=1e-12, atol=1e-9)
+
+
 def test_well_below_the_reference_the_term_is_the_truck_s_law():
     # 70 degC by the unsmoothed law by hand; 74 degC is the hand case of doc/truck.md section 17
     assert _extra_by_hand(70.0, smoothed=False) == pytest.approx(_extra_by_hand(70.0), rel=1e-10)
