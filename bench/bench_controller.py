@@ -267,6 +267,109 @@ def bench_controller_construction(horizon_s: float = 600.0, repeats: int = 2) ->
     return out
 
 
+def _cold_running_pairs(solvers: dict, problems, shifts, warm=None) -> dict:
+    """
+    Warm solves of each solver of ``solvers`` (label -> NlpSolver) over ``problems`` ((x0, data) pairs), interleaved.
+
+    Before problem i every solver shifts its own last solution by ``shifts[i]`` (the first solve starts from
+    ``warm``, a stored warm start, or cold). Per label: wall and CPU [ms], iterations, and the CPU time in the
+    NLP's functions per iteration of the hard instance (its t_proc_nlp_* statistics) [ms].
+    """
+    rows = {label: [] for label in solvers}
+    for i, (x0, data) in enumerate(problems):
+        for label, solver in solvers.items():
+            if i == 0:
+                solver.reset()
+                if warm is not None:
+                    solver._warm = {k: v.copy() for k, v in warm.items()}
+            else:
+                solver.shift_warm_start(int(shifts[i]))
+            c0 = time.process_time()
+            r = solver.solve_with_fallback(x0, data)
+            cpu = time.process_time() - c0
+            try:
+                stats = solver._solver('fatrop_warm').stats()
+            except RuntimeError:   # the hard instance not called (the solve went straight to the soft problem)
+                stats = {}
+            fn = sum(v for k, v in stats.items() if k.startswith('t_proc_nlp'))
+            rows[label].append((r.solve_time_s * 1e3, cpu * 1e3, r.iterations,
+                                fn * 1e3 / max(int(stats.get('iter_count', 0)), 1), r.success, r.cost_s))
+    return rows
+
+
+def _cold_running_figures(out: dict, prefix: str, rows: dict) -> None:
+    for label, rs in rows.items():
+        a = np.array(rs, dtype=float)
+        out[f'{prefix}_{label}_median_ms'] = float(np.median(a[:, 0]))
+        out[f'{prefix}_{label}_p99_ms'] = float(np.percentile(a[:, 0], 99))
+        out[f'{prefix}_{label}_cpu_median_ms'] = float(np.median(a[:, 1]))
+        out[f'{prefix}_{label}_median_iterations'] = float(np.median(a[:, 2]))
+        out[f'{prefix}_{label}_mean_iterations'] = float(np.mean(a[:, 2]))
+        out[f'{prefix}_{label}_cpu_per_iteration_median_ms'] = float(np.median(a[:, 1] / np.maximum(a[:, 2], 1)))
+        out[f'{prefix}_{label}_function_cpu_per_iteration_median_ms'] = float(np.median(a[:, 3]))
+        out[f'{prefix}_{label}_solved'] = f'{int(a[:, 4].sum())}/{len(a)}'
+    out[f'{prefix}_on_over_off_cpu_median'] = out[f'{prefix}_on_cpu_median_ms'] / out[f'{prefix}_off_cpu_median_ms']
+
+
+def bench_controller_cold_running(n_solves: int = 20, shift_s: float = 10.0) -> dict:
+    """
+    The cost of the cold-running term (``cold_running``): the same solves with the term off and on.
+
+    Two sets of problems, each solved by a term-off and a term-on solver, interleaved (off, on per problem,
+    so that both see the same load), each warm from its own shifted solution:
+
+    - ``bench``: the bench problem (exact terminal condition, 85 degC start), ``n_solves`` warm solves receding
+      by ``shift_s`` from the states of the term-off plans;
+    - ``loop``: 12 consecutive solves of the in-process koblenz_trier optimal loop with the term on (oracle,
+      truth plant, shipped settings), saved with their starts, predictions and shifts and the first one's warm
+      start (``src/aux_controller/test/data/koblenz_trier_cold_running_solves.npz``), with the loop's settings.
+
+    Per set and term: wall median and p99, CPU median, iterations, CPU per iteration and in the NLP's functions
+    per iteration; beside the load average (doc/controller.md, section 18).
+    """
+    import os
+    import pathlib
+
+    from aux_common.signals import ExternalSeries
+    from aux_controller.factory import apply_electrical, fitted_model, load_settings
+    out = {'load_avg_1min_start': os.getloadavg()[0]}
+    base = ControllerSettings().replace(terminal='exact')
+    params = ControlModelParams()
+    shift = int(round(shift_s / base.problem.step_s))
+    route = route_profile(base.problem.horizon_s + shift * (n_solves + 2), base.problem.step_s, seed=1)
+    n = base.problem.n_steps
+    solvers = {'off': NlpSolver(base, params), 'on': NlpSolver(base.replace(cold_running=True), params)}
+    for solver in solvers.values():
+        solver.prepare()
+    # The bench problem: the term-off plans give the states (the first solve, cold, is not counted).
+    off = solvers['off']
+    x = np.array([60.0, 0.55])
+    problems = []
+    for i in range(n_solves + 1):
+        problems.append((x, route.window(i * shift, n)))
+        r = off.solve_with_fallback(x, problems[-1][1])
+        off.shift_warm_start(shift)
+        x = r.x[shift] if r.success else x
+    rows = _cold_running_pairs(solvers, problems, [shift] * len(problems))
+    _cold_running_figures(out, 'bench', {k: v[1:] for k, v in rows.items()})
+    # The closed loop's solves.
+    case = np.load(pathlib.Path(__file__).resolve().parents[1] / 'src' / 'aux_controller' / 'test' / 'data'
+                   / 'koblenz_trier_cold_running_solves.npz')
+    loop = load_settings()
+    loop, loop_params = apply_electrical(loop, fitted_model(), loop.problem.electrical)
+    solvers = {'off': NlpSolver(loop.replace(cold_running=False), loop_params),
+               'on': NlpSolver(loop.replace(cold_running=True), loop_params)}
+    for solver in solvers.values():
+        solver.prepare()
+    problems = [(case['x0'][i], ExternalSeries(case['v'][i], case['delta'][i], float(case['ambient_degc'][i]),
+                                               case['braking_w'][i], case['engine_speed_rad_per_s'][i]))
+                for i in range(len(case['x0']))]
+    warm = {'w': case['warm_w'], 'lam_g': case['warm_lam_g'], 'lam_x': case['warm_lam_x']}
+    _cold_running_figures(out, 'loop', _cold_running_pairs(solvers, problems, case['shift'], warm))
+    out['load_avg_1min_end'] = os.getloadavg()[0]
+    return out
+
+
 GRID_VARIANTS = (('uniform', {}), ('graded_10s', {'grid_max_step_s': 10.0}),
                  ('graded_20s', {'grid_max_step_s': 20.0}), ('graded_50s', {'grid_max_step_s': 50.0}))
 
