@@ -2,8 +2,9 @@
 The coolant guard: the measured coolant temperature's say over a plan made on a model that can be off.
 
 Near a limit pump and fan blend towards full or least cooling, engaged at once and released slowly,
-with rate limits near the limits; and solver output is clipped into the input bounds. Why the guard
-has this shape, and what it was measured against: doc/controller.md, section 8.
+with rate limits near the limits; a fallback takes over from the plan without a step in the radiator
+flow (``hand_over``); and solver output is clipped into the input bounds. Why the guard has this
+shape, and what it was measured against: doc/controller.md, section 8.
 """
 from __future__ import annotations
 
@@ -12,6 +13,11 @@ import math
 from aux_common.interfaces import Command
 from aux_controller.model import ControlModelParams, psi_c
 from aux_controller.settings import ControllerSettings
+
+# [1/s] the fastest rise of the radiator flow u1 while a fallback drives after another command: a step from
+# a plan's low flow flushes the cold radiator into the engine and takes the rise across it above its limit
+# at full pump speed (measured on the truth plant; doc/controller.md, section 8, "Hand-over to the fallback").
+FALLBACK_PUMP_SLEW_PER_S = 0.02
 
 
 def guard_weights(coolant_temp_degc: float, settings: ControllerSettings,
@@ -76,6 +82,26 @@ class CoolantGuard:
         """``cmd`` unchanged (another controller's, e.g. the fallback), remembered as applied."""
         self.observe(t_s, coolant_temp_degc, (cmd.pump_speed, cmd.fan_speed))
         return cmd
+
+    def hand_over(self, t_s: float, coolant_temp_degc: float, cmd: Command) -> Command:
+        """
+        A fallback's ``cmd`` after the last applied command: its radiator flow u1 rises at most
+        FALLBACK_PUMP_SLEW_PER_S per second.
+
+        The command as it is when nothing was applied in the last two steps (no command to hand over from).
+        Falls, the fan and the generator follow ``cmd``; the generator does not pay for pump power held back.
+        Remembered as applied.
+        """
+        s = self.settings
+        dt = None if self._t_s is None else t_s - self._t_s
+        if dt is None or not 0.0 < dt <= 2.0 * s.problem.step_s or self._u is None:
+            return self.pass_through(t_s, coolant_temp_degc, cmd)
+        u1 = min(cmd.pump_speed, max(self._u[0] + FALLBACK_PUMP_SLEW_PER_S * dt, s.problem.pump_min))
+        p = self.params
+        saved = (psi_c(cmd.pump_speed, cmd.fan_speed, p) - psi_c(u1, cmd.fan_speed, p)) / p.c8
+        u3 = min(max(cmd.generator_power - saved, 0.0), 1.0)
+        self.observe(t_s, coolant_temp_degc, (u1, cmd.fan_speed))
+        return Command(u1, cmd.fan_speed, u3, cmd.mode)
 
     def apply(self, t_s: float, coolant_temp_degc: float, u) -> tuple[float, float, float]:
         s = self.settings

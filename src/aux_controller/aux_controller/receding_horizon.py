@@ -7,7 +7,9 @@ solve, a solve later than the time budget, a missing or stale prediction, or a m
 the model's range switches to the ``rule_based`` controller at once (reported in the status) and the
 next successful solve returns to optimal control. Between solves the measured coolant temperature
 has the last word near its limits (``CoolantGuard``: a blend towards full or least cooling, engaged at
-once, released slowly, and near a limit a rate limit on pump and fan moving towards it).
+once, released slowly, and near a limit a rate limit on pump and fan moving towards it). The fallback
+takes over without a step up in the radiator flow (``CoolantGuard.hand_over``: a step from the plan's
+low flow flushes the cold radiator into the engine, doc/controller.md, section 8).
 
 Interface shared by all controllers: ``reset()``, ``update(t_s, state, prediction) -> ControllerStatus``,
 ``command_at(t_s, state) -> Command | None``, ``status()``. The measured choices (tc, early re-solve,
@@ -227,8 +229,8 @@ class OptimalController:
 
     def command_at(self, t_s: float, state: PlantSnapshot) -> Command:
         if self._status.fallback_active or self._plan is None:
-            return self.guard.pass_through(t_s, state.coolant_temp_degc,
-                                           self.fallback.command_at(t_s, state, mode='fallback'))
+            return self.guard.hand_over(t_s, state.coolant_temp_degc,
+                                        self.fallback.command_at(t_s, state, mode='fallback'))
         k = min(self._plan_index(t_s), len(self._plan) - 1)
         u = clip_command(self._plan[k], self.settings)
         return Command(*self.guard.apply(t_s, state.coolant_temp_degc, u), 'optimal')

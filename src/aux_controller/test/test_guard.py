@@ -76,6 +76,28 @@ def test_coolant_guard_limits_the_fall_of_pump_and_fan_near_the_top_limit():
     assert g.apply(2.0, 92.8, (1.0, 1.0, 0.0))[:2] == (1.0, 1.0)    # towards more cooling: free
 
 
+def test_the_fallback_takes_over_with_the_radiator_flow_rising_at_its_slew_rate():
+    """CoolantGuard.hand_over: u1 up by FALLBACK_PUMP_SLEW_PER_S per second from the last applied; falls, fan free."""
+    from aux_common.interfaces import Command
+    from aux_controller.guard import CoolantGuard, FALLBACK_PUMP_SLEW_PER_S
+    from aux_controller.model import psi_c
+    s = ControllerSettings()
+    g = CoolantGuard(s, P)
+    rule = Command(1.0, 0.9, 0.8, 'fallback')
+    assert g.hand_over(0.0, 94.0, rule) == rule                       # nothing applied before: the rule's command
+    g = CoolantGuard(s, P)
+    g.apply(0.0, 94.0, (0.06, 0.1, 0.3))                               # the plan's low radiator flow
+    c = g.hand_over(1.0, 94.0, rule)
+    assert (c.pump_speed, c.fan_speed, c.mode) == (pytest.approx(0.06 + FALLBACK_PUMP_SLEW_PER_S), 0.9, 'fallback')
+    # the pump power held back is not generated: by hand, c10 (1 - 0.08^3) / c8 less than the rule's u3
+    assert c.generator_power == pytest.approx(0.8 - (psi_c(1.0, 0.9, P) - psi_c(0.08, 0.9, P)) / P.c8)
+    assert c.generator_power == pytest.approx(0.8 - P.c10 * (1.0 - 0.08 ** 3) / P.c8)
+    assert g.hand_over(3.0, 94.0, rule).pump_speed == pytest.approx(0.08 + 2 * FALLBACK_PUMP_SLEW_PER_S)  # 2 s later
+    assert g.hand_over(4.0, 80.0, Command(0.02, 0.1, 0.1, 'fallback')).pump_speed == 0.02   # a fall: at once
+    assert g.hand_over(10.0, 94.0, rule) == rule                       # 6 s without a command: nothing to hand over
+    assert FALLBACK_PUMP_SLEW_PER_S > 0
+
+
 def test_coolant_guard_generator_pays_for_the_extra_cooling():
     """
     What the guard adds to pump and fan power the generator adds, so the buffer's rate f2 is the plan's.
