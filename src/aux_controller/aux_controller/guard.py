@@ -85,12 +85,11 @@ class CoolantGuard:
 
     def hand_over(self, t_s: float, coolant_temp_degc: float, cmd: Command) -> Command:
         """
-        A fallback's ``cmd`` after the last applied command: its radiator flow u1 rises at most
-        FALLBACK_PUMP_SLEW_PER_S per second.
+        A fallback's ``cmd`` after the last applied command, its radiator flow u1 rising slowly.
 
-        The command as it is when nothing was applied in the last two steps (no command to hand over from).
-        Falls, the fan and the generator follow ``cmd``; the generator does not pay for pump power held back.
-        Remembered as applied.
+        u1 rises at most FALLBACK_PUMP_SLEW_PER_S per second from the last applied one; falls, the fan and the
+        generator follow ``cmd``, and the generator does not pay for pump power held back. The command as it is
+        when nothing was applied in the last two steps (no command to hand over from). Remembered as applied.
         """
         s = self.settings
         dt = None if self._t_s is None else t_s - self._t_s
