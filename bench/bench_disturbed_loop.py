@@ -2,11 +2,15 @@
 The closed loop on disturbed drives: the map predictor's variants against the oracle (doc/predictor.md, section 8).
 
     python bench/bench_disturbed_loop.py --bag B --variant map_no_trust [--json F] [--time-budget-s S] [--progress]
+        [--no-estimate-mass]
     python bench/bench_disturbed_loop.py --table F.json [F.json ...]
 
 Variants: ``oracle`` (the recorded future), ``map`` (traffic factor and trusted horizon, the
 defaults), ``map_no_trust`` (traffic factor, every forecast trusted all the way), ``map_no_traffic``
-(neither: the map forecast as before issue #18). The optimal controller with its default settings on
+(neither: the map forecast as before issue #18). Every map variant forecasts at the online mass
+estimate once it is trusted (``run_closed_loop(estimate_mass=True)``, as the predictor node);
+``--no-estimate-mass``: at the assumed vehicle's mass (the variant is then labelled ``<variant> (assumed
+mass)``). The optimal controller with its default settings on
 the truth plant, as ``run_route --controller optimal``; ``--time-budget-s`` replaces the 1 s budget
 per solve (on a loaded machine a late solve hands the step to the fallback, so the run would measure
 the load, not the prediction).
@@ -109,7 +113,8 @@ class _Progress:
                   f'load {os.getloadavg()[0]:.1f}', file=sys.stderr, flush=True)
 
 
-def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bool = False) -> dict:
+def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bool = False,
+        estimate_mass: bool = True) -> dict:
     from aux_bringup.closed_loop import read_road, run_closed_loop
     from aux_common.road_bag import read_road_bag
     from aux_controller.factory import load_settings
@@ -129,18 +134,43 @@ def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bo
     t0, cpu0 = time.monotonic(), time.process_time()
     out = run_closed_loop(road, 'optimal', settings, predictor='oracle' if variant == 'oracle' else 'map',
                           plant='truth', map_route=route, forecaster=forecaster,
-                          progress=_Progress() if progress else None)
+                          progress=_Progress() if progress else None, estimate_mass=estimate_mass)
     summary = out['summary']
     summary['final_soc'] = float(out['series']['soc'][-1])
-    summary['bench'] = {'bag': bag, 'variant': variant, 'time_budget_s': settings.supervision.time_budget_s,
+    summary['bench'] = {'bag': bag, 'variant': variant, 'estimate_mass': variant != 'oracle' and estimate_mass,
+                        'time_budget_s': settings.supervision.time_budget_s,
                         'wall_s': time.monotonic() - t0, 'cpu_s': time.process_time() - cpu0,
                         'load_average_end': os.getloadavg()[0], **log.statistics()}
     return summary
 
 
+def _label(b: dict) -> str:
+    """The variant, marked when a map variant forecast at the assumed mass (runs before the estimate had no flag)."""
+    return b['variant'] if b['variant'] == 'oracle' or b.get('estimate_mass') else f"{b['variant']} (assumed mass)"
+
+
+def _mass(s: dict) -> str:
+    """The mass the forecasts used: the estimate at the end and from where on, or the assumed one."""
+    m = s.get('mass_estimate')
+    if s['bench']['variant'] == 'oracle':
+        return '-'
+    if not m or m['in_use_kg'] is None:
+        return 'assumed'
+    return f"{m['mass_kg'] / 1e3:.1f} t from {m['in_use_from_m'] / 1e3:.1f} km"
+
+
+def _soft(b: dict) -> str:
+    """Soft solver attempts: count, mean / max iterations."""
+    soft = [a for name, a in b['attempts'].items() if ' soft ' in f' {name} ']
+    n = sum(a['n'] for a in soft)
+    if n == 0:
+        return '0'
+    return f"{n}, {sum(a['iterations'] for a in soft) / n:.0f} / {max(a['max_iterations'] for a in soft)}"
+
+
 def _row(s: dict) -> str:
     b = s['bench']
-    return (f"| {b['bag'].rstrip('/').split('/')[-1]} | {b['variant']} | {s['energy_from_engine_kwh']:.3f} | "
+    return (f"| {b['bag'].rstrip('/').split('/')[-1]} | {_label(b)} | {s['energy_from_engine_kwh']:.3f} | "
             f"{s['energy_from_engine_soc_corrected_kwh']:.3f} | {s['fuel_l']:.2f} | "
             f"{s['constraint_violation_s']:.0f} | "
             f"{s['fallback_s']:.0f} | {s['coolant_temp_c']['min']:.1f}-{s['coolant_temp_c']['max']:.1f} | "
@@ -153,9 +183,11 @@ def table(paths) -> str:
     oracle = {r['bench']['bag'].rstrip('/').split('/')[-1]: r for r in runs if r['bench']['variant'] == 'oracle'}
     lines = ['| drive | variant | energy, SOC-corrected [kWh] | vs oracle [%] | outside limits [s] | fallback [s] | '
              'coolant [degC] | SOC [-] | rise max [K] | flow min [kg/s] | generator max / rating [kW] | '
-             'buffer power min / max [kW] | solves (failed) | solve wall total [s] |',
-             '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
-    for r in sorted(runs, key=lambda r: (r['bench']['bag'], VARIANTS.index(r['bench']['variant']))):
+             'buffer power min / max [kW] | solves (failed) | soft attempts, iterations mean / max | '
+             'forecast mass | solve wall total [s] |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|']
+    for r in sorted(runs, key=lambda r: (r['bench']['bag'], VARIANTS.index(r['bench']['variant']),
+                                         bool(r['bench'].get('estimate_mass')))):
         name = r['bench']['bag'].rstrip('/').split('/')[-1]
         e = r['energy_from_engine_soc_corrected_kwh']
         ref = oracle.get(name)
@@ -167,10 +199,11 @@ def table(paths) -> str:
         gen = (f"{el['generator_power_w']['max'] / 1e3:.1f} / {el['generator_max_power_w'] / 1e3:.1f}"
                if el else '-')
         buf = (f"{el['buffer_power_w']['min'] / 1e3:.1f} / {el['buffer_power_w']['max'] / 1e3:.1f}" if el else '-')
-        lines.append(f"| {name} | {b['variant']} | {e:.3f} | {diff} | {r['constraint_violation_s']:.0f} | "
+        lines.append(f"| {name} | {_label(b)} | {e:.3f} | {diff} | {r['constraint_violation_s']:.0f} | "
                      f"{r['fallback_s']:.0f} | {r['coolant_temp_c']['min']:.1f}-{r['coolant_temp_c']['max']:.1f} | "
                      f"{r['soc']['min']:.2f}-{r['soc']['max']:.2f} | {rise} | {flow} | {gen} | {buf} | "
-                     f"{b['solves']} ({b['solves_failed']}) | {b['solve_wall_s']['total']:.0f} |")
+                     f"{b['solves']} ({b['solves_failed']}) | {_soft(b)} | {_mass(r)} | "
+                     f"{b['solve_wall_s']['total']:.0f} |")
     return '\n'.join(lines)
 
 
@@ -182,6 +215,8 @@ def main(argv=None) -> int:
     ap.add_argument('--time-budget-s', type=float, default=None,
                     help='wall-time budget per solve [s] (default: the controller config, 1 s)')
     ap.add_argument('--progress', action='store_true', help='steps, wall time and load on stderr every 30 s')
+    ap.add_argument('--no-estimate-mass', dest='estimate_mass', action='store_false',
+                    help='map variants: forecast at the assumed mass (default: the online estimate once trusted)')
     ap.add_argument('--table', nargs='+', metavar='JSON', help='print the comparison table of these runs')
     args = ap.parse_args(argv)
     if args.table:
@@ -189,7 +224,7 @@ def main(argv=None) -> int:
         return 0
     if not args.bag or not args.variant:
         ap.error('--bag and --variant are needed (or --table)')
-    s = run(args.bag, args.variant, args.time_budget_s, args.progress)
+    s = run(args.bag, args.variant, args.time_budget_s, args.progress, args.estimate_mass)
     if args.json:
         with open(args.json, 'w') as f:
             json.dump(s, f, indent=2, default=float)

@@ -151,26 +151,53 @@ def oracle_predictions(road: RoadData, n_steps: int):
     return predict
 
 
-def map_predictions(road: RoadData, route, step_s: float, n_steps: int, forecaster=None):
+class MapPredictions:
     """
     Predictions from aux_predictor's map forecast (a ``Forecaster``) from the true position and speed.
-    On the controller's grid, with the engine speed of the forecast drive; past the end of the route
-    the last sample is held with fuel injected.
-    """
-    from aux_common.interfaces import ForecastError, ForecastStart
-    if forecaster is None:
-        from aux_predictor.forecast import MapForecaster
-        forecaster = MapForecaster(route, dt_s=step_s)
-    grid = np.arange(n_steps) * step_s
-    ambient = road.external.ambient_degc
 
-    def predict(k: int, t_s: float) -> Prediction | None:
+    On the controller's grid, with the engine speed of the forecast drive; past the end of the route
+    the last sample is held with fuel injected and the end marked (ExternalSeries.end_step).
+
+    ``estimate_mass`` (default on, as the predictor node's parameter of that name): before each forecast
+    the road's vehicle states since the last one (the fields VehicleState carries) go into an
+    aux_predictor ``MassEstimator`` on the forecaster's assumed vehicle, and the forecaster simulates
+    with its estimate once it is trusted (``MassEstimate.mass_for_forecast_kg``, as the predictor does);
+    off, the forecaster is never told a mass. ``mass_in_use_kg`` keeps (t_s, mass or NaN: the
+    assumed) of each forecast; ``mass_summary()`` the estimate's figures for the run's summary.
+    """
+
+    def __init__(self, road: RoadData, route, step_s: float, n_steps: int, forecaster=None,
+                 estimate_mass: bool = True, mass_config=None):
+        if forecaster is None:
+            from aux_predictor.forecast import MapForecaster
+            forecaster = MapForecaster(route, dt_s=step_s)
+        self.road, self.forecaster, self.n_steps = road, forecaster, int(n_steps)
+        self.grid = np.arange(n_steps) * step_s
+        self.mass_estimator = None
+        if estimate_mass:
+            vehicle = forecaster.assumed_vehicle()
+            if vehicle is not None:      # a stand-in simulation without a vehicle has no mass to set
+                from aux_predictor.mass_estimation import MassEstimator
+                self.mass_estimator = MassEstimator(vehicle, config=mass_config)
+        self._fed = 0                    # road samples given to the estimator so far
+        self.mass_in_use_kg: list[tuple[float, float]] = []
+
+    def __call__(self, k: int, t_s: float) -> Prediction | None:
+        from aux_common.interfaces import ForecastError, ForecastStart
+        road, forecaster, n_steps = self.road, self.forecaster, self.n_steps
+        if self.mass_estimator is not None:
+            self.mass_estimator.update_from_trace(road.trace, self._fed, k + 1)
+            self._fed = max(self._fed, k + 1)
+            mass = self.mass_estimator.estimate().mass_for_forecast_kg
+            forecaster.set_mass_kg(mass)
+            self.mass_in_use_kg.append((float(t_s), np.nan if mass is None else float(mass)))
+        ambient = road.external.ambient_degc
         start = ForecastStart(stamp_s=t_s,
                               distance_m=float(np.clip(road.distance_m[k], 0.0, forecaster.route.length_m)),
                               speed_mps=max(float(road.trace.speed_mps[k]), 0.0), ambient_temp_degc=ambient,
                               time_s=float(road.time_s[k]))
         try:
-            fc = forecaster.forecast(grid, start)
+            fc = forecaster.forecast(self.grid, start)
         except ForecastError:
             return None   # the controller reports 'no prediction' and falls back
         v, delta = fc.external_variables()
@@ -186,7 +213,27 @@ def map_predictions(road: RoadData, route, step_s: float, n_steps: int, forecast
         data = ExternalSeries(v[:n_steps], delta[:n_steps], ambient, engine_speed_rad_per_s=speed, end_step=end_step)
         return Prediction(t_s, data,
                           'map', float(fc.confidence), float(fc.trusted_horizon_s))
-    return predict
+
+    def mass_summary(self) -> dict | None:
+        """The estimate at the end and since when the forecasts used it (None: not estimated)."""
+        if self.mass_estimator is None:
+            return None
+        est = self.mass_estimator.estimate()
+        used = [(t, m) for t, m in self.mass_in_use_kg if np.isfinite(m)]
+        first_s = used[0][0] if used else None
+        k_first = None if first_s is None else int(np.searchsorted(self.road.time_s, first_s - 1e-9))
+        return {'assumed_kg': float(self.mass_estimator.prior_mass_kg), 'mass_kg': est.mass_kg, 'std_kg': est.std_kg,
+                'windows': est.n_samples, 'states': est.n_states, 'trusted': est.trusted,
+                'forecasts': len(self.mass_in_use_kg), 'forecasts_with_estimate': len(used),
+                'in_use_from_s': first_s,
+                'in_use_from_m': None if k_first is None else float(self.road.distance_m[k_first]),
+                'in_use_kg': {'min': min(m for _, m in used), 'max': max(m for _, m in used)} if used else None}
+
+
+def map_predictions(road: RoadData, route, step_s: float, n_steps: int, forecaster=None,
+                    estimate_mass: bool = True, mass_config=None) -> MapPredictions:
+    """The map predictions as a (k, t_s) -> Prediction or None source (MapPredictions)."""
+    return MapPredictions(road, route, step_s, n_steps, forecaster, estimate_mass, mass_config)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -262,7 +309,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
                     record: bool = True, plant: str = 'model', clairvoyant_replan_s: float | None = None,
                     map_route=None, prediction_period_s: float = 10.0, plant_params=None,
                     electrical: str | None = None, reuse_solver: bool = False, forecaster=None,
-                    progress=None) -> dict:
+                    progress=None, estimate_mass: bool = True, mass_config=None) -> dict:
     """
     Simulate the route; returns {'summary': JSON dict, 'series': arrays, ...}.
 
@@ -276,7 +323,10 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     ``reuse_solver``: the optimal controller's solver is this process's one of its formulation
     (aux_controller.factory.shared_solver), built once for many runs; the same results.
     ``forecaster``: with predictor 'map', the map forecaster to use (default: aux_predictor's
-    MapForecaster on map_route with its defaults).
+    MapForecaster on map_route with its defaults). ``estimate_mass`` (default on, as the predictor node)
+    and ``mass_config`` (an aux_predictor MassConfig; None: its defaults): with predictor 'map', the
+    forecaster simulates at the online mass estimate once trusted (MapPredictions); the summary's
+    ``mass_estimate`` holds its figures.
     ``progress(done, total, t_s)``: called after every simulated step (simulate).
     """
     from aux_controller.factory import apply_electrical, build_controller, fitted_model
@@ -319,7 +369,8 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     if predictor == 'map':
         if map_route is None:
             raise ValueError("--predictor map needs the route (the road bag's route/profile or --route)")
-        predict = map_predictions(road, map_route, h, s.problem.n_steps, forecaster=forecaster)
+        predict = map_predictions(road, map_route, h, s.problem.n_steps, forecaster=forecaster,
+                                  estimate_mass=estimate_mass, mass_config=mass_config)
     else:
         predict = oracle_predictions(road, s.problem.n_steps)
     coolant0, soc0 = (85.0, 0.55) if x0 is None else x0
@@ -327,6 +378,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     cols = run['series']
     inputs = {'controller': controller_name, 'solver': s.solver.method if controller_name == 'optimal' else None,
               'predictor': predictor if controller_name == 'optimal' else None,
+              'estimate_mass': bool(estimate_mass) if controller_name == 'optimal' and predictor == 'map' else None,
               'horizon_s': s.problem.horizon_s, 'control_horizon_s': s.supervision.control_horizon_s, 'step_s': h,
               'plant': label, 'drive_variant': ctrl.drive_variant, 'electrical': electrical,
               'initial_coolant_temp_degc': coolant0,
@@ -349,6 +401,8 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     # extra: the SOC-corrected energy with the engine's cold-running friction on top (not in the headline)
     summary['cold_running']['energy_soc_corrected_kwh'] = (summary['energy_from_engine_soc_corrected_kwh']
                                                            + summary['cold_running']['extra_friction_kwh'])
+    if predictor == 'map' and controller_name == 'optimal':
+        summary['mass_estimate'] = predict.mass_summary()   # extra: None when not estimated
     if getattr(ctrl, 'bound', None) is not None:
         summary['clairvoyant_bound'] = ctrl.bound   # extra: the whole-route optimum on model (1) (doc/controller.md, 9)
     if plant == 'truth' and record:

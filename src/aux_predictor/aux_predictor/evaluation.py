@@ -177,9 +177,7 @@ HORIZONS_S = (60.0, 120.0, 300.0, 600.0)
 
 def feed_mass_estimator(estimator, trace, k_from: int, k_to: int) -> None:
     """The trace's samples k_from..k_to-1 as vehicle states into a MassEstimator, as the predictor feeds it."""
-    for k in range(k_from, k_to):
-        estimator.update(trace.time_s[k], trace.speed_mps[k], trace.grade[k], int(trace.gear[k]),
-                         trace.drive_power_w[k], bool(trace.fuel_injected[k]), trace.retarder_power_w[k])
+    estimator.update_from_trace(trace, k_from, k_to)
 
 
 def mass_trajectory(trace, estimator) -> dict[str, np.ndarray]:
@@ -246,7 +244,7 @@ def forecast_errors(route: Route, trace, horizons_s=HORIZONS_S, every_s: float =
             feed_mass_estimator(mass_estimator, trace, k_fed, k + 1)
             k_fed = k + 1
             est = mass_estimator.estimate()
-            forecaster.set_mass_kg(est.mass_kg if est.trusted else None)
+            forecaster.set_mass_kg(est.mass_for_forecast_kg)
         s0 = float(trace.distance_m[k]) if start_distance_m is None else float(start_distance_m(t0))
         moving = np.flatnonzero(np.asarray(trace.speed_mps[:k + 1]) >= 0.1)
         standstill = 0.0 if len(moving) and moving[-1] == k else float(t[k] - (t[moving[-1]] if len(moving) else t[0]))

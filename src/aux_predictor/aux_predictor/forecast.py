@@ -166,9 +166,7 @@ class MapForecaster:
         The vehicle is the given (or default) one at that mass (VehicleParams.at_mass); a stand-in
         simulation without a vehicle is left as it is.
         """
-        if self._assumed_vehicle is None:
-            self._assumed_vehicle = self._vehicle()
-        base = self._assumed_vehicle
+        base = self.assumed_vehicle()
         if base is None:
             return
         if mass_kg is None or mass_kg == base.mass_kg:
@@ -178,6 +176,12 @@ class MapForecaster:
                 self.vehicle = base.at_mass(float(mass_kg))
             except ValueError:     # not a gross mass of this truck (e.g. at or below its curb mass)
                 self.vehicle = base
+
+    def assumed_vehicle(self):
+        """The vehicle as given (or the default one), whatever set_mass_kg said; None for a stand-in simulation."""
+        if self._assumed_vehicle is None:
+            self._assumed_vehicle = self._vehicle()
+        return self._assumed_vehicle
 
     def _traffic_factor(self, start: ForecastStart) -> float:
         """Record the start's position and return the traffic factor f0 for this forecast."""

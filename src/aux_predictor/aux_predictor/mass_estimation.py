@@ -69,6 +69,11 @@ class MassEstimate:
     trusted: bool
     n_states: int = 0    # vehicle states whose step went into a used window
 
+    @property
+    def mass_for_forecast_kg(self) -> float | None:
+        """[kg] the mass a forecast is to simulate with: the estimate once trusted, else None (the assumed)."""
+        return self.mass_kg if self.trusted else None
+
 
 # (name, low, high) physical ranges of the inputs; outside them a state is refused as bad input.
 _RANGES = (('speed_mps', -0.5, 70.0), ('grade', -0.5, 0.5), ('drive_power_w', -5e6, 5e6),
@@ -162,6 +167,17 @@ class MassEstimator:
             self._window.v_start = v
         self._prev = (stamp_s, v, grade, power)
         return ''
+
+    def update_from_trace(self, trace, k_from: int, k_to: int) -> None:
+        """
+        The samples k_from..k_to-1 of a VehicleTrace as vehicle states, in order.
+
+        The fields VehicleState carries (stamp time_s, speed, grade, gear, drive power, fuel_injected,
+        retarder power), as the predictor node passes them.
+        """
+        for k in range(k_from, k_to):
+            self.update(trace.time_s[k], trace.speed_mps[k], trace.grade[k], int(trace.gear[k]),
+                        trace.drive_power_w[k], bool(trace.fuel_injected[k]), trace.retarder_power_w[k])
 
     def _refuse(self, message: str) -> str:
         self._prev, self._window = None, _Window()     # the open window is dropped, not patched over

@@ -271,7 +271,7 @@ class Predictor:
 
     def _mass_for_forecast(self) -> float | None:
         est = self.mass_estimate()
-        return est.mass_kg if est is not None and est.trusted else None
+        return None if est is None else est.mass_for_forecast_kg
 
     def update_fix(self, stamp_s: float, latitude_deg: float, longitude_deg: float,
                    status: int = 0, position_covariance=None,
