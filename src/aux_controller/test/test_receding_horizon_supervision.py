@@ -173,3 +173,144 @@ def test_a_stale_prediction_after_a_plan_hands_the_commands_to_the_fallback():
     st = ctrl.update(14.0, _snap(14.0), Prediction(14.0, ROUTE.window(7, N)))
     assert not st.fallback_active and len(solver.solves) == 2        # good inputs again: solved at once
     assert ctrl.command_at(14.0, _snap(14.0)).mode == 'optimal'
+
+
+def _coasting(n=N):
+    """The route's window with no fuel injected anywhere (free charging everywhere, if trusted)."""
+    data = ROUTE.window(5, n)
+    return dataclasses.replace(data, delta=np.zeros(len(data)))
+
+
+@pytest.mark.parametrize('trusted_s, age_s, first', [
+    (9.0, 0.0, 5),           # the steps starting at 10, 12, ... s are past 9 s
+    (10.0, 0.0, 5),          # a step starting exactly at the trusted horizon is beyond it
+    (0.0, 0.0, 0), (-5.0, 0.0, 0),
+    (13.0, 4.0, 5),          # a prediction 4 s old: its trusted horizon counts from its stamp
+    (math.inf, 0.0, N), (1e6, 0.0, N),
+])
+def test_beyond_the_trusted_horizon_the_solver_is_told_fuel_is_injected(trusted_s, age_s, first):
+    solver = PlanSolver()
+    ctrl = OptimalController(S, solver=solver)
+    data = _coasting(N + 10)
+    pred = Prediction(10.0 - age_s, data, trusted_horizon_s=trusted_s)
+    ctrl.update(10.0, _snap(10.0), pred)
+    got = solver.solves[0][1].delta
+    assert len(got) == N
+    np.testing.assert_array_equal(got, np.arange(N) >= first)
+    assert not np.any(pred.data.delta)       # the prediction itself is left as it came
+
+
+class TimedSolver(PlanSolver):
+    """The stand-in plan with a given solve time, success and engine-speed rating, and a known cost."""
+
+    def __init__(self, solve_time_s=1e-3, success=True, rating=None):
+        super().__init__()
+        self.solve_time_s, self.success, self.rating = solve_time_s, success, rating
+
+    def solve_with_fallback(self, x0, data):
+        r = super().solve_with_fallback(x0, data)
+        return dataclasses.replace(r, solve_time_s=self.solve_time_s, success=self.success, cost_s=0.25,
+                                   iterations=7, status='ok' if self.success else 'infeasible')
+
+
+def _run_steps(ctrl, t_from, t_to):
+    for t in np.arange(t_from, t_to, STEP_S):
+        ctrl.update(t, _snap(t), Prediction(t, ROUTE.window(int(t / STEP_S), N)))
+
+
+def test_a_late_solve_is_retried_after_one_two_four_steps_up_to_a_control_horizon_from_its_own_plan():
+    # Budget 0.5 s, every solve 1 s: late. The retries back off 2, 4, 8, 16 s, then the control horizon (20 s).
+    solver = TimedSolver(solve_time_s=1.0)
+    ctrl = OptimalController(S.replace(time_budget_s=0.5), solver=solver)
+    _run_steps(ctrl, 10.0, 82.0)
+    assert len(solver.solves) == 7
+    assert solver.shifts == [0, 1, 2, 4, 8, 10, 10]     # each late solve's plan is the next one's warm start
+    assert solver.resets == 1                            # (the one of the constructor): nothing restarts cold
+    st = ctrl.status()
+    assert st.fallback_active and st.fallback_reason == 'solve late: 1000 ms > budget 500 ms'
+    assert ctrl.command_at(80.0, _snap(80.0)).mode == 'fallback' and ctrl.plan_ahead(80.0, 2) == []
+    # on time again: the plan is taken, and the next late solve is retried after one step, not after 2^6
+    solver.solve_time_s = 1e-3
+    _run_steps(ctrl, 82.0, 102.0)
+    assert len(solver.solves) == 8 and not ctrl.status().fallback_active
+    solver.solve_time_s = 1.0
+    for t in (120.0, 122.0):                         # the control horizon ends at 120 s: late, retried at 122 s
+        ctrl.update(t, _snap(t), Prediction(t, ROUTE.window(int(t / STEP_S), N)))
+    assert len(solver.solves) == 10 and ctrl.solve_times_s[-3:] == [1e-3, 1.0, 1.0]
+
+
+def test_a_failed_solve_restarts_cold_and_is_retried_at_the_next_step():
+    solver = TimedSolver(success=False)
+    ctrl = OptimalController(S, solver=solver)
+    _run_steps(ctrl, 10.0, 16.0)
+    assert len(solver.solves) == 3 and solver.resets == 1 + 3 and solver.shifts == [0, 0, 0]
+    assert ctrl.status().fallback_reason == 'solve failed: infeasible'
+    solver.success = True
+    _run_steps(ctrl, 16.0, 18.0)
+    assert not ctrl.status().fallback_active and ctrl.command_at(16.0, _snap(16.0)).mode == 'optimal'
+
+
+def test_injected_faults_act_from_their_start_up_to_but_not_at_their_end():
+    from aux_controller.receding_horizon import FaultInjection
+    solver = TimedSolver()
+    ctrl = OptimalController(S, solver=solver, fault=FaultInjection('slow', from_s=10.0, until_s=12.0, delay_s=31.0))
+    ctrl.update(10.0, _snap(10.0), Prediction(10.0, ROUTE.window(5, N)))
+    st = ctrl.status()
+    assert st.fallback_active and st.solve_time_s == pytest.approx(31.001) and ctrl.solve_times_s == [st.solve_time_s]
+    ctrl.update(12.0, _snap(12.0), Prediction(12.0, ROUTE.window(6, N)))      # 12 s: the fault is over
+    assert not ctrl.status().fallback_active and ctrl.status().solve_time_s == 1e-3
+    solver = TimedSolver()
+    ctrl = OptimalController(S, solver=solver, fault=FaultInjection('fail', from_s=10.0, until_s=12.0))
+    st = ctrl.update(10.0, _snap(10.0), Prediction(10.0, ROUTE.window(5, N)))
+    assert st.fallback_active and st.fallback_reason == 'solve failed: ok (fault injected: fail)'
+    assert FaultInjection('slow', from_s=5.0).active(5.0) and not FaultInjection('slow', from_s=5.0).active(4.9)
+    assert not FaultInjection('none').active(5.0)
+
+
+def test_the_status_of_a_solve_carries_the_solvers_figures_and_the_cost_in_joules():
+    solver = TimedSolver()
+    ctrl = OptimalController(S, solver=solver)
+    st = ctrl.update(10.0, _snap(10.0), Prediction(10.0, ROUTE.window(5, N)))
+    assert (st.controller, st.solver, st.status, st.success, st.iterations, st.solve_time_s) == (
+        'optimal', 'stand-in', 'ok', True, 7, 1e-3)
+    assert st.predicted_cost_j == 0.25 * S.problem.generator_max_power_w and not st.fallback_active
+
+
+def test_without_a_predicted_engine_speed_a_rated_generator_is_reported_bounded_at_cruise():
+    data = ROUTE.window(5, N)
+    note = (f' (no engine speed predicted: u3 bound {S.problem.generator_command_max:.3g}, the rating at cruise)')
+    for rating, speed, status in ((object(), None, 'ok' + note), (None, None, 'ok'),
+                                  (object(), np.full(len(data), 120.0), 'ok')):
+        solver = TimedSolver(rating=rating)
+        ctrl = OptimalController(S, solver=solver)
+        st = ctrl.update(10.0, _snap(10.0), Prediction(10.0, dataclasses.replace(data, engine_speed_rad_per_s=speed)))
+        assert st.status == status
+
+
+def test_before_any_plan_and_without_a_prediction_the_fallback_commands():
+    solver = TimedSolver()
+    ctrl = OptimalController(S, solver=solver)
+    st = ctrl.status()
+    assert st.fallback_active and st.fallback_reason == 'no plan yet' and not st.success
+    assert st.solver == f'nlp/{S.solver.nlp_backend}' and st.controller == 'optimal'
+    assert ctrl.command_at(0.0, _snap(0.0)).mode == 'fallback' and ctrl.plan_ahead(0.0, 3) == []
+    st = ctrl.update(10.0, _snap(10.0), None)
+    assert st.fallback_active and st.fallback_reason == 'no prediction' and solver.solves == []
+    ctrl.update(12.0, _snap(12.0), Prediction(12.0, ROUTE.window(6, N)))
+    assert not ctrl.status().fallback_active
+    ctrl.reset()                                   # a reset forgets the plan and solves at the next call
+    assert ctrl.status().fallback_reason == 'no plan yet' and ctrl.plan_ahead(12.0, 1) == []
+    ctrl.update(14.0, _snap(14.0), Prediction(14.0, ROUTE.window(7, N)))
+    assert len(solver.solves) == 2 and solver.shifts == [0, 0] and solver.resets == 2
+
+
+@pytest.mark.parametrize('age_s, offset', [(0.0, 0), (0.4, 0), (-1.0, 0), (1.0, 1), (2.6, 3)])
+def test_on_a_one_second_grid_the_prediction_window_starts_at_the_nearest_step_from_now(age_s, offset):
+    s1 = S.replace(step_s=1.0, horizon_s=60.0)
+    solver = TimedSolver()
+    ctrl = OptimalController(s1, solver=solver)
+    base = ROUTE.window(0, 80)
+    ramp = np.arange(len(base), dtype=float)
+    pred = Prediction(10.0 - age_s, dataclasses.replace(base, v=base.v + ramp[:, None]))
+    ctrl.update(10.0, _snap(10.0), pred)
+    np.testing.assert_array_equal(solver.solves[0][1].v, pred.data.window(offset, s1.problem.n_steps).v)

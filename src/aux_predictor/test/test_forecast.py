@@ -262,3 +262,115 @@ def test_a_stop_already_stood_out_or_out_of_reach_is_forecast_as_moving_off():
     sim = StopSimulation(0.0, 120.0)
     MapForecaster(_route_with_stop(0.0, 120.0), simulate=sim).forecast(grid, ForecastStart(0.0, 0.0, 0.0))
     assert sim.calls == [(0.0, 0.0, 60.0)]
+
+
+def test_the_oracle_is_sure_of_its_start_whatever_the_matcher_was():
+    trace = make_trace(n=50)
+    fc = OracleForecaster(trace).forecast(np.arange(0.0, 10.0), ForecastStart(3.0, math.nan, math.nan, time_s=10.0,
+                                                                             confidence=0.4))
+    assert fc.confidence == 1.0 and fc.distance_m == trace.distance_m[10] and fc.stamp_s == 3.0
+
+
+class ScriptedStop:
+    """
+    A stand-in simulation at a stop: 1 m/s up to the stop, the arrival sample at arrival_mps, standing stand_s from
+    the arrival, then 10 m/s; ``reach_m`` (default: the stop) is as far as it gets before standing. No fuel injected.
+    """
+
+    def __init__(self, stop_m, stand_s, arrival_mps=0.0, reach_m=None):
+        self.stop_m, self.stand_s, self.arrival_mps = stop_m, stand_s, arrival_mps
+        self.reach_m = stop_m if reach_m is None else reach_m
+        self.calls = []
+
+    def __call__(self, route, start_distance_m, start_speed_mps, duration_s, vehicle, dt_s, ambient_temp_degc):
+        self.calls.append((start_distance_m, start_speed_mps, duration_s))
+        t = np.arange(0.0, duration_s + 1e-9, dt_s)
+        arrive = max(self.reach_m - start_distance_m, 0.0)
+        speed = np.where(t < arrive, 1.0, np.where(t < arrive + self.stand_s, 0.0, 10.0))
+        distance = start_distance_m + np.concatenate([[0.0], np.cumsum(speed[:-1] * dt_s)])
+        speed[np.isclose(t, arrive)] = self.arrival_mps
+        if self.reach_m < self.stop_m:
+            speed, distance = np.minimum(speed, 1.0), np.minimum(distance, self.reach_m)
+        fields = {name: np.zeros(len(t)) for name in TRACE_FIELDS}
+        fields.update(time_s=t, speed_mps=speed, distance_m=distance, ambient_temp_degc=np.full(len(t), 20.0))
+        return VehicleTrace(route.name, **fields)
+
+
+def test_at_a_stop_the_simulation_starts_one_metre_before_it_for_the_horizon_the_stop_and_a_minute_more():
+    # The stand-in reaches the stop 1 s after its start; stood 30 s of 120, the forecast is the 90 s left, then on.
+    # Every sample comes from the simulation (no fuel in it: past its end fuel would be taken as injected).
+    route = _route_with_stop(5000.0, 120.0)
+    sim = ScriptedStop(5000.0, 120.0)
+    grid = np.arange(0.0, 200.0, 1.0)
+    start = ForecastStart(stamp_s=0.0, distance_m=4990.0, speed_mps=0.0, standstill_s=30.0, time_s=500.0,
+                          ambient_temp_degc=25.0)
+    fc = MapForecaster(route, simulate=sim, electrical_load=_load_model).forecast(grid, start)
+    assert sim.calls == [(4999.0, 0.0, 200.0 + 120.0 + 60.0)]
+    np.testing.assert_array_equal(fc.v3_vehicle_speed_mps, np.where(grid < 90.0, 0.0, 10.0))
+    assert not fc.fuel_injected.any() and fc.source == 'map'
+    # the load model on the route's clock: grid step k is 500 s + k since the route's start
+    np.testing.assert_allclose(fc.v4_electrical_load_w, 100.0 * (500.0 + grid) + 25.0, rtol=1e-12)
+
+
+@pytest.mark.parametrize('stand_s, arrival_mps, stands', [
+    (5.0, 0.0, True),       # the first 5 s of the stop (or all of a shorter one) standing: taken as standing
+    (4.0, 0.0, False),      # moving off within them: not
+    (120.0, 0.5, False),    # arriving at 0.5 m/s is not standing
+    (120.0, 0.49, True),
+])
+def test_the_simulation_stands_at_the_stop_if_its_first_five_seconds_there_are_below_half_a_metre_per_second(
+        stand_s, arrival_mps, stands):
+    route = _route_with_stop(5000.0, 120.0)
+    sim = ScriptedStop(5000.0, stand_s, arrival_mps)
+    fc = MapForecaster(route, simulate=sim).forecast(np.arange(0.0, 60.0), ForecastStart(0.0, 4990.0, 0.0))
+    if stands:
+        assert len(sim.calls) == 1 and fc.v3_vehicle_speed_mps[0] == arrival_mps
+    else:
+        assert len(sim.calls) == 2 and sim.calls[1] == (4990.0, 0.0, 60.0)     # the moving-off forecast
+
+
+def test_a_simulation_that_never_reaches_the_stop_gives_the_moving_off_forecast():
+    route = _route_with_stop(5000.0, 120.0)
+    sim = ScriptedStop(5000.0, 120.0, reach_m=4999.5)
+    MapForecaster(route, simulate=sim).forecast(np.arange(0.0, 60.0), ForecastStart(0.0, 4990.0, 0.0))
+    assert sim.calls == [(4999.0, 0.0, 60.0 + 120.0 + 60.0), (4990.0, 0.0, 60.0)]
+
+
+@pytest.mark.parametrize('distance_m, speed_mps, at_stop', [
+    (4970.0, 0.0, True),      # 30 m short: within STOP_SNAP_M
+    (4969.5, 0.0, False),     # 30.5 m short: not
+    (4972.0, 0.0, True),      # nearer the map's point at 4950 m (no stop) than the stop, still within 30 m of it
+    (4990.0, 0.5, True),      # 0.5 m/s is standing
+    (4990.0, 0.6, False),
+])
+def test_a_truck_is_at_the_stop_standing_within_thirty_metres_of_it(distance_m, speed_mps, at_stop):
+    route = _route_with_stop(5000.0, 120.0)
+    sim = ScriptedStop(5000.0, 120.0)
+    MapForecaster(route, simulate=sim).forecast(np.arange(0.0, 60.0), ForecastStart(0.0, distance_m, speed_mps))
+    assert sim.calls[0] == ((4999.0, 0.0, 240.0) if at_stop else (distance_m, speed_mps, 60.0))
+
+
+def test_a_stop_one_metre_from_the_route_start_is_approached_from_the_start():
+    import dataclasses
+    route = synthetic.straight_route(length_m=200.0, step_m=1.0)
+    route = dataclasses.replace(route, stop_duration_s=np.where(route.distance_m == 1.0, 120.0, 0.0))
+    sim = ScriptedStop(1.0, 120.0)
+    MapForecaster(route, simulate=sim).forecast(np.arange(0.0, 60.0), ForecastStart(0.0, 0.0, 0.0))
+    assert sim.calls == [(0.0, 0.0, 240.0)]
+
+
+def test_the_map_forecast_is_trusted_as_far_as_the_error_of_the_one_a_minute_before_allows():
+    # The stand-in drives on at the start's speed. A minute after a forecast from 3000 m at 20 m/s the truck is
+    # 100 m short of where it put it: the error grows at 100 m a minute, so 250 m (TrustConfig.error_m) are reached
+    # 150 s ahead. A horizon that long or shorter is trusted all through (inf, as the message says).
+    route = synthetic.straight_route()
+    fcr = MapForecaster(route, simulate=FakeSimulation(), traffic=None)
+    first = fcr.forecast(np.arange(0.0, 300.0), ForecastStart(0.0, 3000.0, 20.0))
+    assert first.trusted_horizon_s == math.inf                       # nothing to compare with yet
+    second = fcr.forecast(np.arange(0.0, 300.0), ForecastStart(60.0, 3000.0 + 20.0 * 60.0 - 100.0, 20.0))
+    assert second.trusted_horizon_s == pytest.approx(150.0, rel=1e-12)
+    third = fcr.forecast(np.arange(0.0, 150.0), ForecastStart(120.0, 4100.0 + 20.0 * 60.0 - 100.0, 20.0))
+    assert third.trusted_horizon_s == math.inf                       # 150 s of 150 s: all of it
+    untrusting = MapForecaster(route, simulate=FakeSimulation(), traffic=None, trust=None)
+    for stamp, d in ((0.0, 3000.0), (60.0, 4100.0)):
+        assert untrusting.forecast(np.arange(0.0, 300.0), ForecastStart(stamp, d, 20.0)).trusted_horizon_s == math.inf

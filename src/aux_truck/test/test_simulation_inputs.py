@@ -147,3 +147,74 @@ def test_the_forecast_takes_the_truck_and_the_driver_each_on_its_own():
     vecto = simulate_from(route, 1000.0, 15.0, 30.0, driver='vecto')
     assert not np.array_equal(vecto.engine_torque_nm, ref.engine_torque_nm)
     np.testing.assert_array_equal(simulate_from(route, 1000.0, 15.0, 30.0, driver='paper').speed_mps, ref.speed_mps)
+
+
+def test_every_step_closes_its_kinematics_its_drive_power_and_its_force_chain_from_the_engine_torque():
+    # Each step of the 4 % climb at full load and the 5 % descent on the retarder and brakes, recomputed from the
+    # trace with the truck's own parameters: constant acceleration over the step, the drive power at the step's mean
+    # speed, the engine speed at that mean speed, and the wheel force from the engine torque through the gearbox and
+    # axle losses, the retarder's drag and torque and the service brakes (the powertrain functions tested by hand in
+    # test_powertrain.py), giving the next step's speed.
+    from aux_truck.powertrain import gearbox_loss_coef, retarder_drag_nm, torque_loss_nm
+    veh = load_vehicle()
+    dt = 1.0
+    tr = simulate_route(_hill(), veh, dt_s=dt)
+    v, s = tr.speed_mps, tr.distance_m
+    assert tr.retarder_power_w.max() > 10e3 and tr.brake_power_w[:-1].max() > 1e3      # both branches driven
+    k = np.arange(len(tr) - 1)
+    np.testing.assert_allclose(s[k + 1] - s[k], 0.5 * (v[k] + v[k + 1]) * dt, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(tr.acceleration_mps2[k], (v[k + 1] - v[k]) / dt, rtol=0, atol=1e-12)
+    v_mean = (s[k + 1] - s[k]) / dt
+    f_road = veh.road_load_n(v[k], tr.grade[k])
+    np.testing.assert_allclose(tr.drive_power_w[k], (veh.effective_mass_kg * tr.acceleration_mps2[k] + f_road)
+                               * v_mean, rtol=1e-9, atol=1e-6)
+    r, ia = veh.wheel_radius_m, veh.axle_ratio
+    checked = 0
+    for j in k[v[k] > 0.0]:
+        g = int(tr.gear[j])
+        ratio = veh.gear_ratios[g - 1]
+        w_prop = v[j] / r * ia
+        w_gin = w_prop * ratio
+        if not (w_gin < 1.25 * veh.idle_speed_rad_per_s and g <= 2):       # the clutch does not slip
+            assert tr.engine_speed_rad_per_s[j] == pytest.approx(
+                min(w_gin * v_mean[j] / v[j], veh.max_engine_speed_rad_per_s), rel=1e-12)
+        te = tr.engine_torque_nm[j]
+        t_ret = tr.retarder_power_w[j] / (w_prop * v_mean[j] / v[j])
+        f_brake = tr.brake_power_w[j] / v_mean[j]
+        t_p = (te - torque_loss_nm(gearbox_loss_coef(veh, g), w_gin, te)) * ratio - retarder_drag_nm(veh, w_prop) \
+            - t_ret
+        f_wheel = (t_p - torque_loss_nm(veh.axle_loss, w_prop, t_p)) * ia / r - f_brake
+        assert v[j + 1] == pytest.approx(max(v[j] + (f_wheel - f_road[j]) / veh.effective_mass_kg * dt, 0.0),
+                                         rel=1e-9, abs=1e-9), j
+        checked += 1
+    assert checked > 100
+
+
+def test_a_scheduled_stop_is_reached_exactly_and_stood_out_at_idle_in_neutral():
+    veh = load_vehicle()
+    route = dataclasses.replace(_route(800.0), stop_duration_s=np.array([0.0, 30.0, 0.0]))
+    tr = simulate_route(route, veh)
+    standing = tr.gear == 0
+    assert standing.sum() == 30                                       # 30 s at 1 s steps
+    idx = np.flatnonzero(standing)
+    assert np.array_equal(idx, np.arange(idx[0], idx[0] + 30))        # in one piece
+    assert np.all(tr.distance_m[idx] == 400.0) and tr.distance_m[idx[-1] + 1] == 400.0   # moves off from there
+    assert np.all(tr.speed_mps[idx] == 0.0) and np.all(tr.engine_speed_rad_per_s[idx] == veh.idle_speed_rad_per_s)
+    for name in ('engine_torque_nm', 'drive_power_w', 'retarder_power_w', 'brake_power_w', 'acceleration_mps2'):
+        assert np.all(getattr(tr, name)[idx] == 0.0), name
+    assert np.all(tr.fuel_injected[idx] == 1)                         # the engine idles
+    np.testing.assert_allclose(tr.fuel_rate_kg_per_s[idx], veh.fuel_rate_kg_per_s(veh.idle_speed_rad_per_s, 0.0).item(),
+                               rtol=1e-12)
+    assert tr.distance_m[idx[0] - 1] < 400.0 and tr.speed_mps[idx[0] - 1] > 0.0     # the step that arrives
+
+
+def test_a_forecast_stands_a_stop_ahead_of_it_and_at_the_start_of_the_route_but_not_one_it_starts_on():
+    veh = load_vehicle()
+    route = dataclasses.replace(_route(800.0), stop_duration_s=np.array([10.0, 30.0, 0.0]))
+    on = simulate_from(route, 400.0, 0.0, 20.0, vehicle=veh)          # on the stop: it moves off at once
+    assert np.all(on.gear[:20] > 0) and on.distance_m[-1] > 400.0
+    before = simulate_from(route, 390.0, 0.0, 80.0, vehicle=veh)      # 10 m before: it creeps there and stands
+    assert (before.gear == 0).sum() == 30 and np.all(before.distance_m[before.gear == 0] == 400.0)
+    start = simulate_route(route, veh)                                # the route's first stop is at 0 m: stood first
+    assert np.all(start.gear[:10] == 0) and np.all(start.distance_m[:10] == 0.0) and start.gear[10] > 0
+    assert (start.gear == 0).sum() == 40

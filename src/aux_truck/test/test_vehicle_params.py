@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from aux_common.units import G_MPS2
+from aux_common.units import G_MPS2, RPM
 from aux_truck import declaration as decl
 from aux_truck.vehicle import CLASS5_DIR, load_vehicle, VECTO_DIR, vehicle_auxiliaries_w, VehicleError
 
@@ -163,3 +163,61 @@ def test_a_job_with_a_broken_declaration_file_is_refused_naming_it(tmp_path):
     d2 = _class5_copy(tmp_path / 'b', declaration='segment: {}\n')
     with pytest.raises(VehicleError, match=f'^{d2}: cannot read the VECTO job and its files: '):
         load_vehicle(d2)
+
+
+def _vmap_g_per_h(v, rpm, torque_nm):
+    """The fuel of a node of the truck's .vmap [g/h], looked up in its rows as read."""
+    rows = v.fuel_map[np.isclose(v.fuel_map[:, 0], rpm * RPM) & (v.fuel_map[:, 1] == torque_nm)]
+    assert len(rows) == 1, (rpm, torque_nm)
+    return rows[0, 2] * 3.6e6
+
+
+def test_fuel_outside_the_maps_speed_range_is_the_fuel_on_its_first_or_last_speed_line():
+    # The generic truck's map spans 560-2100 rpm (.vmap); below or above, the speed is held on the edge line:
+    # 300 rpm at 400 N m is the 560 rpm node, 2500 rpm at 400 N m the 2100 rpm node.
+    v = load_vehicle(VECTO_DIR)
+    assert v.fuel_map[:, 0].min() == pytest.approx(560 * RPM) and v.fuel_map[:, 0].max() == pytest.approx(2100 * RPM)
+    for rpm, edge in ((300.0, 560), (0.0, 560), (2500.0, 2100), (4000.0, 2100)):
+        assert v.fuel_rate_kg_per_s(rpm * RPM, 400.0) * 3.6e6 == pytest.approx(_vmap_g_per_h(v, edge, 400), rel=1e-12)
+    # and the torque is held on the edge line's own full-load torque (.vfld: 1180 N m at 560, 1100 N m at 2100 rpm)
+    assert v.fuel_rate_kg_per_s(300.0 * RPM, 3000.0) * 3.6e6 == pytest.approx(_vmap_g_per_h(v, 560, 1180), rel=1e-12)
+    assert v.fuel_rate_kg_per_s(2500.0 * RPM, 3000.0) * 3.6e6 == pytest.approx(_vmap_g_per_h(v, 2100, 1100),
+                                                                               rel=1e-12)
+
+
+def test_fuel_above_the_full_load_torque_is_the_fuel_at_full_load():
+    # 1200 rpm: full load 2300 N m (.vfld), whose fuel is the .vmap node 54932 g/h; asked for more, the engine
+    # gives its full load (the map's last slope continued would give 54932 + 3149 * 27 g/h at 5000 N m).
+    v = load_vehicle(VECTO_DIR)
+    assert float(v.full_load_torque(1200 * RPM)) == 2300.0
+    for torque in (2300.0, 2300.5, 5000.0):
+        assert v.fuel_rate_kg_per_s(1200 * RPM, torque) * 3.6e6 == pytest.approx(_vmap_g_per_h(v, 1200, 2300),
+                                                                                 rel=1e-12)
+
+
+def test_fuel_just_above_the_drag_torque_is_on_the_maps_line_and_at_or_below_it_cut():
+    # 1200 rpm: drag -179 N m with 0 g/h, 0 N m with 3307 g/h (.vmap): half a newton metre above the drag line is
+    # 3307 * 0.5 / 179 g/h; at the drag torque or below it the fuel is cut.
+    v = load_vehicle(VECTO_DIR)
+    w = 1200 * RPM
+    assert float(v.drag_torque(w)) == -179.0
+    assert v.fuel_rate_kg_per_s(w, -178.5) * 3.6e6 == pytest.approx(3307.0 * 0.5 / 179.0, rel=1e-9)
+    assert v.fuel_rate_kg_per_s(w, -90.0) * 3.6e6 == pytest.approx(3307.0 * 89.0 / 179.0, rel=1e-9)
+    for torque in (-179.0, -179.0 + 1e-7, -180.0, -1000.0):
+        assert v.fuel_rate_kg_per_s(w, torque) == 0.0
+    # below the map's speeds the drag line is the first line's (-149 N m at 560 rpm): 10 N m above it is fuelled
+    assert v.fuel_rate_kg_per_s(300.0 * RPM, -139.0) * 3.6e6 == pytest.approx(1256.0 * 10.0 / 149.0, rel=1e-9)
+    assert v.fuel_rate_kg_per_s(300.0 * RPM, -150.0) == 0.0
+
+
+def test_fuel_rate_broadcasts_speed_and_torque_and_is_zero_where_either_is_not_a_number():
+    v = load_vehicle(VECTO_DIR)
+    torques = np.array([0.0, 400.0, 2300.0])
+    by_torque = v.fuel_rate_kg_per_s(1200 * RPM, torques)
+    assert by_torque.shape == (3,)
+    np.testing.assert_allclose(by_torque * 3.6e6, [_vmap_g_per_h(v, 1200, t) for t in (0, 400, 2300)], rtol=1e-12)
+    by_speed = v.fuel_rate_kg_per_s(np.array([560.0, 1200.0, 2100.0]) * RPM, 400.0)
+    np.testing.assert_allclose(by_speed * 3.6e6, [_vmap_g_per_h(v, rpm, 400) for rpm in (560, 1200, 2100)],
+                               rtol=1e-12)
+    fuel = v.fuel_rate_kg_per_s(np.array([math.nan, 1200 * RPM]), np.array([400.0, math.nan]))
+    assert np.array_equal(fuel, [0.0, 0.0])
