@@ -266,8 +266,8 @@ def test_a_stop_already_stood_out_or_out_of_reach_is_forecast_as_moving_off():
 
 def test_the_oracle_is_sure_of_its_start_whatever_the_matcher_was():
     trace = make_trace(n=50)
-    fc = OracleForecaster(trace).forecast(np.arange(0.0, 10.0), ForecastStart(3.0, math.nan, math.nan, time_s=10.0,
-                                                                             confidence=0.4))
+    start = ForecastStart(3.0, math.nan, math.nan, time_s=10.0, confidence=0.4)
+    fc = OracleForecaster(trace).forecast(np.arange(0.0, 10.0), start)
     assert fc.confidence == 1.0 and fc.distance_m == trace.distance_m[10] and fc.stamp_s == 3.0
 
 
