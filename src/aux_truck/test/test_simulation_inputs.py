@@ -218,3 +218,38 @@ def test_a_forecast_stands_a_stop_ahead_of_it_and_at_the_start_of_the_route_but_
     start = simulate_route(route, veh)                                # the route's first stop is at 0 m: stood first
     assert np.all(start.gear[:10] == 0) and np.all(start.distance_m[:10] == 0.0) and start.gear[10] > 0
     assert (start.gear == 0).sum() == 40
+
+
+def test_after_a_shift_the_vecto_driver_rolls_a_step_without_traction_on_the_engines_drag():
+    # traction_interruption_s = 1 s at 1 s steps: the step after each shift while moving has the clutch open, so the
+    # truck decelerates by its road load alone (-F_road / m_eff), the engine at its drag torque, no fuel, and no
+    # drive power (m_eff a + F_road = 0).
+    veh = dataclasses.replace(load_vehicle(), traction_interruption_s=1.0)
+    driver = DriverOptions(name='interrupting', shift_interruption=True)
+    tr = simulate_route(_route(1500.0, grade=0.01, limit_kmh=80.0), vehicle=veh, driver=driver)
+    g = tr.gear
+    k = np.flatnonzero((g[1:] != g[:-1]) & (g[:-1] > 0) & (tr.speed_mps[1:] > 0.5)) + 1
+    k = k[tr.distance_m[k] <= 1500.0 - 60.0]     # none within 60 m of a stop or the end (the downshifts braking there)
+    assert len(k) >= 3
+    f_road = veh.road_load_n(tr.speed_mps[k], tr.grade[k])
+    np.testing.assert_allclose(tr.acceleration_mps2[k], -f_road / veh.effective_mass_kg, rtol=1e-9)
+    np.testing.assert_allclose(tr.engine_torque_nm[k], veh.drag_torque(tr.engine_speed_rad_per_s[k]), rtol=1e-12)
+    assert np.all(tr.fuel_injected[k] == 0) and np.all(tr.fuel_rate_kg_per_s[k] == 0.0)
+    np.testing.assert_allclose(tr.drive_power_w[k], 0.0, atol=1e-6)
+    plain = simulate_route(_route(1500.0, grade=0.01, limit_kmh=80.0), vehicle=veh)   # the paper's driver: none
+    pk = np.flatnonzero((plain.gear[1:] > plain.gear[:-1]) & (plain.gear[:-1] > 0)) + 1      # its upshifts: driven
+    assert len(pk) >= 3 and np.all(plain.fuel_injected[pk] == 1) and np.all(plain.acceleration_mps2[pk] > 0.0)
+
+
+@pytest.mark.parametrize('limit_kmh, held_kmh', [(70.0, 75.0), (40.0, 40.0)])
+def test_down_a_long_hill_the_vecto_driver_overspeeds_by_5_kmh_only_above_50_kmh(limit_kmh, held_kmh):
+    s = np.array([0.0, 500.0, 6000.0])
+    route = Route(name='descent', distance_m=s, altitude_m=np.array([0.0, 0.0, -275.0]),
+                  grade=np.array([0.0, -0.05, -0.05]), speed_limit_mps=np.full(3, limit_kmh / 3.6),
+                  stop_duration_s=np.zeros(3))
+    tr = simulate_route(route, driver='vecto')
+    mid = (tr.distance_m > 2500.0) & (tr.distance_m < 4500.0)
+    np.testing.assert_allclose(tr.speed_mps[mid] * 3.6, held_kmh, atol=0.15)
+    paper = simulate_route(route)
+    np.testing.assert_allclose(paper.speed_mps[(paper.distance_m > 2500.0) & (paper.distance_m < 4500.0)] * 3.6,
+                               limit_kmh + 6.0, atol=0.15)
