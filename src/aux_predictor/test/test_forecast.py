@@ -374,3 +374,120 @@ def test_the_map_forecast_is_trusted_as_far_as_the_error_of_the_one_a_minute_bef
     untrusting = MapForecaster(route, simulate=FakeSimulation(), traffic=None, trust=None)
     for stamp, d in ((0.0, 3000.0), (60.0, 4100.0)):
         assert untrusting.forecast(np.arange(0.0, 300.0), ForecastStart(stamp, d, 20.0)).trusted_horizon_s == math.inf
+
+
+def test_a_stop_of_one_second_is_stood_and_of_two_within_reach_the_nearer_one():
+    import dataclasses
+    route = synthetic.straight_route()
+    one = dataclasses.replace(route, stop_duration_s=np.where(route.distance_m == 5000.0, 1.0, 0.0))
+    sim = ScriptedStop(5000.0, 1.0)
+    MapForecaster(one, simulate=sim).forecast(np.arange(0.0, 60.0), ForecastStart(0.0, 4990.0, 0.0))
+    assert sim.calls[0] == (4999.0, 0.0, 60.0 + 1.0 + 60.0)
+    # stops at 5000 m (120 s) and 5050 m (30 s); standing at 5030 m, both within 30 m: the one 20 m ahead
+    two = dataclasses.replace(route, stop_duration_s=np.select([route.distance_m == 5000.0,
+                                                                route.distance_m == 5050.0], [120.0, 30.0], 0.0))
+    sim = ScriptedStop(5050.0, 30.0)
+    MapForecaster(two, simulate=sim).forecast(np.arange(0.0, 60.0), ForecastStart(0.0, 5030.0, 0.0))
+    assert sim.calls[0] == (5049.0, 0.0, 60.0 + 30.0 + 60.0)
+
+
+def test_a_load_model_of_a_constant_is_held_over_the_whole_forecast():
+    fc = MapForecaster(synthetic.straight_route(), simulate=FakeSimulation(), electrical_load=lambda t, a: 750.0) \
+        .forecast(np.arange(0.0, 30.0), ForecastStart(0.0, 3000.0, 20.0, time_s=100.0))
+    assert fc.v4_electrical_load_w.shape == (30,) and np.all(fc.v4_electrical_load_w == 750.0)
+
+
+def test_the_assumed_mass_is_the_given_trucks_at_that_mass_and_a_stand_in_without_a_truck_gets_none():
+    from aux_truck.vehicle import load_vehicle, VECTO_DIR
+    truck = load_vehicle(VECTO_DIR)
+    route, grid = synthetic.straight_route(), np.arange(0.0, 10.0)
+    sim = FakeSimulation()
+    mf = MapForecaster(route, vehicle=truck, simulate=sim)
+    mf.set_mass_kg(30000.0)
+    mf.forecast(grid, ForecastStart(0.0, 3000.0, 20.0))
+    at_30t = sim.calls[-1]['vehicle']
+    assert at_30t.mass_kg == 30000.0 and at_30t.cda_m2 == truck.cda_m2
+    mf.set_mass_kg(30000.0)                          # the same mass again: the same truck, not built anew
+    mf.forecast(grid, ForecastStart(1.0, 3000.0, 20.0))
+    assert sim.calls[-1]['vehicle'] is at_30t
+    for mass in (None, truck.mass_kg, 5000.0):      # its own mass, by None or by value; not a gross mass: its own
+        mf.set_mass_kg(30000.0)
+        mf.set_mass_kg(mass)
+        mf.forecast(grid, ForecastStart(2.0, 3000.0, 20.0))
+        assert sim.calls[-1]['vehicle'] is truck
+    bare = FakeSimulation()
+    mf = MapForecaster(route, simulate=bare)          # a stand-in without a truck: left without one
+    mf.set_mass_kg(30000.0)
+    mf.forecast(grid, ForecastStart(0.0, 3000.0, 20.0))
+    assert bare.calls[-1]['vehicle'] is None
+
+
+def test_with_the_default_simulation_the_forecast_is_the_given_or_default_trucks_at_the_assumed_mass():
+    from aux_truck.simulation import simulate_from
+    from aux_truck.vehicle import load_vehicle
+    route, grid = synthetic.straight_route(), np.arange(0.0, 20.0)
+    start = ForecastStart(0.0, 3000.0, 15.0)
+    light = load_vehicle().at_mass(20000.0)
+    want = simulate_from(route, 3000.0, 15.0, 20.0, light, 1.0, 20.0).speed_mps
+    assert not np.allclose(want, simulate_from(route, 3000.0, 15.0, 20.0, load_vehicle(), 1.0, 20.0).speed_mps)
+    given = MapForecaster(route, vehicle=light, traffic=None, trust=None).forecast(grid, start)
+    np.testing.assert_array_equal(given.v3_vehicle_speed_mps, want)
+    mf = MapForecaster(route, traffic=None, trust=None)
+    mf.set_mass_kg(20000.0)                           # before any forecast: the default truck at 20 t
+    np.testing.assert_array_equal(mf.forecast(grid, start).v3_vehicle_speed_mps, want)
+
+
+class RouteRecordingSimulation(FakeSimulation):
+    """The stand-in simulation, keeping the route each call was given (the traffic factor scales its limits)."""
+
+    def __init__(self):
+        super().__init__()
+        self.routes = []
+
+    def __call__(self, route, **kwargs):
+        self.routes.append(route)
+        return super().__call__(route, **kwargs)
+
+
+def _flat(length_m=10000.0):
+    d = np.arange(0.0, length_m + 1e-9, 100.0)
+    from aux_common.signals import Route
+    return Route('flat', d, np.zeros_like(d), np.zeros_like(d), np.full_like(d, 20.0), np.zeros_like(d))
+
+
+def test_after_a_minute_at_half_the_reference_speed_the_simulation_gets_the_map_scaled_from_the_start():
+    # The reference drives 20 m/s; the truck made 10 m/s for 60 s: factor 0.5, and the route handed to the simulation
+    # is the map scaled from the start's position with that factor, the config, the reference and the horizon.
+    from aux_predictor.traffic import ReferenceDrive, scaled_route, TrafficConfig
+    route, grid, cfg = _flat(), np.arange(0.0, 120.0), TrafficConfig()
+    d = np.linspace(0.0, 10000.0, 101)
+    ref = ReferenceDrive(d, d / 20.0)
+    sim = RouteRecordingSimulation()
+    mf = MapForecaster(route, simulate=sim, traffic=cfg, reference=ref, trust=None)
+    for t in np.arange(0.0, 61.0, 10.0):
+        mf.forecast(grid, ForecastStart(stamp_s=t, distance_m=2000.0 + 10.0 * t, speed_mps=10.0))
+    assert sim.routes[0] is route and mf.last_traffic_factor == pytest.approx(0.5)
+    want = scaled_route(route, 2600.0, mf.last_traffic_factor, cfg, ref, 120.0)
+    got = sim.routes[-1]
+    np.testing.assert_array_equal(got.distance_m, want.distance_m)
+    np.testing.assert_array_equal(got.speed_limit_mps, want.speed_limit_mps)
+    assert got.speed_limit_mps.min() < 0.6 * 20.0
+    # the factor off: the map as it is
+    off = RouteRecordingSimulation()
+    mf = MapForecaster(route, simulate=off, traffic=TrafficConfig(enabled=False), reference=ref, trust=None)
+    for t in np.arange(0.0, 61.0, 10.0):
+        mf.forecast(grid, ForecastStart(stamp_s=t, distance_m=2000.0 + 10.0 * t, speed_mps=10.0))
+    assert all(r is route for r in off.routes) and mf.last_traffic_factor == 1.0
+
+
+def test_without_a_reference_the_factor_is_against_the_simulated_drive_of_the_whole_route():
+    from aux_predictor.traffic import ReferenceDrive, TrafficConfig, TrafficEstimator
+    from aux_truck.simulation import simulate_route
+    route, grid, cfg = _flat(), np.arange(0.0, 60.0), TrafficConfig()
+    mf = MapForecaster(route, simulate=RouteRecordingSimulation(), traffic=cfg, trust=None)
+    est = TrafficEstimator(ReferenceDrive.of_trace(simulate_route(route)), cfg)
+    for t in np.arange(0.0, 61.0, 10.0):
+        mf.forecast(grid, ForecastStart(stamp_s=t, distance_m=2000.0 + 12.0 * t, speed_mps=12.0))
+        est.observe(t, 2000.0 + 12.0 * t)
+    assert mf.last_traffic_factor == pytest.approx(est.factor(60.0), rel=1e-12)
+    assert mf.last_traffic_factor < 0.8
