@@ -314,3 +314,25 @@ def test_on_a_one_second_grid_the_prediction_window_starts_at_the_nearest_step_f
     pred = Prediction(10.0 - age_s, dataclasses.replace(base, v=base.v + ramp[:, None]))
     ctrl.update(10.0, _snap(10.0), pred)
     np.testing.assert_array_equal(solver.solves[0][1].v, pred.data.window(offset, s1.problem.n_steps).v)
+
+
+def test_past_the_trusted_horizon_the_braking_engine_speed_and_route_end_are_handed_on_unchanged():
+    data = _coasting(N)
+    n = len(data)
+    full = dataclasses.replace(data, braking_w=np.linspace(0.0, 5e4, n), engine_speed_rad_per_s=np.linspace(80, 200, n),
+                               end_step=N - 4)
+    solver = PlanSolver()
+    ctrl = OptimalController(S, solver=solver)
+    ctrl.update(10.0, _snap(10.0), Prediction(10.0, full, trusted_horizon_s=20.0))
+    got = solver.solves[0][1]
+    np.testing.assert_array_equal(got.delta, np.arange(N) >= 10)
+    np.testing.assert_array_equal(got.braking_w, full.braking_w)
+    np.testing.assert_array_equal(got.engine_speed_rad_per_s, full.engine_speed_rad_per_s)
+    assert got.end_step == N - 4
+
+
+def test_a_state_off_the_plan_at_the_instant_of_the_solve_is_solved_for_again():
+    ctrl, solver = _solved_at_10()
+    temp, soc = _planned(ctrl, 10.0)
+    ctrl.update(10.0, _snap(10.0, temp + 3.0, soc), Prediction(10.0, ROUTE.window(5, N)))
+    assert len(solver.solves) == 2
