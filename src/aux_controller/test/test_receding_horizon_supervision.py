@@ -219,15 +219,15 @@ def _run_steps(ctrl, t_from, t_to):
 
 
 def test_a_late_solve_is_retried_after_one_two_four_steps_up_to_a_control_horizon_from_its_own_plan():
-    # Budget 0.5 s, every solve 1 s: late. The retries back off 2, 4, 8, 16 s, then the control horizon (20 s).
+    # Budget 0.9 s, every solve 1 s: late. The retries back off 2, 4, 8, 16 s, then the control horizon (20 s).
     solver = TimedSolver(solve_time_s=1.0)
-    ctrl = OptimalController(S.replace(time_budget_s=0.5), solver=solver)
+    ctrl = OptimalController(S.replace(time_budget_s=0.9), solver=solver)
     _run_steps(ctrl, 10.0, 82.0)
     assert len(solver.solves) == 7
     assert solver.shifts == [0, 1, 2, 4, 8, 10, 10]     # each late solve's plan is the next one's warm start
     assert solver.resets == 1                            # (the one of the constructor): nothing restarts cold
     st = ctrl.status()
-    assert st.fallback_active and st.fallback_reason == 'solve late: 1000 ms > budget 500 ms'
+    assert st.fallback_active and st.fallback_reason == 'solve late: 1000 ms > budget 900 ms'
     assert ctrl.command_at(80.0, _snap(80.0)).mode == 'fallback' and ctrl.plan_ahead(80.0, 2) == []
     # on time again: the plan is taken, and the next late solve is retried after one step, not after 2^6
     solver.solve_time_s = 1e-3
@@ -244,7 +244,7 @@ def test_a_failed_solve_restarts_cold_and_is_retried_at_the_next_step():
     ctrl = OptimalController(S, solver=solver)
     _run_steps(ctrl, 10.0, 16.0)
     assert len(solver.solves) == 3 and solver.resets == 1 + 3 and solver.shifts == [0, 0, 0]
-    assert ctrl.status().fallback_reason == 'solve failed: infeasible'
+    assert ctrl.status().fallback_reason == 'solve failed: infeasible' and ctrl.status().success is False
     solver.success = True
     _run_steps(ctrl, 16.0, 18.0)
     assert not ctrl.status().fallback_active and ctrl.command_at(16.0, _snap(16.0)).mode == 'optimal'
@@ -291,7 +291,7 @@ def test_before_any_plan_and_without_a_prediction_the_fallback_commands():
     solver = TimedSolver()
     ctrl = OptimalController(S, solver=solver)
     st = ctrl.status()
-    assert st.fallback_active and st.fallback_reason == 'no plan yet' and not st.success
+    assert st.fallback_active and st.fallback_reason == 'no plan yet' and st.success is False
     assert st.solver == f'nlp/{S.solver.nlp_backend}' and st.controller == 'optimal'
     assert ctrl.command_at(0.0, _snap(0.0)).mode == 'fallback' and ctrl.plan_ahead(0.0, 3) == []
     st = ctrl.update(10.0, _snap(10.0), None)
@@ -336,3 +336,42 @@ def test_a_state_off_the_plan_at_the_instant_of_the_solve_is_solved_for_again():
     temp, soc = _planned(ctrl, 10.0)
     ctrl.update(10.0, _snap(10.0, temp + 3.0, soc), Prediction(10.0, ROUTE.window(5, N)))
     assert len(solver.solves) == 2
+
+
+def test_without_a_solver_given_the_settings_method_builds_one_and_every_part_takes_the_settings_and_constants():
+    from aux_controller.model import ControlModelParams
+    from aux_controller.nlp import NlpSolver
+    from aux_controller.pmp import PmpSolver
+    params = dataclasses.replace(ControlModelParams(), c1=1.1 * ControlModelParams().c1)
+    small = S.replace(horizon_s=8.0, control_horizon_s=4.0)          # 4 stages: the solvers build in a moment
+    for method, kind, name in (('nlp', NlpSolver, f'nlp/{small.solver.nlp_backend}'), ('pmp', PmpSolver, 'pmp')):
+        s = small.replace(solver=method)
+        ctrl = OptimalController(s, params)
+        assert type(ctrl.solver) is kind and ctrl.solver.settings is s and ctrl.solver.params is params
+        assert ctrl.fallback.settings is s and ctrl.fallback.params is params
+        assert ctrl.guard.settings is s and ctrl.guard.params is params
+        assert ctrl.status().solver == name and ctrl.params is params
+    default = OptimalController(small.replace(solver='pmp'))
+    assert default.params == ControlModelParams() and default.solver.params == ControlModelParams()
+
+
+class BareSolver:
+    """A stand-in solver with nothing but the three calls the controller makes (no ``rating``)."""
+
+    def __init__(self):
+        self._plan = PlanSolver()
+
+    def reset(self):
+        self._plan.reset()
+
+    def shift_warm_start(self, n_shift):
+        self._plan.shift_warm_start(n_shift)
+
+    def solve_with_fallback(self, x0, data):
+        return self._plan.solve_with_fallback(x0, data)
+
+
+def test_a_solver_without_a_rating_solves_without_the_note():
+    ctrl = OptimalController(S, solver=BareSolver())
+    st = ctrl.update(10.0, _snap(10.0), Prediction(10.0, ROUTE.window(5, N)))
+    assert st.status == 'ok' and not st.fallback_active
