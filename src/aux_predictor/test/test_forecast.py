@@ -435,6 +435,10 @@ def test_with_the_default_simulation_the_forecast_is_the_given_or_default_trucks
     mf = MapForecaster(route, traffic=None, trust=None)
     mf.set_mass_kg(20000.0)                           # before any forecast: the default truck at 20 t
     np.testing.assert_array_equal(mf.forecast(grid, start).v3_vehicle_speed_mps, want)
+    # a load model given with the default simulation runs on the route's clock
+    clocked = ForecastStart(0.0, 3000.0, 15.0, ambient_temp_degc=25.0, time_s=500.0)
+    fc = MapForecaster(route, electrical_load=_load_model, traffic=None, trust=None).forecast(grid, clocked)
+    np.testing.assert_allclose(fc.v4_electrical_load_w, 100.0 * (500.0 + grid) + 25.0, rtol=1e-12)
 
 
 class RouteRecordingSimulation(FakeSimulation):
