@@ -149,26 +149,38 @@ def test_the_forecast_takes_the_truck_and_the_driver_each_on_its_own():
     np.testing.assert_array_equal(simulate_from(route, 1000.0, 15.0, 30.0, driver='paper').speed_mps, ref.speed_mps)
 
 
-def test_every_step_closes_its_kinematics_its_drive_power_and_its_force_chain_from_the_engine_torque():
+@pytest.mark.parametrize('truck, inertia', [('generic_40t', False), ('vecto_class5_tractor', False),
+                                            ('generic_40t', True)])
+def test_every_step_closes_its_kinematics_its_drive_power_and_its_force_chain_from_the_engine_torque(truck, inertia):
     # Each step of the 4 % climb at full load and the 5 % descent on the retarder and brakes, recomputed from the
-    # trace with the truck's own parameters: constant acceleration over the step, the drive power at the step's mean
-    # speed, the engine speed at that mean speed, and the wheel force from the engine torque through the gearbox and
-    # axle losses, the retarder's drag and torque and the service brakes (the powertrain functions tested by hand in
-    # test_powertrain.py), giving the next step's speed.
+    # trace with the truck's own parameters: the grade of the route's segment, constant acceleration over the step, the
+    # drive power at the step's mean speed with the road load at its start (the class-5 tractor: its cross-wind CdA),
+    # the engine speed at the mean speed, and the wheel force from the engine torque through the gearbox and axle
+    # losses, the retarder's drag and torque and the service brakes (the powertrain functions tested by hand in
+    # test_powertrain.py), giving the next step's speed. With the engine's inertia (3 kg m^2, a driver that counts it)
+    # each gear accelerates m_eff + J (i_gear i_axle / r)^2.
     from aux_truck.powertrain import gearbox_loss_coef, retarder_drag_nm, torque_loss_nm
-    veh = load_vehicle()
+    veh = load_vehicle(truck)
+    driver = None
+    if inertia:
+        veh, driver = dataclasses.replace(veh, engine_inertia_kg_m2=3.0), DriverOptions(name='j', engine_inertia=True)
     dt = 1.0
-    tr = simulate_route(_hill(), veh, dt_s=dt)
+    route = _hill()
+    tr = simulate_route(route, veh, dt_s=dt, driver=driver)
     v, s = tr.speed_mps, tr.distance_m
     assert tr.retarder_power_w.max() > 10e3 and tr.brake_power_w[:-1].max() > 1e3      # both branches driven
+    seg = np.searchsorted(route.distance_m, s, side='right') - 1
+    np.testing.assert_array_equal(tr.grade, route.grade[seg])
+    r, ia = veh.wheel_radius_m, veh.axle_ratio
+    m_gear = veh.effective_mass_kg + np.array(
+        [0.0] + [veh.engine_inertia_kg_m2 * (g * ia / r) ** 2 if inertia else 0.0 for g in veh.gear_ratios])
     k = np.arange(len(tr) - 1)
     np.testing.assert_allclose(s[k + 1] - s[k], 0.5 * (v[k] + v[k + 1]) * dt, rtol=0, atol=1e-9)
     np.testing.assert_allclose(tr.acceleration_mps2[k], (v[k + 1] - v[k]) / dt, rtol=0, atol=1e-12)
     v_mean = (s[k + 1] - s[k]) / dt
     f_road = veh.road_load_n(v[k], tr.grade[k])
-    np.testing.assert_allclose(tr.drive_power_w[k], (veh.effective_mass_kg * tr.acceleration_mps2[k] + f_road)
+    np.testing.assert_allclose(tr.drive_power_w[k], (m_gear[tr.gear[k]] * tr.acceleration_mps2[k] + f_road)
                                * v_mean, rtol=1e-9, atol=1e-6)
-    r, ia = veh.wheel_radius_m, veh.axle_ratio
     checked = 0
     for j in k[v[k] > 0.0]:
         g = int(tr.gear[j])
@@ -184,7 +196,7 @@ def test_every_step_closes_its_kinematics_its_drive_power_and_its_force_chain_fr
         t_p = (te - torque_loss_nm(gearbox_loss_coef(veh, g), w_gin, te)) * ratio - retarder_drag_nm(veh, w_prop) \
             - t_ret
         f_wheel = (t_p - torque_loss_nm(veh.axle_loss, w_prop, t_p)) * ia / r - f_brake
-        assert v[j + 1] == pytest.approx(max(v[j] + (f_wheel - f_road[j]) / veh.effective_mass_kg * dt, 0.0),
+        assert v[j + 1] == pytest.approx(max(v[j] + (f_wheel - f_road[j]) / m_gear[g] * dt, 0.0),
                                          rel=1e-9, abs=1e-9), j
         checked += 1
     assert checked > 100
@@ -213,8 +225,9 @@ def test_a_forecast_stands_a_stop_ahead_of_it_and_at_the_start_of_the_route_but_
     route = dataclasses.replace(_route(800.0), stop_duration_s=np.array([10.0, 30.0, 0.0]))
     on = simulate_from(route, 400.0, 0.0, 20.0, vehicle=veh)          # on the stop: it moves off at once
     assert np.all(on.gear[:20] > 0) and on.distance_m[-1] > 400.0
-    before = simulate_from(route, 390.0, 0.0, 80.0, vehicle=veh)      # 10 m before: it creeps there and stands
-    assert (before.gear == 0).sum() == 30 and np.all(before.distance_m[before.gear == 0] == 400.0)
+    for gap_m in (10.0, 1.0, 0.5):                                  # before it: it creeps there and stands
+        before = simulate_from(route, 400.0 - gap_m, 0.0, 80.0, vehicle=veh)
+        assert (before.gear == 0).sum() == 30 and np.all(before.distance_m[before.gear == 0] == 400.0), gap_m
     start = simulate_route(route, veh)                                # the route's first stop is at 0 m: stood first
     assert np.all(start.gear[:10] == 0) and np.all(start.distance_m[:10] == 0.0) and start.gear[10] > 0
     assert (start.gear == 0).sum() == 40
@@ -253,3 +266,15 @@ def test_down_a_long_hill_the_vecto_driver_overspeeds_by_5_kmh_only_above_50_kmh
     paper = simulate_route(route)
     np.testing.assert_allclose(paper.speed_mps[(paper.distance_m > 2500.0) & (paper.distance_m < 4500.0)] * 3.6,
                                limit_kmh + 6.0, atol=0.15)
+
+
+def test_a_truck_that_cannot_reach_the_end_is_stopped_after_four_seconds_a_metre_and_ten_hours():
+    # A 40 % wall 50 m into a 100 m route: the truck stands at its foot; the run gives up after
+    # (4 s/m * 100 m + 36000 s) / dt + 2 steps and says so.
+    s = np.array([0.0, 50.0, 100.0])
+    wall = Route(name='wall', distance_m=s, altitude_m=np.array([0.0, 0.0, 20.0]), grade=np.array([0.0, 0.4, 0.4]),
+                 speed_limit_mps=np.full(3, 10.0), stop_duration_s=np.zeros(3))
+    steps = int((20.0 * 100.0 / 5.0 + 36000.0) / 2.0) + 2                 # at 2 s steps (a shorter run than at 1 s)
+    with pytest.raises(VehicleError) as exc:
+        simulate_route(wall, dt_s=2.0)
+    assert str(exc.value) == f'route wall: the truck did not reach the end within {steps} steps'
