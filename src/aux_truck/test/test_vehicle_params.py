@@ -221,3 +221,41 @@ def test_fuel_rate_broadcasts_speed_and_torque_and_is_zero_where_either_is_not_a
                                rtol=1e-12)
     fuel = v.fuel_rate_kg_per_s(np.array([math.nan, 1200 * RPM]), np.array([400.0, math.nan]))
     assert np.array_equal(fuel, [0.0, 0.0])
+
+
+def test_the_generic_truck_read_from_its_directory_against_its_files_read_here():
+    # load_vehicle() without arguments is cached for the process; from its directory the truck is read anew, so every
+    # field is compared here with the files as this test reads them (json and csv, VECTO's units converted).
+    import json
+    from aux_truck.vehicle import _fit_loss
+
+    def body(name):
+        return json.loads((VECTO_DIR / name).read_text(encoding='utf-8-sig'))['Body']
+
+    def table(name):
+        return np.loadtxt(VECTO_DIR / name, delimiter=',', skiprows=1, encoding='utf-8-sig', ndmin=2)
+    v = load_vehicle(VECTO_DIR)
+    veh, eng, gbx = body('40t_Long_Haul_Truck.vveh'), body('40t_Long_Haul_Truck.veng'), body('40t_Long_Haul_Truck.vgbx')
+    axles = veh['AxleConfig']['Axles']
+    assert v.mass_kg == veh['MassMax'] * 1000.0 and v.curb_mass_kg == veh['CurbWeight'] and v.cda_m2 == veh['CdA']
+    assert v.wheel_radius_m == veh['rdyn'] / 1000.0
+    assert v.rolling_resistance == pytest.approx(0.20 * axles[0]['RRCISO'] + 0.25 * axles[1]['RRCISO']
+                                                 + 0.55 * axles[0]['RRCISO'], rel=1e-12)
+    assert axles[0]['RRCISO'] != axles[1]['RRCISO']
+    assert v.axle_ratio == gbx['Gears'][0]['Ratio'] and v.gear_ratios == tuple(g['Ratio'] for g in gbx['Gears'][1:])
+    assert v.idle_speed_rad_per_s == pytest.approx(eng['IdlingSpeed'] * RPM, rel=1e-12)
+    assert v.displacement_m3 == pytest.approx(eng['Displacement'] * 1e-6, rel=1e-12)
+    assert v.engine_inertia_kg_m2 == float(eng.get('Inertia', 0.0)) and v.engine_inertia_kg_m2 > 0.0
+    assert v.traction_interruption_s == float(gbx.get('TracInt', 0.0))
+    fld = table('40t_Long_Haul_Truck.vfld')
+    np.testing.assert_allclose(v.full_load_speed_rad_per_s, fld[:, 0] * RPM, rtol=1e-12)
+    np.testing.assert_array_equal(v.full_load_torque_nm, fld[:, 1])
+    np.testing.assert_array_equal(v.drag_torque_nm, fld[:, 2])
+    assert v.gearbox_loss_indirect == _fit_loss(table('Indirect_Gear.vtlm'))
+    assert v.gearbox_loss_direct == _fit_loss(table('Direct_Gear.vtlm'))
+    assert v.axle_loss == _fit_loss(table('Axle.vtlm')[:, :3])
+    ret = table('Retarder.vrlm')
+    c2, c1, c0 = np.polyfit(ret[:, 0] * RPM, ret[:, 1], 2)
+    np.testing.assert_allclose(v.retarder_drag, (c0, c1, c2), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(v.retarder_drag[0] + v.retarder_drag[1] * ret[:, 0] * RPM
+                               + v.retarder_drag[2] * (ret[:, 0] * RPM) ** 2, ret[:, 1], atol=0.05 * ret[:, 1].max())
