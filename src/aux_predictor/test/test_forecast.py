@@ -273,8 +273,10 @@ def test_the_oracle_is_sure_of_its_start_whatever_the_matcher_was():
 
 class ScriptedStop:
     """
-    A stand-in simulation at a stop: 1 m/s up to the stop, the arrival sample at arrival_mps, standing stand_s from
-    the arrival, then 10 m/s; ``reach_m`` (default: the stop) is as far as it gets before standing. No fuel injected.
+    A stand-in simulation at a stop (no fuel injected anywhere).
+
+    1 m/s up to the stop, the arrival sample at arrival_mps, standing stand_s from the arrival, then 10 m/s;
+    ``reach_m`` (default: the stop) is as far as it gets before standing.
     """
 
     def __init__(self, stop_m, stand_s, arrival_mps=0.0, reach_m=None):
