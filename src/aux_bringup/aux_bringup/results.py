@@ -179,6 +179,30 @@ MECHANICAL_DRIVES = ('mechanical pump at engine speed, viscous-clutch fan and wa
                      'generator under its voltage regulator')
 
 
+# A run whose optimal controller drove more than this share of the route on its fallback after late solves
+# gets a note (run_route prints it on stderr and keeps it in the summary).
+LATE_FALLBACK_NOTE_SHARE = 0.05
+
+
+def late_fallback_note(summary: dict, fallback_reasons, step_s: float, time_budget_s: float) -> str:
+    """
+    One line when late solves handed a large share of the route to the fallback ('' otherwise).
+
+    ``fallback_reasons``: the controller's fallback reason per step ('' while the plan drives). A solve
+    later than the wall-time budget is a property of the machine's load, not of the
+    controller: the figures are then partly the rule-based fallback's.
+    """
+    duration = float(summary.get('duration_s') or 0.0)
+    late_s = step_s * sum(1 for r in fallback_reasons if str(r).startswith('solve late'))
+    if duration <= 0.0 or late_s <= LATE_FALLBACK_NOTE_SHARE * duration:
+        return ''
+    share = 100 * late_s / duration
+    return (f'the optimal controller drove {late_s:.0f} s of the {duration:.0f} s route ({share:.0f} %) '
+            f'on its rule-based fallback after solves later than the {time_budget_s:g} s budget, so these figures are '
+            "partly the fallback's; on a loaded machine pass --time-budget-s 30 for the plan's own "
+            '(doc/controller.md, section 7)')
+
+
 def limits_note(res: dict, summary: dict, controller: str) -> str:
     """
     One paragraph on the time a run spent outside the coolant and SOC limits ('' when none).

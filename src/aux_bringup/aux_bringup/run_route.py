@@ -136,6 +136,13 @@ def _run(args) -> int:
         run['summary']['inputs'].update(run_provenance(route=load_route(args.route)))
     from aux_bringup.results import limits_note, results_from_run, store_run_inputs
     run['summary']['limits_note'] = limits_note(results_from_run(run), run['summary'], args.controller)
+    if args.controller == 'optimal':
+        from aux_bringup.results import late_fallback_note
+        reasons = [st.get('fallback_reason', '') if st.get('fallback_active') else '' for st in run['statuses']]
+        note = late_fallback_note(run['summary'], reasons, settings.problem.step_s, settings.supervision.time_budget_s)
+        run['summary']['late_fallback_note'] = note   # extra: '' unless late solves drove much of the route
+        if note:
+            print(f'run_route: note: {note}', file=sys.stderr)
     if args.json:
         dump_json(run['summary'], args.json)
     else:
