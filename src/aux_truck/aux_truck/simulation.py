@@ -19,7 +19,8 @@ from aux_common.units import G_MPS2, RPM
 from aux_truck.driver import (CREEP_MPS, CRUISE_TAU_S, DECEL_MPS2, DOWNSHIFT_RPM, driver_options, DriverOptions,
                               max_accel_mps2, MIN_CRUISE_RPM, SHIFT_HOLD_S, speed_profile, TORQUE_RESERVE,
                               UPPER_RPM, vacc_deceleration_mps2)
-from aux_truck.powertrain import charge_air_heat_w, gearbox_loss_coef, input_torque_for_output_nm, torque_loss_nm
+from aux_truck.powertrain import (charge_air_heat_w, gearbox_loss_coef, input_torque_for_output_nm, retarder_drag_nm,
+                                  torque_loss_nm)
 from aux_truck.vehicle import load_vehicle, VehicleError, VehicleParams
 
 
@@ -292,9 +293,18 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s, drive
         p_drive = (m_eff * a_rep + f_road) * v_mean
         p_ret = t_ret * w_prop * (v_mean / v if v > 0 else 0.0)
         p_brake = f_brake * v_mean + extra_brake_j / step_dt
-        for key, val in (('t', t), ('s', s), ('v', v), ('a', a_rep), ('grade', grade), ('gear', gear),
+        cut = 1.0 if t_e <= t_drag + 1e-9 else 0.0
+        row_gear = gear
+        if not slipping and w_e < idle:
+            # Below idle in gear (braking to a stop within the step) the clutch opens: the engine idles
+            # in neutral, as at a standstill, and the service brakes take what the engine and the
+            # driveline took from the wheels (the audit's loss terms at this step), so the balance closes.
+            w_prop_audit = 0.5 * (v + v + a_rep * step_dt) / r * ia
+            p_brake += _driveline_loss_w(veh, cg, ca, ratio, w_prop_audit, t_e, p_ret) - t_e * w_prop_audit * ratio
+            row_gear, w_e, t_e, cut = 0, idle, 0.0, 0.0
+        for key, val in (('t', t), ('s', s), ('v', v), ('a', a_rep), ('grade', grade), ('gear', row_gear),
                          ('we', w_e), ('te', t_e), ('pret', p_ret), ('pbrake', p_brake), ('pdrive', p_drive),
-                         ('cut', 1.0 if t_e <= t_drag + 1e-9 else 0.0)):
+                         ('cut', cut)):
             rows[key].append(val)
         s, v, t = s_next, v_next, t + step_dt
     else:
@@ -302,6 +312,15 @@ def _simulate(route, vehicle, dt_s, ambient_temp_degc, s0, v0, duration_s, drive
             raise VehicleError(f'route {route.name}: the truck did not reach the end within {max_steps} steps')
     arrays = {k: np.asarray(vals, dtype=float) for k, vals in rows.items()}
     return _finish_trace(route, veh, arrays, ambient_temp_degc)
+
+
+def _driveline_loss_w(veh, cg, ca, ratio, w_prop, t_e, p_ret) -> float:
+    """Gearbox, retarder drag and axle loss power of one step in gear [W], as the audit recomputes it."""
+    w_gin = w_prop * ratio
+    t_go = (t_e - torque_loss_nm(cg, w_gin, t_e)) * ratio
+    rd = retarder_drag_nm(veh, w_prop)
+    t_p = t_go - (p_ret / w_prop if w_prop > 0.0 else 0.0) - rd
+    return torque_loss_nm(cg, w_gin, t_e) * w_gin + rd * w_prop + torque_loss_nm(ca, w_prop, t_p) * w_prop
 
 
 def _finish_trace(route, veh, arr, ambient_temp_degc) -> VehicleTrace:

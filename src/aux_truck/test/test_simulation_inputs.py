@@ -227,7 +227,8 @@ def test_a_forecast_stands_a_stop_ahead_of_it_and_at_the_start_of_the_route_but_
     assert np.all(on.gear[:20] > 0) and on.distance_m[-1] > 400.0
     for gap_m in (10.0, 1.0, 0.5):                                  # before it: it creeps there and stands
         before = simulate_from(route, 400.0 - gap_m, 0.0, 80.0, vehicle=veh)
-        assert (before.gear == 0).sum() == 30 and np.all(before.distance_m[before.gear == 0] == 400.0), gap_m
+        stood = (before.gear == 0) & (before.speed_mps == 0.0)     # (a step braked to a stop idles in neutral too)
+        assert stood.sum() == 30 and np.all(before.distance_m[stood] == 400.0), gap_m
     start = simulate_route(route, veh)                                # the route's first stop is at 0 m: stood first
     assert np.all(start.gear[:10] == 0) and np.all(start.distance_m[:10] == 0.0) and start.gear[10] > 0
     assert (start.gear == 0).sum() == 40
@@ -278,3 +279,24 @@ def test_a_truck_that_cannot_reach_the_end_is_stopped_after_four_seconds_a_metre
     with pytest.raises(VehicleError) as exc:
         simulate_route(wall, dt_s=2.0)
     assert str(exc.value) == f'route wall: the truck did not reach the end within {steps} steps'
+
+
+def test_a_step_braked_below_idle_in_gear_idles_in_neutral_and_the_engine_never_runs_below_idle():
+    # VECTO Urban Delivery brakes to many stops; in 17 of its steps the step's mean speed in the gear held put the
+    # engine below idle (down to 6.5 rpm) before the clutch opened there.
+    from aux_truck.audit import vehicle_energy_balance
+    from aux_truck.routes import load_route
+    veh = load_vehicle()
+    tr = simulate_route(load_route('vecto_urban_delivery'), veh)
+    idle = veh.idle_speed_rad_per_s
+    assert tr.engine_speed_rad_per_s.min() >= idle - 1e-9
+    opened = (tr.gear == 0) & (tr.speed_mps > 0.0)
+    standing = (tr.gear == 0) & (tr.speed_mps == 0.0)
+    assert opened.sum() >= 10 and standing.sum() > 0
+    assert np.all(tr.acceleration_mps2[opened] < 0.0)            # braking, not driving off
+    assert np.all(tr.engine_torque_nm[opened] == 0.0)
+    assert np.all(tr.fuel_injected[opened] == 1)
+    # the engine idles as it does standing: the same fuel rate
+    np.testing.assert_allclose(tr.fuel_rate_kg_per_s[opened], tr.fuel_rate_kg_per_s[standing][0], rtol=1e-12)
+    # the service brakes took what the engine's drag took before, so the energy balance still closes
+    assert vehicle_energy_balance(tr, veh)['relative_error'] < 0.01
