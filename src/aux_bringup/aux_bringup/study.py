@@ -19,6 +19,7 @@ import json
 import os
 import pathlib
 import platform
+import sys
 import time
 
 from aux_bringup.study_spec import StudySpec
@@ -195,7 +196,7 @@ def _run_missing(missing, keyed, version, cache_dir, tasks_dir, scheduler, worke
 
 def _run_on_cluster(missing, keyed, version, cache_dir, tasks_dir, scheduler, workers, progress, log, done_before):
     from distributed import wait
-    from tqdm import tqdm
+    from aux_bringup.progress import TaskProgress
     client, cluster = connect(scheduler, workers)
     ran = failed = 0
     try:
@@ -204,8 +205,7 @@ def _run_on_cluster(missing, keyed, version, cache_dir, tasks_dir, scheduler, wo
             + (f', dashboard {link}' if link else ', no dashboard (bokeh not installed)'))
         futures, roads = _submit(client, missing, keyed, version, cache_dir)
         pending = set(futures.values())
-        bar = tqdm(total=len(keyed), initial=done_before, desc='tasks', unit='task', disable=not progress,
-                   dynamic_ncols=True)
+        bar = TaskProgress(sys.stderr, len(keyed), initial=done_before, enabled=progress)
         try:
             while pending:
                 try:
@@ -218,10 +218,10 @@ def _run_on_cluster(missing, keyed, version, cache_dir, tasks_dir, scheduler, wo
                     _write_json_atomic(tasks_dir / f'{fut.key}.json', rec)
                     ran += 1
                     failed += rec['status'] != 'ok'
-                    bar.update(1)
+                    bar.finished(rec['status'] != 'ok')
                     fut.release()
                 if progress:
-                    bar.set_postfix(failed=failed, running=_running(client, pending), refresh=True)
+                    bar.set_running(_running(client, pending))
         finally:
             bar.close()
             roads.clear()
@@ -352,5 +352,4 @@ def check_scheduler(address: str) -> None:
 
 
 if __name__ == '__main__':
-    import sys
     sys.exit(main())

@@ -166,3 +166,35 @@ def test_run_graph_progress_is_one_line_on_a_terminal_and_five_in_a_log(tty):
     else:
         assert len(lines) == 5 and '\r' not in stream.text
         assert lines[0].startswith('[run_graph] 0/1000 steps (0 %)') and lines[-1].startswith('[run_graph] 1000/1000')
+
+
+@pytest.mark.parametrize('tty', [True, False])
+def test_study_progress_is_one_bar_on_a_terminal_and_a_line_per_tenth_in_a_log(tty):
+    from aux_bringup.progress import TaskProgress
+    stream, now = _Stream(tty), [100.0]
+    progress = TaskProgress(stream, 40, initial=4, clock=lambda: now[0])     # a restarted study: 4 done before
+    for k in range(36):
+        now[0] += 30.0                                   # a task every 30 s
+        progress.set_running(2)
+        progress.finished(failed=k in (3, 7))
+    progress.close()
+    lines = stream.text.strip('\n').split('\n')
+    if tty:
+        assert len(lines) == 1 and stream.text.count('\r') >= 2 and '40/40' in lines[0]
+        assert 'failed=2' in lines[0]
+    else:
+        assert '\r' not in stream.text
+        assert len(lines) == 9                                        # a line per tenth: 20 %, 30 %, ..., 100 %
+        assert lines[0] == '[study] tasks 8/40 done (20 %), 1 failed, 2 running, about 16.0 min left'
+        assert lines[-1] == '[study] tasks 40/40 done (100 %), 2 failed, 2 running'
+
+
+def test_study_progress_disabled_writes_nothing():
+    from aux_bringup.progress import TaskProgress
+    for tty in (True, False):
+        stream = _Stream(tty)
+        progress = TaskProgress(stream, 3, enabled=False)
+        for _ in range(3):
+            progress.finished(failed=False)
+        progress.close()
+        assert stream.text == ''
