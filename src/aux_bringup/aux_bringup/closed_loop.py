@@ -201,16 +201,9 @@ class MapPredictions:
         except ForecastError:
             return None   # the controller reports 'no prediction' and falls back
         v, delta = fc.external_variables()
-        speed = fc.engine_speed_rad_per_s
-        end_step = None
-        if len(delta) < n_steps:
-            end_step = len(delta)
-            pad = n_steps - len(delta)
-            v = np.vstack([v, np.tile(v[-1], (pad, 1))])
-            delta = np.concatenate([delta, np.ones(pad)])
-            speed = None if speed is None else np.concatenate([speed, np.full(pad, speed[-1])])
-        speed = None if speed is None else speed[:n_steps]
-        data = ExternalSeries(v[:n_steps], delta[:n_steps], ambient, engine_speed_rad_per_s=speed, end_step=end_step)
+        data = ExternalSeries(v, delta, ambient, engine_speed_rad_per_s=fc.engine_speed_rad_per_s)
+        # a forecast shorter than the horizon ends with the route: held, fuel injected, end_step marked
+        data = data.window(0, n_steps, pad_delta=1.0 if len(delta) < n_steps else None)
         return Prediction(t_s, data,
                           'map', float(fc.confidence), float(fc.trusted_horizon_s))
 
