@@ -79,10 +79,12 @@ def _opti_problem(settings: ControllerSettings, params: ControlModelParams, n: i
 
 
 def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float = 10.0,
-                     horizon_s: float = 600.0) -> dict:
+                     horizon_s: float = 600.0, barrier_init: float | None = None) -> dict:
     # The paper's exact terminal condition in both formulations, so they solve the same problem.
     settings = ControllerSettings().replace(horizon_s=horizon_s, control_horizon_s=min(100.0, horizon_s),
                                             terminal='exact')
+    if barrier_init is not None:
+        settings = settings.replace(barrier_init=barrier_init)
     params = ControlModelParams()
     n = settings.problem.n_steps
     shift = int(round(shift_s / settings.problem.step_s))
@@ -95,7 +97,7 @@ def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float 
     solver.prepare()
     construct_s = time.perf_counter() - t_build   # the SX graph and the fatrop instances (hard + soft twin)
     x = np.array([60.0, 0.55])
-    times, iters, fails = [], [], 0
+    times, iters, costs, fails = [], [], [], 0
     first = solver.solve_with_fallback(x, route.window(0, n))
     soft = 0
     for i in range(1, n_solves + 1):
@@ -105,6 +107,7 @@ def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float 
         r = solver.solve_with_fallback(x, route.window(i * shift, n))   # what the controller calls
         times.append(r.solve_time_s)
         iters.append(r.iterations)
+        costs.append(r.cost_s)
         fails += not r.success
         soft += 'soft state bounds' in r.solver
         first = r
@@ -142,6 +145,9 @@ def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float 
         'horizon_s': horizon_s, 'stages': n, 'shift_s': shift_s, 'nlp_construct_s': construct_s,
         'nlp_fatrop_median_ms': float(np.median(t)), 'nlp_fatrop_p99_ms': float(np.percentile(t, 99)),
         'nlp_fatrop_max_ms': float(t.max()), 'nlp_fatrop_median_iterations': float(np.median(iters)),
+        'nlp_fatrop_p99_iterations': float(np.percentile(iters, 99)), 'nlp_fatrop_max_iterations': int(max(iters)),
+        'nlp_fatrop_total_iterations': int(sum(iters)), 'nlp_barrier_init': settings.solver.barrier_init,
+        'nlp_fatrop_total_cost_s': float(np.sum(costs)),   # the summed plan costs J (paper (2)), for comparisons
         'nlp_fatrop_failed_solves': int(fails), 'nlp_fatrop_solves': len(t),
         'nlp_state_constraints': settings.solver.state_constraints, 'nlp_fatrop_soft_state_solves': int(soft),
         'opti_ipopt_mx_median_ms': float(np.median(ot)), 'opti_ipopt_mx_solves': len(ot),
@@ -498,11 +504,6 @@ def bench_controller_scaling(stages=SCALING_STAGES, shift_s: float = 10.0) -> di
     return out
 
 
-if __name__ == '__main__':
-    import json
-    print(json.dumps(bench_controller(), indent=2))
-
-
 def bench_clairvoyant_bound(stages=(1000, 3000), route: str = 'sodertalje_norrkoping') -> dict:
     """
     The whole-route bound's NLP (aux_controller.clairvoyant) on the first stages of a bundled road.
@@ -537,3 +538,20 @@ def bench_clairvoyant_bound(stages=(1000, 3000), route: str = 'sodertalje_norrko
         out[f'bound_{n}_success'] = float(again.success)
         out[f'bound_{n}_peak_rss_mb'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3
     return out
+
+
+if __name__ == '__main__':
+    import argparse
+    import json
+    ap = argparse.ArgumentParser(description='The warm-solve benchmark (bench_controller) alone; JSON on stdout.')
+    ap.add_argument('--solves', type=int, default=50, help='warm solves (default 50)')
+    ap.add_argument('--barrier-init', type=float, default=None,
+                    help="fatrop's initial barrier parameter for the hard problem (default: the settings default)")
+    cli = ap.parse_args()
+    if cli.solves < 1:
+        ap.error(f'--solves must be at least 1, got {cli.solves}')
+    try:
+        figures = bench_controller(n_solves=cli.solves, barrier_init=cli.barrier_init)
+    except ValueError as exc:
+        ap.error(str(exc))
+    print(json.dumps(figures, indent=2))
