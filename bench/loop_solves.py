@@ -145,12 +145,15 @@ def solve_log(statuses, step_s: float, kinds, calls) -> list:
     """
     One row per solve: time [s], class, and its attempts as codes.
 
-    h/s (hard or soft problem), w/c (warm or cold), the iterations, '!' when it failed ('hw61!' then
-    'sw15': the hard warm attempt failed after 61 iterations, the soft one solved in 15).
+    h/s/i (fatrop on the hard or the soft problem, IPOPT), w/c (warm or cold), the iterations, '!' when
+    it failed ('hw61!' then 'sw15': the hard warm attempt failed after 61 iterations, the soft one solved
+    in 15).
     """
+    def code(a):
+        kind = 'i' if a['backend'] == 'ipopt' else ('h' if a['hard'] else 's')
+        return f"{kind}{'w' if a['warm'] else 'c'}{a['iterations']}{'' if a['success'] else '!'}"
     times = [k * step_s for k, st in enumerate(statuses) if st['solved']]
-    return [[t, kind, [f"{'h' if a['hard'] else 's'}{'w' if a['warm'] else 'c'}{a['iterations']}"
-                       f"{'' if a['success'] else '!'}" for a in c]] for t, kind, c in zip(times, kinds, calls)]
+    return [[t, kind, [code(a) for a in c]] for t, kind, c in zip(times, kinds, calls)]
 
 
 def measure(road, settings, plant: str = 'truth') -> dict:

@@ -80,9 +80,10 @@ def test_a_hard_failure_followed_by_a_cold_soft_start_is_no_cold_restart():
 
 def test_the_solve_log_names_each_attempt():
     statuses = _statuses(5, {0: (True, 0.1), 3: (True, 0.1)})
-    calls = [[_attempt(28, warm=False)], [_attempt(61, success=False), _attempt(15, hard=False)]]
+    calls = [[_attempt(28, warm=False)], [_attempt(61, success=False), _attempt(15, hard=False, success=False),
+                                          _attempt(30, hard=False, warm=False, backend='ipopt')]]
     assert loop_solves.solve_log(statuses, 2.0, ['first', 'early'], calls) == [
-        [0.0, 'first', ['hc28']], [6.0, 'early', ['hw61!', 'sw15']]]
+        [0.0, 'first', ['hc28']], [6.0, 'early', ['hw61!', 'sw15!', 'ic30']]]
 
 
 def test_a_log_that_misses_solves_is_refused():
