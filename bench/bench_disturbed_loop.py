@@ -2,7 +2,7 @@
 The closed loop on disturbed drives: the map predictor's variants against the oracle (doc/predictor.md, section 8).
 
     python bench/bench_disturbed_loop.py --bag B --variant map_no_trust [--json F] [--time-budget-s S] [--progress]
-        [--no-estimate-mass]
+        [--no-estimate-mass] [--series F.npz]
     python bench/bench_disturbed_loop.py --table F.json [F.json ...]
 
 Variants: ``oracle`` (the recorded future), ``map`` (traffic factor and trusted horizon, the
@@ -20,6 +20,8 @@ the fallback time, the coolant and SOC ranges, the final SOC) and, on stderr, th
 the solves, every attempt of the fallback chain by solver with its iterations and wall time, and the
 forecasts' wall time. ``--json`` keeps the summary with these statistics and the operating points
 (coolant rise across the engine, least flow, generator power against its rating, buffer power).
+``--series`` keeps the run's series in an .npz file: the loop's columns (``u1`` pump, ``u2`` fan, ...),
+the plant's outputs (prefix ``out_``) and the drive (prefix ``road_``: distance, speed, engine heat, ...).
 ``--table`` prints the comparison table of section 8 from such files: each map variant against the
 oracle run of the same bag.
 """
@@ -114,7 +116,7 @@ class _Progress:
 
 
 def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bool = False,
-        estimate_mass: bool = True) -> dict:
+        estimate_mass: bool = True, series: str | None = None) -> dict:
     from aux_bringup.closed_loop import read_road, run_closed_loop
     from aux_common.road_bag import read_road_bag
     from aux_controller.factory import load_settings
@@ -135,6 +137,8 @@ def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bo
     out = run_closed_loop(road, 'optimal', settings, predictor='oracle' if variant == 'oracle' else 'map',
                           plant='truth', map_route=route, forecaster=forecaster,
                           progress=_Progress() if progress else None, estimate_mass=estimate_mass)
+    if series:
+        save_series(series, out)
     summary = out['summary']
     summary['final_soc'] = float(out['series']['soc'][-1])
     summary['bench'] = {'bag': bag, 'variant': variant, 'estimate_mass': variant != 'oracle' and estimate_mass,
@@ -142,6 +146,19 @@ def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bo
                         'wall_s': time.monotonic() - t0, 'cpu_s': time.process_time() - cpu0,
                         'load_average_end': os.getloadavg()[0], **log.statistics()}
     return summary
+
+
+def save_series(path: str, out: dict) -> None:
+    """The run's columns, the plant's numeric outputs (``out_``) and the drive's samples (``road_``) in one .npz."""
+    import dataclasses
+    import numpy as np
+    arrays = {k: np.asarray(v, dtype=float) for k, v in out['series'].items()}
+    arrays.update({f'out_{k}': np.asarray(v, dtype=float) for k, v in out['outputs'].items()
+                   if k not in ('drive_variant', 'fallback_reason')})
+    trace = out['road'].trace
+    arrays.update({f'road_{f.name}': np.asarray(getattr(trace, f.name), dtype=float)
+                   for f in dataclasses.fields(trace) if f.name != 'route_name'})
+    np.savez_compressed(path, **arrays)
 
 
 def _label(b: dict) -> str:
@@ -217,6 +234,7 @@ def main(argv=None) -> int:
     ap.add_argument('--progress', action='store_true', help='steps, wall time and load on stderr every 30 s')
     ap.add_argument('--no-estimate-mass', dest='estimate_mass', action='store_false',
                     help='map variants: forecast at the assumed mass (default: the online estimate once trusted)')
+    ap.add_argument('--series', default=None, metavar='F.npz', help="keep the run's series in this file")
     ap.add_argument('--table', nargs='+', metavar='JSON', help='print the comparison table of these runs')
     args = ap.parse_args(argv)
     if args.table:
@@ -224,7 +242,7 @@ def main(argv=None) -> int:
         return 0
     if not args.bag or not args.variant:
         ap.error('--bag and --variant are needed (or --table)')
-    s = run(args.bag, args.variant, args.time_budget_s, args.progress, args.estimate_mass)
+    s = run(args.bag, args.variant, args.time_budget_s, args.progress, args.estimate_mass, args.series)
     if args.json:
         with open(args.json, 'w') as f:
             json.dump(s, f, indent=2, default=float)
