@@ -26,6 +26,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help='optimal controller solver (default from config)')
     ap.add_argument('--predictor', choices=['oracle', 'map'], default='oracle',
                     help='oracle: the recorded future; map: GPS fixes matched on the route map')
+    ap.add_argument('--estimate-mass', action=argparse.BooleanOptionalAction, default=None,
+                    help='with --predictor map: forecast at the online mass estimate once trusted (default on, as '
+                         "the predictor node's estimate_mass); --no-estimate-mass: at the assumed vehicle's mass")
     ap.add_argument('--horizon-s', type=float, default=None, help='prediction horizon tp [s] (default 600)')
     ap.add_argument('--control-horizon-s', type=float, default=None, help='control horizon tc [s] (default 100)')
     ap.add_argument('--time-budget-s', type=float, default=None,
@@ -98,6 +101,10 @@ def _settings(args):
 
 def _run(args) -> int:
     from aux_bringup.closed_loop import dump_json, read_road, road_from_route, run_closed_loop, write_run_bag
+    if args.estimate_mass is not None and (args.predictor != 'map' or args.controller != 'optimal'
+                                           or args.horizon_study):
+        raise ValueError(f"--{'' if args.estimate_mass else 'no-'}estimate-mass: only with --controller optimal "
+                         f'--predictor map (the map forecast is what the estimate changes)')
     settings = _settings(args)
     map_route = None
     if args.bag:
@@ -125,7 +132,8 @@ def _run(args) -> int:
     run = run_closed_loop(road, args.controller, settings, predictor=args.predictor, plant=args.plant,
                           clairvoyant_step_s=args.clairvoyant_step_s,
                           clairvoyant_replan_s=args.clairvoyant_replan_s, map_route=map_route,
-                          electrical=args.electrical, progress=progress)
+                          electrical=args.electrical, progress=progress,
+                          estimate_mass=args.estimate_mass is not False)
     if progress is not None:
         progress.close()
     from aux_bringup.results import run_provenance

@@ -49,3 +49,70 @@ def test_run_route_cli_bad_input(tmp_path, capsys):
     assert main(['--bag', str(tmp_path / 'missing'), '--controller', 'optimal']) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'not found' in err[0]
+
+
+HEAVY_KG = 52000.0
+
+
+@pytest.fixture(scope='module')
+def heavy_bag(tmp_path_factory):
+    """The first 240 s of sodertalje_norrkoping driven by a 52 t truck (the map assumes 40 t), as a road bag."""
+    import dataclasses
+    from aux_common.road_bag import write_road_bag
+    from aux_truck.routes import load_route
+    from aux_truck.simulation import simulate_from
+    from aux_truck.vehicle import load_vehicle
+    route = load_route('sodertalje_norrkoping')
+    assumed = load_vehicle()
+    assert assumed.mass_kg == 40000.0
+    trace = simulate_from(route, 0.0, 0.0, 240.0, dataclasses.replace(assumed, mass_kg=HEAVY_KG))
+    path = tmp_path_factory.mktemp('heavy') / 'sodertalje_norrkoping_heavy_240s'
+    write_road_bag(route, trace, path)
+    return path
+
+
+def _heavy_run(bag, tmp_path, *switch):
+    out = tmp_path / f'{len(switch)}.json'
+    rc = main(['--bag', str(bag), '--controller', 'optimal', '--predictor', 'map', '--horizon-s', '60',
+               '--control-horizon-s', '30', '--time-budget-s', '60', '--json', str(out), '--no-progress',
+               '--no-figure', *switch])
+    assert rc == 0
+    return json.loads(out.read_text())
+
+
+@pytest.mark.parametrize('switch, expected', [((), True), (('--estimate-mass',), True),
+                                              (('--no-estimate-mass',), False)])
+def test_run_route_estimate_mass_switch_is_handed_to_the_loop(route_profile_bag, monkeypatch, switch, expected):
+    """The loop is stopped at its call: what run_route handed it (default on, as the predictor node's setting)."""
+    import aux_bringup.closed_loop as closed_loop
+    seen = []
+
+    def stop(*args, **kwargs):
+        seen.append(kwargs.get('estimate_mass'))
+        raise ValueError('stopped at the loop')
+    monkeypatch.setattr(closed_loop, 'run_closed_loop', stop)
+    assert main(['--bag', str(route_profile_bag), '--controller', 'optimal', '--predictor', 'map', '--no-progress',
+                 '--no-figure', *switch]) == 2
+    assert seen == [expected]
+
+
+@pytest.mark.slow
+def test_run_route_estimate_mass_switch_reaches_the_map_forecast(heavy_bag, tmp_path):
+    """On by default: the forecasts use the 52 t estimate once trusted; --no-estimate-mass: no estimate at all."""
+    on = _heavy_run(heavy_bag, tmp_path)
+    off = _heavy_run(heavy_bag, tmp_path, '--no-estimate-mass')
+    assert on['inputs']['estimate_mass'] is True and off['inputs']['estimate_mass'] is False
+    m = on['mass_estimate']
+    assert m['trusted'] and m['assumed_kg'] == 40000.0 and m['forecasts_with_estimate'] > 0
+    assert m['mass_kg'] == pytest.approx(HEAVY_KG, rel=0.02)
+    assert m['in_use_kg']['min'] == pytest.approx(HEAVY_KG, rel=0.02) and m['in_use_from_s'] < 200.0
+    assert off['mass_estimate'] is None
+    assert on['energy_from_engine_kwh'] != off['energy_from_engine_kwh']
+
+
+@pytest.mark.parametrize('args', [['--predictor', 'oracle', '--controller', 'optimal', '--no-estimate-mass'],
+                                  ['--predictor', 'map', '--controller', 'rule_based', '--estimate-mass']])
+def test_run_route_estimate_mass_without_the_map_forecast_is_refused(route_profile_bag, args, capsys):
+    assert main(['--bag', str(route_profile_bag), *args, '--no-progress', '--no-figure']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'estimate-mass: only with --controller optimal --predictor map' in err[0], err
