@@ -9,9 +9,10 @@ of the engine's heat into the coolant, the radiator's heat, the coolant flow aga
 (as a share of the pump's full flow: the commanded u1 of the electric variant, doc/plant.md), the fan and the ambient.
 At the point where the coolant enters the stretch: the heat balance of the coolant and the radiator's heat at the same
 state with u1 at the controller's least (``pump_min``) and at 0, the fan at ``fan_min``. Then the truth plant is driven
-again from the run's state ``--lead-s`` before the stretch to its end with the most heat-keeping commands the
-controller may give (u1 = pump_min, fan = fan_min) and with u1 = 0 (all of the pump's flow through the bypass): if
-the coolant still falls below the limit, no plan of the controller's could have held it.
+again, to the stretch's end, with the most heat-keeping commands the controller may give (u1 = pump_min, fan =
+fan_min) from the run's state ``--lead-s`` before the stretch and from its entry, and with u1 = 0 (all of the pump's
+flow through the bypass, below the controller's bound) from its entry: if the coolant still falls below the limit
+with u1 = pump_min from before the stretch, no plan within the controller's bounds could have held it.
 """
 from __future__ import annotations
 
@@ -38,12 +39,12 @@ def _plant_at(plant, z, k: int):
     return plant
 
 
-def _hold(plant, z, road, k0: int, k1: int, u1: float, u2: float, limit_degc: float) -> dict:
-    """Drive the plant from step k0 to k1 with (u1, u2, generator 0) held; the coolant's least and time below."""
+def _hold(plant, z, road, k0: int, k1: int, u1: float, u2: float, limit_degc: float, max_degc: float) -> dict:
+    """Drive the plant from step k0 to k1 with (u1, u2, generator 0) held; the coolant's range and time outside."""
     _plant_at(plant, z, k0)
     temps = np.array([plant.step(1.0, road.sample(k), (u1, u2, 0.0)).coolant_temp_degc for k in range(k0, k1)])
-    return {'u1': u1, 'fan': u2, 'coolant_min_degc': float(temps.min()),
-            'below_limit_s': int(np.sum(temps < limit_degc))}
+    return {'u1': u1, 'fan': u2, 'coolant_min_degc': float(temps.min()), 'coolant_max_degc': float(temps.max()),
+            'below_limit_s': int(np.sum(temps < limit_degc)), 'above_limit_s': int(np.sum(temps > max_degc))}
 
 
 def analyse(bag: str, series_path: str, lead_s: float = 600.0) -> dict:
@@ -89,8 +90,9 @@ def analyse(bag: str, series_path: str, lead_s: float = 600.0) -> dict:
             'ambient_degc': float(z['out_ambient_temp_degc'][a]), 'speed_kmh': float(trace.speed_mps[a]) * 3.6,
             'engine_speed_rpm': float(trace.engine_speed_rad_per_s[a]) * 30 / np.pi,
             'fuel_injected': bool(trace.fuel_injected[a] > 0.5)})
-        k0 = max(1, int(a - lead_s))
-        k1 = int(min(len(road), b + 60))
+        k0, k1 = max(1, int(a - lead_s)), int(b)
+        held = [dict(_hold(plant, z, road, k, k1, u1, p.fan_min, limit, p.coolant_max_degc), from_s=float(k))
+                for k, u1 in ((k0, p.pump_min), (int(a), p.pump_min), (int(a), 0.0))]
         rows.append({
             'from_s': float(a), 'to_s': float(b), 'duration_s': float(b - a),
             'from_km': float(km[a]), 'to_km': float(km[b - 1]), 'coolant_min_degc': float(temp[sl].min()),
@@ -105,9 +107,7 @@ def analyse(bag: str, series_path: str, lead_s: float = 600.0) -> dict:
             'fan_mean': float(np.mean(z['out_fan_speed'][sl])),
             'ambient_degc_mean': float(np.mean(z['out_ambient_temp_degc'][sl])),
             'entry': entry,
-            'held_from_s': float(k0), 'held_to_s': float(k1),
-            'held': [_hold(plant, z, road, k0, k1, p.pump_min, p.fan_min, limit),
-                     _hold(plant, z, road, k0, k1, 0.0, p.fan_min, limit)],
+            'held_to_s': float(k1), 'held': held,
         })
     return {'series': series_path, 'bag': bag, 'limit_degc': limit, 'below_s': int(np.sum(temp < limit)),
             'pump_full_flow_kg_per_s': m_full, 'pump_min': p.pump_min, 'fan_min': p.fan_min, 'stretches': rows}
