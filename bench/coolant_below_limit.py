@@ -1,7 +1,8 @@
 """
 Where along a closed-loop run the coolant falls below its lower limit, and whether any command could have held it.
 
-    python bench/coolant_below_limit.py --bag B --series RUN.npz [RUN.npz ...] [--lead-s 600] [--json F]
+    python bench/coolant_below_limit.py --bag B --series RUN.npz [RUN.npz ...] [--lead-s 600] [--hold-from-km KM]
+        [--json F]
 
 RUN.npz: ``bench/bench_disturbed_loop.py --series`` of a run on the road bag B (doc/predictor.md, section 8). For each
 stretch below ``coolant_min_degc`` (70 degC): its time, distance, the road (speed, grade, fuel), and the means over it
@@ -13,6 +14,9 @@ again, to the stretch's end, with the most heat-keeping commands the controller 
 fan_min) from the run's state ``--lead-s`` before the stretch and from its entry, and with u1 = 0 (all of the pump's
 flow through the bypass, below the controller's bound) from its entry: if the coolant still falls below the limit
 with u1 = pump_min from before the stretch, no plan within the controller's bounds could have held it.
+``--hold-from-km``: one more such run with u1 = pump_min, from where the drive reaches that distance (a
+disturbance's start). ``min_commands_since_s``: since when the run itself held u1 and the fan at their least
+without a break (to within 0.0005 and 0.005).
 """
 from __future__ import annotations
 
@@ -47,7 +51,7 @@ def _hold(plant, z, road, k0: int, k1: int, u1: float, u2: float, limit_degc: fl
             'below_limit_s': int(np.sum(temps < limit_degc)), 'above_limit_s': int(np.sum(temps > max_degc))}
 
 
-def analyse(bag: str, series_path: str, lead_s: float = 600.0) -> dict:
+def analyse(bag: str, series_path: str, lead_s: float = 600.0, hold_from_km: float | None = None) -> dict:
     from aux_bringup.closed_loop import read_road
     from aux_controller.factory import load_settings
     from aux_plant import cooling
@@ -69,6 +73,8 @@ def analyse(bag: str, series_path: str, lead_s: float = 600.0) -> dict:
     limit = p.coolant_min_degc
     trace = road.trace
     km = np.asarray(road.distance_m) / 1e3
+    at_min = ((z['out_radiator_coolant_flow_kg_per_s'] / m_full <= p.pump_min + 5e-4)
+              & (z['out_fan_speed'] <= p.fan_min + 5e-3))
     rows = []
     for a, b in _stretches(temp < limit):
         sl = slice(a, b)
@@ -93,6 +99,14 @@ def analyse(bag: str, series_path: str, lead_s: float = 600.0) -> dict:
         k0, k1 = max(1, int(a - lead_s)), int(b)
         held = [dict(_hold(plant, z, road, k, k1, u1, p.fan_min, limit, p.coolant_max_degc), from_s=float(k))
                 for k, u1 in ((k0, p.pump_min), (int(a), p.pump_min), (int(a), 0.0))]
+        if hold_from_km is not None:
+            k = max(1, int(np.searchsorted(km, hold_from_km)))
+            if k < a:
+                held.append(dict(_hold(plant, z, road, k, k1, p.pump_min, p.fan_min, limit, p.coolant_max_degc),
+                                 from_s=float(k)))
+        since = int(a)
+        while since > 0 and at_min[since - 1]:
+            since -= 1
         rows.append({
             'from_s': float(a), 'to_s': float(b), 'duration_s': float(b - a),
             'from_km': float(km[a]), 'to_km': float(km[b - 1]), 'coolant_min_degc': float(temp[sl].min()),
@@ -106,7 +120,8 @@ def analyse(bag: str, series_path: str, lead_s: float = 600.0) -> dict:
             'radiator_share_u1_mean': float(np.mean(z['out_radiator_coolant_flow_kg_per_s'][sl])) / m_full,
             'fan_mean': float(np.mean(z['out_fan_speed'][sl])),
             'ambient_degc_mean': float(np.mean(z['out_ambient_temp_degc'][sl])),
-            'entry': entry,
+            'entry': entry, 'min_commands_since_s': float(since), 'min_commands_since_km': float(km[since]),
+            'coolant_at_min_commands_since_degc': float(temp[since - 1]) if since > 0 else None,
             'held_to_s': float(k1), 'held': held,
         })
     return {'series': series_path, 'bag': bag, 'limit_degc': limit, 'below_s': int(np.sum(temp < limit)),
@@ -123,10 +138,12 @@ def main(argv=None) -> int:
     ap.add_argument('--series', nargs='+', required=True, metavar='RUN.npz')
     ap.add_argument('--lead-s', type=float, default=600.0,
                     help='the held commands start this long before each stretch [s] (default 600, the horizon)')
+    ap.add_argument('--hold-from-km', type=float, default=None,
+                    help='also hold u1 = pump_min from where the drive reaches this distance [km]')
     ap.add_argument('--json', default=None)
     args = ap.parse_args(argv)
     try:
-        result = [analyse(args.bag, s, args.lead_s) for s in args.series]
+        result = [analyse(args.bag, s, args.lead_s, args.hold_from_km) for s in args.series]
     except (ValueError, OSError, KeyError) as exc:
         print(f'coolant_below_limit: error: {exc}', file=sys.stderr)
         return 2
