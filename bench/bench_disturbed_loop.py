@@ -17,11 +17,12 @@ the load, not the prediction).
 
 One run prints one Markdown row (energy, the SOC-corrected energy, fuel, the time outside the limits,
 the fallback time, the coolant and SOC ranges, the final SOC) and, on stderr, the solver's statistics:
-the solves, every attempt of the fallback chain by solver with its iterations and wall time, and the
-forecasts' wall time. ``--json`` keeps the summary with these statistics and the operating points
+the solves, every attempt of the fallback chain by solver with its iterations and wall time, the
+forecasts' wall time and their trusted horizons (how many were cut short of the whole horizon).
+``--json`` keeps the summary with these statistics and the operating points
 (coolant rise across the engine, least flow, generator power against its rating, buffer power).
-``--series`` keeps the run's series in an .npz file: the loop's columns (``u1`` pump, ``u2`` fan, ...),
-the plant's outputs (prefix ``out_``) and the drive (prefix ``road_``: distance, speed, engine heat, ...).
+``--series`` keeps the run's series in an .npz file: the loop's columns (``u1`` the pump speed as run, ``u2`` the fan,
+...), the plant's outputs (prefix ``out_``) and the drive (prefix ``road_``: distance, speed, engine heat, ...).
 ``--table`` prints the comparison table of section 8 from such files: each map variant against the
 oracle run of the same bag.
 """
@@ -44,6 +45,7 @@ class SolveLog:
         self.attempts = []     # (solver, instance, success, iterations, wall s, status)
         self.solves = []       # (solver of the result, success, iterations, wall s of all attempts, n attempts)
         self.forecast_s = []
+        self.trusted_s = []    # each forecast's trusted horizon (inf: all of it)
 
     def install(self):
         from aux_controller import nlp
@@ -67,7 +69,9 @@ class SolveLog:
         def logged_forecast(self, *args, **kwargs):
             t0 = time.perf_counter()
             try:
-                return forecast(self, *args, **kwargs)
+                fc = forecast(self, *args, **kwargs)
+                log.trusted_s.append(float(fc.trusted_horizon_s))
+                return fc
             finally:
                 log.forecast_s.append(time.perf_counter() - t0)
 
@@ -98,7 +102,16 @@ class SolveLog:
             'attempts': dict(by), 'failed_statuses': dict(statuses),
             'forecasts': len(self.forecast_s), 'forecast_wall_s': {'total': sum(self.forecast_s),
                                                                    'max': max(self.forecast_s, default=None)},
+            'trusted_horizon_s': _trusted(self.trusted_s),
         }
+
+
+def _trusted(values) -> dict:
+    """The forecasts' trusted horizons: how many were cut short, and the shortest and median of those."""
+    import math
+    cut = sorted(v for v in values if math.isfinite(v))
+    return {'forecasts': len(values), 'cut_short': len(cut), 'min': cut[0] if cut else None,
+            'median': cut[len(cut) // 2] if cut else None}
 
 
 class _Progress:
@@ -249,7 +262,8 @@ def main(argv=None) -> int:
     b = s['bench']
     print(f"[bench_disturbed_loop] {b['solves']} solves ({b['solves_failed']} failed, {b['solves_with_retries']} "
           f"with retries), solve wall {b['solve_wall_s']['total']:.0f} s, forecasts {b['forecasts']} in "
-          f"{b['forecast_wall_s']['total']:.0f} s, run {b['wall_s']:.0f} s wall / {b['cpu_s']:.0f} s CPU, "
+          f"{b['forecast_wall_s']['total']:.0f} s ({b['trusted_horizon_s']['cut_short']} trusted less than the "
+          f"horizon), run {b['wall_s']:.0f} s wall / {b['cpu_s']:.0f} s CPU, "
           f"load {b['load_average_end']:.1f}", file=sys.stderr)
     for name, a in sorted(b['attempts'].items()):
         print(f"[bench_disturbed_loop]   {name}: {a['n']} ({a['failed']} failed), iterations max "
