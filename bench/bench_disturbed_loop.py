@@ -255,7 +255,12 @@ def main(argv=None) -> int:
         return 0
     if not args.bag or not args.variant:
         ap.error('--bag and --variant are needed (or --table)')
-    s = run(args.bag, args.variant, args.time_budget_s, args.progress, args.estimate_mass, args.series)
+    from aux_common.bagio import BagError
+    try:
+        s = run(args.bag, args.variant, args.time_budget_s, args.progress, args.estimate_mass, args.series)
+    except (ValueError, OSError, BagError) as exc:
+        print(f'bench_disturbed_loop: error: {exc}', file=sys.stderr)
+        return 2
     if args.json:
         with open(args.json, 'w') as f:
             json.dump(s, f, indent=2, default=float)
