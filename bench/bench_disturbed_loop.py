@@ -2,7 +2,7 @@
 The closed loop on disturbed drives: the map predictor's variants against the oracle (doc/predictor.md, section 8).
 
     python bench/bench_disturbed_loop.py --bag B --variant map_no_trust [--json F] [--time-budget-s S] [--progress]
-        [--no-estimate-mass]
+        [--no-estimate-mass] [--series F.npz]
     python bench/bench_disturbed_loop.py --table F.json [F.json ...]
 
 Variants: ``oracle`` (the recorded future), ``map`` (traffic factor and trusted horizon, the
@@ -17,9 +17,12 @@ the load, not the prediction).
 
 One run prints one Markdown row (energy, the SOC-corrected energy, fuel, the time outside the limits,
 the fallback time, the coolant and SOC ranges, the final SOC) and, on stderr, the solver's statistics:
-the solves, every attempt of the fallback chain by solver with its iterations and wall time, and the
-forecasts' wall time. ``--json`` keeps the summary with these statistics and the operating points
+the solves, every attempt of the fallback chain by solver with its iterations and wall time, the
+forecasts' wall time and their trusted horizons (how many were cut short of the whole horizon).
+``--json`` keeps the summary with these statistics and the operating points
 (coolant rise across the engine, least flow, generator power against its rating, buffer power).
+``--series`` keeps the run's series in an .npz file: the loop's columns (``u1`` the pump speed as run, ``u2`` the fan,
+...), the plant's outputs (prefix ``out_``) and the drive (prefix ``road_``: distance, speed, engine heat, ...).
 ``--table`` prints the comparison table of section 8 from such files: each map variant against the
 oracle run of the same bag.
 """
@@ -42,6 +45,7 @@ class SolveLog:
         self.attempts = []     # (solver, instance, success, iterations, wall s, status)
         self.solves = []       # (solver of the result, success, iterations, wall s of all attempts, n attempts)
         self.forecast_s = []
+        self.trusted_s = []    # each forecast's trusted horizon (inf: all of it)
 
     def install(self):
         from aux_controller import nlp
@@ -65,7 +69,9 @@ class SolveLog:
         def logged_forecast(self, *args, **kwargs):
             t0 = time.perf_counter()
             try:
-                return forecast(self, *args, **kwargs)
+                fc = forecast(self, *args, **kwargs)
+                log.trusted_s.append(float(fc.trusted_horizon_s))
+                return fc
             finally:
                 log.forecast_s.append(time.perf_counter() - t0)
 
@@ -96,7 +102,16 @@ class SolveLog:
             'attempts': dict(by), 'failed_statuses': dict(statuses),
             'forecasts': len(self.forecast_s), 'forecast_wall_s': {'total': sum(self.forecast_s),
                                                                    'max': max(self.forecast_s, default=None)},
+            'trusted_horizon_s': _trusted(self.trusted_s),
         }
+
+
+def _trusted(values) -> dict:
+    """The forecasts' trusted horizons: how many were cut short, and the shortest and median of those."""
+    import math
+    cut = sorted(v for v in values if math.isfinite(v))
+    return {'forecasts': len(values), 'cut_short': len(cut), 'min': cut[0] if cut else None,
+            'median': cut[len(cut) // 2] if cut else None}
 
 
 class _Progress:
@@ -114,7 +129,7 @@ class _Progress:
 
 
 def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bool = False,
-        estimate_mass: bool = True) -> dict:
+        estimate_mass: bool = True, series: str | None = None) -> dict:
     from aux_bringup.closed_loop import read_road, run_closed_loop
     from aux_common.road_bag import read_road_bag
     from aux_controller.factory import load_settings
@@ -135,6 +150,8 @@ def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bo
     out = run_closed_loop(road, 'optimal', settings, predictor='oracle' if variant == 'oracle' else 'map',
                           plant='truth', map_route=route, forecaster=forecaster,
                           progress=_Progress() if progress else None, estimate_mass=estimate_mass)
+    if series:
+        save_series(series, out)
     summary = out['summary']
     summary['final_soc'] = float(out['series']['soc'][-1])
     summary['bench'] = {'bag': bag, 'variant': variant, 'estimate_mass': variant != 'oracle' and estimate_mass,
@@ -142,6 +159,19 @@ def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bo
                         'wall_s': time.monotonic() - t0, 'cpu_s': time.process_time() - cpu0,
                         'load_average_end': os.getloadavg()[0], **log.statistics()}
     return summary
+
+
+def save_series(path: str, out: dict) -> None:
+    """The run's columns, the plant's numeric outputs (``out_``) and the drive's samples (``road_``) in one .npz."""
+    import dataclasses
+    import numpy as np
+    arrays = {k: np.asarray(v, dtype=float) for k, v in out['series'].items()}
+    arrays.update({f'out_{k}': np.asarray(v, dtype=float) for k, v in out['outputs'].items()
+                   if k not in ('drive_variant', 'fallback_reason')})
+    trace = out['road'].trace
+    arrays.update({f'road_{f.name}': np.asarray(getattr(trace, f.name), dtype=float)
+                   for f in dataclasses.fields(trace) if f.name != 'route_name'})
+    np.savez_compressed(path, **arrays)
 
 
 def _label(b: dict) -> str:
@@ -217,6 +247,7 @@ def main(argv=None) -> int:
     ap.add_argument('--progress', action='store_true', help='steps, wall time and load on stderr every 30 s')
     ap.add_argument('--no-estimate-mass', dest='estimate_mass', action='store_false',
                     help='map variants: forecast at the assumed mass (default: the online estimate once trusted)')
+    ap.add_argument('--series', default=None, metavar='F.npz', help="keep the run's series in this file")
     ap.add_argument('--table', nargs='+', metavar='JSON', help='print the comparison table of these runs')
     args = ap.parse_args(argv)
     if args.table:
@@ -224,14 +255,20 @@ def main(argv=None) -> int:
         return 0
     if not args.bag or not args.variant:
         ap.error('--bag and --variant are needed (or --table)')
-    s = run(args.bag, args.variant, args.time_budget_s, args.progress, args.estimate_mass)
+    from aux_common.bagio import BagError
+    try:
+        s = run(args.bag, args.variant, args.time_budget_s, args.progress, args.estimate_mass, args.series)
+    except (ValueError, OSError, BagError) as exc:
+        print(f'bench_disturbed_loop: error: {exc}', file=sys.stderr)
+        return 2
     if args.json:
         with open(args.json, 'w') as f:
             json.dump(s, f, indent=2, default=float)
     b = s['bench']
     print(f"[bench_disturbed_loop] {b['solves']} solves ({b['solves_failed']} failed, {b['solves_with_retries']} "
           f"with retries), solve wall {b['solve_wall_s']['total']:.0f} s, forecasts {b['forecasts']} in "
-          f"{b['forecast_wall_s']['total']:.0f} s, run {b['wall_s']:.0f} s wall / {b['cpu_s']:.0f} s CPU, "
+          f"{b['forecast_wall_s']['total']:.0f} s ({b['trusted_horizon_s']['cut_short']} trusted less than the "
+          f"horizon), run {b['wall_s']:.0f} s wall / {b['cpu_s']:.0f} s CPU, "
           f"load {b['load_average_end']:.1f}", file=sys.stderr)
     for name, a in sorted(b['attempts'].items()):
         print(f"[bench_disturbed_loop]   {name}: {a['n']} ({a['failed']} failed), iterations max "
