@@ -143,17 +143,19 @@ def run_graph(args) -> dict:
     wall_s = time.monotonic() - t_start
     from aux_bringup.results import limits_note, load_results, store_run_inputs
     res = load_results(out_bag)
-    summary = summary_from_results(out_bag, res=res, inputs={
-        'bag': str(bag), 'controller': args.controller, 'solver': args.solver, 'predictor': args.predictor,
-        'horizon_s': args.horizon_s, 'control_horizon_s': args.control_horizon_s, 'time_budget_s': args.time_budget_s,
-        'mode': 'graph'})
     from aux_bringup.results import run_provenance
-    from aux_controller.factory import load_settings
+    from aux_controller.factory import apply_electrical, drive_variant, fitted_model, load_settings
     changes = {'solver': args.solver, 'horizon_s': float(args.horizon_s),
                'control_horizon_s': float(args.control_horizon_s)}
     if args.time_budget_s is not None:
         changes['time_budget_s'] = float(args.time_budget_s)
-    summary['inputs']['settings'] = load_settings(None, **changes).parameters()   # what the controller node runs
+    # what the controller node runs: its settings with its electrical variant applied (controller_node)
+    settings = apply_electrical(load_settings(None, **changes), fitted_model())[0]
+    summary = summary_from_results(out_bag, res=res, inputs={
+        'bag': str(bag), 'controller': args.controller, 'solver': args.solver, 'predictor': args.predictor,
+        'horizon_s': args.horizon_s, 'control_horizon_s': args.control_horizon_s, 'time_budget_s': args.time_budget_s,
+        'mode': 'graph', 'drive_variant': drive_variant(args.controller), 'electrical': settings.problem.electrical,
+        'settings': settings.parameters()})
     summary['inputs'].update(run_provenance(road_bag=bag))
     summary['limits_note'] = limits_note(res, summary, args.controller)
     store_run_inputs(out_bag, summary['inputs'])

@@ -3,13 +3,15 @@
 
 Each DIR is a results bag, or a folder whose sub-folders are results bags (as `run_graph --output`
 writes them). Per controller: energy taken from the engine for pump, fan and generator while fuel
-is injected, its fuel, the saving against `traditional` and `rule_based`, coolant temperature and
-state-of-charge ranges, constraint-violation and fallback time, solve times. Plots: temperature,
-pump and fan, state of charge, generator with the delta bar, accumulated energy from the engine,
-each controller against `traditional`, in the layout of the paper's Figures 14 and 15, against
-the distance along the route under the road's altitude. A note says how long each run was outside
-the coolant and SOC limits and why. With ``--sensitivity DIR`` (a ``sensitivity --output``
-directory) the report adds what the saving depends on: the sensitivity table and its tornado plot.
+is injected (corrected for the buffer's charge at the end, as run_route's summaries, when every
+run's stored inputs name its buffer and generator), its fuel, the saving against `traditional` and
+`rule_based`, coolant temperature and state-of-charge ranges, constraint-violation and fallback
+time, solve times. Plots: temperature, pump and fan, state of charge, generator with the delta bar,
+accumulated energy from the engine, each controller against `traditional`, in the layout of the
+paper's Figures 14 and 15, against the distance along the route under the road's altitude. A note
+says how long each run was outside the coolant and SOC limits and why. With ``--sensitivity DIR``
+(a ``sensitivity --output`` directory) the report adds what the saving depends on: the sensitivity
+table and its tornado plot.
 """
 from __future__ import annotations
 
@@ -46,18 +48,38 @@ TABLE_HEADER = ('run', 'energy from engine [kWh]', 'fuel [l]', 'saving vs tradit
                 'fallback [s]', 'solve median / p99 [ms]')
 
 
+CORRECTED = 'energy_from_engine_soc_corrected_kwh'
+
+
+def energy_key(rows) -> str:
+    """
+    The energy the table compares: corrected for the buffer's charge at the end when every run has it.
+
+    A run that ends with more charge than it started with has bought it with engine energy; uncorrected, that
+    charge would count against it, and a run that empties the buffer would look cheaper than it is.
+    """
+    return CORRECTED if rows and all(r.get(CORRECTED) is not None for r in rows) else 'energy_from_engine_kwh'
+
+
+def table_header(rows) -> tuple[str, ...]:
+    """TABLE_HEADER, its energy column named for the energy it holds."""
+    label = 'energy from engine, SOC-corrected [kWh]' if energy_key(rows) == CORRECTED else TABLE_HEADER[1]
+    return (TABLE_HEADER[0], label) + TABLE_HEADER[2:]
+
+
 def table_rows(rows) -> list[tuple[str, ...]]:
     """The cells of the summary table, one tuple per run (savings against traditional and rule_based)."""
+    key = energy_key(rows)
     by = {r['controller']: r for r in rows}
-    ref_t = by.get('traditional', {}).get('energy_from_engine_kwh')
-    ref_r = by.get('rule_based', {}).get('energy_from_engine_kwh')
+    ref_t = by.get('traditional', {}).get(key)
+    ref_r = by.get('rule_based', {}).get(key)
 
     def saving(e, ref):
         return None if not ref else 100.0 * (1.0 - e / ref)
 
     out = []
     for r in rows:
-        e = r['energy_from_engine_kwh']
+        e = r[key]
         st = r['solve_time_ms']
         cold = r.get('cold_running')
         out.append((r['run'], f'{e:.3f}', f"{r['fuel_l']:.2f}", _fmt(saving(e, ref_t), 1), _fmt(saving(e, ref_r), 1),
@@ -74,8 +96,8 @@ def cold_running_note(rows) -> str:
     if not cold:
         return ''
     ref = cold[0]['cold_running']['reference_degc']
-    parts = [f"{r['run']} {r['energy_from_engine_kwh'] + r['cold_running']['extra_friction_kwh']:.3f} kWh"
-             for r in cold]
+    key = energy_key(rows)
+    parts = [f"{r['run']} {r[key] + r['cold_running']['extra_friction_kwh']:.3f} kWh" for r in cold]
     return ("\nThe energy column does not count the engine's extra friction while the coolant is below "
             f'{ref:g} degC (the warm engine of the fuel map; estimated, doc/truck.md section 17). '
             'With it: ' + ', '.join(parts) + '.\n')
@@ -83,7 +105,7 @@ def cold_running_note(rows) -> str:
 
 def markdown_table(rows) -> str:
     """The summary table as Markdown, its columns padded so that it also reads as plain text."""
-    cells = [TABLE_HEADER] + table_rows(rows)
+    cells = [table_header(rows)] + table_rows(rows)
     width = [max(len(c[i]) for c in cells) for i in range(len(TABLE_HEADER))]
 
     def line(c):

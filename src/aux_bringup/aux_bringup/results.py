@@ -64,8 +64,43 @@ def summary_from_results(path, inputs=None, res=None) -> dict:
         raise ValueError(f'{path}: the results bag holds {len(plant["t_s"])} plant states; need at least 2')
     dist = np.interp(plant['t_s'], veh['t_s'], veh['distance_m']) if len(veh['t_s']) else np.zeros(len(plant['t_s']))
     solves = [s for s, solved in zip(res['status']['solve_time_s'], res['status']['solved']) if solved]
-    return summarize_run(plant['t_s'], dist, plant['coolant_temp_degc'], plant['soc'], plant['energy_from_engine_j'],
-                         plant['fallback_active'], solves, inputs=inputs, **step_powers(plant, veh))
+    summary = summarize_run(plant['t_s'], dist, plant['coolant_temp_degc'], plant['soc'], plant['energy_from_engine_j'],
+                            plant['fallback_active'], solves, inputs=inputs, **step_powers(plant, veh))
+    summary.update(soc_corrected_energies(summary, float(plant['soc'][0]), float(plant['soc'][-1]), inputs or {}))
+    return summary
+
+
+def soc_corrected_energies(summary: dict, soc0: float, soc_end: float, inputs: dict) -> dict:
+    """
+    The run's energies corrected for the buffer's charge at the end, as the in-process summary has them.
+
+    The engine energy that brings the buffer back to its initial charge, (soc0 - soc_end) E / eta, is added
+    (E the truth plant's buffer energy of the run's drive and electrical variant, eta the controller's generator
+    efficiency for that variant, both from the stored inputs). {} when the inputs do not say enough (no
+    settings, or the control model as the plant).
+    """
+    settings = inputs.get('settings') or {}
+    eff = settings.get('generator_efficiency')
+    variant = inputs.get('drive_variant')
+    if variant is None and inputs.get('controller'):
+        from aux_controller.factory import drive_variant
+        try:
+            variant = drive_variant(str(inputs['controller']))
+        except (KeyError, ValueError):
+            variant = None
+    if not eff or variant is None or str(inputs.get('plant', '')).startswith('STAND-IN'):
+        return {}
+    from aux_plant.plant_params import load_plant_params
+    electrical = inputs.get('electrical', settings.get('electrical')) or None
+    soc_fix_j = (soc0 - soc_end) * load_plant_params(variant, electrical=electrical)['buffer.capacity_j'] / eff
+    out = {'soc_end': soc_end,
+           'energy_from_engine_soc_corrected_kwh': summary['energy_from_engine_kwh'] + soc_fix_j / 3.6e6,
+           'energy_from_engine_paper_soc_corrected_kwh': summary['energy_from_engine_paper_kwh'] + soc_fix_j / 3.6e6}
+    if summary.get('cold_running'):
+        cold = summary['cold_running']
+        out['cold_running'] = {**cold, 'energy_soc_corrected_kwh':
+                               out['energy_from_engine_soc_corrected_kwh'] + cold['extra_friction_kwh']}
+    return out
 
 
 def step_powers(plant: dict, veh: dict) -> dict:

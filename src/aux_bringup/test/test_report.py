@@ -102,14 +102,41 @@ def test_both_summary_files_name_route_length_duration_settings_and_version(resu
     assert [f.name for f in figures] == ['rule_based_run.png'] and figures[0].stat().st_size > 10000
 
 
-def test_both_saving_columns_are_filled(results_dir):
+def test_both_saving_columns_are_filled_from_the_soc_corrected_energies(results_dir):
     report.build_report([str(results_dir)], results_dir / 'report3')
     rows = {r['controller']: r for r in json.loads((results_dir / 'report3' / 'summary.json').read_text())}
     cells = dict(zip([r['run'] for r in rows.values()], report.table_rows(list(rows.values()))))
-    e_t, e_r = rows['traditional']['energy_from_engine_kwh'], rows['rule_based']['energy_from_engine_kwh']
+    key = 'energy_from_engine_soc_corrected_kwh'
+    e_t, e_r = rows['traditional'][key], rows['rule_based'][key]
+    assert cells['rule_based_run'][1] == f'{e_r:.3f}'
     assert cells['rule_based_run'][3] == f'{100.0 * (1.0 - e_r / e_t):.1f}'
     assert cells['traditional_run'][4] == f'{100.0 * (1.0 - e_t / e_r):.1f}'
     assert e_r < e_t                                          # electrified without prediction already saves
+    assert report.table_header(list(rows.values()))[1] == 'energy from engine, SOC-corrected [kWh]'
+    for c, r in rows.items():
+        # from the bag as run_route has it in-process: raw + (SOC at the start - at the end) E / eta
+        per_run = json.loads((results_dir / f'{c}.json').read_text())
+        assert r['soc_end'] == pytest.approx(per_run['soc_end'], abs=1e-12)
+        assert r[key] == pytest.approx(per_run[key], rel=1e-9)
+        fix_kwh = (0.55 - r['soc_end']) * 3.6e6 / r['inputs']['settings']['generator_efficiency'] / 3.6e6
+        assert r[key] == pytest.approx(r['energy_from_engine_kwh'] + fix_kwh, rel=1e-12)
+        assert r['energy_from_engine_paper_soc_corrected_kwh'] == pytest.approx(
+            r['energy_from_engine_paper_kwh'] + fix_kwh, rel=1e-12)
+    assert rows['traditional']['soc_end'] > 0.6                # the mechanical truck charges: the correction counts
+
+
+def test_without_the_correction_for_every_run_the_table_compares_the_raw_energies():
+    rows = [{'run': 'a', 'controller': 'traditional', 'energy_from_engine_kwh': 2.0, 'fuel_l': 0.5,
+             'energy_from_engine_soc_corrected_kwh': 1.5},
+            {'run': 'b', 'controller': 'rule_based', 'energy_from_engine_kwh': 1.0, 'fuel_l': 0.25}]
+    for r in rows:
+        r.update(coolant_temp_c={'min': 80.0, 'max': 90.0}, soc={'min': 0.5, 'max': 0.6}, constraint_violation_s=0.0,
+                 fallback_s=0.0, solve_time_ms={'median': None, 'p99': None})
+    assert report.energy_key(rows) == 'energy_from_engine_kwh'
+    assert report.table_header(rows)[1] == 'energy from engine [kWh]'
+    assert report.table_rows(rows)[1][3] == '50.0'
+    rows[1]['energy_from_engine_soc_corrected_kwh'] = 1.2
+    assert report.table_rows(rows)[1][1] == '1.200' and report.table_rows(rows)[1][3] == '20.0'
 
 
 def test_the_plot_runs_against_distance_under_the_altitude_with_labelled_limits(results_dir):
