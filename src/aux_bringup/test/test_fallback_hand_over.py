@@ -36,7 +36,7 @@ def solver():
     return NlpSolver(S, P)   # never solves here: the controller has no plan, so its fallback drives
 
 
-def _hand_over(ambient_degc, solver, slew_per_s, monkeypatch):
+def _hand_over(ambient_degc, solver, slew_per_s, monkeypatch, params=None):
     """
     900 s of a plan holding HOLD_DEGC on a low radiator flow, then 60 s of the fallback: the plant's outputs then.
 
@@ -44,7 +44,7 @@ def _hand_over(ambient_degc, solver, slew_per_s, monkeypatch):
     zone); then the controller has no plan and its fallback drives (command_at), as after a late or failed solve.
     """
     monkeypatch.setattr(guard, 'FALLBACK_PUMP_SLEW_PER_S', slew_per_s)
-    plant = Plant(load_plant_params('electric'))
+    plant = Plant(load_plant_params('electric') if params is None else params)
     plant.reset(HOLD_DEGC, 0.6, ambient_degc)
     sample = VehicleSample(speed_mps=22.0, engine_speed_rad_per_s=130.0, engine_heat_to_coolant_w=1.0e5,
                            charge_air_heat_w=3.3e4, fuel_injected=True, ambient_temp_degc=ambient_degc)
@@ -88,8 +88,17 @@ def test_the_fallback_holds_the_rise_across_the_engine_after_a_plan_on_a_low_rad
 
 @pytest.mark.parametrize('ambient_degc', [5.0, 20.0])
 def test_a_step_to_the_rules_command_takes_the_rise_above_the_limit(ambient_degc, solver, monkeypatch):
-    """The same hand-over as a step (no rate limit, the fallback before): the case the test above must pass."""
-    _, outputs, commands = _hand_over(ambient_degc, solver, math.inf, monkeypatch)
-    limit = load_plant_params('electric').values['engine.max_coolant_rise_k']
+    """
+    The same hand-over as a step (no rate limit, the fallback before) on the plant before the valve's rise limit
+    (electric_drive.valve_rise_protection off): the case the test above must pass. With the valve's limit the plant
+    holds the step too (test_guard_cold_radiator.py), the radiator flow it passes then less than asked for.
+    """
+    params = load_plant_params('electric')
+    _, outputs, commands = _hand_over(ambient_degc, solver, math.inf, monkeypatch,
+                                      params.replace({'electric_drive.valve_rise_protection': False}))
+    limit = params.values['engine.max_coolant_rise_k']
     assert commands[0].pump_speed == 1.0
     assert max(o.engine_coolant_rise_k for o in outputs) > limit + 1.0
+    _, outputs, _ = _hand_over(ambient_degc, solver, math.inf, monkeypatch, params)
+    assert max(o.engine_coolant_rise_k for o in outputs) <= limit + 0.05
+    assert outputs[0].radiator_coolant_flow_kg_per_s < 0.9 * outputs[0].coolant_flow_kg_per_s

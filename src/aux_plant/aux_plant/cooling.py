@@ -100,6 +100,7 @@ class CoolingModel:
         self.capacities_j_per_k = heat_capacities_j_per_k(params)
         self.max_substep_s = params['integration.max_substep_s']
         self.floor_protection = self.variant == 'electric' and bool(params['electric_drive.pump_floor_protection'])
+        self.valve_protection = self.floor_protection and bool(params['electric_drive.valve_rise_protection'])
         x = ca.SX.sym('x', N_STATE + N_ENERGY)
         u = ca.SX.sym('u', N_INPUT)
         dxdt, outputs = self._equations(x, u)
@@ -151,6 +152,8 @@ class CoolingModel:
             pump_speed = ca.fmin(ca.fmax(radiator_speed, speed_floor), pump.max_speed_rad_per_s)
             m_cool = rho_c * pump.operating_flow_m3_per_s(pump_speed, r_total)
             m_rad = m_cool * radiator_speed / ca.fmax(pump_speed, 1e-9)
+            if self.valve_protection:
+                m_rad = self._radiator_flow_for_rise_kg_per_s(m_cool, m_rad, t_c, t_rad, t_r, t_m)
         else:
             pump_speed = radiator_speed
             m_cool, m_rad = self._thermostat_split(pump_speed, s)
@@ -239,6 +242,23 @@ class CoolingModel:
             lo, hi = ca.if_else(ok, lo, mid), ca.if_else(ok, mid, hi)
         _, q_low, _ = self._series_exchangers(m_low, ca.fmin(m_asked, m_low), t_c, t_rad, t_r, t_m)
         return ca.if_else(q_low / (ca.fmax(m_low, 1e-6) * cp) <= target, m_low, hi)
+
+    def _radiator_flow_for_rise_kg_per_s(self, m_cool, m_rad, t_c, t_rad, t_r, t_m):
+        """
+        The radiator flow [kg/s] the valve passes of the m_rad asked for, at the pump flow m_cool: all of it
+        unless the rise would pass the limit (less the margin) even so, as with the pump at full speed and a
+        radiator much colder than the coolant; then the largest share that holds it (the rest through the
+        bypass). At one pump flow the rise is linear in the radiator flow (the inlet mixes the radiator
+        return with the bypass), so two evaluations give it exactly; none when even no radiator flow holds it.
+        """
+        v = self.params.values
+        target = v['engine.max_coolant_rise_k'] - FLOOR_RISE_MARGIN_K
+        c_flow = ca.fmax(m_cool, 1e-6) * v['coolant.specific_heat_j_per_kg_k']
+        _, q0, _ = self._series_exchangers(m_cool, 0.0, t_c, t_rad, t_r, t_m)
+        _, q1, _ = self._series_exchangers(m_cool, m_rad, t_c, t_rad, t_r, t_m)
+        rise0, rise1 = q0 / c_flow, q1 / c_flow
+        held = m_rad * ca.fmin(ca.fmax((target - rise0) / ca.fmax(rise1 - rise0, 1e-12), 0.0), 1.0)
+        return ca.if_else(rise1 <= target, m_rad, held)
 
     def _thermostat_split(self, pump_speed, s):
         """Pump flow and its radiator part with the wax thermostat (parallel quadratic resistances)."""

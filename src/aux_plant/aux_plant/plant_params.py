@@ -101,6 +101,7 @@ SPEC: dict[str, tuple[str, float, float]] = {
     'fan_clutch.time_constant_s': (_F, 0.1, 600.0),
     'electric_drive.motor_efficiency': (_F, 0.3, 1.0),
     'electric_drive.pump_floor_protection': (_B, 0, 1),
+    'electric_drive.valve_rise_protection': (_B, 0, 1),
     'electric_drive.pump_motor_power_w': (_F, 10.0, 1e5),
     'electric_drive.fan_motor_power_w': (_F, 100.0, 1e5),
     'generator.max_power_w': (_F, 100.0, 1e5),

@@ -63,6 +63,7 @@ air_path:
 electric_drive:
   motor_efficiency: {value: 0.9, source: "estimate: motor + inverter of an electric pump or fan (no public figure for this size)"}
   pump_floor_protection: {value: true, source: "design: the pump's own control never runs below the coolant flow floor (engine.min_coolant_flow_kg_per_s, engine.max_coolant_rise_k) with the engine running"}
+  valve_rise_protection: {value: true, source: "design: the valve passes no more radiator flow than the pump's flow holds within engine.max_coolant_rise_k (less the pump control's margin) with a radiator colder than the coolant; the rest through the bypass; part of the pump's control, off with pump_floor_protection (doc/plant.md)"}
   pump_motor_power_w: {value: 3700.0, source: "derived: the least round rating whose top speed gives the truck pump's design flow 7.5 l/s in this circuit (7.53 l/s = 7.83 kg/s, 282 kW at 10 K; the audit pump's design point, 2550 W at 7.5 l/s on its own system curve, gives 6.65 l/s here); 4.1 kW electrical = 86 A at 48 V; no public data sheet of a main coolant pump this size found; sets the pump's top speed; doc/sources.md"}
   fan_motor_power_w: {value: 12000.0, source: "estimate: electric fan motor rated for the 12 kW the plant had before; sets the fan's top speed; doc/sources.md"}
 generator:

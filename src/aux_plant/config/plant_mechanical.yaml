@@ -63,6 +63,7 @@ air_path:
 electric_drive:
   motor_efficiency: {value: 0.9, source: "estimate: motor + inverter of an electric pump or fan (unused in the mechanical variant)"}
   pump_floor_protection: {value: false, source: "unused in the mechanical variant (the crankshaft sets the pump speed)"}
+  valve_rise_protection: {value: false, source: "unused in the mechanical variant (the wax thermostat splits the flow)"}
   pump_motor_power_w: {value: 3700.0, source: "derived: the least round rating whose top speed gives the truck pump's design flow 7.5 l/s in this circuit (7.53 l/s = 7.83 kg/s, 282 kW at 10 K; the audit pump's design point, 2550 W at 7.5 l/s on its own system curve, gives 6.65 l/s here); 4.1 kW electrical = 86 A at 48 V; no public data sheet of a main coolant pump this size found; sets the pump's top speed (unused in the mechanical variant); doc/sources.md"}
   fan_motor_power_w: {value: 12000.0, source: "estimate: electric fan motor rated for the 12 kW the plant had before; sets the fan's top speed (unused in the mechanical variant); doc/sources.md"}
 generator:

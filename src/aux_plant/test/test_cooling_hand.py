@@ -146,3 +146,82 @@ def test_a_step_with_its_outputs_ends_where_the_step_alone_ends(elec, n_sub):
     x_new, out = elec.step_with_outputs(x, u, dt_s)
     np.testing.assert_allclose(x_new, elec.step(x, u, dt_s), rtol=1e-14, atol=1e-12)
     np.testing.assert_allclose(out, np.asarray(elec.outputs(x_new, u), dtype=float).ravel(), rtol=1e-12, atol=1e-9)
+
+
+def _cold_radiator_state(model, metal_above_k, radiator_below_k, coolant_degc=93.0):
+    # Metal above the coolant, the radiator's coolant colder than it, the retarder at the coolant temperature.
+    x = model.initial_state(coolant_degc, 20.0)
+    x[IDX['engine_metal_temp_degc']] = coolant_degc + metal_above_k
+    x[IDX['radiator_temp_degc']] = coolant_degc - radiator_below_k
+    return x
+
+
+def _jacket_effectiveness(params, m_kg_per_s, ua_name):
+    return 1.0 - math.exp(-params[ua_name] / (m_kg_per_s * params['coolant.specific_heat_j_per_kg_k']))
+
+
+def _radiator_share_for_rise(params, m_cool, metal_above_k, radiator_below_k):
+    # The rise at pump flow m with a share r of it from the radiator, by hand: the inlet mixes radiator return and
+    # bypass, T_in = T_c - r dT_rad; the retarder exchanger (oil at T_c) warms it to T_j = T_in + eps_r (T_c - T_in);
+    # the jacket gives rise = eps_m (T_m - T_j). Solved for rise = target.
+    target = params['engine.max_coolant_rise_k'] - FLOOR_RISE_MARGIN_K
+    eps_m = _jacket_effectiveness(params, m_cool, 'engine.metal_to_coolant_ua_w_per_k')
+    eps_r = _jacket_effectiveness(params, m_cool, 'retarder.to_coolant_ua_w_per_k')
+    t_c = 0.0   # temperatures relative to the coolant's
+    t_j = metal_above_k - target / eps_m
+    t_in = (t_j - eps_r * t_c) / (1.0 - eps_r)
+    return (t_c - t_in) / radiator_below_k, target, eps_m
+
+
+def test_the_valve_passes_only_the_radiator_flow_whose_rise_the_full_pump_holds(elec):
+    # Full radiator flow asked for with the radiator 40 K below the coolant and the metal 6 K above it: the whole
+    # pump flow from the radiator would take the rise to 14 K at full pump speed, more than the pump can do. The
+    # valve passes the share that holds the rise at the limit less its margin, by hand, and bypasses the rest.
+    p = elec.params
+    out = _outputs(elec, _cold_radiator_state(elec, 6.0, 40.0), _input(150.0, u1=1.0, q_eng=0.0))
+    m_full = out[OUT['coolant_flow_kg_per_s']]
+    assert out[OUT['pump_speed']] == pytest.approx(1.0, rel=1e-12)
+    share, target, eps_m = _radiator_share_for_rise(p, m_full, 6.0, 40.0)
+    assert eps_m * (6.0 + 40.0) > target + 4.0          # the case: the whole flow from the radiator is far too much
+    assert 0.1 < share < 0.9
+    assert out[OUT['radiator_coolant_flow_kg_per_s']] == pytest.approx(share * m_full, rel=1e-9)
+    assert out[OUT['engine_coolant_rise_k']] == pytest.approx(target, abs=1e-9)
+    # and the inlet temperature is the mix of that radiator share with the bypass
+    assert out[OUT['engine_inlet_temp_degc']] == pytest.approx(93.0 - share * 40.0, abs=1e-9)
+
+
+def test_the_valve_passes_all_the_radiator_flow_asked_for_when_the_pump_holds_the_rise(elec):
+    # The same cold radiator with a radiator flow the full pump holds (a share below the hand-computed one): all of
+    # it passes, and with a warm radiator the whole pump flow does.
+    p = elec.params
+    x = _cold_radiator_state(elec, 6.0, 40.0)
+    full = _outputs(elec, x, _input(150.0, u1=1.0, q_eng=0.0))
+    share, target, _ = _radiator_share_for_rise(p, full[OUT['coolant_flow_kg_per_s']], 6.0, 40.0)
+    u1 = 0.8 * share
+    out = _outputs(elec, x, _input(150.0, u1=u1, q_eng=0.0))
+    assert out[OUT['radiator_coolant_flow_kg_per_s']] == pytest.approx(u1 * full[OUT['coolant_flow_kg_per_s']],
+                                                                       rel=1e-9)
+    assert out[OUT['engine_coolant_rise_k']] <= target + 1e-6
+    warm = _outputs(elec, _cold_radiator_state(elec, 6.0, 5.0), _input(150.0, u1=1.0, q_eng=0.0))
+    assert warm[OUT['radiator_coolant_flow_kg_per_s']] == pytest.approx(warm[OUT['coolant_flow_kg_per_s']], rel=1e-12)
+
+
+def test_the_valve_closes_the_radiator_when_even_the_bypass_alone_passes_the_rise(elec):
+    # Metal so far above the coolant that the full pump flow, all of it through the bypass, passes the rise limit:
+    # the valve sends nothing to the radiator (the rise is then the pump's size limit, eps_m dT_metal, by hand).
+    p = elec.params
+    m_full = _outputs(elec, _cold_radiator_state(elec, 6.0, 40.0), _input(150.0, u1=1.0))[OUT['coolant_flow_kg_per_s']]
+    target = p['engine.max_coolant_rise_k'] - FLOOR_RISE_MARGIN_K
+    eps_m = _jacket_effectiveness(p, m_full, 'engine.metal_to_coolant_ua_w_per_k')
+    metal_above_k = 1.5 * target / eps_m
+    out = _outputs(elec, _cold_radiator_state(elec, metal_above_k, 40.0), _input(150.0, u1=1.0, q_eng=0.0))
+    assert out[OUT['radiator_coolant_flow_kg_per_s']] == 0.0
+    assert out[OUT['engine_coolant_rise_k']] == pytest.approx(eps_m * metal_above_k, rel=1e-9)
+
+
+def test_without_its_rise_protection_the_valve_passes_what_is_asked_for(elec):
+    # the plant before the valve's limit: the pump at full speed, the whole flow from the cold radiator, the rise 14 K
+    raw = CoolingModel(elec.params.replace({'electric_drive.valve_rise_protection': False}))
+    out = _outputs(raw, _cold_radiator_state(raw, 6.0, 40.0), _input(150.0, u1=1.0, q_eng=0.0))
+    assert out[OUT['radiator_coolant_flow_kg_per_s']] == pytest.approx(out[OUT['coolant_flow_kg_per_s']], rel=1e-12)
+    assert out[OUT['engine_coolant_rise_k']] > 12.0
