@@ -89,9 +89,9 @@ def test_the_fallback_holds_the_rise_across_the_engine_after_a_plan_on_a_low_rad
 @pytest.mark.parametrize('ambient_degc', [5.0, 20.0])
 def test_a_step_to_the_rules_command_takes_the_rise_above_the_limit(ambient_degc, solver, monkeypatch):
     """
-    The same hand-over as a step (no rate limit, the fallback before) on the plant before the valve's rise limit
-    (electric_drive.valve_rise_protection off): the case the test above must pass. With the valve's limit the plant
-    holds the step too (test_guard_cold_radiator.py), the radiator flow it passes then less than asked for.
+    The same hand-over as a step (no rate limit, the fallback before): the case the test above must pass.
+    On the plant before the valve's rise limit (electric_drive.valve_rise_protection off). With the valve's limit the
+    plant holds the step too (test_guard_cold_radiator.py), the radiator flow it passes then less than asked for.
     """
     params = load_plant_params('electric')
     _, outputs, commands = _hand_over(ambient_degc, solver, math.inf, monkeypatch,

@@ -33,8 +33,9 @@ def _sample(heat_w, ambient_degc):
 
 def _guard_meets_a_cold_radiator(params, ambient_degc=20.0, heat_w=2.4e5):
     """
+    The state before a climb, the guard's commands over it and the plant's outputs.
     900 s holding HOLD_DEGC on a low radiator flow at 100 kW, then 120 s of a climb's heat with the plan's low radiator
-    flow kept and the guard between plan and plant: the state before the climb, the guard's commands and the outputs.
+    flow kept and the guard between plan and plant.
     """
     plant = Plant(params)
     plant.reset(HOLD_DEGC, 0.6, ambient_degc)

@@ -245,9 +245,9 @@ class CoolingModel:
 
     def _radiator_flow_for_rise_kg_per_s(self, m_cool, m_rad, t_c, t_rad, t_r, t_m):
         """
-        The radiator flow [kg/s] the valve passes of the m_rad asked for, at the pump flow m_cool: all of it
-        unless the rise would pass the limit (less the margin) even so, as with the pump at full speed and a
-        radiator much colder than the coolant; then the largest share that holds it (the rest through the
+        The radiator flow [kg/s] the valve passes of the m_rad asked for, at the pump flow m_cool.
+        All of it unless the rise would pass the limit (less the margin) even so, as with the pump at full speed
+        and a radiator much colder than the coolant; then the largest share that holds it (the rest through the
         bypass). At one pump flow the rise is linear in the radiator flow (the inlet mixes the radiator
         return with the bypass), so two evaluations give it exactly; none when even no radiator flow holds it.
         """
