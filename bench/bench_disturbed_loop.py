@@ -2,7 +2,7 @@
 The closed loop on disturbed drives: the map predictor's variants against the oracle (doc/predictor.md, section 8).
 
     python bench/bench_disturbed_loop.py --bag B --variant map_no_trust [--json F] [--time-budget-s S] [--progress]
-        [--no-estimate-mass]
+        [--no-estimate-mass] [--series F.npz]
     python bench/bench_disturbed_loop.py --table F.json [F.json ...]
 
 Variants: ``oracle`` (the recorded future), ``map`` (traffic factor and trusted horizon, the
@@ -21,7 +21,7 @@ the solves, every attempt of the fallback chain by solver with its iterations an
 forecasts' wall time. ``--json`` keeps the summary with these statistics and the operating points
 (coolant rise across the engine, least flow, generator power against its rating, buffer power).
 ``--table`` prints the comparison table of section 8 from such files: each map variant against the
-oracle run of the same bag.
+oracle run of the same bag. ``--series`` keeps the run's per-step series in a NumPy .npz file (``series``).
 """
 from __future__ import annotations
 
@@ -99,6 +99,49 @@ class SolveLog:
         }
 
 
+class GuardLog:
+    """The plan's command before the coolant guard and the guarded one, per step, by wrapping CoolantGuard.apply."""
+
+    def __init__(self):
+        self.plan, self.guarded = {}, {}
+
+    def install(self):
+        from aux_controller import guard
+        log, apply = self, guard.CoolantGuard.apply
+
+        def logged_apply(self, t_s, coolant_temp_degc, u):
+            out = apply(self, t_s, coolant_temp_degc, u)
+            log.plan[t_s], log.guarded[t_s] = tuple(u), tuple(out)
+            return out
+
+        guard.CoolantGuard.apply = logged_apply
+
+    def arrays(self, time_s) -> dict:
+        """(n, 3) arrays of u1, u2, u3 on the steps' times; NaN where the guard did not act (the fallback)."""
+        nan = (float('nan'),) * 3
+        return {'plan_u': [self.plan.get(t, nan) for t in time_s],
+                'guarded_u': [self.guarded.get(t, nan) for t in time_s]}
+
+
+def series(out: dict, guard_log: GuardLog) -> dict:
+    """
+    The per-step series of a run_closed_loop result as arrays.
+    The plant's outputs (PlantOutput's numeric fields), the road (distance, speed, v1, delta), the driver of each
+    step (``mode``), whether a solve ran at it (``solved``), and the plan's and the guarded command.
+    """
+    import numpy as np
+    road = out['road']
+    time_s = [float(t) for t in out['series']['time_s']]
+    arrays = {k: np.asarray(v, dtype=float) for k, v in out['outputs'].items()
+              if k not in ('drive_variant', 'fallback_reason')}
+    arrays.update(time_s=np.asarray(time_s), distance_m=np.asarray(road.distance_m, dtype=float),
+                  speed_mps=np.asarray(road.trace.speed_mps, dtype=float), v1_w=road.external.v[:, 0].copy(),
+                  delta=road.external.delta.copy(), mode=np.asarray(out['modes']),
+                  solved=np.asarray([s['solved'] for s in out['statuses']]))
+    arrays.update({k: np.asarray(v, dtype=float) for k, v in guard_log.arrays(time_s).items()})
+    return arrays
+
+
 class _Progress:
     """The steps done, the wall time and the load on stderr, at most every 30 s."""
 
@@ -114,13 +157,16 @@ class _Progress:
 
 
 def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bool = False,
-        estimate_mass: bool = True) -> dict:
+        estimate_mass: bool = True, series_npz: str | None = None) -> dict:
     from aux_bringup.closed_loop import read_road, run_closed_loop
     from aux_common.road_bag import read_road_bag
     from aux_controller.factory import load_settings
     from aux_predictor.forecast import MapForecaster
     log = SolveLog()
     log.install()
+    guard_log = GuardLog()
+    if series_npz:
+        guard_log.install()
     settings = load_settings(None)
     if time_budget_s is not None:
         settings = settings.replace(time_budget_s=time_budget_s)
@@ -135,6 +181,9 @@ def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bo
     out = run_closed_loop(road, 'optimal', settings, predictor='oracle' if variant == 'oracle' else 'map',
                           plant='truth', map_route=route, forecaster=forecaster,
                           progress=_Progress() if progress else None, estimate_mass=estimate_mass)
+    if series_npz:
+        import numpy as np
+        np.savez(series_npz, **series(out, guard_log))
     summary = out['summary']
     summary['final_soc'] = float(out['series']['soc'][-1])
     summary['bench'] = {'bag': bag, 'variant': variant, 'estimate_mass': variant != 'oracle' and estimate_mass,
@@ -217,6 +266,9 @@ def main(argv=None) -> int:
     ap.add_argument('--progress', action='store_true', help='steps, wall time and load on stderr every 30 s')
     ap.add_argument('--no-estimate-mass', dest='estimate_mass', action='store_false',
                     help='map variants: forecast at the assumed mass (default: the online estimate once trusted)')
+    ap.add_argument('--series', metavar='NPZ', default=None,
+                    help='keep the per-step series of the run (plant outputs, road, driver, solves, the command of '
+                         'the plan and the guarded one) in this .npz file')
     ap.add_argument('--table', nargs='+', metavar='JSON', help='print the comparison table of these runs')
     args = ap.parse_args(argv)
     if args.table:
@@ -224,7 +276,7 @@ def main(argv=None) -> int:
         return 0
     if not args.bag or not args.variant:
         ap.error('--bag and --variant are needed (or --table)')
-    s = run(args.bag, args.variant, args.time_budget_s, args.progress, args.estimate_mass)
+    s = run(args.bag, args.variant, args.time_budget_s, args.progress, args.estimate_mass, args.series)
     if args.json:
         with open(args.json, 'w') as f:
             json.dump(s, f, indent=2, default=float)
