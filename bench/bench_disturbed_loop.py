@@ -22,7 +22,9 @@ forecasts' wall time and their trusted horizons (how many were cut short of the 
 ``--json`` keeps the summary with these statistics and the operating points
 (coolant rise across the engine, least flow, generator power against its rating, buffer power).
 ``--series`` keeps the run's series in an .npz file: the loop's columns (``u1`` the pump speed as run, ``u2`` the fan,
-...), the plant's outputs (prefix ``out_``) and the drive (prefix ``road_``: distance, speed, engine heat, ...).
+...), the plant's outputs (prefix ``out_``), the drive (prefix ``road_``: distance, speed, engine heat, ...), the
+driver of each step (``mode``), whether a solve ran at it (``solved``), and the plan's command before the coolant
+guard and the guarded one (``plan_u``, ``guarded_u``).
 ``--table`` prints the comparison table of section 8 from such files: each map variant against the
 oracle run of the same bag.
 """
@@ -114,6 +116,30 @@ def _trusted(values) -> dict:
             'median': cut[len(cut) // 2] if cut else None}
 
 
+class GuardLog:
+    """The plan's command before the coolant guard and the guarded one, per step, by wrapping CoolantGuard.apply."""
+
+    def __init__(self):
+        self.plan, self.guarded = {}, {}
+
+    def install(self):
+        from aux_controller import guard
+        log, apply = self, guard.CoolantGuard.apply
+
+        def logged_apply(self, t_s, coolant_temp_degc, u):
+            out = apply(self, t_s, coolant_temp_degc, u)
+            log.plan[t_s], log.guarded[t_s] = tuple(u), tuple(out)
+            return out
+
+        guard.CoolantGuard.apply = logged_apply
+
+    def arrays(self, time_s) -> dict:
+        """(n, 3) arrays of u1, u2, u3 on the steps' times; NaN where the guard did not act (the fallback)."""
+        nan = (float('nan'),) * 3
+        return {'plan_u': [self.plan.get(t, nan) for t in time_s],
+                'guarded_u': [self.guarded.get(t, nan) for t in time_s]}
+
+
 class _Progress:
     """The steps done, the wall time and the load on stderr, at most every 30 s."""
 
@@ -136,6 +162,9 @@ def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bo
     from aux_predictor.forecast import MapForecaster
     log = SolveLog()
     log.install()
+    guard_log = GuardLog()
+    if series:
+        guard_log.install()
     settings = load_settings(None)
     if time_budget_s is not None:
         settings = settings.replace(time_budget_s=time_budget_s)
@@ -151,7 +180,7 @@ def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bo
                           plant='truth', map_route=route, forecaster=forecaster,
                           progress=_Progress() if progress else None, estimate_mass=estimate_mass)
     if series:
-        save_series(series, out)
+        save_series(series, out, guard_log)
     summary = out['summary']
     summary['final_soc'] = float(out['series']['soc'][-1])
     summary['bench'] = {'bag': bag, 'variant': variant, 'estimate_mass': variant != 'oracle' and estimate_mass,
@@ -161,8 +190,12 @@ def run(bag: str, variant: str, time_budget_s: float | None = None, progress: bo
     return summary
 
 
-def save_series(path: str, out: dict) -> None:
-    """The run's columns, the plant's numeric outputs (``out_``) and the drive's samples (``road_``) in one .npz."""
+def series_arrays(out: dict, guard_log: GuardLog | None = None) -> dict:
+    """
+    The run's columns, the plant's numeric outputs (``out_``) and the drive's samples (``road_``) as arrays.
+    Also the driver of each step (``mode``), whether a solve ran at it (``solved``) and, with a guard log, the
+    plan's and the guarded command (``plan_u``, ``guarded_u``: (n, 3), NaN where the guard did not act).
+    """
     import dataclasses
     import numpy as np
     arrays = {k: np.asarray(v, dtype=float) for k, v in out['series'].items()}
@@ -171,7 +204,17 @@ def save_series(path: str, out: dict) -> None:
     trace = out['road'].trace
     arrays.update({f'road_{f.name}': np.asarray(getattr(trace, f.name), dtype=float)
                    for f in dataclasses.fields(trace) if f.name != 'route_name'})
-    np.savez_compressed(path, **arrays)
+    arrays.update(mode=np.asarray(out['modes']), solved=np.asarray([st['solved'] for st in out['statuses']]))
+    if guard_log is not None:
+        time_s = [float(t) for t in out['series']['time_s']]
+        arrays.update({k: np.asarray(v, dtype=float) for k, v in guard_log.arrays(time_s).items()})
+    return arrays
+
+
+def save_series(path: str, out: dict, guard_log: GuardLog | None = None) -> None:
+    """series_arrays in one compressed .npz."""
+    import numpy as np
+    np.savez_compressed(path, **series_arrays(out, guard_log))
 
 
 def _label(b: dict) -> str:
@@ -247,7 +290,9 @@ def main(argv=None) -> int:
     ap.add_argument('--progress', action='store_true', help='steps, wall time and load on stderr every 30 s')
     ap.add_argument('--no-estimate-mass', dest='estimate_mass', action='store_false',
                     help='map variants: forecast at the assumed mass (default: the online estimate once trusted)')
-    ap.add_argument('--series', default=None, metavar='F.npz', help="keep the run's series in this file")
+    ap.add_argument('--series', default=None, metavar='F.npz',
+                    help='keep the per-step series of the run (loop columns, plant outputs, road, driver, solves, '
+                         'the command of the plan and the guarded one) in this .npz file')
     ap.add_argument('--table', nargs='+', metavar='JSON', help='print the comparison table of these runs')
     args = ap.parse_args(argv)
     if args.table:
