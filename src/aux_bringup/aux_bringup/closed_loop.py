@@ -385,15 +385,10 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
                             **summary_arguments(road.trace.engine_speed_rad_per_s, cols['coolant_temp_degc']))
     summary['braking_power_source'] = ('retarder + service brakes' if np.all(np.isfinite(road.trace.brake_power_w))
                                        else 'retarder only (no service-brake power in the road bag)')
-    soc_end = float(run['final'][1])
-    summary['soc_end'] = soc_end   # extra: the buffer's charge left at the end
-    # extra: energy_from_engine_kwh plus the engine energy to bring the buffer back to its initial charge
-    soc_fix_j = (soc0 - soc_end) * pl.buffer_capacity_j / p.generator_efficiency
-    summary['energy_from_engine_soc_corrected_kwh'] = summary['energy_from_engine_kwh'] + soc_fix_j / 3.6e6
-    summary['energy_from_engine_paper_soc_corrected_kwh'] = (run['energy_j'] + soc_fix_j) / 3.6e6
-    # extra: the SOC-corrected energy with the engine's cold-running friction on top (not in the headline)
-    summary['cold_running']['energy_soc_corrected_kwh'] = (summary['energy_from_engine_soc_corrected_kwh']
-                                                           + summary['cold_running']['extra_friction_kwh'])
+    # extras: the buffer's charge left at the end, and the energies plus the engine energy to bring the buffer
+    # back to its initial charge (the cold-running one not in the headline)
+    from aux_bringup.results import soc_correction
+    summary.update(soc_correction(summary, soc0, float(run['final'][1]), pl.buffer_capacity_j, p.generator_efficiency))
     if predictor == 'map' and controller_name == 'optimal':
         summary['mass_estimate'] = predict.mass_summary()   # extra: None when not estimated
     if getattr(ctrl, 'bound', None) is not None:

@@ -70,14 +70,32 @@ def summary_from_results(path, inputs=None, res=None) -> dict:
     return summary
 
 
+def soc_correction(summary: dict, soc0: float, soc_end: float, buffer_capacity_j: float,
+                   generator_efficiency: float) -> dict:
+    """
+    A run summary's energies corrected for the buffer's charge at the end (the keys to add to the summary).
+
+    The engine energy that brings the buffer back to its initial charge, (soc0 - soc_end) E / eta, added to the
+    physical and the paper's ledger and to the energy with the cold-running friction; ``soc_end`` beside them.
+    """
+    soc_fix_j = (soc0 - soc_end) * buffer_capacity_j / generator_efficiency
+    out = {'soc_end': soc_end,
+           'energy_from_engine_soc_corrected_kwh': summary['energy_from_engine_kwh'] + soc_fix_j / 3.6e6,
+           'energy_from_engine_paper_soc_corrected_kwh': summary['energy_from_engine_paper_kwh'] + soc_fix_j / 3.6e6}
+    if summary.get('cold_running'):
+        cold = summary['cold_running']
+        out['cold_running'] = {**cold, 'energy_soc_corrected_kwh':
+                               out['energy_from_engine_soc_corrected_kwh'] + cold['extra_friction_kwh']}
+    return out
+
+
 def soc_corrected_energies(summary: dict, soc0: float, soc_end: float, inputs: dict) -> dict:
     """
-    The run's energies corrected for the buffer's charge at the end, as the in-process summary has them.
+    soc_correction of a run known by its stored inputs, as the in-process summary has it.
 
-    The engine energy that brings the buffer back to its initial charge, (soc0 - soc_end) E / eta, is added
-    (E the truth plant's buffer energy of the run's drive and electrical variant, eta the controller's generator
-    efficiency for that variant, both from the stored inputs). {} when the inputs do not say enough (no
-    settings, or the control model as the plant).
+    E is the truth plant's buffer energy of the run's drive and electrical variant, eta the controller's generator
+    efficiency for that variant, both from the inputs. {} when the inputs do not say enough (no settings, or the
+    control model as the plant).
     """
     settings = inputs.get('settings') or {}
     eff = settings.get('generator_efficiency')
@@ -92,15 +110,8 @@ def soc_corrected_energies(summary: dict, soc0: float, soc_end: float, inputs: d
         return {}
     from aux_plant.plant_params import load_plant_params
     electrical = inputs.get('electrical', settings.get('electrical')) or None
-    soc_fix_j = (soc0 - soc_end) * load_plant_params(variant, electrical=electrical)['buffer.capacity_j'] / eff
-    out = {'soc_end': soc_end,
-           'energy_from_engine_soc_corrected_kwh': summary['energy_from_engine_kwh'] + soc_fix_j / 3.6e6,
-           'energy_from_engine_paper_soc_corrected_kwh': summary['energy_from_engine_paper_kwh'] + soc_fix_j / 3.6e6}
-    if summary.get('cold_running'):
-        cold = summary['cold_running']
-        out['cold_running'] = {**cold, 'energy_soc_corrected_kwh':
-                               out['energy_from_engine_soc_corrected_kwh'] + cold['extra_friction_kwh']}
-    return out
+    capacity_j = load_plant_params(variant, electrical=electrical)['buffer.capacity_j']
+    return soc_correction(summary, soc0, soc_end, capacity_j, eff)
 
 
 def step_powers(plant: dict, veh: dict) -> dict:
