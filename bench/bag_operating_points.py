@@ -56,7 +56,9 @@ def operating_points(path, electrical: str = '48v_bsg_li_ion', initial_soc: floa
     soc_end = float(p['soc'][-1])
     energy_kwh = float(p['energy_from_engine_j'][-1]) / 3.6e6
     efficiency = generator_efficiency(electrical)
-    fix_kwh = (initial_soc - soc_end) * pl.buffer_capacity_j / efficiency / 3.6e6
+    from aux_bringup.results import soc_correction   # the run summaries' own correction
+    corrected = soc_correction({'energy_from_engine_kwh': energy_kwh, 'energy_from_engine_paper_kwh': energy_kwh},
+                               initial_soc, soc_end, pl.buffer_capacity_j, efficiency)
     return {
         'messages': int(len(p['t_s'])),
         'flow_min_kg_per_s': float(np.min(p['coolant_flow_kg_per_s'][running])) if running.any() else None,
@@ -72,7 +74,7 @@ def operating_points(path, electrical: str = '48v_bsg_li_ion', initial_soc: floa
                                   'charge': float(pl.params['buffer.charge_power_max_w'])},
         'coolant_degc': {'min': float(np.min(p['coolant_temp_degc'])), 'max': float(np.max(p['coolant_temp_degc']))},
         'soc_end': soc_end, 'generator_efficiency': efficiency, 'energy_from_engine_paper_kwh': energy_kwh,
-        'energy_from_engine_paper_soc_corrected_kwh': energy_kwh + fix_kwh,
+        'energy_from_engine_paper_soc_corrected_kwh': corrected['energy_from_engine_paper_soc_corrected_kwh'],
     }
 
 
