@@ -57,8 +57,9 @@ print(time.perf_counter() - t0)
 # The same tasks by the study's own functions, without Dask: the roads as the study builds them (once each,
 # audited, written as a road bag in a temporary cache), the runs as a worker runs them.
 IN_PROCESS_TASKS = """
-import sys, tempfile, time
+import json, sys, tempfile, time
 t0 = time.perf_counter()
+tasks = {}   # key -> [wall_s, cpu_s, energy_from_engine_kwh] of each run, as the study's table records them
 from aux_bringup.study_grid import expand_tasks
 from aux_bringup.study_spec import load_spec
 from aux_bringup.study_task import build_road_task, code_version, road_key, run_task
@@ -72,7 +73,8 @@ with tempfile.TemporaryDirectory(prefix='bench_study_tasks_') as cache:
         rec = run_task(task, version['hash'], cache, version['version'], roads[rk])
         if rec['status'] != 'ok':
             raise SystemExit(f"task failed: {rec['error']}")
-print(time.perf_counter() - t0)
+        tasks[rec['key']] = [rec['wall_s'], rec['cpu_s'], rec['summary']['energy_from_engine_kwh']]
+print(json.dumps({'wall_s': time.perf_counter() - t0, 'tasks': tasks}))
 """
 
 
@@ -82,14 +84,39 @@ def _cpu_s(who) -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _in_process(spec_path, script=IN_PROCESS) -> tuple[float, float]:
-    """Wall and CPU time [s] of ``script`` on the study in one fresh process, imports included (a worker's too)."""
+def _in_process(spec_path, script=IN_PROCESS) -> tuple[float, float, dict]:
+    """
+    Wall and CPU time [s] of ``script`` on the study in one fresh process, imports included (a worker's too),
+    and its per-task records (IN_PROCESS_TASKS: key -> [wall_s, cpu_s, energy_from_engine_kwh]; else empty).
+    """
     t0, c0 = time.perf_counter(), _cpu_s(resource.RUSAGE_CHILDREN)
     out = subprocess.run([sys.executable, '-c', script, str(spec_path)], capture_output=True, text=True,
                          check=False)
     if out.returncode != 0:
         raise RuntimeError(f'the in-process runs failed: {out.stderr.strip().splitlines()[-1:]}')
-    return time.perf_counter() - t0, _cpu_s(resource.RUSAGE_CHILDREN) - c0
+    last = out.stdout.strip().splitlines()[-1]
+    tasks = json.loads(last)['tasks'] if last.startswith('{') else {}
+    return time.perf_counter() - t0, _cpu_s(resource.RUSAGE_CHILDREN) - c0, tasks
+
+
+def paired(study_tasks: dict, alone_tasks: dict) -> dict:
+    """
+    The study's runs against the same tasks' runs in one process, task by task (the keys both have).
+
+    ``*_tasks``: key -> (wall_s, cpu_s, energy_from_engine_kwh). Returns the tasks compared, how many gave
+    the same energy to 1e-9 kWh (the same work: the closed loops are deterministic), and the summed and
+    the median per-task ratios of CPU and wall time (study over one process).
+    """
+    keys = sorted(set(study_tasks) & set(alone_tasks))
+    if not keys:
+        return {'tasks': 0}
+    a = [study_tasks[k] for k in keys]
+    b = [alone_tasks[k] for k in keys]
+    same = sum(abs(x[2] - y[2]) <= 1e-9 for x, y in zip(a, b))
+    return {'tasks': len(keys), 'same_energy': int(same),
+            'cpu_ratio_sum': sum(x[1] for x in a) / sum(y[1] for y in b),
+            'cpu_ratio_median': statistics.median(x[1] / y[1] for x, y in zip(a, b)),
+            'wall_ratio_sum': sum(x[0] for x in a) / sum(y[0] for y in b)}
 
 
 def _study(spec, workers: int) -> dict:
@@ -100,6 +127,7 @@ def _study(spec, workers: int) -> dict:
     with tempfile.TemporaryDirectory(prefix='bench_study_') as tmp:
         run = run_study(spec, tmp, workers=workers, progress=False, log=lambda *_: None)
         table = pd.read_parquet(run.table_parquet)
+        tasks = {r.task_key: (r.wall_s, r.cpu_s, r.energy_from_engine_kwh) for r in table.itertuples()}
         roads = {}
         for p in (pathlib.Path(tmp) / 'roads').glob('road-*/road.json'):
             roads[p.parent.name] = json.loads(p.read_text()).get('road_build_s', 0.0)
@@ -109,7 +137,7 @@ def _study(spec, workers: int) -> dict:
         raise RuntimeError(f'{run.failed} of {run.total} tasks failed: {table["error"].dropna().unique()[:3]}')
     return {'wall_s': run.wall_s, 'cpu_s': cpu_s, 'runs_s': float(table['wall_s'].sum()),
             'roads_s': float(sum(roads.values())),
-            'roads': len(roads), 'workers_used': int(table['worker'].nunique())}
+            'roads': len(roads), 'workers_used': int(table['worker'].nunique()), 'tasks': tasks}
 
 
 def _progress(line: str) -> None:
@@ -129,25 +157,26 @@ def bench_study() -> dict:
     spec = load_spec(spec_path)
     n = len(expand_tasks(spec))
     out = {'spec': spec_path.name, 'tasks': n, 'repeats': repeats, 'load_average_1min_start': os.getloadavg()[0]}
-    one, two, alone, alone_cpu, same, same_cpu, loads = [], [], [], [], [], [], []
+    one, two, alone, alone_cpu, same, same_cpu, loads, pairs = [], [], [], [], [], [], [], []
     for rep in range(repeats):
         for workers in ((1, 2) if rep % 2 == 0 else (2, 1)):
             (one if workers == 1 else two).append(_study(spec, workers))
             loads.append(os.getloadavg()[0])
-            last = (one if workers == 1 else two)[-1]
+            last = {k: v for k, v in (one if workers == 1 else two)[-1].items() if k != 'tasks'}
             _progress(f'repeat {rep + 1}, {workers} workers: {last}, load {loads[-1]:.1f}')
-        wall, cpu = _in_process(spec_path)
+        wall, cpu, _ = _in_process(spec_path)
         alone.append(wall)
         alone_cpu.append(cpu)
         loads.append(os.getloadavg()[0])
         _progress(f'repeat {rep + 1}, bare loops in one process: {wall:.1f} s wall, {cpu:.1f} s CPU, '
                   f'load {loads[-1]:.1f}')
-        wall, cpu = _in_process(spec_path, IN_PROCESS_TASKS)
+        wall, cpu, tasks = _in_process(spec_path, IN_PROCESS_TASKS)
+        pairs.append(paired(one[-1]['tasks'], tasks))
         same.append(wall)
         same_cpu.append(cpu)
         loads.append(os.getloadavg()[0])
         _progress(f'repeat {rep + 1}, the same tasks in one process: {wall:.1f} s wall, {cpu:.1f} s CPU, '
-                  f'load {loads[-1]:.1f}')
+                  f'load {loads[-1]:.1f}; task by task against the 1-worker study: {pairs[-1]}')
     w1, w2 = [r['wall_s'] for r in one], [r['wall_s'] for r in two]
     for name, walls in (('1_workers', w1), ('2_workers', w2)):
         out[f'wall_{name}_s'] = _spread(walls)
@@ -171,6 +200,21 @@ def bench_study() -> dict:
     out['bare_loops_cpu_s'] = _spread(alone_cpu)
     out['study_over_bare_loops_percent'] = _spread([100.0 * (a / b - 1.0) for a, b in zip(w1, alone)])
     out['study_over_bare_loops_cpu_percent'] = _spread([100.0 * (a / b - 1.0) for a, b in zip(c1, alone_cpu)])
+    # Task by task (the 1-worker study of a repeat against the one-process run of the same repeat): if every
+    # task gave the same energy, both did the same work, and the CPU ratio of the runs is what running inside
+    # a worker costs a closed loop. The engine's own cost is the rest of the study's wall time beside them.
+    out['paired_tasks_same_energy'] = f"{sum(p.get('same_energy', 0) for p in pairs)} of {sum(p['tasks'] for p in pairs)}"
+    if all(p['tasks'] for p in pairs):
+        out['paired_run_cpu_ratio'] = _spread([p['cpu_ratio_sum'] for p in pairs])
+        out['paired_run_cpu_ratio_median_task'] = _spread([p['cpu_ratio_median'] for p in pairs])
+        out['paired_run_wall_ratio'] = _spread([p['wall_ratio_sum'] for p in pairs])
+        own = [100.0 * (r['wall_s'] - r['runs_s'] - r['roads_s']) / (r['runs_s'] + r['roads_s']) for r in one]
+        out['engine_own_cost_percent'] = _spread(own)
+        # the engine's overhead per task: its own cost plus what a run loses inside a worker (CPU, paired)
+        out['engine_overhead_paired_percent'] = _spread(
+            [o + 100.0 * (p['cpu_ratio_sum'] - 1.0) for o, p in zip(own, pairs)])
+        out['engine_overhead_paired_percent_target'] = 5.0
+        out['engine_overhead_paired_percent_met'] = out['engine_overhead_paired_percent']['median'] < 5.0
     # where the 1-worker study's time goes (medians): closed loops, road builds, the rest
     out['one_worker_runs_s'] = statistics.median(r['runs_s'] for r in one)
     out['one_worker_road_builds_s'] = statistics.median(r['roads_s'] for r in one)
