@@ -10,7 +10,9 @@ and repeated (``AUX_BENCH_STUDY_REPEATS``, default 3; the order of 1 and 2 worke
 that a shared machine's changing load falls on all alike: median and spread (min-max) of each. The
 1-worker runs' time is also split from the table: closed loops, road builds, and the rest (the
 cluster's start, the workers' imports, submission, result files). The machine's load average is
-printed with the figures.
+printed with the figures. The 1-worker study is also paired with the same tasks in one process task by
+task (``paired``): the same energies, the runs' CPU ratio (process and task thread) and the engine's own
+cost. ``AUX_BENCH_STUDY_SCALING=0`` runs that comparison only (no 2-worker study, no bare loops).
 """
 from __future__ import annotations
 
@@ -59,7 +61,7 @@ print(time.perf_counter() - t0)
 IN_PROCESS_TASKS = """
 import json, sys, tempfile, time
 t0 = time.perf_counter()
-tasks = {}   # key -> [wall_s, cpu_s, energy_from_engine_kwh] of each run, as the study's table records them
+tasks = {}   # key -> [wall_s, cpu_s, energy_from_engine_kwh, thread_cpu_s] of each run, as the study's table has them
 from aux_bringup.study_grid import expand_tasks
 from aux_bringup.study_spec import load_spec
 from aux_bringup.study_task import build_road_task, code_version, road_key, run_task
@@ -73,7 +75,7 @@ with tempfile.TemporaryDirectory(prefix='bench_study_tasks_') as cache:
         rec = run_task(task, version['hash'], cache, version['version'], roads[rk])
         if rec['status'] != 'ok':
             raise SystemExit(f"task failed: {rec['error']}")
-        tasks[rec['key']] = [rec['wall_s'], rec['cpu_s'], rec['summary']['energy_from_engine_kwh']]
+        tasks[rec['key']] = [rec['wall_s'], rec['cpu_s'], rec['summary']['energy_from_engine_kwh'], rec['thread_cpu_s']]
 print(json.dumps({'wall_s': time.perf_counter() - t0, 'tasks': tasks}))
 """
 
@@ -87,7 +89,7 @@ def _cpu_s(who) -> float:
 def _in_process(spec_path, script=IN_PROCESS) -> tuple[float, float, dict]:
     """
     Wall and CPU time [s] of ``script`` on the study in one fresh process, imports included (a worker's too),
-    and its per-task records (IN_PROCESS_TASKS: key -> [wall_s, cpu_s, energy_from_engine_kwh]; else empty).
+    and its per-task records (IN_PROCESS_TASKS: key -> [wall_s, cpu_s, energy_from_engine_kwh, thread_cpu_s]; else empty).
     """
     t0, c0 = time.perf_counter(), _cpu_s(resource.RUSAGE_CHILDREN)
     out = subprocess.run([sys.executable, '-c', script, str(spec_path)], capture_output=True, text=True,
@@ -103,9 +105,10 @@ def paired(study_tasks: dict, alone_tasks: dict) -> dict:
     """
     The study's runs against the same tasks' runs in one process, task by task (the keys both have).
 
-    ``*_tasks``: key -> (wall_s, cpu_s, energy_from_engine_kwh). Returns the tasks compared, how many gave
-    the same energy to 1e-9 kWh (the same work: the closed loops are deterministic), and the summed and
-    the median per-task ratios of CPU and wall time (study over one process).
+    ``*_tasks``: key -> (wall_s, cpu_s, energy_from_engine_kwh, thread_cpu_s). Returns the tasks compared, how
+    many gave the same energy to 1e-9 kWh (the same work: the closed loops are deterministic), and the summed
+    and the median per-task ratios of CPU (the process's; the task thread's) and wall time (study over one
+    process).
     """
     keys = sorted(set(study_tasks) & set(alone_tasks))
     if not keys:
@@ -116,6 +119,7 @@ def paired(study_tasks: dict, alone_tasks: dict) -> dict:
     return {'tasks': len(keys), 'same_energy': int(same),
             'cpu_ratio_sum': sum(x[1] for x in a) / sum(y[1] for y in b),
             'cpu_ratio_median': statistics.median(x[1] / y[1] for x, y in zip(a, b)),
+            'thread_cpu_ratio_sum': sum(x[3] for x in a) / sum(y[3] for y in b),
             'wall_ratio_sum': sum(x[0] for x in a) / sum(y[0] for y in b)}
 
 
@@ -127,7 +131,7 @@ def _study(spec, workers: int) -> dict:
     with tempfile.TemporaryDirectory(prefix='bench_study_') as tmp:
         run = run_study(spec, tmp, workers=workers, progress=False, log=lambda *_: None)
         table = pd.read_parquet(run.table_parquet)
-        tasks = {r.task_key: (r.wall_s, r.cpu_s, r.energy_from_engine_kwh) for r in table.itertuples()}
+        tasks = {r.task_key: (r.wall_s, r.cpu_s, r.energy_from_engine_kwh, r.thread_cpu_s) for r in table.itertuples()}
         roads = {}
         for p in (pathlib.Path(tmp) / 'roads').glob('road-*/road.json'):
             roads[p.parent.name] = json.loads(p.read_text()).get('road_build_s', 0.0)
@@ -154,22 +158,25 @@ def bench_study() -> dict:
     from aux_bringup.study_spec import load_spec
     spec_path = pathlib.Path(os.environ.get('AUX_BENCH_STUDY_SPEC', EXAMPLE))
     repeats = int(os.environ.get('AUX_BENCH_STUDY_REPEATS', '3'))
+    # AUX_BENCH_STUDY_SCALING=0: the overhead only (1-worker studies against the same tasks in one process)
+    scaling = os.environ.get('AUX_BENCH_STUDY_SCALING', '1') != '0'
     spec = load_spec(spec_path)
     n = len(expand_tasks(spec))
     out = {'spec': spec_path.name, 'tasks': n, 'repeats': repeats, 'load_average_1min_start': os.getloadavg()[0]}
     one, two, alone, alone_cpu, same, same_cpu, loads, pairs = [], [], [], [], [], [], [], []
     for rep in range(repeats):
-        for workers in ((1, 2) if rep % 2 == 0 else (2, 1)):
+        for workers in ((1, 2) if rep % 2 == 0 else (2, 1)) if scaling else (1,):
             (one if workers == 1 else two).append(_study(spec, workers))
             loads.append(os.getloadavg()[0])
             last = {k: v for k, v in (one if workers == 1 else two)[-1].items() if k != 'tasks'}
             _progress(f'repeat {rep + 1}, {workers} workers: {last}, load {loads[-1]:.1f}')
-        wall, cpu, _ = _in_process(spec_path)
-        alone.append(wall)
-        alone_cpu.append(cpu)
-        loads.append(os.getloadavg()[0])
-        _progress(f'repeat {rep + 1}, bare loops in one process: {wall:.1f} s wall, {cpu:.1f} s CPU, '
-                  f'load {loads[-1]:.1f}')
+        if scaling:
+            wall, cpu, _ = _in_process(spec_path)
+            alone.append(wall)
+            alone_cpu.append(cpu)
+            loads.append(os.getloadavg()[0])
+            _progress(f'repeat {rep + 1}, bare loops in one process: {wall:.1f} s wall, {cpu:.1f} s CPU, '
+                      f'load {loads[-1]:.1f}')
         wall, cpu, tasks = _in_process(spec_path, IN_PROCESS_TASKS)
         pairs.append(paired(one[-1]['tasks'], tasks))
         same.append(wall)
@@ -179,11 +186,13 @@ def bench_study() -> dict:
                   f'load {loads[-1]:.1f}; task by task against the 1-worker study: {pairs[-1]}')
     w1, w2 = [r['wall_s'] for r in one], [r['wall_s'] for r in two]
     for name, walls in (('1_workers', w1), ('2_workers', w2)):
-        out[f'wall_{name}_s'] = _spread(walls)
-        out[f'throughput_{name}_tasks_per_min'] = _spread([n / w * 60.0 for w in walls])
-    out['scaling_ratio'] = _spread([a / b for a, b in zip(w1, w2)])
-    out['scaling_ratio_target'] = 1.7
-    out['scaling_ratio_met'] = out['scaling_ratio']['median'] >= 1.7
+        if walls:
+            out[f'wall_{name}_s'] = _spread(walls)
+            out[f'throughput_{name}_tasks_per_min'] = _spread([n / w * 60.0 for w in walls])
+    if scaling:
+        out['scaling_ratio'] = _spread([a / b for a, b in zip(w1, w2)])
+        out['scaling_ratio_target'] = 1.7
+        out['scaling_ratio_met'] = out['scaling_ratio']['median'] >= 1.7
     out['in_process_tasks_wall_s'] = _spread(same)
     out['engine_overhead_percent'] = _spread([100.0 * (a / b - 1.0) for a, b in zip(w1, same)])
     out['engine_overhead_percent_target'] = 5.0
@@ -192,14 +201,16 @@ def bench_study() -> dict:
     # costs on top of the closed loops (cluster start, workers' imports, road bags, scheduling, result files)
     c1 = [r['cpu_s'] for r in one]
     out['cpu_1_worker_s'] = _spread(c1)
-    out['cpu_2_workers_s'] = _spread([r['cpu_s'] for r in two])
+    if scaling:
+        out['cpu_2_workers_s'] = _spread([r['cpu_s'] for r in two])
     out['in_process_tasks_cpu_s'] = _spread(same_cpu)
     out['engine_cpu_overhead_percent'] = _spread([100.0 * (a / b - 1.0) for a, b in zip(c1, same_cpu)])
     # the study against the bare closed loops: the engine, the road bags and the audit together
-    out['bare_loops_wall_s'] = _spread(alone)
-    out['bare_loops_cpu_s'] = _spread(alone_cpu)
-    out['study_over_bare_loops_percent'] = _spread([100.0 * (a / b - 1.0) for a, b in zip(w1, alone)])
-    out['study_over_bare_loops_cpu_percent'] = _spread([100.0 * (a / b - 1.0) for a, b in zip(c1, alone_cpu)])
+    if scaling:
+        out['bare_loops_wall_s'] = _spread(alone)
+        out['bare_loops_cpu_s'] = _spread(alone_cpu)
+        out['study_over_bare_loops_percent'] = _spread([100.0 * (a / b - 1.0) for a, b in zip(w1, alone)])
+        out['study_over_bare_loops_cpu_percent'] = _spread([100.0 * (a / b - 1.0) for a, b in zip(c1, alone_cpu)])
     # Task by task (the 1-worker study of a repeat against the one-process run of the same repeat): if every
     # task gave the same energy, both did the same work, and the CPU ratio of the runs is what running inside
     # a worker costs a closed loop. The engine's own cost is the rest of the study's wall time beside them.
@@ -207,6 +218,7 @@ def bench_study() -> dict:
     if all(p['tasks'] for p in pairs):
         out['paired_run_cpu_ratio'] = _spread([p['cpu_ratio_sum'] for p in pairs])
         out['paired_run_cpu_ratio_median_task'] = _spread([p['cpu_ratio_median'] for p in pairs])
+        out['paired_run_thread_cpu_ratio'] = _spread([p['thread_cpu_ratio_sum'] for p in pairs])
         out['paired_run_wall_ratio'] = _spread([p['wall_ratio_sum'] for p in pairs])
         own = [100.0 * (r['wall_s'] - r['runs_s'] - r['roads_s']) / (r['runs_s'] + r['roads_s']) for r in one]
         out['engine_own_cost_percent'] = _spread(own)
@@ -220,7 +232,8 @@ def bench_study() -> dict:
     out['one_worker_road_builds_s'] = statistics.median(r['roads_s'] for r in one)
     out['one_worker_rest_s'] = statistics.median(r['wall_s'] - r['runs_s'] - r['roads_s'] for r in one)
     out['roads'] = one[0]['roads']
-    out['two_workers_both_used'] = all(r['workers_used'] == 2 for r in two)
+    if scaling:
+        out['two_workers_both_used'] = all(r['workers_used'] == 2 for r in two)
     out['load_average_1min'] = _spread(loads)
     return out
 

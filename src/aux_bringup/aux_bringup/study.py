@@ -27,8 +27,8 @@ from aux_bringup.study_task import build_road_task, code_version, road_key, run_
 
 # Columns of the table that are measurements of the machine, not results: left out when two runs of
 # a study are compared (tests), and by ``same_results``.
-TIMING_COLUMNS = ('wall_s', 'cpu_s', 'solve_time_ms_median', 'solve_time_ms_p99', 'solve_time_ms_max', 'worker',
-                  'road_build_s')
+TIMING_COLUMNS = ('wall_s', 'cpu_s', 'thread_cpu_s', 'solve_time_ms_median', 'solve_time_ms_p99', 'solve_time_ms_max',
+                  'worker', 'road_build_s')
 
 
 # Dask settings of the embedded cluster: no stack profiling, slower ticks and monitors than Dask's defaults
@@ -240,7 +240,7 @@ def _result_of(fut, task, software_version) -> dict:
         text = str(exc).splitlines()[0] if str(exc) else ''
         return {'key': fut.key, 'inputs': {k: v for k, v in task.items() if k != 'physics'}, 'status': 'failed',
                 'summary': None, 'road': None, 'error': f'{type(exc).__name__}: {text}', 'wall_s': None,
-                'cpu_s': None, 'software_version': software_version, 'worker': None}
+                'cpu_s': None, 'thread_cpu_s': None, 'software_version': software_version, 'worker': None}
 
 
 def _running(client, pending) -> int:

@@ -103,6 +103,7 @@ def results_table(records: list[dict]):
             row['aux_fuel_share_percent'] = 100.0 * row['aux_fuel_l_per_100km'] / road['truck_fuel_l_per_100km']
         row['wall_s'] = rec.get('wall_s')
         row['cpu_s'] = rec.get('cpu_s')
+        row['thread_cpu_s'] = rec.get('thread_cpu_s')
         row['software_version'] = rec.get('software_version')
         row['worker'] = rec.get('worker')
         rows.append(row)

@@ -199,7 +199,7 @@ def run_task(task: dict, code_hash: str, cache_dir: str, software_version: str, 
     the task finds or builds its road itself. The result holds the inputs, the run summary, the road's
     figures, wall and CPU time, the worker and the software version.
     """
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0, c0, tc0 = time.perf_counter(), time.process_time(), time.thread_time()
     record = {'key': task_key(task, code_hash), 'inputs': {k: v for k, v in task.items() if k != 'physics'},
               'software_version': software_version, 'worker': f'{socket.gethostname()}:{os.getpid()}'}
     try:
@@ -231,5 +231,6 @@ def run_task(task: dict, code_hash: str, cache_dir: str, software_version: str, 
         error = str(exc) if isinstance(exc, _RoadFailed) else _one_line(exc)
         record.update(status='failed', summary=None, road=None, error=error)
     record['wall_s'] = time.perf_counter() - t0
-    record['cpu_s'] = time.process_time() - c0
+    record['cpu_s'] = time.process_time() - c0   # the process's: in a worker, its other threads' too
+    record['thread_cpu_s'] = time.thread_time() - tc0   # the task's own thread
     return record

@@ -236,7 +236,8 @@ def _fresh_process_state():
     study_task._ROADS.clear()
 
 
-_TIMINGS = ['wall_s', 'cpu_s', 'solve_time_ms_median', 'solve_time_ms_p99', 'solve_time_ms_max', 'worker']
+_TIMINGS = ['wall_s', 'cpu_s', 'thread_cpu_s', 'solve_time_ms_median', 'solve_time_ms_p99', 'solve_time_ms_max',
+            'worker']
 
 
 def test_a_worker_that_ran_other_tasks_first_gives_the_results_of_a_fresh_one_on_new_instances(tmp_path):
