@@ -83,7 +83,8 @@ def savings(rows: list[dict]) -> list[dict]:
     for r in rows:
         key = (r['electrical'], r['route'], r['controller'])
         if key in runs:
-            raise ValueError(f'runs: {key[1]} {key[2]} ({key[0]}) twice')
+            files = ' and '.join(x['file'] for x in (runs[key], r) if x.get('file'))
+            raise ValueError(f'runs: {key[1]} {key[2]} ({key[0]}) twice' + (f': {files}' if files else ''))
         runs[key] = r
     out = []
     for el, route in sorted({(k[0], k[1]) for k in runs}, key=lambda k: (k[0], _order(k[1]))):
@@ -159,7 +160,7 @@ def read_summaries(folder) -> list[dict]:
     rows = []
     for path in sorted(folder.rglob('*.json')):
         try:
-            rows.append(run_figures(json.loads(path.read_text())))
+            rows.append({**run_figures(json.loads(path.read_text())), 'file': str(path)})
         except (json.JSONDecodeError, ValueError, KeyError, TypeError) as exc:
             raise ValueError(f'{path}: {exc}'.splitlines()[0]) from None
     if not rows:

@@ -62,15 +62,20 @@ def test_a_run_twice_is_an_error():
 
 
 def test_from_json_reads_the_folder_and_names_a_bad_file(tmp_path, capsys):
-    (tmp_path / 'a').mkdir()
-    (tmp_path / 'a' / 'opt.json').write_text(json.dumps(_summary('optimal', 2.0, 1.5, 2.1)))
-    (tmp_path / 'rb.json').write_text(json.dumps(_summary('rule_based', 2.5, 2.0, 2.8)))
+    runs = tmp_path / 'runs'
+    (runs / 'a').mkdir(parents=True)
+    (runs / 'a' / 'opt.json').write_text(json.dumps(_summary('optimal', 2.0, 1.5, 2.1)))
+    (runs / 'rb.json').write_text(json.dumps(_summary('rule_based', 2.5, 2.0, 2.8)))
     out = tmp_path / 'table.json'
-    assert bundled_routes.main(['--from-json', str(tmp_path), '--json', str(out)]) == 0
+    assert bundled_routes.main(['--from-json', str(runs), '--json', str(out)]) == 0
     saved = json.loads(out.read_text())
     assert saved['savings'][0]['physical_vs_rule_based_percent'] == pytest.approx(-20.0)
-    (tmp_path / 'bad.json').write_text(json.dumps({'inputs': {'route': 'x'}}))
+    (runs / 'bad.json').write_text(json.dumps({'inputs': {'route': 'x'}}))
     capsys.readouterr()
-    assert bundled_routes.main(['--from-json', str(tmp_path)]) == 2
+    assert bundled_routes.main(['--from-json', str(runs)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and 'bad.json' in err and 'controller' in err
+    (runs / 'bad.json').write_text(json.dumps(_summary('optimal', 2.0, 1.5, 2.1)))
+    assert bundled_routes.main(['--from-json', str(runs)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and 'opt.json' in err and 'bad.json' in err and 'twice' in err
