@@ -88,8 +88,10 @@ def _cpu_s(who) -> float:
 
 def _in_process(spec_path, script=IN_PROCESS) -> tuple[float, float, dict]:
     """
-    Wall and CPU time [s] of ``script`` on the study in one fresh process, imports included (a worker's too),
-    and its per-task records (IN_PROCESS_TASKS: key -> [wall_s, cpu_s, energy_from_engine_kwh, thread_cpu_s]; else empty).
+    Wall and CPU time [s] of ``script`` on the study in one fresh process, and its per-task records.
+
+    Imports are included (a worker's too). The records: IN_PROCESS_TASKS's key -> [wall_s, cpu_s,
+    energy_from_engine_kwh, thread_cpu_s]; empty for another script.
     """
     t0, c0 = time.perf_counter(), _cpu_s(resource.RUSAGE_CHILDREN)
     out = subprocess.run([sys.executable, '-c', script, str(spec_path)], capture_output=True, text=True,
@@ -214,7 +216,8 @@ def bench_study() -> dict:
     # Task by task (the 1-worker study of a repeat against the one-process run of the same repeat): if every
     # task gave the same energy, both did the same work, and the CPU ratio of the runs is what running inside
     # a worker costs a closed loop. The engine's own cost is the rest of the study's wall time beside them.
-    out['paired_tasks_same_energy'] = f"{sum(p.get('same_energy', 0) for p in pairs)} of {sum(p['tasks'] for p in pairs)}"
+    same_energy, compared = sum(p.get('same_energy', 0) for p in pairs), sum(p['tasks'] for p in pairs)
+    out['paired_tasks_same_energy'] = f'{same_energy} of {compared}'
     if all(p['tasks'] for p in pairs):
         out['paired_run_cpu_ratio'] = _spread([p['cpu_ratio_sum'] for p in pairs])
         out['paired_run_cpu_ratio_median_task'] = _spread([p['cpu_ratio_median'] for p in pairs])
