@@ -6,16 +6,13 @@ cold running) against rule_based 2.5 / 2.0 / 2.8 kWh gives -20 %, -25 %, -25 %.
 """
 from __future__ import annotations
 
-import importlib.util
 import json
-import pathlib
 
 import pytest
+from support.bench_scripts import load
 
-_PATH = pathlib.Path(__file__).resolve().parents[1] / 'bench' / 'bundled_routes.py'
-_SPEC = importlib.util.spec_from_file_location('bundled_routes', _PATH)
-bundled_routes = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(bundled_routes)
+
+bundled_routes = load('bundled_routes')
 
 
 def _summary(controller, physical_kwh, paper_kwh, cold_kwh, outside=None):

@@ -5,26 +5,20 @@ The figures of doc/controller.md section 8 ("The guard's step into a cold radiat
 """
 from __future__ import annotations
 
-import importlib.util
 import math
-import pathlib
 import types
 
 import numpy as np
 import pytest
+from support.bench_scripts import load
 
 from aux_controller import guard
 from aux_controller.settings import ControllerSettings
 
-BENCH = pathlib.Path(__file__).resolve().parents[1] / 'bench' / 'bench_disturbed_loop.py'
-
 
 @pytest.fixture(scope='module')
 def bench():
-    spec = importlib.util.spec_from_file_location('bench_disturbed_loop', BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load('bench_disturbed_loop')
 
 
 def test_the_guard_log_keeps_the_plans_and_the_guarded_command_of_each_step(bench, monkeypatch):

@@ -9,13 +9,10 @@ that makes the charge (about half the free plan's), paying for one second of it.
 """
 from __future__ import annotations
 
-import importlib.util
-import pathlib
-
 import numpy as np
 import pytest
-
 from scipy.optimize import brentq
+from support.bench_scripts import load
 
 from aux_common.signals import ExternalSeries
 from aux_controller import instances
@@ -24,7 +21,6 @@ from aux_controller.model import ControlModelParams, f1
 from aux_controller.problem import state_bounds
 from aux_controller.settings import ControllerSettings
 
-BENCH = pathlib.Path(__file__).resolve().parents[1] / 'bench' / 'grid_hold.py'
 P = ControlModelParams()
 S = ControllerSettings().replace(horizon_s=3.0, control_horizon_s=1.0, nlp_backend='ipopt', terminal='exact')
 B = state_bounds(S, 20.0)
@@ -32,10 +28,7 @@ B = state_bounds(S, 20.0)
 
 @pytest.fixture(scope='module')
 def bench():
-    spec = importlib.util.spec_from_file_location('grid_hold', BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load('grid_hold')
 
 
 @pytest.fixture(autouse=True)

@@ -6,17 +6,12 @@ recording itself (every solve seen once, its last attempt the one the controller
 """
 from __future__ import annotations
 
-import importlib.util
-import pathlib
-
 import pytest
+from support.bench_scripts import load
 
 from aux_controller.settings import ControllerSettings, default_config_path
 
-_PATH = pathlib.Path(__file__).resolve().parents[1] / 'bench' / 'loop_solves.py'
-_SPEC = importlib.util.spec_from_file_location('loop_solves', _PATH)
-loop_solves = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(loop_solves)
+loop_solves = load('loop_solves')
 
 
 def _statuses(n, solves):

@@ -10,4 +10,5 @@ Imported as ``support.<module>``; the root ``conftest.py`` puts ``tests/`` on th
   ``aux_common.road_bag.write_road_bag``);
 * :mod:`support.msgfill`: ROS messages with a distinct value in every field;
 * :mod:`support.graph_harness`: the graph's processes started one by one (kill, stop, restart).
+* :mod:`support.bench_scripts`: the scripts under ``bench/`` loaded as modules.
 """
