@@ -71,6 +71,32 @@ def test_a_results_bag_decodes_with_mcap_ros2(tmp_path, bundled_road):
     assert counts['/vehicle/state'] == 300 and counts['/plant/state'] == 301, counts
 
 
+def test_an_in_process_results_bag_holds_the_commands_as_the_graph_records_them(tmp_path, bundled_road):
+    """
+    controller/command is what the controller sent (NaN for the traditional truck, as its node publishes it).
+
+    plant/state is what the plant ran: an in-process bag reads like a graph one.
+    """
+    from aux_bringup.closed_loop import run_closed_loop, write_run_bag
+    from aux_bringup.results import load_results
+    from aux_controller.factory import load_settings
+    road = bundled_road('sodertalje_norrkoping').slice(0, 120)
+    for name in ('traditional', 'rule_based'):
+        run = run_closed_loop(road, name, load_settings())
+        write_run_bag(tmp_path / name, run)
+        res = load_results(tmp_path / name)
+        cmd, plant = res['command'], res['plant']
+        assert list(cmd['mode']) == list(run['modes']) and len(cmd['t_s']) == 120
+        if name == 'traditional':   # no command: the belt-driven units run at the engine's speed
+            assert np.all(np.isnan(cmd['pump_speed'])) and np.all(np.isnan(cmd['generator_power']))
+            assert np.all(np.isfinite(plant['pump_speed'][1:])) and np.all(plant['pump_speed'][1:] > 0.0)
+        else:
+            for field, key in (('pump_speed', 'command_u1'), ('fan_speed', 'command_u2'),
+                               ('generator_power', 'command_u3')):
+                np.testing.assert_array_equal(cmd[field], run['series'][key])
+            assert len(set(np.round(cmd['pump_speed'], 6))) > 1   # a rule that acts, not a constant
+
+
 @pytest.mark.parametrize('name', ['koblenz_trier', 'sodertalje_gothenburg', 'sodertalje_norrkoping',
                                   'vecto_long_haul'])
 def test_every_bundled_bag_decodes_with_mcap_ros2(name):

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import pathlib
 
 import numpy as np
@@ -232,8 +233,10 @@ def map_predictions(road: RoadData, route, step_s: float, n_steps: int, forecast
 # ------------------------------------------------------------------------------------------------
 # The loop
 
-SERIES = ('coolant_temp_degc', 'soc', 'u1', 'u2', 'u3', 'pump_w', 'fan_w', 'generator_w', 'generator_input_w',
-          'engine_aux_w', 'energy_j', 'fallback')
+# u1..u3: what the plant ran (after its pump floor, clutch and limits); command_u1..u3: what the controller
+# commanded (NaN for the traditional truck, as its node publishes), which the results bag's controller/command holds
+SERIES = ('coolant_temp_degc', 'soc', 'u1', 'u2', 'u3', 'command_u1', 'command_u2', 'command_u3', 'pump_w', 'fan_w',
+          'generator_w', 'generator_input_w', 'engine_aux_w', 'energy_j', 'fallback')
 
 
 def simulate(road: RoadData, plant: PlantModel, controller: Controller, step_s: float, predict=None,
@@ -269,6 +272,8 @@ def simulate(road: RoadData, plant: PlantModel, controller: Controller, step_s: 
                                                                            cmd.generator_power))
         cols['coolant_temp_degc'][k], cols['soc'][k] = temp, soc
         cols['u1'][k], cols['u2'][k], cols['u3'][k] = out.pump_speed, out.fan_speed, out.generator_command
+        cols['command_u1'][k], cols['command_u2'][k], cols['command_u3'][k] = (
+            (math.nan,) * 3 if cmd is None else (cmd.pump_speed, cmd.fan_speed, cmd.generator_power))
         cols['pump_w'][k], cols['fan_w'][k] = out.pump_power_w, out.fan_power_w
         cols['generator_w'][k], cols['generator_input_w'][k] = out.generator_power_w, out.generator_input_power_w
         cols['engine_aux_w'][k], cols['energy_j'][k] = out.aux_power_from_engine_w, out.energy_from_engine_j
@@ -464,7 +469,7 @@ def write_run_bag(out_dir, run: dict, wall_times: bool = True) -> None:
     from aux_common.results_bag import write_results_bag
     c = run['series']
     write_results_bag(out_dir, run['road'].trace, run['outputs'], run['drive_variant'], run['initial_state'],
-                      commands=np.column_stack([c['u1'], c['u2'], c['u3']]), modes=run['modes'],
+                      commands=np.column_stack([c['command_u1'], c['command_u2'], c['command_u3']]), modes=run['modes'],
                       statuses=run['statuses'], wall_times=wall_times)
 
 

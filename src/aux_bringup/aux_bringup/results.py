@@ -155,7 +155,8 @@ def results_from_run(run: dict, name: str | None = None) -> dict:
         plant[f] = np.concatenate([[first], np.asarray(o[f], dtype=float if f != 'fallback_active' else bool)])
     v = road.external.v
     return {'plant': plant,
-            'command': {'t_s': t, 'pump_speed': c['u1'], 'fan_speed': c['u2'], 'generator_power': c['u3'],
+            'command': {'t_s': t, 'pump_speed': c['command_u1'], 'fan_speed': c['command_u2'],
+                        'generator_power': c['command_u3'],
                         'mode': list(run['modes'])},
             'status': {key: [s[key] for s in run['statuses']] for key in
                        ('solve_time_s', 'success', 'solved', 'fallback_active', 'fallback_reason', 'predicted_cost_j',

@@ -13,7 +13,8 @@ Conventions:
   after sample k is taken at stamp(k) + dt, and compared to each recorded plant state by linear
   interpolation in time (``numpy.interp``);
 * commands are held from their stamp until the next one; vehicle samples before the first command
-  use the first command; without a ``controller/command`` topic the reference behaviour runs;
+  use the first command; without a ``controller/command`` topic, or with one of "no command" messages
+  (all three NaN, as the traditional truck's controller node publishes them), the reference behaviour runs;
 * the start state is the first recorded coolant temperature and state of charge;
 * parameters are fitted in log space within the ranges of the parameter schema
   (``aux_plant.plant_params.SPEC``), starting from the base parameter file.
@@ -86,6 +87,13 @@ def read_recording(bag: str | pathlib.Path) -> Recording:
     variant = str(plant[0].drive_variant) or 'mechanical'
     soc = float(plant[0].soc) if math.isfinite(float(plant[0].soc)) else math.nan
     commands = None
+    # a command of three NaN is no command: the traditional truck's controller node publishes it so
+    none = [all(math.isnan(float(v)) for v in (m.pump_speed, m.fan_speed, m.generator_power)) for m in command]
+    if command and all(none):
+        command = []
+    elif any(none):
+        raise CalibrationError(f'{bag}: {COMMAND_TOPIC} mixes commands with "no command" (all NaN) messages, '
+                               f'first at message {none.index(True)}; calibrate on one kind of run')
     if command:
         command.sort(key=stamp_ns)
         tc = np.array([(stamp_ns(m) - t0) * 1e-9 for m in command])

@@ -86,3 +86,21 @@ def test_mechanical_bag_without_commands_recovers_the_engine_heat_capacity(tmp_p
     result = calibrate(rec, base, ['engine.metal_heat_capacity_j_per_k'])
     assert result.fitted_values['engine.metal_heat_capacity_j_per_k'] == pytest.approx(4.0e5, rel=0.03)
     assert result.rmse_k < 0.25
+
+
+def test_no_command_messages_read_as_the_reference_behaviour_and_a_mix_is_refused(tmp_path):
+    """The traditional truck's node publishes commands of three NaN: no command, not a malformed one."""
+    from aux_plant.calibrate import CalibrationError
+    trace = hilly_profile(3, 200.0, 25.0)
+    r = simulate_plant(trace, load_plant_params('mechanical'), coolant_temp_degc=80.0)
+    none = np.full((len(trace), 3), np.nan)
+    write_results_bag(tmp_path / 'trad', trace, r, 'mechanical', (80.0, 0.5), commands=none,
+                      modes=['traditional'] * len(trace))
+    rec = read_recording(tmp_path / 'trad')
+    assert rec.commands is None and rec.variant == 'mechanical'
+    mixed = none.copy()
+    mixed[5:] = 0.5
+    write_results_bag(tmp_path / 'mixed', trace, r, 'mechanical', (80.0, 0.5), commands=mixed,
+                      modes=['x'] * len(trace))
+    with pytest.raises(CalibrationError, match=r'mixes commands with "no command" .* first at message 0'):
+        read_recording(tmp_path / 'mixed')
