@@ -73,6 +73,9 @@ def test_results_bag_has_every_topic_with_the_expected_count(graph_run, short_hi
     assert sum(phases.values()) == pytest.approx(summary['wall_s'], rel=1e-9)
     log = (out / 'logs' / 'player.log').read_text()
     assert f'in {n} steps, 0 late answers' in log
+    # every node found the readers run_graph names for its topics (wait_for_subscribers): none waited in vain
+    for name in ('plant', 'predictor', 'controller'):
+        assert 'too few subscribers' not in (out / 'logs' / f'{name}.log').read_text(), name
 
 
 def test_graph_agrees_with_the_in_process_closed_loop(graph_run, in_process_runs):

@@ -20,6 +20,19 @@ def graph_args(**overrides):
     return argparse.Namespace(**args)
 
 
+def _without_reader_waits(cmd):
+    out, skip = [], False
+    for i, arg in enumerate(cmd):
+        if skip:
+            skip = False
+            continue
+        if arg == '-p' and i + 1 < len(cmd) and cmd[i + 1].startswith('wait_for_subscribers:='):
+            skip = True
+            continue
+        out.append(arg)
+    return out
+
+
 class Graph:
 
     def __init__(self, bag, out_dir, args, player_args=None):
@@ -30,6 +43,9 @@ class Graph:
         self.cmds = node_commands(args, bag, self.bag_out)
         if player_args is not None:
             self.cmds['player'] = ['ros2', 'run', 'aux_bringup', 'play', str(bag), *player_args]
+            # another player subscribes to other topics: the nodes' reader counts are run_graph's player's
+            for name, cmd in self.cmds.items():
+                self.cmds[name] = _without_reader_waits(cmd)
         self.procs = {}
 
     def start(self, *names):

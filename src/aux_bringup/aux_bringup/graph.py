@@ -37,17 +37,23 @@ def node_commands(args, bag, out_bag):
     wait_s = args.lockstep_wait_s
     from aux_controller.factory import drive_variant
     variant = drive_variant(args.controller)
+    # wait_for_subscribers: each topic's readers in this graph (plant/state: player, controller, recorder;
+    # controller/command: player, plant, recorder; predictor/prediction: controller, recorder; the rest the
+    # recorder or the player), so a node handles no message before its writers have matched them
     plant = ['ros2', 'run', 'aux_plant', 'plant', *ros, '-p', f'drive_variant:={variant}',
              '-p', f'initial_coolant_temp_degc:={args.initial_coolant_temp_degc}',
              '-p', f'initial_soc:={args.initial_soc}', '-p', 'lockstep:=true',
-             '-p', f'command_wait_s:={float(wait_s)}']
+             '-p', f'command_wait_s:={float(wait_s)}',
+             '-p', 'wait_for_subscribers:=[plant/state=3,plant/external_variables=1]']
     predictor = ['ros2', 'run', 'aux_predictor', 'predictor', *ros, '-p', f'mode:={args.predictor}',
                  '-p', f'road_bag:={bag}', '-p', f'horizon_s:={float(args.horizon_s)}',
-                 '-p', 'publish_period_s:=10.0']
+                 '-p', 'publish_period_s:=10.0',
+                 '-p', 'wait_for_subscribers:=[predictor/prediction=2,predictor/progress=1]']
     controller = ['ros2', 'run', 'aux_controller', 'controller', *ros, '-p', f'controller:={args.controller}',
                   '-p', f'solver:={args.solver}', '-p', f'horizon_s:={float(args.horizon_s)}',
                   '-p', f'control_horizon_s:={float(args.control_horizon_s)}', '-p', 'lockstep:=true',
-                  '-p', 'prediction_period_s:=10.0', '-p', f'lockstep_wait_s:={float(wait_s)}']
+                  '-p', 'prediction_period_s:=10.0', '-p', f'lockstep_wait_s:={float(wait_s)}',
+                  '-p', 'wait_for_subscribers:=[controller/command=3,controller/status=1]']
     if args.time_budget_s is not None:
         controller += ['-p', f'time_budget_s:={float(args.time_budget_s)}']
     recorder = ['ros2', 'run', 'aux_bringup', 'record', '--output', str(out_bag), '--topics', *RESULT_TOPICS,
@@ -56,7 +62,7 @@ def node_commands(args, bag, out_bag):
               '--answer-timeout-s', str(3.0 * wait_s),
               '--answer-topics', 'plant/state', 'controller/command',
               '--lagging-topics', 'predictor/progress', 'recorder/progress', '--max-lag-steps', '200',
-              '--wait-topics', 'vehicle/state', '--wait-subscribers', '2', '--wait-timeout-s', '120']
+              '--wait-topics', 'vehicle/state=3', 'gps/fix=1', '--wait-timeout-s', '120']
     out = {'recorder': recorder, 'plant': plant, 'predictor': predictor, 'controller': controller, 'player': player}
     for spec in getattr(args, 'param', None) or []:
         node, _, assignment = spec.partition(':')

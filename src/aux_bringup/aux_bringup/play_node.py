@@ -132,8 +132,12 @@ class Player(Node):
 
     def wait_for_graph(self, executor):
         deadline = time.monotonic() + self.wait_timeout_s
-        pubs = [self.pubs[t] for t in self.wait_topics if t in self.pubs] if self.wait_count > 0 else []
-        while any(p.get_subscription_count() < self.wait_count for p in pubs):
+        from aux_common.node_util import reader_counts
+        # TOPIC=COUNT entries name their own count; a bare topic waits for wait_count (0: not at all)
+        wanted = reader_counts([t for t in self.wait_topics if '=' in t], 'play: --wait-topics')
+        wanted.update({t: self.wait_count for t in self.wait_topics if '=' not in t and self.wait_count > 0})
+        pubs = [(self.pubs[t], n) for t, n in wanted.items() if t in self.pubs]
+        while any(p.get_subscription_count() < n for p, n in pubs):
             if time.monotonic() > deadline:
                 return False
             executor.spin_once(timeout_sec=0.05)
@@ -199,7 +203,8 @@ def main(argv=None):
     parser.add_argument('--answer-topics', nargs='+', default=['plant/state'],
                         help='lockstep: topics that must answer each step (default plant/state)')
     parser.add_argument('--wait-topics', nargs='+', default=['vehicle/state'],
-                        help='wait for subscribers on these topics first (default vehicle/state)')
+                        help='wait for subscribers on these topics first (default vehicle/state); TOPIC=COUNT '
+                             'waits for COUNT on that topic, a bare TOPIC for --wait-subscribers')
     parser.add_argument('--wait-subscribers', type=int, default=0,
                         help='subscribers to wait for on each --wait-topics topic before playing '
                              '(default 0: do not wait)')
@@ -214,6 +219,11 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if not args.lockstep and not args.rate > 0:
         parser.error(f'--rate must be > 0, got {args.rate}')
+    from aux_common.node_util import ParameterError, reader_counts
+    try:
+        reader_counts([t for t in args.wait_topics if '=' in t], '--wait-topics')
+    except ParameterError as exc:
+        parser.error(str(exc))
     try:
         steps, types = load_steps(args.bag, args.topics)
     except PlayError as exc:
@@ -230,8 +240,9 @@ def main(argv=None):
         executor = make_executor()
         executor.add_node(node)
         if not node.wait_for_graph(executor):
-            print(f'play: no {args.wait_subscribers} subscriber(s) on {" ".join(args.wait_topics)} within '
-                  f'{args.wait_timeout_s} s', file=sys.stderr)
+            print(f'play: the subscribers on {" ".join(args.wait_topics)} (--wait-subscribers '
+                  f'{args.wait_subscribers} for a bare topic) or the publishers of the answer topics did not all '
+                  f'appear within {args.wait_timeout_s} s', file=sys.stderr)
             return 3
         last = [0.0]
 

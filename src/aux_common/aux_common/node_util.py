@@ -193,7 +193,13 @@ def run(node_factory, args=None) -> int:
     try:
         try:
             node = node_factory()
+            if not node.has_parameter(STARTUP_PARAMETERS[0].name):
+                declare_parameters(node, STARTUP_PARAMETERS)
             check_parameter_names(node)
+            wanted = reader_counts(node.get_parameter('wait_for_subscribers').value,
+                                   f'{node.get_name()}: parameter wait_for_subscribers')
+            wait_for_readers(node, wanted, node.get_parameter('wait_for_subscribers_timeout_s').value,
+                             stop=lambda: bool(stop_requests))
         except ParameterError as exc:
             print(str(exc), file=sys.stderr, flush=True)
             return 2
@@ -417,6 +423,65 @@ FAULT_PARAMETERS = (
 )
 
 
+STARTUP_PARAMETERS = (
+    ParamSpec('wait_for_subscribers', ['none'], 'before the node handles any message, wait until these of its '
+              'topics have this many matched subscribers, as TOPIC=COUNT (graph runs: what it publishes first is not '
+              'lost to a reader DDS has not matched yet); none: start at once', read_only=True),
+    ParamSpec('wait_for_subscribers_timeout_s', 60.0, 'wall time to wait for them; then the node starts anyway, '
+              'with a warning naming the topics short of subscribers', 's', (0.0, 3600.0), read_only=True),
+)
+
+
+def reader_counts(entries: Sequence[str], where: str) -> dict[str, int]:
+    """{topic: count} from TOPIC=COUNT entries ('none' or nothing: {}); a malformed entry is a ParameterError."""
+    out: dict[str, int] = {}
+    for entry in entries:
+        if entry in ('', 'none'):
+            continue
+        topic, sep, count = entry.rpartition('=')
+        try:
+            n = int(count)
+        except ValueError:
+            n = -1
+        if not sep or not topic or n < 1:
+            raise ParameterError(f'{where}: {entry!r} is not TOPIC=COUNT with COUNT a whole number >= 1 '
+                                 f'(e.g. plant/state=3)')
+        out[topic] = n
+    return out
+
+
+def wait_for_readers(node, wanted: dict[str, int], timeout_s: float, stop: Callable[[], bool] = lambda: False,
+                     poll_s: float = 0.01) -> dict[str, tuple[int, int]]:
+    """
+    Wait (without spinning: DDS matches in its own threads) until the node's publishers of each topic have
+    the wanted number of matched subscriptions, at most ``timeout_s``.
+
+    A reliable writer keeps a sample until every reader it has matched acknowledges it, so a message
+    published after this is not lost to those readers. Returns the topics still short, {topic: (have,
+    want)}, after a warning naming them; a topic the node does not publish is a ParameterError.
+    """
+    import time
+    pubs = {}
+    for topic in wanted:
+        name = node.resolve_topic_name(topic)
+        pubs[topic] = [p for p in node.publishers if p.topic_name == name]
+        if not pubs[topic]:
+            mine = sorted({p.topic_name for p in node.publishers})
+            raise ParameterError(f'{node.get_name()}: wait_for_subscribers names {topic}, which the node does not '
+                                 f'publish (it publishes {", ".join(mine) or "nothing"})')
+    deadline = time.monotonic() + timeout_s
+    while True:
+        have = {t: sum(p.get_subscription_count() for p in ps) for t, ps in pubs.items()}
+        short = {t: (have[t], wanted[t]) for t in pubs if have[t] < wanted[t]}
+        if not short or stop() or time.monotonic() >= deadline:
+            break
+        time.sleep(poll_s)
+    if short and not stop():
+        text = ', '.join(f'{t} {h} of {w}' for t, (h, w) in short.items())
+        node.get_logger().warning(f'starting with too few subscribers after {timeout_s:.1f} s: {text}')
+    return short
+
+
 def declare_fault_parameters(node) -> None:
     """
     Fault injection for tests of the running graph: drop incoming messages at random.
@@ -426,6 +491,8 @@ def declare_fault_parameters(node) -> None:
     """
     import random
     declare_parameters(node, FAULT_PARAMETERS)
+    if not node.has_parameter(STARTUP_PARAMETERS[0].name):   # so a node that checks its names early knows them
+        declare_parameters(node, STARTUP_PARAMETERS)
     node._fault_rng = random.Random(node.get_parameter('fault_drop_seed').value)
     node.dropped_messages = 0
 
@@ -456,7 +523,7 @@ def node_main(node_class, prog: str, doc: str, argv=None, parameters: Sequence[P
     from aux_common.cli import plain
     parser = argparse.ArgumentParser(prog=prog, description=plain(doc),
                                      usage=f'{prog} [-h] [--ros-args [-p NAME:=VALUE ...] [--params-file FILE]]',
-                                     epilog=parameters_help(parameters) if parameters else None,
+                                     epilog=parameters_help(tuple(parameters) + STARTUP_PARAMETERS),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.parse_args(argv)
     return run(node_class)
