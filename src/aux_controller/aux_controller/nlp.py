@@ -35,6 +35,22 @@ U3_OPEN = 1e-6   # [-] least width of u3's bounds: a generator without rating (u
 #                  (a change makes fatrop drop its options under CasADi 3.8.2: doc/controller.md, section 6)
 
 
+def soc_terminal_value(dsoc, c8: float, surplus_credit: float, smoothing):
+    """
+    The cost [generator-seconds] of ending a horizon dsoc off mid-band, priced as the run's SOC correction prices it.
+
+    The correction buys a shortfall back at the generator's efficiency: dsoc E / eta of engine energy, which is
+    -dsoc E / P_max = -dsoc / c8 of full generator output in the cost's unit (paid generation, eta cancels). A surplus
+    is credited at surplus_credit of that price (1: linear, exactly the correction): -a d + (1 - a) m(d) over c8,
+    with m the smoothed max(-d, 0), 0.5 (sqrt(d^2 + e^2) - d), which errs by at most e / 2 (e = smoothing).
+    """
+    linear = -dsoc / c8
+    if surplus_credit == 1.0:
+        return linear
+    shortfall = 0.5 * (ca.sqrt(dsoc ** 2 + smoothing ** 2) - dsoc) / c8
+    return surplus_credit * linear + (1.0 - surplus_credit) * shortfall
+
+
 class NlpSolver:
     """
     Direct multiple shooting of (2)-(3), built once, solved with new parameters every update.
@@ -214,8 +230,9 @@ class NlpSolver:
     def _terminal(self, x0, xn, band, g: list):
         """
         The terminal condition (3) on the scaled final state xn: its cost term, or rows appended to g.
-        'exact': xn at mid-band (rows); 'soft': the smoothed L1 penalty off mid-band. The whole-route
-        problem (aux_controller.clairvoyant) overrides this.
+        'exact': xn at mid-band (rows); 'soft': the smoothed L1 penalty off mid-band for the coolant and, by
+        ``terminal_soc_value``, for the charge too ('band_l1') or the charge's value ('recharge',
+        ``soc_terminal_value``). The whole-route problem (aux_controller.clairvoyant) overrides this.
         """
         s, xs = self.settings, self._xs
         if s.problem.terminal == 'exact':
@@ -224,9 +241,13 @@ class NlpSolver:
             return 0.0
         mid1, mid2 = (band[0] + band[1]) / 2, (band[2] + band[3]) / 2
         r1 = (xn[0] * xs[0] - mid1) / (band[1] - band[0])
-        r2 = (xn[1] * xs[1] - mid2) / (band[3] - band[2])
         eps = self.terminal_smoothing
-        return s.problem.terminal_penalty * (ca.sqrt(r1 ** 2 + eps ** 2) - eps + ca.sqrt(r2 ** 2 + eps ** 2) - eps)
+        coolant = s.problem.terminal_penalty * (ca.sqrt(r1 ** 2 + eps ** 2) - eps)
+        if s.problem.terminal_soc_value == 'recharge':
+            return coolant + soc_terminal_value(xn[1] * xs[1] - mid2, self.params.c8, s.problem.terminal_surplus_credit,
+                                                eps * (band[3] - band[2]))
+        r2 = (xn[1] * xs[1] - mid2) / (band[3] - band[2])
+        return coolant + s.problem.terminal_penalty * (ca.sqrt(r2 ** 2 + eps ** 2) - eps)
 
     def _solver(self, backend: str):
         if backend not in self._solvers or instances.retired(self._solvers[backend]):

@@ -25,6 +25,7 @@ SOLVERS = ('nlp', 'pmp')
 NLP_BACKENDS = ('fatrop', 'ipopt')
 STATE_CONSTRAINTS = ('hard_first', 'soft')
 TERMINALS = ('soft', 'exact')
+TERMINAL_SOC_VALUES = ('band_l1', 'recharge')
 FREE_ENERGY = ('paper', 'braking')
 GRIDS = ('uniform', 'graded')
 
@@ -82,6 +83,10 @@ class ProblemSettings:
     soc_margin: float = 0.0                 # [-] the same for the state of charge
     state_penalty: float = 100.0            # [1/(K s)] L1 weight of bound violations, per band width for SOC
     terminal_penalty: float = 70.0          # [s per band width] terminal L1 weight (fitted, doc/controller.md)
+    # The soft terminal term's SOC part (doc/controller.md 4): 'band_l1' (terminal_penalty's L1 off mid-band) or
+    # 'recharge' (the charge off mid-band at the SOC correction's price, a surplus credited at terminal_surplus_credit)
+    terminal_soc_value: str = 'band_l1'
+    terminal_surplus_credit: float = 1.0   # [-] 'recharge': a surplus's credit over the shortfall's price (1: linear)
     electrical_regularisation: float = 1e-3  # [-] weight of pump + fan energy in generator-seconds (estimate)
     generator_max_power_w: float = 10e3     # [W] generator electrical output at u3 = 1
     generator_efficiency: float = 0.7       # [-] mechanical -> electrical (VECTO ALT-Tech, doc/sources.md)
@@ -103,6 +108,10 @@ class ProblemSettings:
 
     def __post_init__(self):
         _check_choice(self, 'terminal', TERMINALS)
+        _check_choice(self, 'terminal_soc_value', TERMINAL_SOC_VALUES)
+        _check_numbers(self, ('terminal_surplus_credit',))
+        if not 0.0 <= self.terminal_surplus_credit <= 1.0:
+            _bad('terminal_surplus_credit', self.terminal_surplus_credit, 'must be in [0, 1]')
         _check_choice(self, 'grid', GRIDS)
         _check_numbers(self, ('grid_fine_s', 'grid_max_step_s', 'grid_growth'),
                        positive=('grid_fine_s', 'grid_max_step_s'))
@@ -265,6 +274,11 @@ PARAMETER_INFO: dict[str, tuple[str, str, Any]] = {
     'state_penalty': ('1/(K s)', 'L1 weight of bound violations (per band width for the state of charge)',
                       (1e-9, 1e9)),
     'terminal_penalty': ('s per band width', 'L1 weight of the soft terminal condition', (1e-9, 1e9)),
+    'terminal_soc_value': ('', "the soft terminal term's state of charge: band_l1 (terminal_penalty's L1 off mid-band) "
+                           'or recharge (the charge off mid-band at the price of the run\'s SOC correction)',
+                           TERMINAL_SOC_VALUES),
+    'terminal_surplus_credit': ('-', 'recharge: credit of a charge above mid-band over the price of a shortfall '
+                                '(1: linear)', (0.0, 1.0)),
     'electrical_regularisation': ('-', 'weight of pump + fan energy in generator-seconds', (0.0, 1e3)),
     'generator_max_power_w': ('W', 'generator electrical output at u3 = 1', (1.0, 1e6)),
     'generator_efficiency': ('-', 'generator efficiency, mechanical to electrical', (1e-6, 1.0)),

@@ -81,6 +81,8 @@ def test_the_key_follows_every_input_of_the_formulation():
         'state penalty': _key(S.replace(state_penalty=50.0)),
         'terminal': _key(S.replace(terminal='exact')),
         'terminal weight': _key(S.replace(terminal_penalty=71.0)),
+        'terminal SOC value': _key(S.replace(terminal_soc_value='recharge')),
+        'surplus credit': _key(S.replace(terminal_soc_value='recharge', terminal_surplus_credit=0.5)),
         'free energy': _key(S.replace(free_energy='braking')),
         'buffer rows': _key(S.replace(buffer_charge_power_max_w=5e3)),
         'iteration limit': _key(S.replace(warm_max_iterations=7)),

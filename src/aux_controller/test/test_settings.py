@@ -15,6 +15,8 @@ from aux_controller.settings import ControllerSettings, SettingsError
     ({'horizon_s': 600.5}, 'horizon_s'),
     ({'state_constraints': 'hard'}, 'state_constraints'),
     ({'barrier_init': 0.0}, 'barrier_init'),
+    ({'terminal_soc_value': 'linear'}, 'terminal_soc_value'),
+    ({'terminal_surplus_credit': 1.5}, 'terminal_surplus_credit'),
 ])
 def test_settings_rejects_bad_values(changes, word):
     with pytest.raises(SettingsError, match=word):
