@@ -96,9 +96,10 @@ class ProblemSettings:
     cold_running: bool = False              # the engine's extra friction below its warm temperature in the cost (2)
     # The NLP's grid (doc/controller.md, "The graded grid"): 'uniform' (step_s throughout) or 'graded'
     # (step_s over the first grid_fine_s, then stages growing by grid_growth up to grid_max_step_s).
-    grid: str = 'uniform'
-    grid_fine_s: float = 100.0              # [s] the graded grid's fine part (step_s stages); >= control_horizon_s
-    grid_max_step_s: float = 20.0           # [s] its longest stage
+    # solver pmp always solves on the uniform grid (ControllerSettings sets grid 'uniform' with it).
+    grid: str = 'graded'
+    grid_fine_s: float = 200.0              # [s] the graded grid's fine part (step_s stages); >= control_horizon_s
+    grid_max_step_s: float = 10.0           # [s] its longest stage (measured, doc/controller.md 17)
     grid_growth: float = 2.0                # [-] each coarse stage this many times the one before (up to the longest)
 
     def __post_init__(self):
@@ -277,7 +278,8 @@ PARAMETER_INFO: dict[str, tuple[str, str, Any]] = {
                     FREE_ENERGY),
     'cold_running': ('', "the engine's extra friction below its warm temperature (84 degC) in the cost, paid "
                      'while fuel is injected', None),
-    'grid': ('', "the NLP's grid: uniform (step_s throughout) or graded (fine, then growing stages; nlp only)",
+    'grid': ('', "the NLP's grid: uniform (step_s throughout) or graded (fine, then growing stages; nlp only: "
+             'solver pmp is always uniform)',
              GRIDS),
     'grid_fine_s': ('s', 'graded grid: the first this many seconds in step_s stages (>= control_horizon_s)',
                     (0.01, 7200.0)),
@@ -316,6 +318,9 @@ class ControllerSettings:
     supervision: SupervisionSettings = dataclasses.field(default_factory=SupervisionSettings)
 
     def __post_init__(self):
+        if self.solver.method == 'pmp' and self.problem.grid != 'uniform':
+            # The paper's method works on the step_s grid only: with it the grid is uniform, whatever was set.
+            object.__setattr__(self, 'problem', dataclasses.replace(self.problem, grid='uniform'))
         p, v = self.problem, self.supervision
         if v.control_horizon_s > p.horizon_s:
             _bad('control_horizon_s', v.control_horizon_s,

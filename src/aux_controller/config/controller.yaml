@@ -11,9 +11,9 @@ controller:
     horizon_s: 600.0            # [s] prediction horizon tp (paper: 600 s)
     control_horizon_s: 100.0    # [s] control horizon tc (paper: 100 s)
     step_s: 1.0                 # [s] optimisation grid step
-    grid: uniform               # uniform (step_s throughout) | graded (step_s over grid_fine_s, then growing; doc/controller.md 17)
-    grid_fine_s: 100.0          # [s] graded: the fine part (at least control_horizon_s)
-    grid_max_step_s: 20.0       # [s] graded: the longest stage
+    grid: graded                # graded (step_s over grid_fine_s, then growing; doc/controller.md 17) | uniform; pmp: uniform
+    grid_fine_s: 200.0          # [s] graded: the fine part (at least control_horizon_s)
+    grid_max_step_s: 10.0       # [s] graded: the longest stage
     grid_growth: 2.0            # [-] graded: each coarse stage this many times the one before
     coolant_min_degc: 70.0      # [degC] paper Fig. 14
     coolant_max_degc: 95.0      # [degC] top of the normal band (doc/sources.md)

@@ -25,8 +25,9 @@ from aux_controller.scenarios import route_profile
 from aux_controller.settings import ControllerSettings, SettingsError
 
 P = ControlModelParams()
-# the bench problem (bench/bench_controller.py): 600 s on the 1 s grid, the paper's exact terminal condition
-BENCH = ControllerSettings().replace(terminal='exact')
+# the bench problem (bench/bench_controller.py): 600 s on the 1 s grid (pinned: the default is graded),
+# the paper's exact terminal condition
+BENCH = ControllerSettings().replace(terminal='exact', grid='uniform')
 
 
 @pytest.fixture(autouse=True)

@@ -35,7 +35,11 @@ def test_graded_stage_lengths_sum_to_the_horizon_fine_first_then_growing():
                                          horizon_s=horizon, control_horizon_s=min(fine, 100.0)).problem.stage_steps
         assert sum(t) == horizon and max(t) <= longest and min(t) >= 1
         assert t[:int(fine)] == (1,) * int(fine)
-    assert ControllerSettings().problem.stage_steps == (1,) * 600   # the default: uniform
+    # the default (fine 200 s, longest 10 s, growth 2), by hand: 200 x 1 s, 2, 4, 8 s, 38 x 10 s and 6 s (400 = 14
+    # + 380 + 6), 242 stages
+    d = ControllerSettings().problem.stage_steps
+    assert d == (1,) * 200 + (2, 4, 8) + (10,) * 38 + (6,) and len(d) == 242
+    assert ControllerSettings().replace(grid='uniform').problem.stage_steps == (1,) * 600
 
 
 @pytest.mark.parametrize('changes, name', [
@@ -132,7 +136,7 @@ def test_hand_optimum_constant_soc_on_both_grids():
     The graded grid's (long stages of 2-20 s after 10 s) and the 1 s grid's optimum: the same cost.
     """
     s = ControllerSettings().replace(horizon_s=120.0, control_horizon_s=10.0, electrical_regularisation=0.0,
-                                     terminal='exact', solver_tolerance=1e-6)
+                                     terminal='exact', solver_tolerance=1e-6, grid='uniform')
     g = _graded(s, grid_fine_s=10.0, grid_max_step_s=20.0)
     assert g.problem.stage_steps[10:] == (2, 4, 8, 16, 20, 20, 20, 20)
     b = state_bounds(s, 25.0)
@@ -156,8 +160,9 @@ def test_hand_optimum_constant_soc_on_both_grids():
 
 @pytest.fixture(scope='module')
 def graded_pair():
-    s = ControllerSettings().replace(terminal='exact', solver_tolerance=1e-6, coolant_margin_k=0.0)
-    return s, NlpSolver(s, P), NlpSolver(_graded(s), P)
+    # the 1 s grid and the graded grid of fine 100 s and longest stage 20 s (the figures and stage indices below)
+    s = ControllerSettings().replace(terminal='exact', solver_tolerance=1e-6, coolant_margin_k=0.0, grid='uniform')
+    return s, NlpSolver(s, P), NlpSolver(_graded(s, grid_fine_s=100.0, grid_max_step_s=20.0), P)
 
 
 def test_zero_cost_without_fuel_on_the_graded_grid(graded_pair):

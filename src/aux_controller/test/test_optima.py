@@ -18,8 +18,8 @@ from aux_controller.scenarios import route_profile, scenario
 from aux_controller.settings import ControllerSettings
 
 P = ControlModelParams()
-# the paper's problem (2)-(3) exactly (no back-off), solved tightly
-S = ControllerSettings().replace(terminal='exact', solver_tolerance=1e-6, coolant_margin_k=0.0)
+# the paper's problem (2)-(3) exactly (no back-off, on the 1 s grid), solved tightly
+S = ControllerSettings().replace(terminal='exact', solver_tolerance=1e-6, coolant_margin_k=0.0, grid='uniform')
 
 
 @pytest.fixture(scope='module')
@@ -276,18 +276,29 @@ def test_poor_warm_start_is_abandoned_for_a_cold_start():
 
 
 @pytest.mark.slow
-def test_default_tolerance_costs_within_a_thousandth_of_a_tight_solve():
+@pytest.mark.parametrize('grid', ['uniform', 'graded'])
+def test_default_tolerance_costs_within_a_thousandth_of_a_tight_solve(grid):
+    """
+    The default fatrop tolerance (1e-4) against a tight solve of the same problem, on both grids.
+
+    The tight reference is fatrop at 1e-6 on the 1 s grid and IPOPT (1e-6) on the graded grid: there fatrop at
+    1e-6 fails the hard problem from [60, 0.3] and ends on the soft one (54.82 s at 5 s outside the bounds),
+    which the default fatrop (56.29 s) and IPOPT (56.27 s) solve inside them (measured).
+    """
     route = route_profile(700.0, 1.0, seed=4)
-    default = NlpSolver(ControllerSettings(), P)
-    tight_solver = NlpSolver(ControllerSettings().replace(solver_tolerance=1e-6, max_iterations=1000), P)
+    base = ControllerSettings().replace(grid=grid)
+    default = NlpSolver(base, P)
+    tight_solver = NlpSolver(base.replace(solver_tolerance=1e-6, max_iterations=1000,
+                                          nlp_backend='fatrop' if grid == 'uniform' else 'ipopt'), P)
     for x0 in ([60.0, 0.3], [70.0, 0.75]):
-        # as the controller calls them: hard first, soft when infeasible (from [60, 0.3] the plan leaves
-        # the coolant band by 0.37 K); each from a cold start (reset: no warm start from the other x0)
+        # as the controller calls them: hard first, soft when infeasible (from [60, 0.3] on the 1 s grid the
+        # plan leaves the coolant band by 0.37 K); each from a cold start (reset: no warm start from the other x0)
         default.reset()
         tight_solver.reset()
         loose = default.solve_with_fallback(np.array(x0), route.window(0, 600))
         tight = tight_solver.solve_with_fallback(np.array(x0), route.window(0, 600))
         assert loose.success and tight.success
+        assert ('soft' in loose.solver) == ('soft' in tight.solver), (loose.solver, tight.solver)   # one problem
         assert loose.cost_s == pytest.approx(tight.cost_s, rel=1e-3, abs=1e-3 * 600)
 
 

@@ -53,9 +53,10 @@ def test_arc_control_pays_for_the_pump_at_its_floor():
 
 @pytest.fixture(scope='module')
 def hot_climb():
-    """The climb (150 kW into the coolant for 165 s, then 90 s coasting), 48 V variant, shipped pump floor."""
+    """The climb (150 kW into the coolant for 165 s, then 90 s coasting), 48 V variant, shipped pump floor, 1 s grid."""
     s0 = ControllerSettings().replace(terminal='exact', solver_tolerance=1e-6, coolant_margin_k=0.0, horizon_s=300.0,
-                                      control_horizon_s=50.0, pump_floor_min=0.345, pump_rise_heat_w=2.25e5)
+                                      control_horizon_s=50.0, pump_floor_min=0.345, pump_rise_heat_w=2.25e5,
+                                      grid='uniform')
     s, p = apply_electrical(s0, P, '48v_bsg_li_ion')
     s = s.replace(electrical='48v_bsg_li_ion')
     x0, d = scenario('climb', horizon_s=300.0, ambient_degc=25.0)

@@ -30,8 +30,8 @@ def _data(end_step=END) -> ExternalSeries:
 
 @pytest.fixture(scope='module')
 def loop_settings():
-    """The closed loop's settings and model: the default controller config on its electrical variant."""
-    base = load_settings()
+    """The closed loop's settings and model: the default controller config on its electrical variant, 1 s grid."""
+    base = load_settings().replace(grid='uniform')   # the saved warm start is the 1 s grid's (600 stages)
     return apply_electrical(base, fitted_model(), base.problem.electrical)
 
 

@@ -26,7 +26,7 @@ DATA = ExternalSeries(CASE['v'], CASE['delta'], float(CASE['ambient_degc']), CAS
 
 
 def _loop_settings(**changes):
-    base = load_settings()
+    base = load_settings().replace(grid='uniform')   # the saved warm start is the 1 s grid's (600 stages)
     settings, params = apply_electrical(base, fitted_model(), base.problem.electrical)
     return (settings.replace(**changes) if changes else settings), params
 
