@@ -6,7 +6,9 @@ receding along a synthetic route (shift of ``shift_s`` between solves), with the
 ``nlp`` solver (fatrop, SX, built once) called as the controller calls it (``solve_with_fallback``: the
 hard-state problem first, the soft one if that fails; the count of soft solves is reported), and the
 same problem written with CasADi Opti, IPOPT and MX functions (no expand; hard state bounds as well),
-warm-started from its previous solution, measured in the same run.
+warm-started from its previous solution, measured in the same run. Beside it (``graded_*`` figures) the
+same solves on the default graded grid (``grid: graded``; 242 stages), from the 1 s grid's states.
+The other benchmarks here that are about the 1 s grid pin ``grid='uniform'``.
 """
 from __future__ import annotations
 
@@ -79,10 +81,11 @@ def _opti_problem(settings: ControllerSettings, params: ControlModelParams, n: i
 
 
 def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float = 10.0,
-                     horizon_s: float = 600.0, barrier_init: float | None = None) -> dict:
-    # The paper's exact terminal condition in both formulations, so they solve the same problem.
+                     horizon_s: float = 600.0, barrier_init: float | None = None, graded: bool = True) -> dict:
+    # The paper's exact terminal condition in both formulations, so they solve the same problem; Opti's is
+    # written on the 1 s grid, so the fatrop NLP it is compared with is too (the default grid is graded).
     settings = ControllerSettings().replace(horizon_s=horizon_s, control_horizon_s=min(100.0, horizon_s),
-                                            terminal='exact')
+                                            terminal='exact', grid='uniform')
     if barrier_init is not None:
         settings = settings.replace(barrier_init=barrier_init)
     params = ControlModelParams()
@@ -91,26 +94,39 @@ def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float 
     route = route_profile(horizon_s + shift * (n_solves + 2), settings.problem.step_s, seed=1)
     bounds = state_bounds(settings, route.ambient_degc)
 
-    instances.clear()   # a construction, not this process's cache (aux_controller.instances)
-    t_build = time.perf_counter()
-    solver = NlpSolver(settings, params)
-    solver.prepare()
-    construct_s = time.perf_counter() - t_build   # the SX graph and the fatrop instances (hard + soft twin)
-    x = np.array([60.0, 0.55])
-    times, iters, costs, fails = [], [], [], 0
-    first = solver.solve_with_fallback(x, route.window(0, n))
-    soft = 0
+    solvers = {'': settings}
+    if graded:
+        solvers['graded_'] = settings.replace(grid=ControllerSettings().problem.grid)   # the default grid
+    built, construct = {}, {}
+    for label, s in solvers.items():
+        instances.clear()   # a construction, not this process's cache (aux_controller.instances)
+        t_build = time.perf_counter()
+        built[label] = NlpSolver(s, params)
+        built[label].prepare()
+        construct[label] = time.perf_counter() - t_build   # the SX graph and the fatrop instances (hard + soft twin)
+    solver = built['']
+    rows = {label: [] for label in built}   # (wall [s], CPU [s], iterations, cost [s], success, soft, u0)
+    x = x_next = np.array([60.0, 0.55])
+    for label, b in built.items():   # the cold first solve, not counted
+        r = b.solve_with_fallback(x, route.window(0, n))
+        if not label and r.success:
+            x_next = r.x[shift]
     for i in range(1, n_solves + 1):
-        if first.success:
-            x = first.x[shift]
-        solver.shift_warm_start(shift)
-        r = solver.solve_with_fallback(x, route.window(i * shift, n))   # what the controller calls
-        times.append(r.solve_time_s)
-        iters.append(r.iterations)
-        costs.append(r.cost_s)
-        fails += not r.success
-        soft += 'soft state bounds' in r.solver
-        first = r
+        x = x_next   # where the 1 s grid's last plan is after shift_s (unchanged after a failed solve)
+        for label, b in built.items():   # interleaved: both grids see the same load, from the 1 s grid's states
+            b.shift_warm_start(shift)
+            c0 = time.process_time()
+            r = b.solve_with_fallback(x, route.window(i * shift, n))   # what the controller calls
+            rows[label].append((r.solve_time_s, time.process_time() - c0, r.iterations, r.cost_s, r.success,
+                                'soft state bounds' in r.solver, r.u[0].copy()))
+            if not label and r.success:
+                x_next = r.x[shift]
+    times = [q[0] for q in rows['']]
+    iters = [q[2] for q in rows['']]
+    costs = [q[3] for q in rows['']]
+    fails = sum(not q[4] for q in rows[''])
+    soft = sum(q[5] for q in rows[''])
+    construct_s = construct['']
     t = np.array(times) * 1e3
 
     opti, (X, U, S, x0p, Vp, Dp, Bp) = _opti_problem(settings, params, n, hard=solver.hard)
@@ -141,7 +157,7 @@ def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float 
             opti_times.append(time.perf_counter() - t0)
         x = np.array(prev.value(X[:, shift])).ravel()
     ot = np.array(opti_times) * 1e3
-    return {
+    out = {
         'horizon_s': horizon_s, 'stages': n, 'shift_s': shift_s, 'nlp_construct_s': construct_s,
         'nlp_fatrop_median_ms': float(np.median(t)), 'nlp_fatrop_p99_ms': float(np.percentile(t, 99)),
         'nlp_fatrop_max_ms': float(t.max()), 'nlp_fatrop_median_iterations': float(np.median(iters)),
@@ -153,6 +169,31 @@ def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float 
         'opti_ipopt_mx_median_ms': float(np.median(ot)), 'opti_ipopt_mx_solves': len(ot),
         'ratio_opti_over_nlp_median': float(np.median(ot) / np.median(t)),
         'targets': {'median_ms': 20.0, 'p99_ms': 100.0, 'ratio': 10.0},
+        'nlp_fatrop_cpu_median_ms': float(np.median([q[1] for q in rows['']]) * 1e3),
+    }
+    if graded:
+        out.update(_graded_figures(rows, built['graded_'], construct['graded_']))
+    return out
+
+
+def _graded_figures(rows: dict, solver: NlpSolver, construct_s: float) -> dict:
+    """The graded grid's figures of bench_controller beside the 1 s grid's (rows: label -> per-solve tuples)."""
+    g, u = rows['graded_'], rows['']
+    t = np.array([q[0] for q in g]) * 1e3
+    cpu = np.array([q[1] for q in g]) * 1e3
+    return {
+        'graded_stages': solver.n_stages, 'graded_grid_fine_s': solver.settings.problem.grid_fine_s,
+        'graded_grid_max_step_s': solver.settings.problem.grid_max_step_s, 'graded_nlp_construct_s': construct_s,
+        'graded_nlp_fatrop_median_ms': float(np.median(t)), 'graded_nlp_fatrop_p99_ms': float(np.percentile(t, 99)),
+        'graded_nlp_fatrop_max_ms': float(t.max()), 'graded_nlp_fatrop_cpu_median_ms': float(np.median(cpu)),
+        'graded_nlp_fatrop_median_iterations': float(np.median([q[2] for q in g])),
+        'graded_nlp_fatrop_p99_iterations': float(np.percentile([q[2] for q in g], 99)),
+        'graded_nlp_fatrop_failed_solves': int(sum(not q[4] for q in g)),
+        'graded_nlp_fatrop_soft_state_solves': int(sum(q[5] for q in g)),
+        'graded_nlp_fatrop_total_cost_s': float(np.sum([q[3] for q in g])),
+        'graded_cost_over_uniform': float(np.sum([q[3] for q in g]) / np.sum([q[3] for q in u])),
+        'graded_cpu_speedup': float(np.median([q[1] for q in u]) / np.median([q[1] for q in g])),
+        'graded_first_command_max_abs_diff': float(max(np.max(np.abs(a[6] - b[6])) for a, b in zip(g, u))),
     }
 
 
@@ -197,7 +238,7 @@ def bench_controller_compiled(n_solves: int = 30, shift_s: float = 10.0) -> dict
     import tempfile
 
     from aux_controller import compiled
-    settings = ControllerSettings().replace(terminal='exact')
+    settings = ControllerSettings().replace(terminal='exact', grid='uniform')   # the bench problem on the 1 s grid
     params = ControlModelParams()
     shift = int(round(shift_s / settings.problem.step_s))
     route = route_profile(settings.problem.horizon_s + shift * (n_solves + 2), settings.problem.step_s, seed=1)
@@ -253,7 +294,8 @@ def bench_controller_construction(horizon_s: float = 600.0, repeats: int = 2) ->
     beside the load average.
     """
     import os
-    settings = ControllerSettings().replace(horizon_s=horizon_s, control_horizon_s=min(100.0, horizon_s))
+    settings = ControllerSettings().replace(horizon_s=horizon_s, control_horizon_s=min(100.0, horizon_s),
+                                            grid='uniform')   # the 1 s grid (doc/controller.md 19)
     params = ControlModelParams()
     out = {'stages': settings.problem.n_steps, 'load_avg_1min_start': os.getloadavg()[0]}
     first, second = [], []
@@ -339,7 +381,7 @@ def bench_controller_cold_running(n_solves: int = 20, shift_s: float = 10.0) -> 
     from aux_common.signals import ExternalSeries
     from aux_controller.factory import apply_electrical, fitted_model, load_settings
     out = {'load_avg_1min_start': os.getloadavg()[0]}
-    base = ControllerSettings().replace(terminal='exact')
+    base = ControllerSettings().replace(terminal='exact', grid='uniform')   # both sets on the 1 s grid (section 18)
     params = ControlModelParams()
     shift = int(round(shift_s / base.problem.step_s))
     route = route_profile(base.problem.horizon_s + shift * (n_solves + 2), base.problem.step_s, seed=1)
@@ -361,7 +403,7 @@ def bench_controller_cold_running(n_solves: int = 20, shift_s: float = 10.0) -> 
     # The closed loop's solves.
     case = np.load(pathlib.Path(__file__).resolve().parents[1] / 'src' / 'aux_controller' / 'test' / 'data'
                    / 'koblenz_trier_cold_running_solves.npz')
-    loop = load_settings()
+    loop = load_settings().replace(grid='uniform')   # the stored warm start is the 1 s grid's
     loop, loop_params = apply_electrical(loop, fitted_model(), loop.problem.electrical)
     solvers = {'off': NlpSolver(loop.replace(cold_running=False), loop_params),
                'on': NlpSolver(loop.replace(cold_running=True), loop_params)}
@@ -376,13 +418,16 @@ def bench_controller_cold_running(n_solves: int = 20, shift_s: float = 10.0) -> 
     return out
 
 
-GRID_VARIANTS = (('uniform', {}), ('graded_10s', {'grid_max_step_s': 10.0}),
-                 ('graded_20s', {'grid_max_step_s': 20.0}), ('graded_50s', {'grid_max_step_s': 50.0}))
+GRID_VARIANTS = (('uniform', {}), ('graded_10s', {'grid_fine_s': 100.0, 'grid_max_step_s': 10.0}),
+                 ('graded_20s', {'grid_fine_s': 100.0, 'grid_max_step_s': 20.0}),
+                 ('graded_50s', {'grid_fine_s': 100.0, 'grid_max_step_s': 50.0}),
+                 ('graded_200s_10s', {'grid_fine_s': 200.0, 'grid_max_step_s': 10.0}))   # the default
 
 
 def bench_controller_grid(n_solves: int = 20, shift_s: float = 10.0, variants=GRID_VARIANTS) -> dict:
     """
-    The graded grid (``grid: graded``, fine 100 s, growth 2, longest stage 10, 20, 50 s) beside the 1 s grid.
+    The graded grid (``grid: graded``, growth 2; fine 100 s with longest stage 10, 20, 50 s, and the default,
+    fine 200 s with longest stage 10 s) beside the 1 s grid.
 
     The bench problem (exact terminal condition), solved as the controller solves it
     (``solve_with_fallback``, warm, shifted by ``shift_s``) from the same states: those the 1 s grid's
@@ -392,7 +437,7 @@ def bench_controller_grid(n_solves: int = 20, shift_s: float = 10.0, variants=GR
     the grids interleaved, so all see the same load; timings beside the load average.
     """
     import os
-    base = ControllerSettings().replace(terminal='exact')
+    base = ControllerSettings().replace(terminal='exact', grid='uniform')
     params = ControlModelParams()
     shift = int(round(shift_s / base.problem.step_s))
     route = route_profile(base.problem.horizon_s + shift * (n_solves + 2), base.problem.step_s, seed=1)
@@ -464,7 +509,7 @@ def bench_controller_scaling(stages=SCALING_STAGES, shift_s: float = 10.0) -> di
     cpu_medians, builds, per_iteration, solved = [], [], [], []
     for n in stages:
         settings = ControllerSettings().replace(horizon_s=float(n), control_horizon_s=min(100.0, float(n)),
-                                                terminal='exact')
+                                                terminal='exact', grid='uniform')
         shift = int(round(shift_s / settings.problem.step_s))
         n_solves = 10 if n <= 600 else (5 if n <= 1500 else 3)
         route = route_profile(float(n) + shift * (n_solves + 2), settings.problem.step_s, seed=1)
@@ -547,11 +592,13 @@ if __name__ == '__main__':
     ap.add_argument('--solves', type=int, default=50, help='warm solves (default 50)')
     ap.add_argument('--barrier-init', type=float, default=None,
                     help="fatrop's initial barrier parameter for the hard problem (default: the settings default)")
+    ap.add_argument('--uniform-only', action='store_true',
+                    help='the 1 s grid alone (default: the default graded grid beside it, graded_* figures)')
     cli = ap.parse_args()
     if cli.solves < 1:
         ap.error(f'--solves must be at least 1, got {cli.solves}')
     try:
-        figures = bench_controller(n_solves=cli.solves, barrier_init=cli.barrier_init)
+        figures = bench_controller(n_solves=cli.solves, barrier_init=cli.barrier_init, graded=not cli.uniform_only)
     except ValueError as exc:
         ap.error(str(exc))
     print(json.dumps(figures, indent=2))

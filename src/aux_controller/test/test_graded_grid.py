@@ -54,6 +54,20 @@ def test_bad_grid_settings_are_refused_naming_the_setting(changes, name):
         ControllerSettings().replace(**changes)
 
 
+def test_solver_pmp_is_given_the_uniform_grid():
+    """The paper's method solves on the step_s grid: with solver pmp the settings hold grid uniform."""
+    s = ControllerSettings()
+    assert s.problem.grid == 'graded'
+    p = s.replace(solver='pmp')
+    assert p.problem.grid == 'uniform' and p.parameters()['grid'] == 'uniform'
+    assert p.problem.stage_steps == (1,) * 600
+    # tc beyond the graded grid's fine part: refused for nlp, accepted for pmp (its grid is uniform)
+    with pytest.raises(SettingsError, match='control_horizon_s'):
+        s.replace(control_horizon_s=300.0)
+    assert s.replace(solver='pmp', control_horizon_s=300.0).supervision.control_horizon_s == 300.0
+    assert ControllerSettings.from_mapping({'solver': 'pmp', 'grid': 'graded'}).problem.grid == 'uniform'
+
+
 def test_averages_over_coarse_stages_by_hand():
     grid = StageGrid([1, 1, 2, 4], 1.0)
     delta = np.array([1, 0, 1, 0, 0, 1, 1, 1], dtype=float)
