@@ -426,8 +426,9 @@ GRID_VARIANTS = (('uniform', {}), ('graded_10s', {'grid_fine_s': 100.0, 'grid_ma
 
 def bench_controller_grid(n_solves: int = 20, shift_s: float = 10.0, variants=GRID_VARIANTS) -> dict:
     """
-    The graded grid (``grid: graded``, growth 2; fine 100 s with longest stage 10, 20, 50 s, and the default,
-    fine 200 s with longest stage 10 s) beside the 1 s grid.
+    The graded grid (``grid: graded``, growth 2) in four variants beside the 1 s grid.
+
+    The variants: fine 100 s with longest stage 10, 20 and 50 s, and the default, fine 200 s with longest stage 10 s.
 
     The bench problem (exact terminal condition), solved as the controller solves it
     (``solve_with_fallback``, warm, shifted by ``shift_s``) from the same states: those the 1 s grid's

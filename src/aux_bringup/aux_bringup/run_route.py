@@ -29,6 +29,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--estimate-mass', action=argparse.BooleanOptionalAction, default=None,
                     help='with --predictor map: forecast at the online mass estimate once trusted (default on, as '
                          "the predictor node's estimate_mass); --no-estimate-mass: at the assumed vehicle's mass")
+    ap.add_argument('--grid', choices=['graded', 'uniform'], default=None,
+                    help="the optimal controller's NLP grid (default from config: graded; uniform: step_s throughout, "
+                         'the 1 s grid; solver pmp is always uniform)')
     ap.add_argument('--horizon-s', type=float, default=None, help='prediction horizon tp [s] (default 600)')
     ap.add_argument('--control-horizon-s', type=float, default=None, help='control horizon tc [s] (default 100)')
     ap.add_argument('--time-budget-s', type=float, default=None,
@@ -89,6 +92,8 @@ def _settings(args):
         changes['solver'] = args.solver
     if args.time_budget_s is not None:
         changes['time_budget_s'] = args.time_budget_s
+    if args.grid:
+        changes['grid'] = args.grid
     if args.horizon_s is not None:
         changes['horizon_s'] = args.horizon_s
     settings = load_settings(args.config)

@@ -96,6 +96,22 @@ def test_run_route_estimate_mass_switch_is_handed_to_the_loop(route_profile_bag,
     assert seen == [expected]
 
 
+@pytest.mark.parametrize('switch, expected', [((), 'graded'), (('--grid', 'uniform'), 'uniform'),
+                                              (('--grid', 'graded', '--solver', 'pmp'), 'uniform')])
+def test_run_route_grid_switch_is_handed_to_the_loop(route_profile_bag, monkeypatch, switch, expected):
+    """The settings the loop gets: the graded grid by default, the 1 s grid on request, pmp always uniform."""
+    import aux_bringup.closed_loop as closed_loop
+    seen = []
+
+    def stop(road, kind, settings, **kwargs):
+        seen.append(settings.problem.grid)
+        raise ValueError('stopped at the loop')
+    monkeypatch.setattr(closed_loop, 'run_closed_loop', stop)
+    assert main(['--bag', str(route_profile_bag), '--controller', 'optimal', '--no-progress', '--no-figure',
+                 *switch]) == 2
+    assert seen == [expected]
+
+
 @pytest.mark.slow
 def test_run_route_estimate_mass_switch_reaches_the_map_forecast(heavy_bag, tmp_path):
     """On by default: the forecasts use the 52 t estimate once trusted; --no-estimate-mass: no estimate at all."""
