@@ -1,6 +1,7 @@
 """The nodes' shared lockstep wait (aux_common.node_util.DeferredWait) in a real rclpy context."""
 import time
 
+from builtin_interfaces.msg import Time
 import pytest
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -45,3 +46,31 @@ def test_fires_once_per_arm_and_not_after_disarm(node):
     t1 = time.monotonic()
     spin(ex, 0.6)
     assert len(fired) == 2 and fired[1] - t1 >= 0.14, fired
+
+
+def test_hop_trace_off_wraps_nothing_and_on_records_publish_callback_and_gate(node, monkeypatch, tmp_path):
+    from std_msgs.msg import Header
+    from aux_common.hop_trace import read_trace
+    from aux_common.node_util import install_hop_trace, LockstepGate, QOS_STREAM
+    n, ex = node
+    got, processed = [], []
+    pub = n.create_publisher(Header, 'hop/test', QOS_STREAM)
+    sub = n.create_subscription(Header, 'hop/test', got.append, QOS_STREAM)
+    n.gate = LockstepGate(n, lambda *item: processed.append(item))
+    monkeypatch.delenv('AUX_HOP_TRACE', raising=False)
+    assert install_hop_trace(n) is None
+    assert 'publish' not in vars(pub) and sub.callback == got.append and 'hold' not in vars(n.gate)
+    monkeypatch.setenv('AUX_HOP_TRACE', str(tmp_path))
+    buf = install_hop_trace(n)
+    spin(ex, 0.3)
+    pub.publish(Header(stamp=Time(sec=7, nanosec=5)))
+    n.gate.hold(('item', 7_000_000_005), 5.0)
+    deadline = time.monotonic() + 5.0
+    while not got and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.01)
+    n.gate.release()
+    assert len(got) == 1 and processed == [('item', 7_000_000_005)]
+    buf.write(1)
+    records = {(r.kind, r.topic, r.stamp_ns) for r in read_trace(tmp_path)}
+    assert records == {('pub', 'hop/test', 7_000_000_005), ('cb', 'hop/test', 7_000_000_005),
+                       ('gate', '', 7_000_000_005)}

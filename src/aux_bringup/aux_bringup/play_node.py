@@ -115,6 +115,7 @@ class Player(Node):
         self.wait_topics, self.wait_count, self.wait_timeout_s = wait_topics, wait_count, wait_timeout_s
         self.published = dict.fromkeys(self.pubs, 0)
         self.late_answers = 0
+        self.hop_trace = None     # aux_common.hop_trace.TraceBuffer with AUX_HOP_TRACE (main)
 
     def _make_answer(self, topic):
         def on_raw(raw):
@@ -149,7 +150,10 @@ class Player(Node):
     def play(self, executor, progress=None):
         t0 = self.steps[0][0]
         wall0 = time.monotonic()
+        trace = self.hop_trace
         for i, (t_ns, items) in enumerate(self.steps):
+            if trace is not None:
+                t_step = trace.clock()
             if not self.lockstep and self.rate > 0:
                 target = wall0 + (t_ns - t0) / 1e9 / self.rate
                 while time.monotonic() < target:
@@ -165,6 +169,8 @@ class Player(Node):
                 self._await(executor, {k: self.steps[max(i - self.lag.get(k, 0), 0)][0] for k in self.answered})
             else:
                 executor.spin_once(timeout_sec=0.0)
+            if trace is not None:
+                trace.add('step', '', t_ns, t_step, trace.clock())
             if progress is not None:
                 progress(i + 1, len(self.steps), t_ns - t0)
         if self.lockstep and self.lag:   # the lagging topics catch up with the last step
@@ -227,6 +233,8 @@ def main(argv=None):
         node = Player(steps, types, args.rate, args.lockstep, args.answer_topics, args.wait_topics,
                       args.wait_subscribers, args.wait_timeout_s, args.answer_timeout_s,
                       args.lagging_topics, max(args.max_lag_steps, 0))
+        from aux_common.node_util import install_hop_trace
+        node.hop_trace = install_hop_trace(node)
         executor = make_executor()
         executor.add_node(node)
         if not node.wait_for_graph(executor):
@@ -249,6 +257,9 @@ def main(argv=None):
     finally:
         if node is not None:
             node.destroy_node()
+            if node.hop_trace is not None:
+                import os
+                node.hop_trace.write(os.getpid())
         rclpy.try_shutdown()
     return rc
 

@@ -147,6 +147,69 @@ class LockstepGate:
             self._process(*item)
 
 
+def _message_stamp_ns(msg) -> int | None:
+    """Header stamp [ns] of a message or its serialized bytes (Clock: its time; Header: itself), or None."""
+    if isinstance(msg, (bytes, bytearray)):
+        return stamp_from_cdr(msg)
+    stamp = getattr(getattr(msg, 'header', None), 'stamp', None) or getattr(msg, 'clock', None) \
+        or getattr(msg, 'stamp', None)
+    return None if stamp is None else time_to_ns(stamp)
+
+
+def install_hop_trace(node):
+    """
+    With AUX_HOP_TRACE=DIR: time every publish, subscription callback and lockstep-gate wait of
+    ``node`` (aux_common.hop_trace); the buffer, or None (and nothing wrapped) without the variable.
+    Call after the node has made its publishers and subscriptions, before it spins.
+    """
+    import os
+    directory = os.environ.get('AUX_HOP_TRACE')
+    if not directory:
+        return None
+    from aux_common.hop_trace import TraceBuffer
+    buf = TraceBuffer(node.get_name(), directory)
+    clock, add = buf.clock, buf.add
+
+    def traced_publish(publish, topic):
+        def wrapper(msg):
+            t0 = clock()
+            publish(msg)
+            add('pub', topic, _message_stamp_ns(msg), t0, clock())
+        return wrapper
+
+    def traced_callback(callback, topic):
+        def wrapper(msg):
+            t0 = clock()
+            try:
+                return callback(msg)
+            finally:
+                add('cb', topic, _message_stamp_ns(msg), t0, clock())
+        return wrapper
+
+    for pub in node.publishers:
+        if not pub.topic_name.startswith('/rosout') and not pub.topic_name.startswith('/parameter_events'):
+            pub.publish = traced_publish(pub.publish, pub.topic_name.lstrip('/'))
+    for sub in node.subscriptions:
+        if not sub.topic_name.startswith('/parameter_events'):
+            sub.callback = traced_callback(sub.callback, sub.topic_name.lstrip('/'))
+    gate = getattr(node, 'gate', None)
+    if isinstance(gate, LockstepGate):
+        hold, release, held_since = gate.hold, gate.release, {}
+
+        def traced_hold(item, wait_s):
+            held_since['t0'] = clock()
+            hold(item, wait_s)
+
+        def traced_release():
+            if gate.held is not None:
+                add('gate', '', gate.held[-1], held_since.get('t0', clock()), clock())
+            release()
+        gate.hold, gate.release = traced_hold, traced_release
+        gate._wait._callback = traced_release
+    node.hop_trace = buf
+    return buf
+
+
 def make_executor():
     """
     The SingleThreadedExecutor; AUX_EXECUTOR=events selects rclpy's experimental EventsExecutor.
@@ -197,6 +260,7 @@ def run(node_factory, args=None) -> int:
         except ParameterError as exc:
             print(str(exc), file=sys.stderr, flush=True)
             return 2
+        install_hop_trace(node)
         executor = make_executor()
         executor.add_node(node)
 
@@ -232,6 +296,8 @@ def run(node_factory, args=None) -> int:
                 node.destroy_node()
         finally:
             rclpy.try_shutdown()
+            if node is not None and getattr(node, 'hop_trace', None) is not None:
+                node.hop_trace.write(os.getpid())
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
     return rc
