@@ -1,0 +1,81 @@
+"""
+Whether two results bags hold the same messages: per topic the count and how many messages differ
+in their log time or any field's value (deserialized, NaN equal to NaN; the serialized bytes can
+differ in CDR alignment padding alone), in log-time order, and the energy of each bag.
+
+    python bench/compare_results.py results/a/rule_based_oracle results/b/rule_based_oracle
+"""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+
+
+def messages(path) -> dict[str, list[tuple[int, object]]]:
+    from rosbags.rosbag2 import Reader
+    from aux_common.bagio import typestore
+    store = typestore()
+    out: dict[str, list] = {}
+    with Reader(pathlib.Path(path)) as reader:
+        for conn, t_ns, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((t_ns, bytes(raw), conn.msgtype))
+    # messages of one log time (the nodes' /diagnostics) in the order of their bytes, whatever order
+    # they arrived in
+    split: dict[str, list] = {}
+    for topic, v in out.items():
+        for t_ns, raw, msgtype in sorted(v):
+            msg = store.deserialize_cdr(raw, msgtype)
+            # /diagnostics per node (its hardware_id), as each node's repeat separately
+            key = f'{topic} {msg.status[0].hardware_id}' if topic == '/diagnostics' and msg.status else topic
+            split.setdefault(key, []).append((t_ns, msg))
+    return split
+
+
+def same(x, y) -> bool:
+    """Equal values, recursively through messages, lists and arrays; NaN equals NaN."""
+    import numpy as np
+    if hasattr(x, '__dataclass_fields__'):
+        return type(x) is type(y) and all(same(getattr(x, f), getattr(y, f)) for f in x.__dataclass_fields__)
+    if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+        x, y = np.asarray(x), np.asarray(y)
+        return x.shape == y.shape and bool(np.array_equal(x, y, equal_nan=x.dtype.kind == 'f'))
+    if isinstance(x, (list, tuple)):
+        return isinstance(y, (list, tuple)) and len(x) == len(y) and all(map(same, x, y))
+    if isinstance(x, float) and isinstance(y, float) and x != x and y != y:
+        return True
+    return x == y
+
+
+def compare(a, b) -> list[tuple[str, int, int, int]]:
+    """(topic, count in a, count in b, messages that differ) per topic of either bag."""
+    ma, mb = messages(a), messages(b)
+    rows = []
+    for topic in sorted(set(ma) | set(mb)):
+        xa, xb = ma.get(topic, []), mb.get(topic, [])
+        differ = sum(1 for p, q in zip(xa, xb) if p[0] != q[0] or not same(p[1], q[1])) + abs(len(xa) - len(xb))
+        rows.append((topic, len(xa), len(xb), differ))
+    return rows
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('a')
+    parser.add_argument('b')
+    args = parser.parse_args(argv)
+    for path in (args.a, args.b):
+        if not (pathlib.Path(path) / 'metadata.yaml').is_file():
+            print(f'compare_results: {path}: not a rosbag2 bag (no metadata.yaml)', file=sys.stderr)
+            return 2
+    rows = compare(args.a, args.b)
+    for topic, na, nb, differ in rows:
+        print(f'{topic:<28} {na:>6} {nb:>6}  {"identical" if differ == 0 else f"{differ} differ"}')
+    from aux_bringup.results import summary_from_results
+    for path in (args.a, args.b):
+        s = summary_from_results(path)
+        print(f'{path}: energy from engine {s["energy_from_engine_kwh"]!r} kWh')
+    return 0 if all(r[3] == 0 for r in rows) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
