@@ -10,11 +10,15 @@ from rclpy.node import Node
 from aux_common.node_util import DeferredWait
 
 
-@pytest.fixture
-def node():
+@pytest.fixture(params=['single', 'events'])
+def node(request):
     with Context() as ctx:
         n = Node('deferred_wait_test', context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
+        if request.param == 'events':   # AUX_EXECUTOR=events (aux_common.node_util.make_executor)
+            from rclpy.experimental import EventsExecutor
+            ex = EventsExecutor(context=ctx)
+        else:
+            ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(n)
         yield n, ex
         ex.shutdown()
@@ -74,3 +78,14 @@ def test_hop_trace_off_wraps_nothing_and_on_records_publish_callback_and_gate(no
     records = {(r.kind, r.topic, r.stamp_ns) for r in read_trace(tmp_path)}
     assert records == {('pub', 'hop/test', 7_000_000_005), ('cb', 'hop/test', 7_000_000_005),
                        ('gate', '', 7_000_000_005)}
+
+
+def test_executor_choice(monkeypatch):
+    from aux_common.node_util import executor_choice, ParameterError
+    monkeypatch.delenv('AUX_EXECUTOR', raising=False)
+    assert executor_choice() == 'single'
+    monkeypatch.setenv('AUX_EXECUTOR', 'events')
+    assert executor_choice() == 'events'
+    monkeypatch.setenv('AUX_EXECUTOR', 'multi')
+    with pytest.raises(ParameterError, match="AUX_EXECUTOR='multi': must be events or single"):
+        executor_choice()

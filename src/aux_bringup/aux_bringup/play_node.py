@@ -225,11 +225,16 @@ def main(argv=None):
     except PlayError as exc:
         print(f'play: {exc}', file=sys.stderr)
         return 2
+    from aux_common.node_util import executor_choice, make_executor, ParameterError
+    try:
+        executor_choice()
+    except ParameterError as exc:
+        print(f'play: {exc}', file=sys.stderr)
+        return 2
     rclpy.init()
     node = None
     rc = 0
     try:
-        from aux_common.node_util import make_executor
         node = Player(steps, types, args.rate, args.lockstep, args.answer_topics, args.wait_topics,
                       args.wait_subscribers, args.wait_timeout_s, args.answer_timeout_s,
                       args.lagging_topics, max(args.max_lag_steps, 0))

@@ -210,17 +210,26 @@ def install_hop_trace(node):
     return buf
 
 
+def executor_choice() -> str:
+    """AUX_EXECUTOR: 'single' (the default) or 'events'; another value is a ParameterError."""
+    import os
+    choice = os.environ.get('AUX_EXECUTOR', 'single')
+    if choice not in ('events', 'single'):
+        raise ParameterError(f'AUX_EXECUTOR={choice!r}: must be events or single')
+    return choice
+
+
 def make_executor():
     """
     The SingleThreadedExecutor; AUX_EXECUTOR=events selects rclpy's experimental EventsExecutor.
 
-    The EventsExecutor is faster in a two-node throughput test (doc/sources.md, toolchain facts), but
-    in this graph it stalls lockstep runs after 10 to 100 steps with the nodes spinning at full CPU,
-    also since the lockstep waits keep one timer each (DeferredWait) instead of one per step; so it is
-    not the default.
+    The SingleThreadedExecutor rebuilds its wait set in Python at every spin_once: in a lockstep run
+    a hop from a publish to the callback in the next process took 2.5-3.5 ms with it and under 1.5 ms
+    with the EventsExecutor, which plays a rule_based graph run in a third of the wall time with the
+    same results bag (doc/architecture.md, "Timing of a step"). Not the default yet (doc/sources.md,
+    "Executors").
     """
-    import os
-    if os.environ.get('AUX_EXECUTOR', 'single') == 'events':
+    if executor_choice() == 'events':
         try:
             from rclpy.experimental import EventsExecutor
             return EventsExecutor()
@@ -257,11 +266,11 @@ def run(node_factory, args=None) -> int:
         try:
             node = node_factory()
             check_parameter_names(node)
+            executor = make_executor()
         except ParameterError as exc:
             print(str(exc), file=sys.stderr, flush=True)
             return 2
         install_hop_trace(node)
-        executor = make_executor()
         executor.add_node(node)
 
         def spin():
