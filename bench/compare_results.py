@@ -1,7 +1,9 @@
 """
-Whether two results bags hold the same messages: per topic the count and how many messages differ
-in their log time or any field's value (deserialized, NaN equal to NaN; the serialized bytes can
-differ in CDR alignment padding alone), in log-time order, and the energy of each bag.
+Whether two results bags hold the same messages, per topic, and the energy of each.
+
+Per topic the count and how many messages differ in their log time or any field's value
+(deserialized, NaN equal to NaN; the serialized bytes can differ in CDR alignment padding alone),
+in log-time order.
 
     python bench/compare_results.py results/a/rule_based_oracle results/b/rule_based_oracle
 """

@@ -158,9 +158,10 @@ def _message_stamp_ns(msg) -> int | None:
 
 def install_hop_trace(node):
     """
-    With AUX_HOP_TRACE=DIR: time every publish, subscription callback and lockstep-gate wait of
-    ``node`` (aux_common.hop_trace); the buffer, or None (and nothing wrapped) without the variable.
-    Call after the node has made its publishers and subscriptions, before it spins.
+    With AUX_HOP_TRACE=DIR: time every publish, callback and lockstep-gate wait of ``node``.
+
+    Returns the aux_common.hop_trace.TraceBuffer, or None (and nothing wrapped) without the
+    variable. Call after the node has made its publishers and subscriptions, before it spins.
     """
     import os
     directory = os.environ.get('AUX_HOP_TRACE')
