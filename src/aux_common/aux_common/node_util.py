@@ -147,17 +147,90 @@ class LockstepGate:
             self._process(*item)
 
 
+def _message_stamp_ns(msg) -> int | None:
+    """Header stamp [ns] of a message or its serialized bytes (Clock: its time; Header: itself), or None."""
+    if isinstance(msg, (bytes, bytearray)):
+        return stamp_from_cdr(msg)
+    stamp = getattr(getattr(msg, 'header', None), 'stamp', None) or getattr(msg, 'clock', None) \
+        or getattr(msg, 'stamp', None)
+    return None if stamp is None else time_to_ns(stamp)
+
+
+def install_hop_trace(node):
+    """
+    With AUX_HOP_TRACE=DIR: time every publish, callback and lockstep-gate wait of ``node``.
+
+    Returns the aux_common.hop_trace.TraceBuffer, or None (and nothing wrapped) without the
+    variable. Call after the node has made its publishers and subscriptions, before it spins.
+    """
+    import os
+    directory = os.environ.get('AUX_HOP_TRACE')
+    if not directory:
+        return None
+    from aux_common.hop_trace import TraceBuffer
+    buf = TraceBuffer(node.get_name(), directory)
+    clock, add = buf.clock, buf.add
+
+    def traced_publish(publish, topic):
+        def wrapper(msg):
+            t0 = clock()
+            publish(msg)
+            add('pub', topic, _message_stamp_ns(msg), t0, clock())
+        return wrapper
+
+    def traced_callback(callback, topic):
+        def wrapper(msg):
+            t0 = clock()
+            try:
+                return callback(msg)
+            finally:
+                add('cb', topic, _message_stamp_ns(msg), t0, clock())
+        return wrapper
+
+    for pub in node.publishers:
+        if not pub.topic_name.startswith('/rosout') and not pub.topic_name.startswith('/parameter_events'):
+            pub.publish = traced_publish(pub.publish, pub.topic_name.lstrip('/'))
+    for sub in node.subscriptions:
+        if not sub.topic_name.startswith('/parameter_events'):
+            sub.callback = traced_callback(sub.callback, sub.topic_name.lstrip('/'))
+    gate = getattr(node, 'gate', None)
+    if isinstance(gate, LockstepGate):
+        hold, release, held_since = gate.hold, gate.release, {}
+
+        def traced_hold(item, wait_s):
+            held_since['t0'] = clock()
+            hold(item, wait_s)
+
+        def traced_release():
+            if gate.held is not None:
+                add('gate', '', gate.held[-1], held_since.get('t0', clock()), clock())
+            release()
+        gate.hold, gate.release = traced_hold, traced_release
+        gate._wait._callback = traced_release
+    node.hop_trace = buf
+    return buf
+
+
+def executor_choice() -> str:
+    """AUX_EXECUTOR: 'single' (the default) or 'events'; another value is a ParameterError."""
+    import os
+    choice = os.environ.get('AUX_EXECUTOR', 'single')
+    if choice not in ('events', 'single'):
+        raise ParameterError(f'AUX_EXECUTOR={choice!r}: must be events or single')
+    return choice
+
+
 def make_executor():
     """
     The SingleThreadedExecutor; AUX_EXECUTOR=events selects rclpy's experimental EventsExecutor.
 
-    The EventsExecutor is faster in a two-node throughput test (doc/sources.md, toolchain facts), but
-    in this graph it stalls lockstep runs after 10 to 100 steps with the nodes spinning at full CPU,
-    also since the lockstep waits keep one timer each (DeferredWait) instead of one per step; so it is
-    not the default.
+    The SingleThreadedExecutor rebuilds its wait set in Python at every spin_once: in a lockstep run
+    a hop from a publish to the callback in the next process took 2.5-3.5 ms with it and under 1.5 ms
+    with the EventsExecutor, which plays a rule_based graph run in a third of the wall time with the
+    same results bag (doc/architecture.md, "Timing of a step"). Not the default yet (doc/sources.md,
+    "Executors").
     """
-    import os
-    if os.environ.get('AUX_EXECUTOR', 'single') == 'events':
+    if executor_choice() == 'events':
         try:
             from rclpy.experimental import EventsExecutor
             return EventsExecutor()
@@ -196,6 +269,7 @@ def run(node_factory, args=None) -> int:
             if not node.has_parameter(STARTUP_PARAMETERS[0].name):
                 declare_parameters(node, STARTUP_PARAMETERS)
             check_parameter_names(node)
+            executor = make_executor()
             wanted = reader_counts(node.get_parameter('wait_for_subscribers').value,
                                    f'{node.get_name()}: parameter wait_for_subscribers')
             wait_for_readers(node, wanted, node.get_parameter('wait_for_subscribers_timeout_s').value,
@@ -203,7 +277,7 @@ def run(node_factory, args=None) -> int:
         except ParameterError as exc:
             print(str(exc), file=sys.stderr, flush=True)
             return 2
-        executor = make_executor()
+        install_hop_trace(node)
         executor.add_node(node)
 
         def spin():
@@ -238,6 +312,8 @@ def run(node_factory, args=None) -> int:
                 node.destroy_node()
         finally:
             rclpy.try_shutdown()
+            if node is not None and getattr(node, 'hop_trace', None) is not None:
+                node.hop_trace.write(os.getpid())
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
     return rc
