@@ -16,11 +16,12 @@ def _bag(name):
 
 
 def _graph_run(bag, controller):
-    from aux_bringup.graph import run_graph
+    from aux_bringup.graph import LOCKSTEP_WAIT_S, run_graph
     with tempfile.TemporaryDirectory() as tmp:
         args = argparse.Namespace(bag=str(bag), controller=controller, solver='nlp', predictor='oracle',
-                                  horizon_s=600.0, control_horizon_s=100.0, output=tmp, quiet=True,
-                                  initial_coolant_temp_degc=85.0, initial_soc=0.55, time_budget_s=None)
+                                  horizon_s=600.0, control_horizon_s=100.0, output=tmp, no_progress=True,
+                                  initial_coolant_temp_degc=85.0, initial_soc=0.55, time_budget_s=None,
+                                  lockstep_wait_s=LOCKSTEP_WAIT_S, param=[], json=None)
         t0 = time.perf_counter()
         summary = run_graph(args)
         return summary, time.perf_counter() - t0
@@ -39,8 +40,8 @@ def bench_graph(route: str = 'koblenz_trier') -> dict:
     ratio = summary['duration_s'] / wall
     rb, _ = _graph_run(bag, 'rule_based')
     return {'route': route, 'sim_time_s': summary['duration_s'], 'graph_wall_s': wall,
-            'graph_speedup_over_real_time': ratio, 'graph_speedup_target': 200.0,
-            'graph_speedup_met': ratio >= 200.0,
+            'graph_speedup_over_real_time': ratio, 'graph_speedup_target': 300.0,
+            'graph_speedup_met': ratio >= 300.0,
             'graph_wall_with_summary_s': wall_total,
             **{f'graph_{k}_s': v for k, v in summary.get('wall_phases_s', {}).items()},
             'graph_energy_from_engine_kwh': summary['energy_from_engine_kwh'],
