@@ -529,12 +529,12 @@ def reader_counts(entries: Sequence[str], where: str) -> dict[str, int]:
 def wait_for_readers(node, wanted: dict[str, int], timeout_s: float, stop: Callable[[], bool] = lambda: False,
                      poll_s: float = 0.01) -> dict[str, tuple[int, int]]:
     """
-    Wait (without spinning: DDS matches in its own threads) until the node's publishers of each topic have
-    the wanted number of matched subscriptions, at most ``timeout_s``.
+    Wait, at most ``timeout_s``, until the node's publishers of each topic have the wanted matched subscriptions.
 
-    A reliable writer keeps a sample until every reader it has matched acknowledges it, so a message
-    published after this is not lost to those readers. Returns the topics still short, {topic: (have,
-    want)}, after a warning naming them; a topic the node does not publish is a ParameterError.
+    No spinning: DDS matches in its own threads. A reliable writer keeps a sample until every reader it
+    has matched acknowledges it, so a message published after this is not lost to those readers.
+    Returns the topics still short, {topic: (have, want)}, after a warning naming them; a topic the
+    node does not publish is a ParameterError.
     """
     import time
     pubs = {}

@@ -276,7 +276,7 @@ PARAMETER_INFO: dict[str, tuple[str, str, Any]] = {
                       (1e-9, 1e9)),
     'terminal_penalty': ('s per band width', 'L1 weight of the soft terminal condition', (1e-9, 1e9)),
     'terminal_soc_value': ('', "the soft terminal term's state of charge: band_l1 (terminal_penalty's L1 off mid-band) "
-                           'or recharge (the charge off mid-band at the price of the run\'s SOC correction)',
+                           "or recharge (the charge off mid-band at the price of the run's SOC correction)",
                            TERMINAL_SOC_VALUES),
     'terminal_surplus_credit': ('-', 'recharge: credit of a charge above mid-band over the price of a shortfall '
                                 '(1: linear)', (0.0, 1.0)),

@@ -17,7 +17,7 @@ from aux_common.signals import ExternalSeries, N_X
 from aux_controller import instances
 from aux_controller.factory import apply_electrical
 from aux_controller.model import ControlModelParams, f1, psi_c
-from aux_controller.nlp import NlpSolver, soc_terminal_value
+from aux_controller.nlp import NlpSolver
 from aux_controller.problem import state_bounds
 from aux_controller.settings import ControllerSettings
 
@@ -79,10 +79,11 @@ def test_asymmetric_value_and_gradient_on_hand_computed_states():
         v, g = term([mid[0], mid[1] + d], band)
         root = np.sqrt(d ** 2 + e ** 2)
         assert float(v) == pytest.approx((-0.4 * d + 0.3 * (root - d)) * SECONDS_PER_SOC, rel=1e-9, abs=1e-9)
-        assert float(np.array(g).ravel()[1]) == pytest.approx((-0.4 + 0.3 * (d / root - 1.0)) * SECONDS_PER_SOC, rel=1e-9)
+        slope = (-0.4 + 0.3 * (d / root - 1.0)) * SECONDS_PER_SOC
+        assert float(np.array(g).ravel()[1]) == pytest.approx(slope, rel=1e-9)
     # far from mid-band: the full price below, 0.4 of it above (the smoothing off by at most e / 2)
-    assert float(term([mid[0], mid[1] - 0.2], band)[0]) == pytest.approx(0.2 * SECONDS_PER_SOC, abs=0.5 * e * 0.6
-                                                                          * SECONDS_PER_SOC)
+    assert float(term([mid[0], mid[1] - 0.2], band)[0]) == pytest.approx(0.2 * SECONDS_PER_SOC,
+                                                                         abs=0.5 * e * 0.6 * SECONDS_PER_SOC)
     assert float(term([mid[0], mid[1] + 0.2], band)[0]) == pytest.approx(-0.08 * SECONDS_PER_SOC,
                                                                          abs=0.5 * e * 0.6 * SECONDS_PER_SOC)
 
@@ -111,16 +112,18 @@ def solve(value: str, delta):
     b = state_bounds(s, AMBIENT_DEGC)
     heat_w = -f1(b.x_mid[0], s.problem.pump_min, s.problem.fan_min, 0.0, V2_W, V3_M_PER_S, P) / P.c1
     v = np.tile([heat_w, V2_W, V3_M_PER_S, LOAD_W], (3, 1))
-    r = NlpSolver(s, P, state_constraints='hard').solve(b.x_mid, ExternalSeries(v, np.asarray(delta, float),
-                                                                                 AMBIENT_DEGC, None))
+    external = ExternalSeries(v, np.asarray(delta, float), AMBIENT_DEGC, None)
+    r = NlpSolver(s, P, state_constraints='hard').solve(b.x_mid, external)
     assert r.success
     return r, b.x_mid
 
 
 def test_no_free_energy_the_plan_pays_the_load_instead_of_drawing_the_battery():
     """
-    Fuel injected throughout: a draw saves its generation and costs the same at the correction's price plus the
-    buffer's loss, so the plan makes the load (u3 at the balance) and ends at mid-band. band_l1 draws it instead.
+    Fuel injected throughout: the plan makes the load and ends at mid-band, where band_l1 draws the battery.
+
+    A draw saves its generation and costs the same at the correction's price plus the buffer's loss, so u3 sits at
+    the balance.
     """
     balance = (P.c9 * LOAD_W + psi_c(S0.problem.pump_min, S0.problem.fan_min, P)) / P.c8
     r, mid = solve('recharge', (1, 1, 1))
@@ -132,8 +135,10 @@ def test_no_free_energy_the_plan_pays_the_load_instead_of_drawing_the_battery():
 
 def test_in_a_fuel_cut_the_plan_charges_at_the_generators_bound():
     """
-    No fuel: generation is free and the stored charge is worth the correction's price, so u3 = 1 in every stage, and
-    the objective is the credit -(x2_N - mid) / c8 (less the 1e-3 regularisation). band_l1 stays at mid-band.
+    No fuel: u3 = 1 in every stage, and the objective is the credit; band_l1 stays at mid-band.
+
+    Generation is free and the stored charge is worth the correction's price, so the objective is
+    -(x2_N - mid) / c8, less the 1e-3 regularisation.
     """
     r, mid = solve('recharge', (0, 0, 0))
     assert np.all(r.u[:, 2] > 1.0 - 1e-4)
