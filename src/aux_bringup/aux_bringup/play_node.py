@@ -88,8 +88,21 @@ def load_steps(path, topics=None):
     return steps, types
 
 
+def wait_counts(wait_topics, wait_count: int) -> dict[str, int]:
+    """
+    The subscribers to wait for per topic of --wait-topics, {topic: count}.
+
+    TOPIC=COUNT names its own count, a bare topic takes wait_count (0: not waited for). A malformed entry
+    is a ParameterError.
+    """
+    from aux_common.node_util import reader_counts
+    wanted = reader_counts([t for t in wait_topics if '=' in t], '--wait-topics')
+    wanted.update({t: wait_count for t in wait_topics if '=' not in t and wait_count > 0})
+    return wanted
+
+
 class Player(Node):
-    def __init__(self, steps, types, rate, lockstep, answer_topics, wait_topics, wait_count, wait_timeout_s,
+    def __init__(self, steps, types, rate, lockstep, answer_topics, wait: dict[str, int], wait_timeout_s,
                  answer_timeout_s, lagging_topics=(), max_lag_steps=0, **kwargs):
         super().__init__('player', **kwargs)
         from rosgraph_msgs.msg import Clock
@@ -112,7 +125,7 @@ class Player(Node):
                 self.answered[topic] = -1
                 cls = msg_class(ANSWER_TYPES.get(topic, 'aux_msgs/msg/PlantState'))
                 self._subs.append(self.create_subscription(cls, topic, self._make_answer(topic), QOS_STREAM, raw=True))
-        self.wait_topics, self.wait_count, self.wait_timeout_s = wait_topics, wait_count, wait_timeout_s
+        self.wait, self.wait_timeout_s = wait, wait_timeout_s   # {topic: subscribers} (wait_counts)
         self.published = dict.fromkeys(self.pubs, 0)
         self.late_answers = 0
         self.hop_trace = None     # aux_common.hop_trace.TraceBuffer with AUX_HOP_TRACE (main)
@@ -133,11 +146,7 @@ class Player(Node):
 
     def wait_for_graph(self, executor):
         deadline = time.monotonic() + self.wait_timeout_s
-        from aux_common.node_util import reader_counts
-        # TOPIC=COUNT entries name their own count; a bare topic waits for wait_count (0: not at all)
-        wanted = reader_counts([t for t in self.wait_topics if '=' in t], 'play: --wait-topics')
-        wanted.update({t: self.wait_count for t in self.wait_topics if '=' not in t and self.wait_count > 0})
-        pubs = [(self.pubs[t], n) for t, n in wanted.items() if t in self.pubs]
+        pubs = [(self.pubs[t], n) for t, n in self.wait.items() if t in self.pubs]
         while any(p.get_subscription_count() < n for p, n in pubs):
             if time.monotonic() > deadline:
                 return False
@@ -225,9 +234,9 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if not args.lockstep and not args.rate > 0:
         parser.error(f'--rate must be > 0, got {args.rate}')
-    from aux_common.node_util import ParameterError, reader_counts
+    from aux_common.node_util import executor_choice, install_hop_trace, make_executor, ParameterError
     try:
-        reader_counts([t for t in args.wait_topics if '=' in t], '--wait-topics')
+        wait = wait_counts(args.wait_topics, args.wait_subscribers)
     except ParameterError as exc:
         parser.error(str(exc))
     try:
@@ -235,7 +244,6 @@ def main(argv=None):
     except PlayError as exc:
         print(f'play: {exc}', file=sys.stderr)
         return 2
-    from aux_common.node_util import executor_choice, make_executor, ParameterError
     try:
         executor_choice()
     except ParameterError as exc:
@@ -245,10 +253,8 @@ def main(argv=None):
     node = None
     rc = 0
     try:
-        node = Player(steps, types, args.rate, args.lockstep, args.answer_topics, args.wait_topics,
-                      args.wait_subscribers, args.wait_timeout_s, args.answer_timeout_s,
-                      args.lagging_topics, max(args.max_lag_steps, 0))
-        from aux_common.node_util import install_hop_trace
+        node = Player(steps, types, args.rate, args.lockstep, args.answer_topics, wait, args.wait_timeout_s,
+                      args.answer_timeout_s, args.lagging_topics, max(args.max_lag_steps, 0))
         node.hop_trace = install_hop_trace(node)
         executor = make_executor()
         executor.add_node(node)

@@ -266,8 +266,7 @@ def run(node_factory, args=None) -> int:
     try:
         try:
             node = node_factory()
-            if not node.has_parameter(STARTUP_PARAMETERS[0].name):
-                declare_parameters(node, STARTUP_PARAMETERS)
+            declare_startup_parameters(node)
             check_parameter_names(node)
             executor = make_executor()
             wanted = reader_counts(node.get_parameter('wait_for_subscribers').value,
@@ -508,6 +507,12 @@ STARTUP_PARAMETERS = (
 )
 
 
+def declare_startup_parameters(node) -> None:
+    """Declare STARTUP_PARAMETERS unless the node has (run() reads them for every node)."""
+    if not node.has_parameter(STARTUP_PARAMETERS[0].name):
+        declare_parameters(node, STARTUP_PARAMETERS)
+
+
 def reader_counts(entries: Sequence[str], where: str) -> dict[str, int]:
     """{topic: count} from TOPIC=COUNT entries ('none' or nothing: {}); a malformed entry is a ParameterError."""
     out: dict[str, int] = {}
@@ -567,8 +572,7 @@ def declare_fault_parameters(node) -> None:
     """
     import random
     declare_parameters(node, FAULT_PARAMETERS)
-    if not node.has_parameter(STARTUP_PARAMETERS[0].name):   # so a node that checks its names early knows them
-        declare_parameters(node, STARTUP_PARAMETERS)
+    declare_startup_parameters(node)   # so a node that checks its names in its constructor knows them
     node._fault_rng = random.Random(node.get_parameter('fault_drop_seed').value)
     node.dropped_messages = 0
 

@@ -87,6 +87,7 @@ def read_recording(bag: str | pathlib.Path) -> Recording:
     variant = str(plant[0].drive_variant) or 'mechanical'
     soc = float(plant[0].soc) if math.isfinite(float(plant[0].soc)) else math.nan
     commands = None
+    command.sort(key=stamp_ns)
     # a command of three NaN is no command: the traditional truck's controller node publishes it so
     none = [all(math.isnan(float(v)) for v in (m.pump_speed, m.fan_speed, m.generator_power)) for m in command]
     if command and all(none):
@@ -95,7 +96,6 @@ def read_recording(bag: str | pathlib.Path) -> Recording:
         raise CalibrationError(f'{bag}: {COMMAND_TOPIC} mixes commands with "no command" (all NaN) messages, '
                                f'first at message {none.index(True)}; calibrate on one kind of run')
     if command:
-        command.sort(key=stamp_ns)
         tc = np.array([(stamp_ns(m) - t0) * 1e-9 for m in command])
         uc = []
         for k, m in enumerate(command):
