@@ -2,10 +2,12 @@
 `ros2 run aux_bringup report --results DIR...`: Markdown summary and Figure 14-15 style plots from results bags.
 
 Each DIR is a results bag, or a folder whose sub-folders are results bags (as `run_graph --output`
-writes them). Per controller: energy taken from the engine for pump, fan and generator while fuel
-is injected (corrected for the buffer's charge at the end, as run_route's summaries, when every
-run's stored inputs name its buffer and generator), its fuel, the saving against `traditional` and
-`rule_based`, coolant temperature and state-of-charge ranges, constraint-violation and fallback
+writes them). Per controller: the headline energy, taken from the engine for pump, fan and generator
+while fuel is injected (corrected for the buffer's charge at the end, as run_route's summaries, when
+every run's stored inputs name its buffer and generator) plus the engine's extra friction while the
+coolant is below its warm temperature (when every run has it; else the table says why and leaves it
+out), its fuel, the saving against `traditional` and `rule_based` on it, the energy without the
+friction and the friction beside it, coolant temperature and state-of-charge ranges, constraint-violation and fallback
 time, solve times. Plots: temperature, pump and fan, state of charge, generator with the delta bar,
 accumulated energy from the engine, each controller against `traditional`, in the layout of the
 paper's Figures 14 and 15, against the distance along the route under the road's altitude. A note
@@ -21,7 +23,7 @@ import sys
 
 import numpy as np
 
-from aux_bringup.results import (controller_name, limits_note, load_results, software_version,
+from aux_bringup.results import (controller_name, HEADLINE, limits_note, load_results, software_version,
                                  stored_run_inputs, summary_from_results)
 
 
@@ -44,45 +46,55 @@ def _fmt(x, digits=2):
 
 
 TABLE_HEADER = ('run', 'energy from engine [kWh]', 'fuel [l]', 'saving vs traditional [%]', 'saving vs rule_based [%]',
-                'cold-running friction [kWh] / below [s]', 'coolant [degC]', 'SOC [-]', 'outside limits [s]',
-                'fallback [s]', 'solve median / p99 [ms]')
+                'pump, fan, generator alone, SOC-corrected [kWh]', 'cold-running friction [kWh] / below [s]',
+                'coolant [degC]', 'SOC [-]', 'outside limits [s]', 'fallback [s]', 'solve median / p99 [ms]')
 
 
 CORRECTED = 'energy_from_engine_soc_corrected_kwh'
+ENERGY_LABELS = {HEADLINE: 'energy from engine with cold running, SOC-corrected [kWh]',
+                 CORRECTED: 'energy from engine, SOC-corrected [kWh]', 'energy_from_engine_kwh': TABLE_HEADER[1]}
 
 
 def energy_key(rows) -> str:
     """
-    The energy the table compares: corrected for the buffer's charge at the end when every run has it.
+    The energy the table compares: the headline when every run has it, else the next figure every run has.
 
-    A run that ends with more charge than it started with has bought it with engine energy; uncorrected, that
-    charge would count against it, and a run that empties the buffer would look cheaper than it is.
+    The headline (``energy_headline_kwh``) is the SOC-corrected energy plus the engine's extra friction below its
+    warm temperature (doc/truck.md 17). Without it for every run, the energy corrected for the buffer's charge at
+    the end: a run that ends with more charge than it started with has bought it with engine energy; uncorrected,
+    that charge would count against it, and a run that empties the buffer would look cheaper than it is.
     """
-    return CORRECTED if rows and all(r.get(CORRECTED) is not None for r in rows) else 'energy_from_engine_kwh'
+    for key in (HEADLINE, CORRECTED):
+        if rows and all(r.get(key) is not None for r in rows):
+            return key
+    return 'energy_from_engine_kwh'
 
 
 def table_header(rows) -> tuple[str, ...]:
     """TABLE_HEADER, its energy column named for the energy it holds."""
-    label = 'energy from engine, SOC-corrected [kWh]' if energy_key(rows) == CORRECTED else TABLE_HEADER[1]
-    return (TABLE_HEADER[0], label) + TABLE_HEADER[2:]
+    return (TABLE_HEADER[0], ENERGY_LABELS[energy_key(rows)]) + TABLE_HEADER[2:]
+
+
+def _saving(e, ref):
+    return None if not ref else 100.0 * (1.0 - e / ref)
+
+
+def savings(rows, key) -> list[tuple[str, float | None, float | None]]:
+    """(run, saving vs traditional, saving vs rule_based) [%] of every run on the energy ``key``."""
+    by = {r['controller']: r for r in rows}
+    refs = [by.get(c, {}).get(key) for c in ('traditional', 'rule_based')]
+    return [(r['run'], *(None if r.get(key) is None else _saving(r[key], ref) for ref in refs)) for r in rows]
 
 
 def table_rows(rows) -> list[tuple[str, ...]]:
     """The cells of the summary table, one tuple per run (savings against traditional and rule_based)."""
     key = energy_key(rows)
-    by = {r['controller']: r for r in rows}
-    ref_t = by.get('traditional', {}).get(key)
-    ref_r = by.get('rule_based', {}).get(key)
-
-    def saving(e, ref):
-        return None if not ref else 100.0 * (1.0 - e / ref)
-
     out = []
-    for r in rows:
-        e = r[key]
+    for r, (_, vs_t, vs_r) in zip(rows, savings(rows, key)):
         st = r['solve_time_ms']
         cold = r.get('cold_running')
-        out.append((r['run'], f'{e:.3f}', f"{r['fuel_l']:.2f}", _fmt(saving(e, ref_t), 1), _fmt(saving(e, ref_r), 1),
+        out.append((r['run'], f'{r[key]:.3f}', f"{r['fuel_l']:.2f}", _fmt(vs_t, 1), _fmt(vs_r, 1),
+                    _fmt(r.get(CORRECTED), 3),
                     f"{cold['extra_friction_kwh']:.3f} / {cold['time_below_reference_s']:.0f}" if cold else '-',
                     f"{r['coolant_temp_c']['min']:.1f}-{r['coolant_temp_c']['max']:.1f}",
                     f"{r['soc']['min']:.2f}-{r['soc']['max']:.2f}", f"{r['constraint_violation_s']:.0f}",
@@ -90,23 +102,55 @@ def table_rows(rows) -> list[tuple[str, ...]]:
     return out
 
 
+def _savings_text(rows, key) -> str:
+    """The savings on ``key`` of each run but traditional against the other references, as one clause."""
+    parts = []
+    for r, (run, vs_t, vs_r) in zip(rows, savings(rows, key)):
+        cells = [f'{v:.1f} % vs {ref}' for v, ref in ((vs_t, 'traditional'), (vs_r, 'rule_based'))
+                 if v is not None and r['controller'] not in ('traditional', ref)]
+        if cells:
+            parts.append(f"{run} {', '.join(cells)}")
+    return '; '.join(parts)
+
+
 def cold_running_note(rows) -> str:
-    """A paragraph under the table: the cold-running friction, not in the energy column (doc/truck.md, section 17)."""
+    """
+    A paragraph under the table: which energy the savings use, and the savings on the other figures.
+
+    On the headline: the savings without the cold-running friction and under the paper's ledger. When a run lacks
+    the headline: which runs and why, so that the whole table uses the next figure, and the energy with the
+    friction of the runs that have it (doc/truck.md, section 17).
+    """
     cold = [r for r in rows if r.get('cold_running')]
-    if not cold:
-        return ''
-    ref = cold[0]['cold_running']['reference_degc']
     key = energy_key(rows)
-    parts = [f"{r['run']} {r[key] + r['cold_running']['extra_friction_kwh']:.3f} kWh" for r in cold]
-    return ("\nThe energy column does not count the engine's extra friction while the coolant is below "
-            f'{ref:g} degC (the warm engine of the fuel map; estimated, doc/truck.md section 17). '
-            'With it: ' + ', '.join(parts) + '.\n')
+    paper = 'energy_from_engine_paper_soc_corrected_kwh'
+    if key == HEADLINE:
+        ref = cold[0]['cold_running']['reference_degc']
+        text = ('\nThe energy column and both savings are the headline: the energy from the engine for pump, fan '
+                "and generator, SOC-corrected, physical ledger, plus the engine's extra friction while the coolant is "
+                f'below {ref:g} degC (the warm engine of the fuel map; estimated, doc/truck.md section 17).')
+        without = _savings_text(rows, CORRECTED)
+        if without:
+            text += f' Without the cold-running friction: {without}.'
+        if all(r.get(paper) is not None for r in rows) and _savings_text(rows, paper):
+            text += f" Under the paper's ledger (no cold-running term): {_savings_text(rows, paper)}."
+        return text + '\n'
+    lacking = [r['run'] + (' (no cold-running figure: a control-model plant or a bag without engine speed)'
+                           if not r.get('cold_running') else ' (no SOC correction: a bag without its run inputs)')
+               for r in rows if r.get(HEADLINE) is None]
+    text = ("\nThe energy column and the savings do not count the engine's extra friction below its warm temperature "
+            '(doc/truck.md section 17), the headline figure, because ' + ', '.join(lacking)
+            + (' lack' if len(lacking) > 1 else ' lacks') + ' it; the whole table uses the figure every run has.')
+    if cold:
+        parts = [f"{r['run']} {r[key] + r['cold_running']['extra_friction_kwh']:.3f} kWh" for r in cold]
+        text += ' With it: ' + ', '.join(parts) + '.'
+    return text + '\n'
 
 
 def markdown_table(rows) -> str:
     """The summary table as Markdown, its columns padded so that it also reads as plain text."""
     cells = [table_header(rows)] + table_rows(rows)
-    width = [max(len(c[i]) for c in cells) for i in range(len(TABLE_HEADER))]
+    width = [max(len(c[i]) for c in cells) for i in range(len(cells[0]))]
 
     def line(c):
         return '| ' + ' | '.join(v.ljust(w) for v, w in zip(c, width)) + ' |'

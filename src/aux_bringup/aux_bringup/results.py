@@ -70,6 +70,10 @@ def summary_from_results(path, inputs=None, res=None) -> dict:
     return summary
 
 
+# The headline energy of a run: SOC-corrected, physical ledger, with the cold-running friction (soc_correction)
+HEADLINE = 'energy_headline_kwh'
+
+
 def soc_correction(summary: dict, soc0: float, soc_end: float, buffer_capacity_j: float,
                    generator_efficiency: float) -> dict:
     """
@@ -77,6 +81,8 @@ def soc_correction(summary: dict, soc0: float, soc_end: float, buffer_capacity_j
 
     The engine energy that brings the buffer back to its initial charge, (soc0 - soc_end) E / eta, added to the
     physical and the paper's ledger and to the energy with the cold-running friction; ``soc_end`` beside them.
+    With the cold-running group, ``energy_headline_kwh`` (HEADLINE): the SOC-corrected physical energy plus the
+    engine's extra friction below its warm temperature, the figure the reports compare (doc/truck.md 17).
     """
     soc_fix_j = (soc0 - soc_end) * buffer_capacity_j / generator_efficiency
     out = {'soc_end': soc_end,
@@ -86,6 +92,7 @@ def soc_correction(summary: dict, soc0: float, soc_end: float, buffer_capacity_j
         cold = summary['cold_running']
         out['cold_running'] = {**cold, 'energy_soc_corrected_kwh':
                                out['energy_from_engine_soc_corrected_kwh'] + cold['extra_friction_kwh']}
+        out[HEADLINE] = out['cold_running']['energy_soc_corrected_kwh']
     return out
 
 

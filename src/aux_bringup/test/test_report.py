@@ -102,18 +102,20 @@ def test_both_summary_files_name_route_length_duration_settings_and_version(resu
     assert [f.name for f in figures] == ['rule_based_run.png'] and figures[0].stat().st_size > 10000
 
 
-def test_both_saving_columns_are_filled_from_the_soc_corrected_energies(results_dir):
+def test_both_saving_columns_are_filled_from_the_headline_energies(results_dir):
     report.build_report([str(results_dir)], results_dir / 'report3')
     rows = {r['controller']: r for r in json.loads((results_dir / 'report3' / 'summary.json').read_text())}
     cells = dict(zip([r['run'] for r in rows.values()], report.table_rows(list(rows.values()))))
     key = 'energy_from_engine_soc_corrected_kwh'
-    e_t, e_r = rows['traditional'][key], rows['rule_based'][key]
+    e_t, e_r = rows['traditional']['energy_headline_kwh'], rows['rule_based']['energy_headline_kwh']
     assert cells['rule_based_run'][1] == f'{e_r:.3f}'
     assert cells['rule_based_run'][3] == f'{100.0 * (1.0 - e_r / e_t):.1f}'
     assert cells['traditional_run'][4] == f'{100.0 * (1.0 - e_t / e_r):.1f}'
+    assert cells['rule_based_run'][5] == f"{rows['rule_based'][key]:.3f}"
     assert e_r < e_t                                          # electrified without prediction already saves
-    assert report.table_header(list(rows.values()))[1] == 'energy from engine, SOC-corrected [kWh]'
+    assert report.table_header(list(rows.values()))[1] == 'energy from engine with cold running, SOC-corrected [kWh]'
     for c, r in rows.items():
+        assert r['energy_headline_kwh'] == pytest.approx(r[key] + r['cold_running']['extra_friction_kwh'], rel=1e-12)
         # from the bag as run_route has it in-process: raw + (SOC at the start - at the end) E / eta
         per_run = json.loads((results_dir / f'{c}.json').read_text())
         assert r['soc_end'] == pytest.approx(per_run['soc_end'], abs=1e-12)
@@ -137,6 +139,63 @@ def test_without_the_correction_for_every_run_the_table_compares_the_raw_energie
     assert report.table_rows(rows)[1][3] == '50.0'
     rows[1]['energy_from_engine_soc_corrected_kwh'] = 1.2
     assert report.table_rows(rows)[1][1] == '1.200' and report.table_rows(rows)[1][3] == '20.0'
+
+
+def _row(run, controller, headline, corrected, paper, cold=True):
+    r = {'run': run, 'controller': controller, 'energy_from_engine_kwh': corrected + 0.5, 'fuel_l': 1.0,
+         'energy_from_engine_soc_corrected_kwh': corrected, 'energy_from_engine_paper_soc_corrected_kwh': paper,
+         'coolant_temp_c': {'min': 80.0, 'max': 90.0}, 'soc': {'min': 0.5, 'max': 0.6}, 'constraint_violation_s': 0.0,
+         'fallback_s': 0.0, 'solve_time_ms': {'median': None, 'p99': None}}
+    if cold:
+        r.update(energy_headline_kwh=headline,
+                 cold_running={'reference_degc': 84.0, 'extra_friction_kwh': headline - corrected,
+                               'time_below_reference_s': 100.0})
+    return r
+
+
+def test_the_headline_is_the_soc_corrected_energy_plus_the_cold_running_friction():
+    from aux_bringup.results import soc_correction
+    summary = {'energy_from_engine_kwh': 2.0, 'energy_from_engine_paper_kwh': 1.5,
+               'cold_running': {'extra_friction_kwh': 0.3, 'reference_degc': 84.0}}
+    # (0.55 - 0.45) x 3.6 MJ / 0.5 = 0.72 MJ = 0.2 kWh to bring the buffer back
+    out = soc_correction(summary, 0.55, 0.45, 3.6e6, 0.5)
+    assert out['energy_from_engine_soc_corrected_kwh'] == pytest.approx(2.2, rel=1e-12)
+    assert out['energy_headline_kwh'] == pytest.approx(2.5, rel=1e-12)
+    assert out['cold_running']['energy_soc_corrected_kwh'] == out['energy_headline_kwh']
+    assert out['energy_from_engine_paper_soc_corrected_kwh'] == pytest.approx(1.7, rel=1e-12)   # no cold term
+    del summary['cold_running']
+    assert 'energy_headline_kwh' not in soc_correction(summary, 0.55, 0.45, 3.6e6, 0.5)
+
+
+def test_the_savings_are_on_the_headline_and_the_note_gives_them_without_the_friction_and_in_the_paper_ledger():
+    rows = [_row('opt', 'optimal', 6.0, 5.4, 3.0), _row('rb', 'rule_based', 8.0, 6.0, 4.0),
+            _row('trad', 'traditional', 10.0, 9.0, 8.0)]
+    assert report.energy_key(rows) == 'energy_headline_kwh'
+    cells = report.table_rows(rows)
+    # 1 - 6 / 10, 1 - 6 / 8, 1 - 8 / 10; the aux energy alone and the friction beside them
+    assert cells[0][1:7] == ('6.000', '1.00', '40.0', '25.0', '5.400', '0.600 / 100')
+    assert cells[1][3:5] == ('20.0', '0.0')
+    note = report.cold_running_note(rows)
+    assert 'both savings are the headline' in note and 'below 84 degC' in note
+    # without the friction 1 - 5.4 / 9, 1 - 5.4 / 6, 1 - 6 / 9; paper 1 - 3 / 8, 1 - 3 / 4, 1 - 4 / 8
+    assert ('Without the cold-running friction: opt 40.0 % vs traditional, 10.0 % vs rule_based; '
+            'rb 33.3 % vs traditional.') in note
+    assert ("paper's ledger (no cold-running term): opt 62.5 % vs traditional, 25.0 % vs rule_based; "
+            'rb 50.0 % vs traditional.') in note
+
+
+def test_a_run_without_the_cold_running_group_makes_the_whole_table_fall_back_and_say_so():
+    rows = [_row('opt', 'optimal', 6.0, 5.4, 3.0), _row('model', 'rule_based', 8.0, 6.0, 4.0, cold=False),
+            _row('trad', 'traditional', 10.0, 9.0, 8.0)]
+    assert report.energy_key(rows) == 'energy_from_engine_soc_corrected_kwh'
+    assert report.table_header(rows)[1] == 'energy from engine, SOC-corrected [kWh]'
+    cells = report.table_rows(rows)
+    assert cells[0][1:5] == ('5.400', '1.00', '40.0', '10.0')       # 1 - 5.4 / 9, 1 - 5.4 / 6: none on the headline
+    assert cells[1][6] == '-'
+    note = report.cold_running_note(rows)
+    assert "do not count the engine's extra friction" in note
+    assert 'because model (no cold-running figure' in note and 'lacks it' in note
+    assert 'With it: opt 6.000 kWh, trad 10.000 kWh.' in note
 
 
 def test_the_plot_runs_against_distance_under_the_altitude_with_labelled_limits(results_dir):
