@@ -19,10 +19,11 @@ import pathlib
 
 import numpy as np
 
-ENERGY = 'energy_from_engine_soc_corrected_kwh'   # savings compare end-SOC-corrected energies
+ENERGY = 'energy_from_engine_soc_corrected_kwh'   # end-SOC-corrected: what savings compare without the headline
+HEADLINE = 'energy_headline_kwh'   # ENERGY plus the cold-running friction (aux_bringup.results.soc_correction)
 SUMMARY_SCALARS = ('duration_s', 'distance_km', 'energy_from_engine_kwh', 'fuel_l', 'constraint_violation_s',
                    'fallback_s', 'soc_end', 'energy_from_engine_soc_corrected_kwh', 'solver', 'drive_variant',
-                   'plant_label')
+                   'plant_label', HEADLINE)
 ROAD_FIELDS = ('truck_fuel_l_per_100km', 'table1_aux_power_kw', 'table1_aux_fuel_l_per_100km',
                'table1_r_aux_percent', 'fuel_cut_share', 'road_key', 'road_build_s')
 INPUT_FIELDS = ('route', 'mission', 'ambient_label', 'ambient_degc', 'month', 'departure_hour', 'loading',
@@ -55,7 +56,7 @@ OPERATING_POINTS = (
     ('buffer_at_power_limit_s', 'electrical', ('buffer_at_power_limit_s',), 1.0),
     ('generator_overridden_s', 'electrical', ('generator_overridden_s',), 1.0),
     ('unserved_energy_kwh', 'electrical', ('unserved_energy_kwh',), 1.0),
-    # the engine's extra friction below its warm temperature (aux_truck.cold_running; not in the energy)
+    # the engine's extra friction below its warm temperature (aux_truck.cold_running; in the headline)
     ('cold_running_friction_kwh', 'cold_running', ('extra_friction_kwh',), 1.0),
     ('time_below_warm_engine_s', 'cold_running', ('time_below_reference_s',), 1.0),
     ('energy_with_cold_running_kwh', 'cold_running', ('energy_soc_corrected_kwh',), 1.0),
@@ -129,9 +130,20 @@ def same_results(a, b, ignore=()) -> bool:
 # ------------------------------------------------------------------------------------------------
 # Savings
 
-def savings(table, baseline: str):
-    """Each non-baseline run beside the baseline's run of the same mission and electrical architecture."""
+def energy_column(table) -> str:
+    """The energy the savings compare: the headline when every run that ran has it, else ENERGY."""
+    ok = table[table['status'] == 'ok']
+    return HEADLINE if HEADLINE in ok and len(ok) and ok[HEADLINE].notna().all() else ENERGY
+
+
+def savings(table, baseline: str, energy: str | None = None):
+    """
+    Each non-baseline run beside the baseline's run of the same mission and electrical architecture.
+
+    ``energy``: the column compared (default :func:`energy_column`).
+    """
     from aux_common.summary import fuel_l_for_engine_energy
+    column = energy or energy_column(table)
     ok = table[table['status'] == 'ok']
     base = ok[ok['controller'] == baseline].set_index(['mission_id', 'electrical'])
     rows = []
@@ -140,13 +152,13 @@ def savings(table, baseline: str):
         if key not in base.index:
             continue
         b = base.loc[key]
-        saved_kwh = b[ENERGY] - r[ENERGY]
+        saved_kwh = b[column] - r[column]
         saved_l = fuel_l_for_engine_energy(saved_kwh * 3.6e6)
         truck = b['truck_fuel_l_per_100km'] + b['aux_fuel_l_per_100km']
         rows.append({**{c: r[c] for c in ('route', 'mission', 'ambient_label', 'ambient_degc', 'loading',
                                           'gross_mass_kg', 'weight', 'mission_id', *CONFIG)},
-                     'distance_km': r['distance_km'], 'baseline_kwh': b[ENERGY], 'run_kwh': r[ENERGY],
-                     'saved_kwh': saved_kwh, 'saving_percent': 100.0 * saved_kwh / b[ENERGY],
+                     'distance_km': r['distance_km'], 'baseline_kwh': b[column], 'run_kwh': r[column],
+                     'saved_kwh': saved_kwh, 'saving_percent': 100.0 * saved_kwh / b[column],
                      'saved_l': saved_l, 'saved_l_per_100km': saved_l / r['distance_km'] * 100.0,
                      'saving_of_truck_fuel_percent': 100.0 * saved_l / r['distance_km'] * 100.0 / truck,
                      'violation_s': r['constraint_violation_s'], 'fallback_s': r['fallback_s']})
@@ -364,8 +376,13 @@ def write_report(table, out_dir, spec, run=None, code=None, crosscheck: bool = T
     """The study's report (report/report.md, plots, fleet.json) from its table; returns the Markdown path."""
     out = pathlib.Path(out_dir) / 'report'
     out.mkdir(parents=True, exist_ok=True)
-    sv = savings(table, spec.baseline)
+    energy = energy_column(table)
+    sv = savings(table, spec.baseline, energy)
     fleet = fleet_figures(sv)
+    if energy == HEADLINE:
+        aux = {f['config']: f for f in fleet_figures(savings(table, spec.baseline, ENERGY))}
+        for f in fleet:
+            f['saving_percent_without_cold_running'] = aux.get(f['config'], {}).get('saving_percent_of_aux_energy')
     dists = {by: distribution(sv, by) for by in ('mission', 'ambient_label', 'loading')}
     t1 = table1(table)
     ok = int((table['status'] == 'ok').sum())
@@ -382,16 +399,29 @@ def write_report(table, out_dir, spec, run=None, code=None, crosscheck: bool = T
                                                                         else '') + '.', '']
     for f in fleet:
         f['range'] = f"{f['saving_percent_min']:.1f} / {f['saving_percent_max']:.1f}"
+    ok_runs = table[table['status'] == 'ok']
+    lacking = int(ok_runs[HEADLINE].isna().sum()) if HEADLINE in ok_runs else len(ok_runs)
+    figure = ("Energy from the engine for pump, fan and generator (end-SOC corrected) plus the engine's extra "
+              'friction while the coolant is below its warm temperature (the headline, doc/truck.md section 17)'
+              if energy == HEADLINE else 'Energy from the engine for pump, fan and generator (end-SOC corrected)')
+    why = ('. The column without cold running is the same saving on the energy without the friction.'
+           if energy == HEADLINE else
+           f". The engine's cold-running friction is not in it: {lacking} "
+           f'of the {len(ok_runs)} runs have no cold-running figure (a control-model plant, or a summary from '
+           'before it was booked), so no saving here uses it.')
     lines += ['## Fleet saving', '',
-              'Energy from the engine for pump, fan and generator (end-SOC corrected), each run against the '
+              f'{figure}, each run against the '
               'baseline on the same mission; weighted by the spec (route shares x payload shares x the '
-              "ambient cases' weights).", '',
+              f"ambient cases' weights){why}", '',
               _md(fleet, [('configuration', 'config'), ('missions', 'missions'),
                           ('saving of aux energy [%]', 'saving_percent_of_aux_energy'),
+                          *([('without cold running [%]', 'saving_percent_without_cold_running')]
+                            if energy == HEADLINE else []),
                           ('saved fuel [l/100 km]', 'saved_l_per_100km'),
                           ("of the truck's fuel [%]", 'saving_of_truck_fuel_percent'),
                           ('min / max per mission [%]', 'range'), ('max violation [s]', 'violation_s_max')],
                   {'missions': '{}', 'saving_percent_of_aux_energy': '{:.1f}', 'saved_l_per_100km': '{:.3f}',
+                   'saving_percent_without_cold_running': '{:.1f}',
                    'saving_of_truck_fuel_percent': '{:.2f}', 'violation_s_max': '{:.0f}', 'range': '{}'}), '']
     titles = {'mission': 'route type', 'ambient_label': 'ambient', 'loading': 'payload'}
     for by, rows in dists.items():
@@ -443,7 +473,7 @@ def write_report(table, out_dir, spec, run=None, code=None, crosscheck: bool = T
         lines += ['## Plots', '', f'![savings]({figure.name})', '', '![aux fuel share](aux_fuel_share.png)', '']
     md = out / 'report.md'
     md.write_text('\n'.join(lines))
-    (out / 'fleet.json').write_text(json.dumps({'fleet': fleet, 'distributions': dists, 'table1': t1,
+    (out / 'fleet.json').write_text(json.dumps({'energy': energy, 'fleet': fleet, 'distributions': dists, 'table1': t1,
                                                 'operating_points': ops, 'crosscheck': xc_results}, indent=1,
                                                default=float))
     return md

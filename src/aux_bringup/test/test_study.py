@@ -206,6 +206,33 @@ def test_fleet_saving_is_weighted_by_the_missions():
     assert fleet[0]['saving_percent_of_aux_energy'] == pytest.approx(100.0 * 1.75 / 12.5)
 
 
+def _with_headline(rec, headline_kwh):
+    rec['summary']['energy_headline_kwh'] = headline_kwh
+    return rec
+
+
+def test_savings_use_the_headline_when_every_run_has_it_and_fall_back_as_a_whole_otherwise(tmp_path):
+    import types
+    from aux_bringup.study_report import energy_column, write_report
+    recs = [_with_headline(_record('a', 'traditional', 'm1', 10.0, 1.0), 12.0),
+            _with_headline(_record('b', 'optimal', 'm1', 8.0, 1.0), 9.0)]
+    table = results_table(recs)
+    assert energy_column(table) == 'energy_headline_kwh'
+    assert list(savings(table, 'traditional')['saving_percent']) == [pytest.approx(25.0)]     # 1 - 9 / 12
+    spec = types.SimpleNamespace(name='hand', description='', baseline='traditional', vehicle='generic_40t',
+                                 driver='paper', plant='truth')
+    text = write_report(table, tmp_path / 'h', spec, crosscheck=False).read_text()
+    assert "plus the engine's extra friction" in text and '| without cold running [%] |' in text
+    assert '| optimal | 1 | 25.0 | 20.0 |' in text                                          # 1 - 8 / 10 without
+    del recs[1]['summary']['energy_headline_kwh']                        # a run without the cold-running group
+    table = results_table(recs)
+    assert energy_column(table) == 'energy_from_engine_soc_corrected_kwh'
+    assert list(savings(table, 'traditional')['saving_percent']) == [pytest.approx(20.0)]
+    text = write_report(table, tmp_path / 'f', spec, crosscheck=False).read_text()
+    assert 'cold-running friction is not in it: 1 of the 2 runs' in text and 'without cold running' not in text
+    assert '| optimal | 1 | 20.0 |' in text
+
+
 def test_same_results_ignores_timings_and_order_only():
     recs = [_record('a', 'traditional', 'm1', 10.0, 1.0), _record('b', 'optimal', 'm1', 8.0, 1.0)]
     t1 = results_table(recs)
