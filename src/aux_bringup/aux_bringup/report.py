@@ -135,8 +135,8 @@ def cold_running_note(rows) -> str:
         if all(r.get(paper) is not None for r in rows) and _savings_text(rows, paper):
             text += f" Under the paper's ledger (no cold-running term): {_savings_text(rows, paper)}."
         return text + '\n'
-    lacking = [r['run'] + (' (no cold-running figure: a control-model plant or a bag without engine speed)'
-                           if not r.get('cold_running') else ' (no SOC correction: a bag without its run inputs)')
+    lacking = [r['run'] + (' (no cold-running figure: a results bag without engine speeds)' if not r.get('cold_running')
+                           else ' (no SOC correction: a bag without its run inputs, or the control model as the plant)')
                for r in rows if r.get(HEADLINE) is None]
     text = ("\nThe energy column and the savings do not count the engine's extra friction below its warm temperature "
             '(doc/truck.md section 17), the headline figure, because ' + ', '.join(lacking)
@@ -284,7 +284,8 @@ def sensitivity_section(source, output_dir: pathlib.Path) -> tuple[str, pathlib.
     Its Markdown (what was run, the table, the marks of cases outside the limits) and the tornado
     plot, drawn again from the rows into ``output_dir``. Bad input: a ValueError with one line.
     """
-    from aux_bringup.sensitivity import describe, load_result, markdown_table as sensitivity_table, tornado_figure
+    from aux_bringup.sensitivity import (describe, headline_note, load_result, markdown_table as sensitivity_table,
+                                         tornado_figure)
     doc = load_result(source)
     fig = output_dir / 'sensitivity_tornado.png'
     tornado_figure(doc['rows'], fig)
@@ -292,7 +293,7 @@ def sensitivity_section(source, output_dir: pathlib.Path) -> tuple[str, pathlib.
     marks = ('Cases where a controller left the limits (a saving against it is not like-for-like): '
              + ', '.join(outside) + '.' if outside else 'Every controller stayed inside the limits in every case.')
     text = ('\n## What the saving depends on (sensitivity)\n\n' + describe(doc) + '\n\n'
-            + sensitivity_table(doc['rows']) + '\n' + marks + '\n')
+            + sensitivity_table(doc['rows']) + '\n' + headline_note(doc['rows']) + '\n' + marks + '\n')
     return text, fig
 
 

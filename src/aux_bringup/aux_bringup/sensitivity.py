@@ -27,6 +27,9 @@ import yaml
 
 CONTROLLERS = ('optimal', 'rule_based', 'traditional')
 LEDGERS = {'physical': 'energy_from_engine_soc_corrected_kwh', 'paper': 'energy_from_engine_paper_soc_corrected_kwh'}
+# the headline: physical, SOC-corrected, with the cold-running friction (aux_bringup.results.soc_correction); a row
+# has it when every run of its case has it (results written before it have not)
+HEADLINE = ('headline', 'energy_headline_kwh')
 RESULT_KIND = 'aux_bringup.sensitivity'
 RESULT_VERSION = 1
 CASE_KEYS = ('label', 'group', 'settings', 'electrical', 'generator_scale', 'buffer_scale')
@@ -156,9 +159,17 @@ def variant_file(base: str, case: Case, out_dir: pathlib.Path) -> str:
 # One row from the runs
 
 def savings(summaries: dict) -> dict:
-    """Energies [kWh], optimal's saving [%] against rule_based and traditional under both ledgers, time outside."""
+    """
+    Energies [kWh], optimal's saving [%] against rule_based and traditional, time outside.
+
+    On the headline (``headline``, when every run has it) and under both ledgers without the cold-running
+    friction (``physical``, ``paper``).
+    """
     row = {}
-    for ledger, key in LEDGERS.items():
+    figures = dict(LEDGERS)
+    if all(summaries[c].get(HEADLINE[1]) is not None for c in CONTROLLERS):
+        figures = {HEADLINE[0]: HEADLINE[1], **figures}
+    for ledger, key in figures.items():
         e = {c: float(summaries[c][key]) for c in CONTROLLERS}
         for c in CONTROLLERS:
             row[f'{c}_{ledger}_kwh'] = e[c]
@@ -198,6 +209,8 @@ def run_one(road, settings, controller: str, electrical: str) -> dict:
         s = run['summary']
         summary = {k: s[k] for k in (*LEDGERS.values(), 'constraint_violation_s', 'time_outside_s', 'fallback_s',
                                      'coolant_temp_c', 'soc', 'soc_end')}
+        if s.get(HEADLINE[1]) is not None:
+            summary[HEADLINE[1]] = s[HEADLINE[1]]
         rec = {'status': 'ok', 'summary': summary, 'error': None}
     except Exception as exc:  # noqa: BLE001 - recorded in the row; the other cases go on
         text = (str(exc).splitlines() or [''])[0]
@@ -288,34 +301,55 @@ def _mark(r) -> str:
     return '; '.join(notes)
 
 
+def has_headline(rows: list[dict]) -> bool:
+    """Whether every case that ran has the headline figure (the energies with the cold-running friction)."""
+    ok = [r for r in rows if r['status'] == 'ok']
+    return bool(ok) and all(f'saving_vs_rule_based_{HEADLINE[0]}_pct' in r for r in ok)
+
+
+def headline_note(rows: list[dict]) -> str:
+    """One line under the table: which energy the cases are compared on."""
+    if has_headline(rows):
+        return ('Energies and the first saving of each pair are the headline: SOC-corrected, physical ledger, with the '
+                "engine's extra friction below its warm temperature (doc/truck.md section 17); then the physical "
+                "ledger without that friction and the paper's ledger, which has no such term.\n")
+    return ("Energies and savings without the engine's cold-running friction (SOC-corrected, physical / paper ledger): "
+            'not every case that ran has the headline figure (a result written before it counted the friction).\n')
+
+
 def markdown_table(rows: list[dict]) -> str:
     """
     The rows as a Markdown table (energies in kWh, SOC-corrected; savings in %; time outside the limits in s).
 
-    The last column marks a case where a controller left the limits (its saving is not like-for-like)
-    or a run failed.
+    On the headline when every case that ran has it (:func:`headline_note`), else on the physical ledger. The last
+    column marks a case where a controller left the limits (its saving is not like-for-like) or a run failed.
     """
-    head = ('| case | physical kWh: optimal / rule_based / traditional | saving vs rule_based: physical / paper '
-            '| saving vs traditional: physical / paper | outside limits s: opt / rb / trad | note |')
+    head_ = has_headline(rows)
+    first = HEADLINE[0] if head_ else 'physical'
+    pairs = (HEADLINE[0], *LEDGERS) if head_ else tuple(LEDGERS)
+    names = 'headline / without cold running / paper' if head_ else 'physical / paper'
+    head = (f'| case | {first} kWh: optimal / rule_based / traditional | saving vs rule_based: {names} '
+            f'| saving vs traditional: {names} | outside limits s: opt / rb / trad | note |')
     lines = [head, '|' + '---|' * 6]
     for r in rows:
         if r['status'] != 'ok':
             lines.append(f"| {r['label']} | - | - | - | - | {_mark(r)} |")
             continue
-        lines.append(f"| {r['label']} | {r['optimal_physical_kwh']:.3f} / {r['rule_based_physical_kwh']:.3f} / "
-                     f"{r['traditional_physical_kwh']:.3f} "
-                     f"| {r['saving_vs_rule_based_physical_pct']:.1f} % / {r['saving_vs_rule_based_paper_pct']:.1f} % "
-                     f"| {r['saving_vs_traditional_physical_pct']:.1f} % / "
-                     f"{r['saving_vs_traditional_paper_pct']:.1f} % "
+        cells = [' / '.join(f"{r[f'saving_vs_{ref}_{ledger}_pct']:.1f} %" for ledger in pairs)
+                 for ref in ('rule_based', 'traditional')]
+        lines.append(f"| {r['label']} | {r[f'optimal_{first}_kwh']:.3f} / {r[f'rule_based_{first}_kwh']:.3f} / "
+                     f"{r[f'traditional_{first}_kwh']:.3f} | {cells[0]} | {cells[1]} "
                      f"| {r['optimal_outside_s']:.0f} / {r['rule_based_outside_s']:.0f} / "
                      f"{r['traditional_outside_s']:.0f} | {_mark(r)} |")
     return '\n'.join(lines) + '\n'
 
 
-def tornado_figure(rows: list[dict], path, keys=('saving_vs_rule_based_physical_pct',
-                                                 'saving_vs_rule_based_paper_pct')) -> None:
+def tornado_figure(rows: list[dict], path, keys=None) -> None:
     """
     A tornado plot per key: per factor the range of the saving over its cases around the baseline.
+
+    ``keys`` (default): the saving against rule_based on the headline when every case has it, then under the
+    physical and the paper's ledger.
 
     The factors are sorted by their largest distance from the baseline (the largest on top); each bar
     end names its case, hatched where a controller of that case left the limits.
@@ -327,6 +361,12 @@ def tornado_figure(rows: list[dict], path, keys=('saving_vs_rule_based_physical_
     base_row = next((r for r in ok if r['group'] == 'baseline'), None)
     if base_row is None:
         raise SensitivityError('no baseline case that ran: no tornado plot')
+    if keys is None:
+        keys = tuple(f'saving_vs_rule_based_{ledger}_pct' for ledger in
+                     ((HEADLINE[0], *LEDGERS) if has_headline(rows) else LEDGERS))
+    words = {HEADLINE[0]: 'headline (physical ledger with cold running)',
+             'physical': 'physical ledger' + (' without cold running' if has_headline(rows) else ''),
+             'paper': 'paper ledger'}
     fig, axes = plt.subplots(1, len(keys), figsize=(6.5 * len(keys), 0.7 * len({r['group'] for r in ok}) + 2.0),
                              squeeze=False)
     for ax, key in zip(axes[0], keys):
@@ -352,7 +392,8 @@ def tornado_figure(rows: list[dict], path, keys=('saving_vs_rule_based_physical_
         pad = 0.6 * (max(values) - min(values)) + 1.0    # room for the case names at the bar ends
         ax.set_xlim(min(values) - pad, max(values) + pad)
         ledger = key.split('_')[-2]
-        ax.set_xlabel(f'saving of optimal vs rule_based, {ledger} ledger [%]\n(line: baseline {base:.1f} %; '
+        ax.set_xlabel(f'saving of optimal vs rule_based, {words.get(ledger, ledger)} [%]\n'
+                      f'(line: baseline {base:.1f} %; '
                       'hatched: a controller left the limits)')
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -368,6 +409,8 @@ ROW_KEYS = ('label', 'group', 'status')
 OK_KEYS = tuple(f'{c}_{ledger}_kwh' for c in CONTROLLERS for ledger in LEDGERS) + tuple(
     f'saving_vs_{ref}_{ledger}_pct' for ref in ('rule_based', 'traditional') for ledger in LEDGERS) + tuple(
     f'{c}_outside_s' for c in CONTROLLERS)
+HEADLINE_KEYS = tuple(f'{c}_{HEADLINE[0]}_kwh' for c in CONTROLLERS) + tuple(   # optional: not in older results
+    f'saving_vs_{ref}_{HEADLINE[0]}_pct' for ref in ('rule_based', 'traditional'))
 
 
 def load_result(path) -> dict:
@@ -393,7 +436,8 @@ def load_result(path) -> dict:
         missing = [k for k in need if not isinstance(r, dict) or k not in r]
         if missing:
             raise SensitivityError(f'{path}: row {i + 1} lacks {", ".join(missing)}')
-        bad = [k for k in OK_KEYS if k in r and (not isinstance(r[k], (int, float)) or not math.isfinite(r[k]))]
+        bad = [k for k in OK_KEYS + HEADLINE_KEYS if k in r
+               and (not isinstance(r[k], (int, float)) or not math.isfinite(r[k]))]
         if bad:
             raise SensitivityError(f"{path}: row {i + 1} ({r['label']}): {', '.join(bad)} not a finite number")
         r.setdefault('outside', [c for c in CONTROLLERS if r.get(f'{c}_outside_s', 0.0) > 0.0])
@@ -472,7 +516,7 @@ def main(argv=None) -> int:
                 'software_version': version, 'wall_s': time.perf_counter() - t0,
                 'workers': args.workers or (os.cpu_count() if args.scheduler is None else args.scheduler),
                 'load_average': f'{load_start} at the start, {_load()} at the end'}
-        (out / 'sensitivity.md').write_text(markdown_table(rows))
+        (out / 'sensitivity.md').write_text(markdown_table(rows) + '\n' + headline_note(rows))
         (out / 'sensitivity.json').write_text(json.dumps(result_document(rows, meta), indent=2))
         tornado_figure(rows, out / 'sensitivity_tornado.png')
     except (RouteError, SensitivityError, SettingsError, StudyError, ValueError) as exc:
@@ -484,7 +528,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print('sensitivity: interrupted', file=sys.stderr)
         return 130
-    print(markdown_table(rows))
+    print(markdown_table(rows) + '\n' + headline_note(rows))
     print(f'sensitivity: {out / "sensitivity.md"}, {out / "sensitivity.json"}, {out / "sensitivity_tornado.png"}')
     return 0
 

@@ -46,6 +46,39 @@ def test_row_savings_come_from_the_runs_energies():
     assert '| baseline | 2.000 / 2.500 / 4.000 | 20.0 % / 50.0 % | 50.0 % / 75.0 % | 0 / 0 / 0 |  |' in table
 
 
+def _with_headline(rec, headline):
+    rec['summary']['energy_headline_kwh'] = headline
+    return rec
+
+
+def test_cases_are_compared_on_the_headline_when_every_case_has_it_and_fall_back_as_a_whole_otherwise(tmp_path):
+    runs = {'optimal': _with_headline(_rec(2.0, 1.0), 2.4), 'rule_based': _with_headline(_rec(2.5, 2.0), 3.2),
+            'traditional': _with_headline(_rec(4.0, 4.0), 4.8)}
+    base = sens.case_row(sens.Case('baseline', 'baseline'), runs)
+    # (3.2 - 2.4) / 3.2 = 25 %, (4.8 - 2.4) / 4.8 = 50 %; without the friction 20 % and 50 %, paper 50 % and 75 %
+    assert base['saving_vs_rule_based_headline_pct'] == pytest.approx(25.0)
+    assert base['saving_vs_traditional_headline_pct'] == pytest.approx(50.0)
+    assert base['saving_vs_rule_based_physical_pct'] == pytest.approx(20.0)
+    gen = sens.case_row(sens.Case('generator x0.5', 'generator rating', generator_scale=0.5),
+                        {c: _with_headline(_rec(e, e), e + 0.2) for c, e in
+                         (('optimal', 2.4), ('rule_based', 2.5), ('traditional', 4.0))})
+    table = sens.markdown_table([base, gen])
+    assert 'saving vs rule_based: headline / without cold running / paper' in table
+    assert '| baseline | 2.400 / 3.200 / 4.800 | 25.0 % / 20.0 % / 50.0 % | 50.0 % / 50.0 % / 75.0 % |' in table
+    assert sens.headline_note([base, gen]).startswith('Energies and the first saving of each pair are the headline')
+    src = _write_result(tmp_path, [base, gen])
+    assert sens.load_result(src)['rows'][0]['saving_vs_rule_based_headline_pct'] == pytest.approx(25.0)
+    sens.tornado_figure([base, gen], tmp_path / 't.png')
+    import matplotlib.image
+    assert matplotlib.image.imread(tmp_path / 't.png').shape[1] > 3 * 6.0 * 120     # a panel per figure: three
+    # one case without the figure: the whole table on the physical ledger, and the note says so
+    old = sens.case_row(sens.Case('generator x0.5', 'generator rating', generator_scale=0.5),
+                        {'optimal': _rec(2.4, 1.5), 'rule_based': _rec(2.5, 2.0), 'traditional': _rec(4.0, 4.0)})
+    table = sens.markdown_table([base, old])
+    assert '| baseline | 2.000 / 2.500 / 4.000 | 20.0 % / 50.0 % | 50.0 % / 75.0 % |' in table
+    assert sens.headline_note([base, old]).startswith("Energies and savings without the engine's cold-running")
+
+
 def test_a_case_that_leaves_the_limits_is_marked():
     table = sens.markdown_table(_rows()).splitlines()
     hot = next(ln for ln in table if ln.startswith('| coolant 70-100 degC |'))
