@@ -3,8 +3,9 @@ Every bundled road bag under optimal, rule_based and traditional (doc/controller
 
 Runs what is missing, one ``run_route`` at a time (``nice -n 10``; optimal with ``--time-budget-s``), each to
 ``DIR/<electrical>/<route>_<controller>.json``, then tabulates every summary JSON found under DIR. With
-``--from-json`` it only tabulates. Savings compare SOC-corrected energies: (optimal - reference) / reference,
-under the physical ledger, the paper's ledger and the physical ledger with the cold-running friction.
+``--from-json`` it only tabulates. Savings compare SOC-corrected energies: (optimal - reference) / reference, on
+the headline (``energy_headline_kwh``: the physical ledger with the cold-running friction; '-' for a summary written
+before it), under the physical ledger, the paper's ledger and the physical ledger with the cold-running friction.
 
     nice -n 10 python bench/bundled_routes.py --dir results/bundled [--electrical 48v_bsg_li_ion 24v_lundell_lfp]
     python bench/bundled_routes.py --from-json results/bundled [--json table.json]
@@ -21,7 +22,8 @@ ROUTES = ('vecto_regional_delivery', 'vecto_urban_delivery', 'vecto339_long_haul
           'sodertalje_norrkoping', 'koblenz_trier', 'sodertalje_gothenburg')   # shortest first
 CONTROLLERS = ('optimal', 'rule_based', 'traditional')
 REFERENCES = ('rule_based', 'traditional')
-LEDGERS = {'physical': ('energy_from_engine_soc_corrected_kwh',),
+LEDGERS = {'headline': ('energy_headline_kwh',),
+           'physical': ('energy_from_engine_soc_corrected_kwh',),
            'paper': ('energy_from_engine_paper_soc_corrected_kwh',),
            'cold': ('cold_running', 'energy_soc_corrected_kwh')}
 
@@ -35,6 +37,8 @@ def _get(summary: dict, path: tuple):
 
 def run_figures(summary: dict) -> dict:
     """The figures of one run_route summary the tables show (None where the summary has no such figure)."""
+    if not isinstance(summary, dict):
+        raise ValueError('summary: not a JSON object (not a run_route --json summary)')
     inputs = summary.get('inputs') or {}
     missing = [k for k in ('route', 'controller') if not inputs.get(k)]
     if missing:
@@ -46,6 +50,7 @@ def run_figures(summary: dict) -> dict:
         'route': inputs['route'], 'controller': inputs['controller'],
         'electrical': inputs.get('electrical') or el.get('variant') or '',
         **{f'{ledger}_kwh': _get(summary, path) for ledger, path in LEDGERS.items()},
+        'cold_friction_kwh': _get(summary, ('cold_running', 'extra_friction_kwh')),
         'outside_s': float(summary['constraint_violation_s']),
         'outside_by_limit_s': {k: float(v) for k, v in (summary.get('time_outside_s') or {}).items() if v > 0},
         'coolant_degc': (_get(summary, ('coolant_temp_c', 'min')), _get(summary, ('coolant_temp_c', 'max'))),
@@ -121,13 +126,16 @@ def markdown(rows: list[dict]) -> str:
     for el in sorted({r['electrical'] for r in rows}):
         these = [r for r in rows if r['electrical'] == el]
         lines += [f'{el}: SOC-corrected energy from the engine [kWh]', '',
-                  '| route | controller | physical | paper | physical with cold running | outside |',
-                  '|---|---|---|---|---|---|']
+                  '| route | controller | headline | physical | paper | physical with cold running | cold friction | '
+                  'outside |',
+                  '|---|---|---|---|---|---|---|---|']
         for r in these:
             by = ', '.join(f'{k} {v:.0f} s' for k, v in r['outside_by_limit_s'].items())
-            lines.append(f"| {r['route']} | {r['controller']} | {_f(r['physical_kwh'])} | {_f(r['paper_kwh'])} | "
-                         f"{_f(r['cold_kwh'])} | {r['outside_s']:.0f} s{' (' + by + ')' if by else ''} |")
-        lines += ['', f'{el}: optimal against rule_based and traditional (physical / paper / with cold running)', '',
+            lines.append(f"| {r['route']} | {r['controller']} | {_f(r['headline_kwh'])} | {_f(r['physical_kwh'])} | "
+                         f"{_f(r['paper_kwh'])} | {_f(r['cold_kwh'])} | {_f(r['cold_friction_kwh'])} | "
+                         f"{r['outside_s']:.0f} s{' (' + by + ')' if by else ''} |")
+        lines += ['', f'{el}: optimal against rule_based and traditional '
+                  '(headline / physical / paper / with cold running)', '',
                   '| route | vs rule_based | vs traditional |', '|---|---|---|']
         for s in savings(these):
             cells = [' / '.join(_pct(s[f'{ledger}_vs_{ref}_percent']) for ledger in LEDGERS) for ref in REFERENCES]

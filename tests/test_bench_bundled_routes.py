@@ -2,7 +2,7 @@
 bench/bundled_routes.py: the tabulation of run_route summaries (doc/controller.md 11, "Every bundled route").
 
 Two hand-made summaries, savings computed by hand: optimal 2.0 / 1.5 / 2.1 kWh (physical, paper, physical with
-cold running) against rule_based 2.5 / 2.0 / 2.8 kWh gives -20 %, -25 %, -25 %.
+cold running, which is the headline) against rule_based 2.5 / 2.0 / 2.8 kWh gives -20 %, -25 %, -25 %.
 """
 from __future__ import annotations
 
@@ -22,6 +22,7 @@ def _summary(controller, physical_kwh, paper_kwh, cold_kwh, outside=None):
         'energy_from_engine_soc_corrected_kwh': physical_kwh,
         'energy_from_engine_paper_soc_corrected_kwh': paper_kwh,
         'cold_running': {'extra_friction_kwh': cold_kwh - physical_kwh, 'energy_soc_corrected_kwh': cold_kwh},
+        'energy_headline_kwh': cold_kwh,
         'constraint_violation_s': float(sum(outside.values())),
         'time_outside_s': {'coolant_below_min': 0.0, 'coolant_above_max': 0.0, 'soc_below_min': 0.0,
                            'soc_above_max': 0.0, **outside},
@@ -44,11 +45,13 @@ def test_savings_by_hand():
     assert s['physical_vs_rule_based_percent'] == pytest.approx(-20.0)
     assert s['paper_vs_rule_based_percent'] == pytest.approx(-25.0)
     assert s['cold_vs_rule_based_percent'] == pytest.approx(-25.0)
+    assert s['headline_vs_rule_based_percent'] == pytest.approx(-25.0)      # (2.1 - 2.8) / 2.8
     assert s['physical_vs_traditional_percent'] is None     # no traditional run
     assert rows[1]['outside_by_limit_s'] == {'coolant_above_max': 3.0}
     assert rows[0]['generator_max_kw'] == pytest.approx(4.5)
     table = bundled_routes.markdown(rows)
-    assert '| vecto_regional_delivery | -20.0 % / -25.0 % / -25.0 % | - / - / - |' in table
+    assert '| vecto_regional_delivery | -25.0 % / -20.0 % / -25.0 % / -25.0 % | - / - / - / - |' in table
+    assert '| vecto_regional_delivery | optimal | 2.100 | 2.000 | 1.500 | 2.100 | 0.100 | 0 s |' in table
     assert '| 3 s (coolant_above_max 3 s) |' in table
 
 
@@ -76,3 +79,10 @@ def test_from_json_reads_the_folder_and_names_a_bad_file(tmp_path, capsys):
     assert bundled_routes.main(['--from-json', str(runs)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and 'opt.json' in err and 'bad.json' in err and 'twice' in err
+
+
+def test_a_json_file_that_is_no_summary_gets_one_line(tmp_path, capsys):
+    (tmp_path / 'summary.json').write_text(json.dumps([{'run': 'a report row'}]))    # report's summary.json: a list
+    assert bundled_routes.main(['--from-json', str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and 'summary.json' in err and 'not a JSON object' in err
