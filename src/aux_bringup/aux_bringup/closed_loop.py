@@ -391,7 +391,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     summary['braking_power_source'] = ('retarder + service brakes' if np.all(np.isfinite(road.trace.brake_power_w))
                                        else 'retarder only (no service-brake power in the road bag)')
     # extras: the buffer's charge left at the end, and the energies plus the engine energy to bring the buffer
-    # back to its initial charge (the cold-running one not in the headline)
+    # back to its initial charge, and the headline: that energy plus the cold-running friction
     from aux_bringup.results import soc_correction
     summary.update(soc_correction(summary, soc0, float(run['final'][1]), pl.buffer_capacity_j, p.generator_efficiency))
     if predictor == 'map' and controller_name == 'optimal':

@@ -71,10 +71,11 @@ def summarize_run(time_s, distance_m, coolant_temp_degc, soc, energy_from_engine
     ``fuel_paper_l``. Without them both are the paper's (``ledger``: 'paper').
 
     ``cold_friction_w`` (per step, with the three above and ``cold_reference_degc``): the engine's
-    extra friction while it runs below its warm temperature (aux_truck.cold_running). It is not in the
-    headline: ``cold_running`` reports it beside it, the engine energy it costs under both ledgers
-    (on top of the auxiliaries: what it adds to their energy in :func:`energy_ledgers`) and the
-    time below the reference.
+    extra friction while it runs below its warm temperature (aux_truck.cold_running). It is not in
+    ``energy_from_engine_kwh``: ``cold_running`` reports it beside it, the engine energy it costs under
+    both ledgers (on top of the auxiliaries: what it adds to their energy in :func:`energy_ledgers`) and
+    the time below the reference. The headline adds it to the SOC-corrected energy
+    (aux_bringup.results.soc_correction, ``energy_headline_kwh``).
     """
     t = np.asarray(time_s, dtype=float)
     if t.size < 2:
