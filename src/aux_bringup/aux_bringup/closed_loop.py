@@ -364,13 +364,15 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     else:
         from aux_bringup.model_plant import ModelPlant
         pl, label = ModelPlant(params, s, ctrl.drive_variant), 'STAND-IN: control model (1)'
+    # the predictions' length: the horizon, and with terminal_soc_value 'lookahead' the look-ahead after it
+    n_predicted = int(round(s.problem.prediction_horizon_s / h))
     if predictor == 'map':
         if map_route is None:
             raise ValueError("--predictor map needs the route (the road bag's route/profile or --route)")
-        predict = map_predictions(road, map_route, h, s.problem.n_steps, forecaster=forecaster,
+        predict = map_predictions(road, map_route, h, n_predicted, forecaster=forecaster,
                                   estimate_mass=estimate_mass, mass_config=mass_config)
     else:
-        predict = oracle_predictions(road, s.problem.n_steps)
+        predict = oracle_predictions(road, n_predicted)
     coolant0, soc0 = (85.0, 0.55) if x0 is None else x0
     run = simulate(road, pl, ctrl, h, predict, prediction_period_s, (coolant0, soc0), record, progress)
     cols = run['series']

@@ -30,6 +30,27 @@ class GraphError(Exception):
 LOCKSTEP_WAIT_S = 10.0
 
 
+def prediction_horizon_s(args) -> float:
+    """
+    The predictor's horizon [s]: the controller's, plus its look-ahead with terminal_soc_value 'lookahead'.
+
+    The controller's settings: controller.yaml with the --param controller:NAME:=VALUE changes (doc/controller.md 4).
+    """
+    from aux_controller.factory import load_settings
+    from aux_controller.settings import ControllerSettings, PARAMETERS
+    changes = {}
+    for spec in getattr(args, 'param', None) or []:
+        node, _, assignment = spec.partition(':')
+        name, _, value = assignment.partition(':=')
+        if node == 'controller' and name in PARAMETERS:
+            changes[name] = value
+    base = load_settings(None)
+    settings = ControllerSettings.from_mapping({**base.parameters(), **changes, 'horizon_s': float(args.horizon_s),
+                                                'control_horizon_s': float(args.control_horizon_s)},
+                                               source='run_graph --param')
+    return float(settings.problem.prediction_horizon_s)
+
+
 def node_commands(args, bag, out_bag):
     ros = ['--ros-args', '-p', 'use_sim_time:=true']
     # A lockstep step waits this long (wall time) for its command, prediction and answers before it goes
@@ -46,7 +67,7 @@ def node_commands(args, bag, out_bag):
              '-p', f'command_wait_s:={float(wait_s)}',
              '-p', 'wait_for_subscribers:=[plant/state=3,plant/external_variables=1]']
     predictor = ['ros2', 'run', 'aux_predictor', 'predictor', *ros, '-p', f'mode:={args.predictor}',
-                 '-p', f'road_bag:={bag}', '-p', f'horizon_s:={float(args.horizon_s)}',
+                 '-p', f'road_bag:={bag}', '-p', f'horizon_s:={prediction_horizon_s(args)}',
                  '-p', 'publish_period_s:=10.0',
                  '-p', 'wait_for_subscribers:=[predictor/prediction=2,predictor/progress=1]']
     controller = ['ros2', 'run', 'aux_controller', 'controller', *ros, '-p', f'controller:={args.controller}',

@@ -20,7 +20,9 @@ VEHICLE_STATE_SUBSCRIBERS = 3
 
 
 def _nodes(context):
-    from aux_controller.factory import drive_variant
+    from aux_controller.factory import drive_variant, load_settings
+    # the predictor's horizon: the controller's, with its look-ahead (terminal_soc_value lookahead; doc/controller.md 4)
+    horizon_s = float(load_settings(None).problem.prediction_horizon_s)
     bag = LaunchConfiguration('bag')
     controller = LaunchConfiguration('controller').perform(context)
     rate = LaunchConfiguration('rate')
@@ -32,7 +34,8 @@ def _nodes(context):
         Node(package='aux_plant', executable='plant', name='plant',
              parameters=[sim_time, {'drive_variant': drive_variant(controller)}]),
         Node(package='aux_predictor', executable='predictor', name='predictor',
-             parameters=[sim_time, {'mode': LaunchConfiguration('predictor'), 'road_bag': bag}]),
+             parameters=[sim_time, {'mode': LaunchConfiguration('predictor'), 'road_bag': bag,
+                                    'horizon_s': horizon_s}]),
         Node(package='aux_controller', executable='controller', name='controller',
              parameters=[sim_time, {'controller': controller}]),
         Node(package='aux_bringup', executable='record', name='recorder',

@@ -17,6 +17,7 @@ from aux_common.signals import ExternalSeries, N_U, N_V, N_X, V4
 from aux_controller import instances
 from aux_controller.compiled import compiled
 from aux_controller.discretisation import feedback_rollout, Simulator, stage_substeps, StageGrid, step_function
+from aux_controller.lookahead import lookahead_price
 from aux_controller.model import ControlModelParams, net_buffer_power, psi_c
 from aux_controller.problem import (clutch_fan, clutch_fan_cost, clutch_fan_inputs, cold_running, cold_running_cost,
                                     cold_running_inputs, evaluate, generator_command_max, generator_rating,
@@ -139,6 +140,9 @@ class NlpSolver:
         band = Sym.sym('band', 4)   # x1min, x1max, x2min, x2max (for the soft terminal penalty only)
         CF = Sym.sym('CF', 2, n) if self.clutch else None   # the clutch fan's ambient and engine speed per stage
         CR = Sym.sym('CR', 2, n) if self.cold else None   # cold running: ambient and warm rubbing friction per stage
+        # 'lookahead': the charge's price at the horizon's end over the SOC correction's, per solve (lookahead.py)
+        self.lookahead = s.problem.terminal == 'soft' and s.problem.terminal_soc_value == 'lookahead'
+        self._price = Sym.sym('price') if self.lookahead else None
         X = [Sym.sym(f'x_{k}', N_X) for k in range(n + 1)]
         W = [Sym.sym(f'w_{k}', self.N_W) for k in range(n)]
         Xm, Wm = ca.horzcat(*X), ca.horzcat(*W)
@@ -165,7 +169,7 @@ class NlpSolver:
         self._w = ca.vertcat(*w)
         self._nw = self._w.numel()
         self._P = ca.vertcat(x0, ca.vec(V), D, band, B, FL, *([ca.vec(CF)] if self.clutch else []),
-                             *([ca.vec(CR)] if self.cold else []))
+                             *([ca.vec(CR)] if self.cold else []), *([self._price] if self.lookahead else []))
         self._nlp = {'x': self._w, 'p': self._P, 'f': J, 'g': ca.vertcat(*g)}
         self._paper_cost = ca.Function('J', [self._w, self._P], [J_paper])
         self._g_kind = np.array(self._g_kind)
@@ -232,7 +236,8 @@ class NlpSolver:
         The terminal condition (3) on the scaled final state xn: its cost term, or rows appended to g.
         'exact': xn at mid-band (rows); 'soft': the smoothed L1 penalty off mid-band for the coolant and, by
         ``terminal_soc_value``, for the charge too ('band_l1') or the charge's value ('recharge',
-        ``soc_terminal_value``). The whole-route problem (aux_controller.clairvoyant) overrides this.
+        ``soc_terminal_value``; 'lookahead': that value times the parameter ``_price``). The whole-route problem
+        (aux_controller.clairvoyant) overrides this.
         """
         s, xs = self.settings, self._xs
         if s.problem.terminal == 'exact':
@@ -243,9 +248,10 @@ class NlpSolver:
         r1 = (xn[0] * xs[0] - mid1) / (band[1] - band[0])
         eps = self.terminal_smoothing
         coolant = s.problem.terminal_penalty * (ca.sqrt(r1 ** 2 + eps ** 2) - eps)
-        if s.problem.terminal_soc_value == 'recharge':
-            return coolant + soc_terminal_value(xn[1] * xs[1] - mid2, self.params.c8, s.problem.terminal_surplus_credit,
-                                                eps * (band[3] - band[2]))
+        if s.problem.terminal_soc_value in ('recharge', 'lookahead'):
+            value = soc_terminal_value(xn[1] * xs[1] - mid2, self.params.c8, s.problem.terminal_surplus_credit,
+                                       eps * (band[3] - band[2]))
+            return coolant + (self._price * value if s.problem.terminal_soc_value == 'lookahead' else value)
         r2 = (xn[1] * xs[1] - mid2) / (band[3] - band[2])
         return coolant + s.problem.terminal_penalty * (ca.sqrt(r2 ** 2 + eps ** 2) - eps)
 
@@ -435,7 +441,18 @@ class NlpSolver:
 
     # -- solving --------------------------------------------------------------------------------
     def solve(self, x0, data: ExternalSeries, backend: str | None = None, guess: np.ndarray | None = None) -> OcpResult:
-        """Solve from x0 over ``data`` (at least N samples); never raises on a solver failure."""
+        """
+        Solve from x0 over ``data`` (N samples, padded if fewer); never raises on a solver failure.
+        With 'lookahead' the samples past N (up to terminal_lookahead_s) set the charge's terminal price; fewer
+        than that: the price from what there is (``extra['lookahead_short_s']``, the seconds missing).
+        """
+        price = None
+        if self.lookahead:
+            p = self.settings.problem
+            held = min(max(len(data) - self.n, 0), p.lookahead_steps)
+            tail = data.window(self.n, held) if held > 0 else data.window(0, 0)
+            b = state_bounds(self.settings, data.ambient_degc)
+            price = lookahead_price(self.settings, self.params, self.rating, tail, b.x2_min, b.x2_max)
         if len(data) < self.n:
             data = data.window(0, self.n)
         data = data.window(0, self.n) if len(data) > self.n else data
@@ -465,6 +482,8 @@ class NlpSolver:
             pvals = np.concatenate([pvals, grid.mean(clutch_fan_inputs(data, self.n)).ravel()])
         if self.cold:
             pvals = np.concatenate([pvals, grid.mean(cold_running_inputs(data, self.n, self.cold)).ravel()])
+        if price is not None:
+            pvals = np.concatenate([pvals, [price]])
         args = {'p': pvals, 'lbx': lbx, 'ubx': ubx, 'lbg': lbg, 'ubg': ubg}
         self._warm_started = guess is None and self._warm is not None
         if guess is not None:
@@ -520,6 +539,10 @@ class NlpSolver:
             ev.update({k: v for k, v in evaluate(x[:e + 1], u[:e], data.window(0, e), bounds, self.h).items()
                        if k in ('violation_s', 'max_violation')})
         extra = {} if grid.uniform else {'stage_s': grid.stage_s.copy()}
+        if price is not None:
+            extra['terminal_price'] = price
+            if held < self.settings.problem.lookahead_steps:
+                extra['lookahead_short_s'] = (self.settings.problem.lookahead_steps - held) * self.h
         return OcpResult(solver=solver_name, status=status, success=success, iterations=iterations,
                          solve_time_s=elapsed, step_s=self.h, x=x, u=u, cost_s=ev['cost_s'], objective=objective,
                          violation_s=ev['violation_s'], max_violation=ev['max_violation'],

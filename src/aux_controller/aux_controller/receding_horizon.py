@@ -101,6 +101,7 @@ class OptimalController:
         self._late_solves = 0   # consecutive solves later than the time budget (their retry backs off)
         self._fallback_reason = 'no plan yet'
         self._input_fault = True
+        self._short_lookahead_told = False   # a prediction too short for the look-ahead is reported once per run
         self.last_result: OcpResult | None = None
         self._status = ControllerStatus(controller=self.name, solver=self._solver_name(), success=False,
                                         fallback_active=True, fallback_reason=self._fallback_reason)
@@ -157,7 +158,11 @@ class OptimalController:
         shift = int(round((t_s - self._plan_start_s) / s.problem.step_s)) if math.isfinite(self._plan_start_s) else 0
         self.solver.shift_warm_start(shift)
         offset = int(round(max(age, 0.0) / s.problem.step_s))
-        data = distrust_beyond(prediction.data.window(offset, s.problem.n_steps),
+        # 'lookahead' (nlp): the prediction past the horizon too, as far as it reaches (never padded: a held
+        # sample there could be a fuel cut that is not predicted)
+        n, extra = s.problem.n_steps, s.problem.lookahead_steps if getattr(self.solver, 'lookahead', False) else 0
+        length = n + min(extra, max(len(prediction.data) - offset - n, 0))
+        data = distrust_beyond(prediction.data.window(offset, length),
                                prediction.trusted_horizon_s - max(age, 0.0), s.problem.step_s)
         x0 = np.array([state.coolant_temp_degc - data.ambient_degc, state.soc])
         result = self.solver.solve_with_fallback(x0, data)
@@ -174,6 +179,11 @@ class OptimalController:
         if data.engine_speed_rad_per_s is None and getattr(self.solver, 'rating', None) is not None:
             status += (f' (no engine speed predicted: u3 bound {s.problem.generator_command_max:.3g}, '
                        'the rating at cruise)')
+        if extra and len(prediction.data) < n + extra and not self._short_lookahead_told:
+            self._short_lookahead_told = True
+            status += (f' (prediction {len(prediction.data) * s.problem.step_s:g} s, the horizon and look-ahead '
+                       f'{(n + extra) * s.problem.step_s:g} s: the terminal price from what it holds, the rest '
+                       'counted as fuel injected)')
         self._status = ControllerStatus(controller=self.name, solver=result.solver, status=status,
                                         success=result.success, iterations=result.iterations,
                                         solve_time_s=elapsed,

@@ -25,7 +25,7 @@ SOLVERS = ('nlp', 'pmp')
 NLP_BACKENDS = ('fatrop', 'ipopt')
 STATE_CONSTRAINTS = ('hard_first', 'soft')
 TERMINALS = ('soft', 'exact')
-TERMINAL_SOC_VALUES = ('band_l1', 'recharge')
+TERMINAL_SOC_VALUES = ('band_l1', 'recharge', 'lookahead')
 FREE_ENERGY = ('paper', 'braking')
 GRIDS = ('uniform', 'graded')
 
@@ -85,8 +85,10 @@ class ProblemSettings:
     terminal_penalty: float = 70.0          # [s per band width] terminal L1 weight (fitted, doc/controller.md)
     # The soft terminal term's SOC part (doc/controller.md 4): 'band_l1' (terminal_penalty's L1 off mid-band) or
     # 'recharge' (the charge off mid-band at the SOC correction's price, a surplus credited at terminal_surplus_credit)
+    # or 'lookahead' (that price scaled per solve by the free energy predicted in terminal_lookahead_s past the horizon)
     terminal_soc_value: str = 'band_l1'
     terminal_surplus_credit: float = 1.0   # [-] 'recharge': a surplus's credit over the shortfall's price (1: linear)
+    terminal_lookahead_s: float = 600.0    # [s] 'lookahead': the window after the horizon (the horizon; doc 4)
     electrical_regularisation: float = 1e-3  # [-] weight of pump + fan energy in generator-seconds (estimate)
     generator_max_power_w: float = 10e3     # [W] generator electrical output at u3 = 1
     generator_efficiency: float = 0.7       # [-] mechanical -> electrical (VECTO ALT-Tech, doc/sources.md)
@@ -113,6 +115,7 @@ class ProblemSettings:
         _check_numbers(self, ('terminal_surplus_credit',))
         if not 0.0 <= self.terminal_surplus_credit <= 1.0:
             _bad('terminal_surplus_credit', self.terminal_surplus_credit, 'must be in [0, 1]')
+        _check_numbers(self, ('terminal_lookahead_s',), positive=('terminal_lookahead_s',))
         _check_choice(self, 'grid', GRIDS)
         _check_numbers(self, ('grid_fine_s', 'grid_max_step_s', 'grid_growth'),
                        positive=('grid_fine_s', 'grid_max_step_s'))
@@ -145,6 +148,10 @@ class ProblemSettings:
         ratio = self.horizon_s / self.step_s
         if abs(ratio - round(ratio)) > 1e-9:
             _bad('horizon_s', self.horizon_s, f'must be a whole number of grid steps ({self.step_s} s)')
+        ratio = self.terminal_lookahead_s / self.step_s
+        if abs(ratio - round(ratio)) > 1e-9:
+            _bad('terminal_lookahead_s', self.terminal_lookahead_s,
+                 f'must be a whole number of grid steps ({self.step_s} s)')
         for name in ('grid_fine_s', 'grid_max_step_s'):
             ratio = getattr(self, name) / self.step_s
             if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
@@ -167,6 +174,18 @@ class ProblemSettings:
     def n_steps(self) -> int:
         """Stages of the horizon."""
         return int(round(self.horizon_s / self.step_s))
+
+    @property
+    def lookahead_steps(self) -> int:
+        """Steps of prediction the controller wants past the horizon: terminal_lookahead_s with 'lookahead', else 0."""
+        if self.terminal_soc_value != 'lookahead':
+            return 0
+        return int(round(self.terminal_lookahead_s / self.step_s))
+
+    @property
+    def prediction_horizon_s(self) -> float:
+        """The prediction's length the controller uses [s]: the horizon, plus the look-ahead with 'lookahead'."""
+        return self.horizon_s + self.lookahead_steps * self.step_s
 
     @property
     def stage_steps(self) -> tuple[int, ...]:
@@ -276,10 +295,14 @@ PARAMETER_INFO: dict[str, tuple[str, str, Any]] = {
                       (1e-9, 1e9)),
     'terminal_penalty': ('s per band width', 'L1 weight of the soft terminal condition', (1e-9, 1e9)),
     'terminal_soc_value': ('', "the soft terminal term's state of charge: band_l1 (terminal_penalty's L1 off mid-band) "
-                           "or recharge (the charge off mid-band at the price of the run's SOC correction)",
+                           "or recharge (the charge off mid-band at the price of the run's SOC correction) or "
+                           'lookahead (that price scaled by the free energy predicted in terminal_lookahead_s after '
+                           'the horizon)',
                            TERMINAL_SOC_VALUES),
     'terminal_surplus_credit': ('-', 'recharge: credit of a charge above mid-band over the price of a shortfall '
                                 '(1: linear)', (0.0, 1.0)),
+    'terminal_lookahead_s': ('s', 'lookahead: the window after the horizon whose predicted free energy sets the '
+                             'price of the charge at its end (the predictions are this much longer)', (0.01, 7200.0)),
     'electrical_regularisation': ('-', 'weight of pump + fan energy in generator-seconds', (0.0, 1e3)),
     'generator_max_power_w': ('W', 'generator electrical output at u3 = 1', (1.0, 1e6)),
     'generator_efficiency': ('-', 'generator efficiency, mechanical to electrical', (1e-6, 1.0)),
