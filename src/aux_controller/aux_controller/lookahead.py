@@ -20,7 +20,7 @@ PRICE_POINTS = 1000   # end states over the band on which the share is evaluated
 
 
 def free_charge_path(settings: ControllerSettings, params: ControlModelParams, rating, tail: ExternalSeries,
-                     step_s: float) -> np.ndarray:
+                     step_s: float, draw: bool = True) -> np.ndarray:
     """
     The cumulative SOC change c(t) after the horizon under the policy that buys nothing.
 
@@ -30,7 +30,8 @@ def free_charge_path(settings: ControllerSettings, params: ControlModelParams, r
     (``problem.generator_command_max``), under ``free_energy: braking`` at most the predicted braking power times the
     generator efficiency; while fuel is injected nothing. The load v4, the pump at its floor for the predicted heat
     (at least pump_min) and the fan at fan_min draw on the buffer; the net power within the buffer's limits, with the
-    buffer's loss of model (1) (psi - c7 psi^2).
+    buffer's loss of model (1) (psi - c7 psi^2). ``draw`` False (a diagnostic, bench/lookahead_price.py): the buffer
+    held while fuel is injected (the loads bought), only the fuel cuts count.
     """
     p = settings.problem
     n = len(tail)
@@ -44,6 +45,8 @@ def free_charge_path(settings: ControllerSettings, params: ControlModelParams, r
     pump = np.maximum(pump_floor(settings, tail.v[:, 0]), p.pump_min)
     psi = params.c8 * u3 - params.c9 * tail.v[:, V4] - params.c10 * pump ** 3 - params.c11 * p.fan_min ** 3
     psi = np.clip(psi, -params.c9 * p.buffer_discharge_power_max_w, params.c9 * p.buffer_charge_power_max_w)
+    if not draw:
+        psi = np.where(np.asarray(tail.delta, dtype=float) > 0.5, 0.0, psi)
     return np.concatenate([[0.0], np.cumsum((psi - params.c7 * psi ** 2) * step_s)])
 
 

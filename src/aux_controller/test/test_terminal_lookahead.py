@@ -80,6 +80,10 @@ def test_the_load_before_the_fuel_cut_counts():
     assert price(load_first) == pytest.approx(1.0 - 0.2 / 0.7, abs=1e-3)
     cut_first = tail(np.r_[np.zeros(120), np.ones(360)], load_w=1000.0)
     assert price(cut_first) == pytest.approx(1.0 - 0.3 / 0.7, abs=1e-3)
+    # the diagnostic with the buffer held while fuel is injected: only the +0.3 of the cut counts, in either order
+    held = free_charge_path(S0, BARE, None, load_first, 1.0, draw=False)
+    assert held[-1] == pytest.approx(0.3, rel=1e-12) and held.min() == 0.0
+    assert 1.0 - overflow_share(held, X_MIN, X_MAX) == pytest.approx(1.0 - 0.3 / 0.7, abs=1e-3)
 
 
 def test_braking_and_the_buffer_limit_bound_the_free_power():
