@@ -30,25 +30,36 @@ class GraphError(Exception):
 LOCKSTEP_WAIT_S = 10.0
 
 
-def prediction_horizon_s(args) -> float:
+def controller_changes(args) -> dict:
     """
-    The predictor's horizon [s]: the controller's, plus its look-ahead with terminal_soc_value 'lookahead'.
+    The changes to controller.yaml the graph's controller runs with, by flat name.
 
-    The controller's settings: controller.yaml with the --param controller:NAME:=VALUE changes (doc/controller.md 4).
+    The horizons, the solver and the time budget of run_graph's options, then the --param controller:NAME:=VALUE
+    ones (later on the node's command line, so they win), each value read as YAML as ROS reads a parameter.
     """
-    from aux_controller.factory import load_settings
-    from aux_controller.settings import ControllerSettings, PARAMETERS
-    changes = {}
+    import yaml
+    from aux_controller.settings import PARAMETERS
+    changes = {'horizon_s': float(args.horizon_s), 'control_horizon_s': float(args.control_horizon_s)}
+    if getattr(args, 'solver', None):
+        changes['solver'] = args.solver
+    if getattr(args, 'time_budget_s', None) is not None:
+        changes['time_budget_s'] = float(args.time_budget_s)
     for spec in getattr(args, 'param', None) or []:
         node, _, assignment = spec.partition(':')
         name, _, value = assignment.partition(':=')
         if node == 'controller' and name in PARAMETERS:
-            changes[name] = value
-    base = load_settings(None)
-    settings = ControllerSettings.from_mapping({**base.parameters(), **changes, 'horizon_s': float(args.horizon_s),
-                                                'control_horizon_s': float(args.control_horizon_s)},
-                                               source='run_graph --param')
-    return float(settings.problem.prediction_horizon_s)
+            changes[name] = yaml.safe_load(value)
+    return changes
+
+
+def prediction_horizon_s(args) -> float:
+    """
+    The predictor's horizon [s]: the controller's, plus its look-ahead with terminal_soc_value 'lookahead'.
+
+    The controller's settings: controller.yaml with ``controller_changes`` (doc/controller.md 4).
+    """
+    from aux_controller.factory import load_settings
+    return float(load_settings(None, **controller_changes(args)).problem.prediction_horizon_s)
 
 
 def node_commands(args, bag, out_bag):
@@ -172,12 +183,8 @@ def run_graph(args) -> dict:
     res = load_results(out_bag)
     from aux_bringup.results import run_provenance
     from aux_controller.factory import apply_electrical, drive_variant, fitted_model, load_settings
-    changes = {'solver': args.solver, 'horizon_s': float(args.horizon_s),
-               'control_horizon_s': float(args.control_horizon_s)}
-    if args.time_budget_s is not None:
-        changes['time_budget_s'] = float(args.time_budget_s)
-    # what the controller node runs: its settings with its electrical variant applied (controller_node)
-    settings = apply_electrical(load_settings(None, **changes), fitted_model())[0]
+    # what the controller node runs: its settings (with the --param changes) and its electrical variant applied
+    settings = apply_electrical(load_settings(None, **controller_changes(args)), fitted_model())[0]
     summary = summary_from_results(out_bag, res=res, inputs={
         'bag': str(bag), 'controller': args.controller, 'solver': args.solver, 'predictor': args.predictor,
         'horizon_s': args.horizon_s, 'control_horizon_s': args.control_horizon_s, 'time_budget_s': args.time_budget_s,

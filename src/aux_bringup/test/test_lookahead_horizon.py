@@ -3,7 +3,7 @@ import types
 
 import pytest
 
-from aux_bringup.graph import prediction_horizon_s
+from aux_bringup.graph import controller_changes, prediction_horizon_s
 from aux_controller.settings import SettingsError
 
 
@@ -25,3 +25,13 @@ def test_a_bad_look_ahead_is_one_line_naming_it():
                                         'controller:terminal_lookahead_s:=0.5'])
     with pytest.raises(SettingsError, match='terminal_lookahead_s=0.5'):
         prediction_horizon_s(args)
+
+
+def test_the_summary_takes_the_controllers_param_changes_as_ros_reads_them():
+    """The run's recorded settings: the options, then --param controller:... (YAML: false is False), others not."""
+    args = types.SimpleNamespace(horizon_s=600.0, control_horizon_s=100.0, solver='nlp', time_budget_s=60.0,
+                                 param=['controller:terminal_soc_value:=lookahead', 'controller:cold_running:=false',
+                                        'controller:control_horizon_s:=50.0', 'plant:initial_soc:=0.5'])
+    assert controller_changes(args) == {'horizon_s': 600.0, 'control_horizon_s': 50.0, 'solver': 'nlp',
+                                        'time_budget_s': 60.0, 'terminal_soc_value': 'lookahead',
+                                        'cold_running': False}
