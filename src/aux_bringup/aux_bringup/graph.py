@@ -30,6 +30,38 @@ class GraphError(Exception):
 LOCKSTEP_WAIT_S = 10.0
 
 
+def controller_changes(args) -> dict:
+    """
+    The changes to controller.yaml the graph's controller runs with, by flat name.
+
+    The horizons, the solver and the time budget of run_graph's options, then the --param controller:NAME:=VALUE
+    ones (later on the node's command line, so they win), each value read as YAML as ROS reads a parameter.
+    """
+    import yaml
+    from aux_controller.settings import PARAMETERS
+    changes = {'horizon_s': float(args.horizon_s), 'control_horizon_s': float(args.control_horizon_s)}
+    if getattr(args, 'solver', None):
+        changes['solver'] = args.solver
+    if getattr(args, 'time_budget_s', None) is not None:
+        changes['time_budget_s'] = float(args.time_budget_s)
+    for spec in getattr(args, 'param', None) or []:
+        node, _, assignment = spec.partition(':')
+        name, _, value = assignment.partition(':=')
+        if node == 'controller' and name in PARAMETERS:
+            changes[name] = yaml.safe_load(value)
+    return changes
+
+
+def prediction_horizon_s(args) -> float:
+    """
+    The predictor's horizon [s]: the controller's, plus its look-ahead with terminal_soc_value 'lookahead'.
+
+    The controller's settings: controller.yaml with ``controller_changes`` (doc/controller.md 4).
+    """
+    from aux_controller.factory import load_settings
+    return float(load_settings(None, **controller_changes(args)).problem.prediction_horizon_s)
+
+
 def node_commands(args, bag, out_bag):
     ros = ['--ros-args', '-p', 'use_sim_time:=true']
     # A lockstep step waits this long (wall time) for its command, prediction and answers before it goes
@@ -46,7 +78,7 @@ def node_commands(args, bag, out_bag):
              '-p', f'command_wait_s:={float(wait_s)}',
              '-p', 'wait_for_subscribers:=[plant/state=3,plant/external_variables=1]']
     predictor = ['ros2', 'run', 'aux_predictor', 'predictor', *ros, '-p', f'mode:={args.predictor}',
-                 '-p', f'road_bag:={bag}', '-p', f'horizon_s:={float(args.horizon_s)}',
+                 '-p', f'road_bag:={bag}', '-p', f'horizon_s:={prediction_horizon_s(args)}',
                  '-p', 'publish_period_s:=10.0',
                  '-p', 'wait_for_subscribers:=[predictor/prediction=2,predictor/progress=1]']
     controller = ['ros2', 'run', 'aux_controller', 'controller', *ros, '-p', f'controller:={args.controller}',
@@ -151,12 +183,8 @@ def run_graph(args) -> dict:
     res = load_results(out_bag)
     from aux_bringup.results import run_provenance
     from aux_controller.factory import apply_electrical, drive_variant, fitted_model, load_settings
-    changes = {'solver': args.solver, 'horizon_s': float(args.horizon_s),
-               'control_horizon_s': float(args.control_horizon_s)}
-    if args.time_budget_s is not None:
-        changes['time_budget_s'] = float(args.time_budget_s)
-    # what the controller node runs: its settings with its electrical variant applied (controller_node)
-    settings = apply_electrical(load_settings(None, **changes), fitted_model())[0]
+    # what the controller node runs: its settings (with the --param changes) and its electrical variant applied
+    settings = apply_electrical(load_settings(None, **controller_changes(args)), fitted_model())[0]
     summary = summary_from_results(out_bag, res=res, inputs={
         'bag': str(bag), 'controller': args.controller, 'solver': args.solver, 'predictor': args.predictor,
         'horizon_s': args.horizon_s, 'control_horizon_s': args.control_horizon_s, 'time_budget_s': args.time_budget_s,
