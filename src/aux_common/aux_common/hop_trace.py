@@ -16,10 +16,11 @@ Record kinds:
 from __future__ import annotations
 
 import dataclasses
-import math
 import pathlib
 import statistics
 import time
+
+import numpy as np
 
 KINDS = ('step', 'pub', 'cb', 'gate')
 HEADER = 'node\tkind\ttopic\tstamp_ns\tt0_ns\tt1_ns'
@@ -112,8 +113,8 @@ class Row:
 
 
 def _p90(values):
-    ordered = sorted(values)
-    return ordered[math.ceil(0.9 * len(ordered)) - 1]
+    # nearest rank: the smallest value with at least 90 % of the values at or below it
+    return float(np.percentile(values, 90, method='inverted_cdf'))
 
 
 def _row(hop, values_ns, wall_ns):

@@ -1,4 +1,5 @@
 """The per-hop timing table from hand-made trace records (aux_common.hop_trace)."""
+import numpy as np
 import pytest
 
 from aux_common.hop_trace import format_table, HEADER, hop_table, parse_lines, Record, TraceBuffer, TraceError
@@ -53,6 +54,21 @@ def test_table_by_hand():
     text = format_table(rows, totals)
     assert 'plant: vehicle/state callback' in text and '15.8%' in text
     assert '12.67 ms per simulated second' in text
+
+
+def test_p90_is_the_nearest_rank():
+    from aux_common.hop_trace import _p90
+    # 10 values: the 9th (linear interpolation would give 9.1); 11 values: the 10th (9.9 ranks up);
+    # 20 values: the 18th; one value: itself
+    assert _p90([float(v) for v in range(10, 0, -1)]) == 9.0
+    assert _p90([float(v) for v in range(1, 12)]) == 10.0
+    assert _p90([float(v) for v in range(1, 21)]) == 18.0
+    assert _p90([2.5]) == 2.5
+    # the same value as the sorted list's element ceil(0.9 n) (the table's definition so far) for every n
+    rng = np.random.default_rng(3)
+    for n in range(1, 400):
+        values = list(rng.exponential(3.0, n))
+        assert _p90(values) == sorted(values)[-(-9 * n // 10) - 1]
 
 
 def test_callback_of_a_stamp_no_step_has_only_its_own_time():
