@@ -15,19 +15,16 @@ import sys
 
 
 def messages(path) -> dict[str, list[tuple[int, object]]]:
-    from rosbags.rosbag2 import Reader
-    from aux_common.bagio import typestore
+    from aux_common.bagio import read_messages, typestore
     store = typestore()
     out: dict[str, list] = {}
-    with Reader(pathlib.Path(path)) as reader:
-        for conn, t_ns, raw in reader.messages():
-            out.setdefault(conn.topic, []).append((t_ns, bytes(raw), conn.msgtype))
-    # messages of one log time (the nodes' /diagnostics) in the order of their bytes, whatever order
-    # they arrived in
+    for topic, t_ns, msg in read_messages(path):
+        out.setdefault(topic, []).append((t_ns, msg))
+    # messages of one log time (the nodes' /diagnostics) in the order of their values' bytes, whatever
+    # order they arrived in
     split: dict[str, list] = {}
     for topic, v in out.items():
-        for t_ns, raw, msgtype in sorted(v):
-            msg = store.deserialize_cdr(raw, msgtype)
+        for t_ns, msg in sorted(v, key=lambda m: (m[0], bytes(store.serialize_cdr(m[1], m[1].__msgtype__)))):
             # /diagnostics per node (its hardware_id), as each node's repeat separately
             key = f'{topic} {msg.status[0].hardware_id}' if topic == '/diagnostics' and msg.status else topic
             split.setdefault(key, []).append((t_ns, msg))
@@ -38,7 +35,10 @@ def same(x, y) -> bool:
     """Equal values, recursively through messages, lists and arrays; NaN equals NaN."""
     import numpy as np
     if hasattr(x, '__dataclass_fields__'):
-        return type(x) is type(y) and all(same(getattr(x, f), getattr(y, f)) for f in x.__dataclass_fields__)
+        # each bag's reader makes its own classes from the definitions stored in it: the same type by name
+        return (getattr(x, '__msgtype__', None) == getattr(y, '__msgtype__', False)
+                and list(x.__dataclass_fields__) == list(getattr(y, '__dataclass_fields__', ()))
+                and all(same(getattr(x, f), getattr(y, f)) for f in x.__dataclass_fields__))
     if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
         x, y = np.asarray(x), np.asarray(y)
         return x.shape == y.shape and bool(np.array_equal(x, y, equal_nan=x.dtype.kind == 'f'))

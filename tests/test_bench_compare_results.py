@@ -21,3 +21,29 @@ def test_same_values():
     assert not same(np.array([1.0, math.nan]), np.array([1.0, 2.0]))
     assert not same(np.array([1.0, 2.0]), np.array([1.0, 2.0, 3.0]))
     assert same([a, 1], [a, 1]) and not same([a], [a, a])
+
+
+def _bag(path, diagnostics, pump_speed):
+    from aux_common.bagio import aux_command, BagWriter, make_header
+    with BagWriter(path) as w:
+        store = w.store
+        w.add_topic('controller/command', 'aux_msgs/msg/AuxCommand')
+        w.add_topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')
+        for k, u1 in enumerate(pump_speed):
+            header = make_header(store, k * 10**9)
+            w.write('controller/command', k * 10**9, aux_command(store, header, u1, 0.3, 0.0, 'rule_based'))
+        Array = store.types['diagnostic_msgs/msg/DiagnosticArray']
+        Status = store.types['diagnostic_msgs/msg/DiagnosticStatus']
+        for node in diagnostics:    # two nodes' diagnostics at one log time, in the order given
+            w.write('/diagnostics', 5 * 10**9, Array(header=make_header(store, 5 * 10**9), status=[
+                Status(level=0, name='x', message='ok', hardware_id=node, values=[])]))
+
+
+def test_compare_two_bags(tmp_path):
+    compare = load('compare_results').compare
+    _bag(tmp_path / 'a', ['plant', 'controller'], [0.5, 0.6, 0.7])
+    _bag(tmp_path / 'b', ['controller', 'plant'], [0.5, 0.6, 0.7])      # the same, diagnostics in another order
+    _bag(tmp_path / 'c', ['plant', 'controller'], [0.5, 0.61, 0.7, 0.8])  # one value differs, one message more
+    assert compare(tmp_path / 'a', tmp_path / 'b') == [
+        ('/controller/command', 3, 3, 0), ('/diagnostics controller', 1, 1, 0), ('/diagnostics plant', 1, 1, 0)]
+    assert compare(tmp_path / 'a', tmp_path / 'c')[0] == ('/controller/command', 3, 4, 2)
