@@ -107,6 +107,19 @@ def test_every_controller_kind_builds_in_the_node(ros_context):
         c.destroy_node()
 
 
+def test_solver_pmp_reports_the_uniform_grid_it_runs(ros_context, capfd):
+    # the parameter grid keeps its 'graded' (read-only); the node says at start that uniform runs
+    c = controller(ros_context, '-p', 'controller:=optimal', '-p', 'solver:=pmp')
+    assert c.get_parameter('grid').value == 'graded' and c.settings.problem.grid == 'uniform'
+    assert c.settings_not_as_set == ["grid 'graded' not applied: 'uniform' runs (solver pmp solves on the step_s grid)"]
+    c.destroy_node()
+    err = capfd.readouterr().err
+    assert "parameter grid 'graded' not applied: 'uniform' runs" in err and 'solver pmp, grid uniform' in err, err
+    c = controller(ros_context, '-p', 'controller:=optimal', '-p', 'solver:=pmp', '-p', 'grid:=uniform')
+    assert c.settings_not_as_set == []
+    c.destroy_node()
+
+
 def test_a_params_file_value_reaches_the_settings(ros_context, tmp_path):
     f = tmp_path / 'mine.yaml'
     f.write_text('controller:\n  ros__parameters:\n    coolant_max_degc: 90.0\n    time_budget_s: 2.5\n')

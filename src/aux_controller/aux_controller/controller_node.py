@@ -80,11 +80,13 @@ class ControllerNode(Node):
             raise ParameterError(f'controller: parameter settings_file: {exc}') from None
         self.setting_specs = settings_parameters(defaults)
         declare_parameters(self, self.setting_specs)
+        requested = {s.name: gp(s.name) for s in self.setting_specs}
         try:
-            settings = ControllerSettings.from_mapping({s.name: gp(s.name) for s in self.setting_specs},
-                                                       source='controller parameters')
+            settings = ControllerSettings.from_mapping(requested, source='controller parameters')
         except SettingsError as exc:
             raise ParameterError(str(exc)) from None
+        # parameters the settings run with another value (solver pmp: the uniform grid), logged at start
+        self.settings_not_as_set = settings.not_as_set(requested) if self.kind == 'optimal' else []
         declare_fault_parameters(self)
         check_parameter_names(self)   # before the solver is built (seconds)
         try:
@@ -117,8 +119,11 @@ class ControllerNode(Node):
         # (state msg, stamp) of a due solve waiting for its prediction (lockstep)
         self.gate = LockstepGate(self, self._process)
         on_parameter_change(self, NODE_PARAMETERS + self.setting_specs, self._check_change, self._apply_change)
+        for line in self.settings_not_as_set:
+            self.get_logger().warning(f'parameter {line}')
         self.get_logger().info(f'controller ready: {self.kind}'
-                               + (f', solver {self.settings.solver.method}, tp {self.settings.problem.horizon_s} s, '
+                               + (f', solver {self.settings.solver.method}, grid {self.settings.problem.grid}, '
+                                  f'tp {self.settings.problem.horizon_s} s, '
                                   f'tc {self.settings.supervision.control_horizon_s} s'
                                   if self.kind == 'optimal' else ''))
 

@@ -353,6 +353,13 @@ class ControllerSettings:
             _bad('guard_slew_zone_k', v.guard_slew_zone_k,
                  'must be >= 0 (0: no rate limit) and below half the coolant band')
 
+    def not_as_set(self, requested: dict[str, Any]) -> list[str]:
+        """One line per setting of ``requested`` (flat names) that these settings run with another value."""
+        running = self.parameters()
+        why = {'grid': 'solver pmp solves on the step_s grid'}
+        return [f'{name} {value!r} not applied: {running[name]!r} runs ({why.get(name, "adjusted")})'
+                for name, value in requested.items() if name in running and running[name] != value]
+
     @property
     def n_control_steps(self) -> int:
         return int(round(self.supervision.control_horizon_s / self.problem.step_s))
