@@ -120,6 +120,13 @@ def test_solver_pmp_reports_the_uniform_grid_it_runs(ros_context, capfd):
     c.destroy_node()
 
 
+def test_solver_pmp_refuses_a_terminal_soc_value_it_cannot_honour(ros_context):
+    with pytest.raises(ParameterError) as err:
+        controller(ros_context, '-p', 'controller:=optimal', '-p', 'solver:=pmp', '-p', 'terminal_soc_value:=recharge')
+    text = str(err.value)
+    assert '\n' not in text and "terminal_soc_value='recharge'" in text and 'solver pmp' in text, text
+
+
 def test_a_params_file_value_reaches_the_settings(ros_context, tmp_path):
     f = tmp_path / 'mine.yaml'
     f.write_text('controller:\n  ros__parameters:\n    coolant_max_degc: 90.0\n    time_budget_s: 2.5\n')

@@ -336,6 +336,10 @@ class ControllerSettings:
             # The paper's method works on the step_s grid only: with it the grid is uniform, whatever was set.
             object.__setattr__(self, 'problem', dataclasses.replace(self.problem, grid='uniform'))
         p, v = self.problem, self.supervision
+        if self.solver.method == 'pmp' and p.terminal_soc_value != 'band_l1':
+            # The paper's method meets the terminal condition itself (SOC at mid-band); it has no terminal term.
+            _bad('terminal_soc_value', p.terminal_soc_value,
+                 'not with solver pmp, which ends every horizon at mid-band SOC (only band_l1, the default)')
         if v.control_horizon_s > p.horizon_s:
             _bad('control_horizon_s', v.control_horizon_s,
                  f'the control horizon must not exceed the prediction horizon ({p.horizon_s} s)')

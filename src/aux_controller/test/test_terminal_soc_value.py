@@ -147,3 +147,12 @@ def test_in_a_fuel_cut_the_plan_charges_at_the_generators_bound():
     assert r.cost_s == 0.0 and r.objective == pytest.approx(-credit_s, abs=3e-3)
     old, _ = solve('band_l1', (0, 0, 0))
     assert abs(old.x[-1, 1] - mid[1]) < 1e-5 and np.all(old.u[:, 2] < 0.2)
+
+
+def test_solver_pmp_refuses_recharge():
+    # the paper's method ends every horizon at mid-band SOC itself: a terminal SOC value would be ignored
+    from aux_controller.settings import SettingsError
+    with pytest.raises(SettingsError, match=r"terminal_soc_value='recharge': not with solver pmp"):
+        ControllerSettings().replace(solver='pmp', terminal_soc_value='recharge')
+    assert ControllerSettings().replace(solver='pmp').problem.terminal_soc_value == 'band_l1'
+    assert ControllerSettings().replace(terminal_soc_value='recharge').problem.terminal_soc_value == 'recharge'
