@@ -6,8 +6,10 @@ receding along a synthetic route (shift of ``shift_s`` between solves), with the
 ``nlp`` solver (fatrop, SX, built once) called as the controller calls it (``solve_with_fallback``: the
 hard-state problem first, the soft one if that fails; the count of soft solves is reported), and the
 same problem written with CasADi Opti, IPOPT and MX functions (no expand; hard state bounds as well),
-warm-started from its previous solution, measured in the same run. Beside it (``graded_*`` figures) the
-same solves on the default graded grid (``grid: graded``; 242 stages), from the 1 s grid's states.
+warm-started from its previous solution, measured in the same run. With ``graded=True`` (the script
+run alone, ``python bench/bench_controller.py``) beside it (``graded_*`` figures) the same solves on the
+default graded grid (``grid: graded``; 242 stages), from the 1 s grid's states; ``make bench`` measures
+the default graded grid once, in ``bench_controller_grid`` (``graded_200s_10s_*``).
 The other benchmarks here that are about the 1 s grid pin ``grid='uniform'``.
 """
 from __future__ import annotations
@@ -81,7 +83,7 @@ def _opti_problem(settings: ControllerSettings, params: ControlModelParams, n: i
 
 
 def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float = 10.0,
-                     horizon_s: float = 600.0, barrier_init: float | None = None, graded: bool = True) -> dict:
+                     horizon_s: float = 600.0, barrier_init: float | None = None, graded: bool = False) -> dict:
     # The paper's exact terminal condition in both formulations, so they solve the same problem; Opti's is
     # written on the 1 s grid, so the fatrop NLP it is compared with is too (the default grid is graded).
     settings = ControllerSettings().replace(horizon_s=horizon_s, control_horizon_s=min(100.0, horizon_s),
