@@ -111,9 +111,9 @@ def test_hop_trace_off_wraps_nothing_and_on_records_publish_callback_and_gate(no
 def test_executor_choice(monkeypatch):
     from aux_common.node_util import executor_choice, ParameterError
     monkeypatch.delenv('AUX_EXECUTOR', raising=False)
-    assert executor_choice() == 'single'
-    monkeypatch.setenv('AUX_EXECUTOR', 'events')
     assert executor_choice() == 'events'
+    monkeypatch.setenv('AUX_EXECUTOR', 'single')
+    assert executor_choice() == 'single'
     monkeypatch.setenv('AUX_EXECUTOR', 'multi')
     with pytest.raises(ParameterError, match="AUX_EXECUTOR='multi': must be events or single"):
         executor_choice()

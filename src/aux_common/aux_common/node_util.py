@@ -212,9 +212,9 @@ def install_hop_trace(node):
 
 
 def executor_choice() -> str:
-    """AUX_EXECUTOR: 'single' (the default) or 'events'; another value is a ParameterError."""
+    """AUX_EXECUTOR: 'events' (the default) or 'single'; another value is a ParameterError."""
     import os
-    choice = os.environ.get('AUX_EXECUTOR', 'single')
+    choice = os.environ.get('AUX_EXECUTOR', 'events')
     if choice not in ('events', 'single'):
         raise ParameterError(f'AUX_EXECUTOR={choice!r}: must be events or single')
     return choice
@@ -222,13 +222,14 @@ def executor_choice() -> str:
 
 def make_executor():
     """
-    The SingleThreadedExecutor; AUX_EXECUTOR=events selects rclpy's experimental EventsExecutor.
+    The EventsExecutor of rclpy (experimental in Jazzy); AUX_EXECUTOR=single selects the SingleThreadedExecutor.
 
     The SingleThreadedExecutor rebuilds its wait set in Python at every spin_once: in a lockstep run
     a hop from a publish to the callback in the next process took 2.5-3.5 ms with it and under 1.5 ms
     with the EventsExecutor, which plays a rule_based graph run in a third of the wall time with the
-    same results bag (doc/architecture.md, "Timing of a step"). Not the default yet (doc/sources.md,
-    "Executors").
+    same results bag (doc/architecture.md, "Timing of a step"). The default since the whole test
+    suite passed with it and the failures once seen with it were explained (doc/sources.md,
+    "Executors"). Where rclpy has no EventsExecutor, the SingleThreadedExecutor.
     """
     if executor_choice() == 'events':
         try:
