@@ -25,6 +25,7 @@ import numpy as np
 
 from aux_bringup.results import (controller_name, HEADLINE, limits_note, load_results, software_version,
                                  stored_run_inputs, summary_from_results)
+from aux_common.summary import fuel_l_for_engine_energy
 
 
 def find_bags(paths):
@@ -45,7 +46,7 @@ def _fmt(x, digits=2):
     return '-' if x is None else f'{x:.{digits}f}'
 
 
-TABLE_HEADER = ('run', 'energy from engine [kWh]', 'fuel [l]', 'saving vs traditional [%]', 'saving vs rule_based [%]',
+TABLE_HEADER = ('run', 'energy from engine [kWh]', 'fuel for that energy [l]', 'saving vs traditional [%]', 'saving vs rule_based [%]',
                 'pump, fan, generator alone, SOC-corrected [kWh]', 'cold-running friction [kWh] / below [s]',
                 'coolant [degC]', 'SOC [-]', 'outside limits [s]', 'fallback [s]', 'solve median / p99 [ms]')
 
@@ -93,7 +94,9 @@ def table_rows(rows) -> list[tuple[str, ...]]:
     for r, (_, vs_t, vs_r) in zip(rows, savings(rows, key)):
         st = r['solve_time_ms']
         cold = r.get('cold_running')
-        out.append((r['run'], f'{r[key]:.3f}', f"{r['fuel_l']:.2f}", _fmt(vs_t, 1), _fmt(vs_r, 1),
+        # the fuel of the energy the row compares (fuel_l is that of the raw energy, at the same marginal efficiency)
+        fuel = fuel_l_for_engine_energy(r[key] * 3.6e6)
+        out.append((r['run'], f'{r[key]:.3f}', f'{fuel:.2f}', _fmt(vs_t, 1), _fmt(vs_r, 1),
                     _fmt(r.get(CORRECTED), 3),
                     f"{cold['extra_friction_kwh']:.3f} / {cold['time_below_reference_s']:.0f}" if cold else '-',
                     f"{r['coolant_temp_c']['min']:.1f}-{r['coolant_temp_c']['max']:.1f}",

@@ -137,6 +137,7 @@ def test_without_the_correction_for_every_run_the_table_compares_the_raw_energie
     assert report.energy_key(rows) == 'energy_from_engine_kwh'
     assert report.table_header(rows)[1] == 'energy from engine [kWh]'
     assert report.table_rows(rows)[1][3] == '50.0'
+    assert report.table_rows(rows)[1][2] == '0.21'       # the fuel of 1 kWh: 3.6 MJ / (0.475 x 42.7 MJ/kg) / 0.833 kg/l
     rows[1]['energy_from_engine_soc_corrected_kwh'] = 1.2
     assert report.table_rows(rows)[1][1] == '1.200' and report.table_rows(rows)[1][3] == '20.0'
 
@@ -173,7 +174,8 @@ def test_the_savings_are_on_the_headline_and_the_note_gives_them_without_the_fri
     assert report.energy_key(rows) == 'energy_headline_kwh'
     cells = report.table_rows(rows)
     # 1 - 6 / 10, 1 - 6 / 8, 1 - 8 / 10; the aux energy alone and the friction beside them
-    assert cells[0][1:7] == ('6.000', '1.00', '40.0', '25.0', '5.400', '0.600 / 100')
+    # the fuel of the 6 kWh compared: 21.6 MJ / (0.475 x 42.7 MJ/kg) / 0.833 kg/l = 1.2785 l
+    assert cells[0][1:7] == ('6.000', '1.28', '40.0', '25.0', '5.400', '0.600 / 100')
     assert cells[1][3:5] == ('20.0', '0.0')
     note = report.cold_running_note(rows)
     assert 'both savings are the headline' in note and 'below 84 degC' in note
@@ -190,7 +192,7 @@ def test_a_run_without_the_cold_running_group_makes_the_whole_table_fall_back_an
     assert report.energy_key(rows) == 'energy_from_engine_soc_corrected_kwh'
     assert report.table_header(rows)[1] == 'energy from engine, SOC-corrected [kWh]'
     cells = report.table_rows(rows)
-    assert cells[0][1:5] == ('5.400', '1.00', '40.0', '10.0')       # 1 - 5.4 / 9, 1 - 5.4 / 6: none on the headline
+    assert cells[0][1:5] == ('5.400', '1.15', '40.0', '10.0')       # 1 - 5.4 / 9, 1 - 5.4 / 6: none on the headline
     assert cells[1][6] == '-'
     note = report.cold_running_note(rows)
     assert "do not count the engine's extra friction" in note
