@@ -46,7 +46,8 @@ def _fmt(x, digits=2):
     return '-' if x is None else f'{x:.{digits}f}'
 
 
-TABLE_HEADER = ('run', 'energy from engine [kWh]', 'fuel for that energy [l]', 'saving vs traditional [%]', 'saving vs rule_based [%]',
+TABLE_HEADER = ('run', 'energy from engine [kWh]', 'fuel for that energy [l]', 'saving vs traditional [%]',
+                'saving vs rule_based [%]',
                 'pump, fan, generator alone, SOC-corrected [kWh]', 'cold-running friction [kWh] / below [s]',
                 'coolant [degC]', 'SOC [-]', 'outside limits [s]', 'fallback [s]', 'solve median / p99 [ms]')
 
