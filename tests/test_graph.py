@@ -71,6 +71,12 @@ def test_results_bag_has_every_topic_with_the_expected_count(graph_run, short_hi
     phases = summary['wall_phases_s']
     assert all(v > 0 for v in phases.values()), phases
     assert sum(phases.values()) == pytest.approx(summary['wall_s'], rel=1e-9)
+    # the stop phase split: the nodes signalled together, each exits within their part, the recorder after
+    parts = summary['stop_phases_s']
+    assert parts['drain'] + parts['nodes'] + parts['recorder'] == pytest.approx(phases['stop'], rel=1e-9)
+    for name in ('plant', 'predictor', 'controller'):
+        assert 0 < parts[f'{name}_exit'] <= parts['nodes'], (name, parts)
+    assert 0 < parts['recorder_exit'] <= parts['recorder'], parts
     log = (out / 'logs' / 'player.log').read_text()
     assert f'in {n} steps, 0 late answers' in log
     # every node found the readers run_graph names for its topics (wait_for_subscribers): none waited in vain

@@ -104,27 +104,37 @@ def node_commands(args, bag, out_bag):
     return out
 
 
-def stop(procs, names, timeout_s=30.0, term_timeout_s=5.0):
+def stop(procs, names, timeout_s=30.0, term_timeout_s=5.0, poll_s=0.01) -> dict[str, float]:
     """
-    Stop in order: SIGINT, then SIGTERM, then SIGKILL.
+    Stop the named processes together: SIGINT to all, then SIGTERM, then SIGKILL to those still running.
     SIGINT is a clean shutdown (the recorder closes its bag); SIGKILL goes to `ros2 run`, whose child
-    dies with it (the shim's parent-death signal).
+    dies with it (the shim's parent-death signal). All get the signal at once, so the stop takes as
+    long as the slowest node, not the sum; returns the seconds from the SIGINT to each one's exit.
     """
-    for name in names:
-        proc = procs.get(name)
-        if proc is None or proc.poll() is not None:
-            continue
-        for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGTERM, term_timeout_s)):
-            proc.send_signal(sig)
-            try:
-                proc.wait(timeout=wait_s)
+    live = {n: procs[n] for n in names if procs.get(n) is not None and procs[n].poll() is None}
+    t0 = time.monotonic()
+    took = {}
+    for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGTERM, term_timeout_s)):
+        for name, proc in live.items():
+            if name not in took and proc.poll() is None:
+                proc.send_signal(sig)
+        deadline = time.monotonic() + wait_s
+        while True:
+            for name, proc in live.items():
+                if name not in took and proc.poll() is not None:
+                    took[name] = time.monotonic() - t0
+            if len(took) == len(live) or time.monotonic() > deadline:
                 break
-            except subprocess.TimeoutExpired:
-                continue
-        else:
+            time.sleep(poll_s)
+        if len(took) == len(live):
+            break
+    for name, proc in live.items():
+        if name not in took:
             print(f'run_graph: {name} did not stop on SIGINT and SIGTERM; killed', file=sys.stderr)
             proc.kill()
             proc.wait()
+            took[name] = time.monotonic() - t0
+    return took
 
 
 def run_graph(args) -> dict:
@@ -176,8 +186,10 @@ def run_graph(args) -> dict:
                 raise GraphError(f'player failed with code {procs["player"].returncode} (log: {logs / "player.log"})')
             time.sleep(0.5)
         finally:
-            stop(procs, ['player', 'controller', 'predictor', 'plant'])
-            stop(procs, ['recorder'])
+            t_stop = time.monotonic()
+            stop_s = stop(procs, ['player', 'controller', 'predictor', 'plant'])
+            t_nodes = time.monotonic()
+            stop_s.update(stop(procs, ['recorder']))
     wall_s = time.monotonic() - t_start
     from aux_bringup.results import limits_note, load_results, store_run_inputs
     res = load_results(out_bag)
@@ -199,6 +211,10 @@ def run_graph(args) -> dict:
     if t_first_step is not None and t_played is not None:
         summary['wall_phases_s'] = {'startup': t_first_step - t_start, 'play': t_played - t_first_step,
                                     'stop': t_start + wall_s - t_played}
+        # the stop phase: the wait for the last messages, the nodes (signalled together), the recorder
+        summary['stop_phases_s'] = {'drain': t_stop - t_played, 'nodes': t_nodes - t_stop,
+                                    'recorder': t_start + wall_s - t_nodes,
+                                    **{f'{name}_exit': s for name, s in stop_s.items()}}
     summary['results_bag'] = str(out_bag)
     return summary
 
