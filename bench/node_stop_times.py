@@ -2,8 +2,9 @@
 How long each node of the graph takes to stop on SIGINT, idle and in the middle of a lockstep run.
 
 Starts the graph's processes as run_graph does (`ros2 run`, a private ROS domain; the executor as
-AUX_EXECUTOR selects, events by default), then sends SIGINT to one node at a time in run_graph's stop order (controller,
-predictor, plant, recorder) and times until its process has exited (at most --timeout-s, then
+AUX_EXECUTOR selects, events by default), then sends SIGINT to one node at a time (controller,
+predictor, plant, recorder; run_graph signals the first three together, the recorder after them)
+and times until its process has exited (at most --timeout-s, then
 SIGKILL). Idle: the nodes spinning with nothing to do (no player; no waits for readers). Mid-run:
 the player in lockstep, the nodes signalled once it has played --steps steps (the player then waits
 for answers that do not come; it is killed at the end). One line per node and repeat, then the
@@ -23,7 +24,7 @@ import subprocess
 import sys
 import time
 
-NODES = ('controller', 'predictor', 'plant', 'recorder')   # run_graph's stop order (aux_bringup.graph)
+NODES = ('controller', 'predictor', 'plant', 'recorder')   # one at a time, the recorder last
 READY = {'plant': 'plant ready', 'predictor': 'ready', 'controller': 'ready', 'recorder': 'recording'}
 
 
