@@ -203,6 +203,19 @@ def run_graph(args) -> dict:
     return summary
 
 
+def install_stop_handlers() -> None:
+    """
+    SIGINT and SIGTERM raise KeyboardInterrupt (the run stops its nodes and exits 130).
+
+    Set for SIGINT too: Python keeps an inherited SIG_IGN (a script's background job, `cmd &`), and
+    run_graph then played to the end and exited 0 on Ctrl-C; the nodes set theirs (node_util.run).
+    """
+    def on_stop(_signum, _frame):
+        raise KeyboardInterrupt
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_stop)
+
+
 def main(argv=None):
     from aux_common.cli import deprecated_alias, parser as cli_parser
     parser = cli_parser('aux_bringup', 'run_graph', __doc__)
@@ -233,9 +246,7 @@ def main(argv=None):
     if not args.horizon_s > args.control_horizon_s > 0:
         parser.error(f'need horizon > control horizon > 0, got {args.horizon_s} and {args.control_horizon_s}')
 
-    def on_term(_signum, _frame):
-        raise KeyboardInterrupt
-    signal.signal(signal.SIGTERM, on_term)
+    install_stop_handlers()
     try:
         summary = run_graph(args)
     except (GraphError, ValueError) as exc:
