@@ -73,6 +73,8 @@ def test_results_bag_has_every_topic_with_the_expected_count(graph_run, short_hi
     assert sum(phases.values()) == pytest.approx(summary['wall_s'], rel=1e-9)
     log = (out / 'logs' / 'player.log').read_text()
     assert f'in {n} steps, 0 late answers' in log
+    # and no plant step went on without its command, no controller step without its prediction
+    assert summary['lockstep_steps_went_on'] == {'plant': 0, 'controller': 0, 'player': 0}
     # every node found the readers run_graph names for its topics (wait_for_subscribers): none waited in vain
     for name in ('plant', 'predictor', 'controller'):
         assert 'too few subscribers' not in (out / 'logs' / f'{name}.log').read_text(), name
@@ -145,6 +147,10 @@ def test_graph_runs_in_lockstep_repeat_their_summary(graph_run, short_hill_bag, 
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     second = json.loads((tmp_path / 's.json').read_text())
+    # a step that went on without its command, prediction or answers (a process starved past the
+    # lockstep wait) can make the runs differ for a reason of the machine's: the message says so
+    went_on = (first['lockstep_steps_went_on'], second['lockstep_steps_went_on'])
     for key in ('energy_from_engine_kwh', 'fuel_l', 'coolant_temp_c', 'soc', 'constraint_violation_s', 'fallback_s',
                 'duration_s', 'distance_km'):
-        assert first[key] == second[key], key
+        assert first[key] == second[key], (key, first[key], second[key], 'steps that went on', went_on,
+                                           'solve times', first['solve_time_ms'], second['solve_time_ms'])

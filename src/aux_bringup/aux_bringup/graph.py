@@ -199,8 +199,27 @@ def run_graph(args) -> dict:
     if t_first_step is not None and t_played is not None:
         summary['wall_phases_s'] = {'startup': t_first_step - t_start, 'play': t_played - t_first_step,
                                     'stop': t_start + wall_s - t_played}
+    # lockstep steps that went on without their command or prediction (plant, controller) or the
+    # player's answers (a node starved past --lockstep-wait-s): a run with any may not repeat another
+    summary['lockstep_steps_went_on'] = lockstep_steps_went_on(logs)
     summary['results_bag'] = str(out_bag)
     return summary
+
+
+def lockstep_steps_went_on(logs) -> dict:
+    """
+    Lockstep steps that went on without their input, from a run's node logs in the directory logs.
+
+    plant: without the command, controller: without the prediction (their warning lines), player:
+    without the answers (its "late answers"; None when its log has no final line).
+    """
+    from aux_common.node_util import LOCKSTEP_WENT_ON
+    logs = pathlib.Path(logs)
+    out = {name: (logs / f'{name}.log').read_text(errors='replace').count(LOCKSTEP_WENT_ON)
+           for name in ('plant', 'controller')}
+    late = re.search(r'(\d+) late answers', (logs / 'player.log').read_text(errors='replace'))
+    out['player'] = int(late.group(1)) if late else None
+    return out
 
 
 def install_stop_handlers() -> None:

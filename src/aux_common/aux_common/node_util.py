@@ -120,6 +120,11 @@ class DeferredWait:
             self._callback()
 
 
+# The start of the warning a lockstep step logs when it goes on without its command or prediction
+# (aux_bringup.graph counts these lines in the node logs).
+LOCKSTEP_WENT_ON = 'lockstep: the step went on without'
+
+
 class LockstepGate:
     """
     One item held back until what it waits for arrives, or a wall-clock wait runs out.

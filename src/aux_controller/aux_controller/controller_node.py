@@ -22,8 +22,8 @@ from rclpy.node import Node
 
 from aux_common.messages import MessageError, prediction as prediction_from_message
 from aux_common.node_util import (check_parameter_names, declare_fault_parameters, declare_parameters,
-                                  diagnostic_array, LockstepGate, lossy, on_parameter_change, ParameterError,
-                                  ParamSpec, QOS_PREDICTION, QOS_STATUS, QOS_STREAM, time_to_ns)
+                                  diagnostic_array, LOCKSTEP_WENT_ON, LockstepGate, lossy, on_parameter_change,
+                                  ParameterError, ParamSpec, QOS_PREDICTION, QOS_STATUS, QOS_STREAM, time_to_ns)
 from aux_msgs.msg import AuxCommand, ControllerStatus, PlantState, Prediction
 
 
@@ -225,6 +225,10 @@ class ControllerNode(Node):
         t = self.rel_s(stamp)
         load = msg.electrical_load_w if math.isfinite(msg.electrical_load_w) else 1200.0
         snap = PlantSnapshot(t, float(msg.coolant_temp_degc), float(msg.soc), self.ambient_degc, float(load))
+        if (self.ctrl.uses_prediction and self.get_parameter('lockstep').value
+                and (self.prediction_ns is None or self.prediction_ns < self.expected_prediction_ns(stamp))):
+            # run_graph counts these lines: a lockstep run that has one may not repeat
+            self.get_logger().warning(f'{LOCKSTEP_WENT_ON} the prediction for t={t:.0f} s')
         n_solves = len(self.ctrl.solve_times_s)
         status = self.ctrl.update(t, snap, self.prediction_at(t))
         cmd = self.ctrl.command_at(t, snap)

@@ -17,8 +17,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from aux_common.messages import fill_plant_state, MessageError, vehicle_sample
-from aux_common.node_util import (declare_fault_parameters, declare_parameters, diagnostic_array, LockstepGate, lossy,
-                                  on_parameter_change, ParameterError, ParamSpec, QOS_STATUS, QOS_STREAM, time_to_ns)
+from aux_common.node_util import (declare_fault_parameters, declare_parameters, diagnostic_array, LOCKSTEP_WENT_ON,
+                                  LockstepGate, lossy, on_parameter_change, ParameterError, ParamSpec, QOS_STATUS,
+                                  QOS_STREAM, time_to_ns)
 from aux_msgs.msg import AuxCommand, ExternalVariables, PlantState, VehicleState
 
 PLANT_STATE_FIELDS = [f for f in PlantState.get_fields_and_field_types() if f != 'header']
@@ -205,6 +206,10 @@ class PlantNode(Node):
         if self.variant == 'mechanical':
             command, reason = None, ''
         else:
+            if self.get_parameter('lockstep').value and (self.command_stamp_ns is None
+                                                         or self.command_stamp_ns < self.last_stamp_ns):
+                # run_graph counts these lines: a lockstep run that has one may not repeat
+                self.get_logger().warning(f'{LOCKSTEP_WENT_ON} the command stamped {self.last_stamp_ns / 1e9:.1f} s')
             command, reason = self.current_command(self.last_stamp_ns)
         # The previous sample holds over the step (a road profile's row holds until the next), as in
         # the in-process closed loop; the command is the one valid at the step's start.
