@@ -215,8 +215,40 @@ def run_graph(args) -> dict:
         summary['stop_phases_s'] = {'drain': t_stop - t_played, 'nodes': t_nodes - t_stop,
                                     'recorder': t_start + wall_s - t_nodes,
                                     **{f'{name}_exit': s for name, s in stop_s.items()}}
+    # lockstep steps that went on without their command or prediction (plant, controller) or the
+    # player's answers (a node starved past --lockstep-wait-s): a run with any may not repeat another
+    summary['lockstep_steps_went_on'] = lockstep_steps_went_on(logs)
     summary['results_bag'] = str(out_bag)
     return summary
+
+
+def lockstep_steps_went_on(logs) -> dict:
+    """
+    Lockstep steps that went on without their input, from a run's node logs in the directory logs.
+
+    plant: without the command, controller: without the prediction (their warning lines), player:
+    without the answers (its "late answers"; None when its log has no final line).
+    """
+    from aux_common.node_util import LOCKSTEP_WENT_ON
+    logs = pathlib.Path(logs)
+    out = {name: (logs / f'{name}.log').read_text(errors='replace').count(LOCKSTEP_WENT_ON)
+           for name in ('plant', 'controller')}
+    late = re.search(r'(\d+) late answers', (logs / 'player.log').read_text(errors='replace'))
+    out['player'] = int(late.group(1)) if late else None
+    return out
+
+
+def install_stop_handlers() -> None:
+    """
+    SIGINT and SIGTERM raise KeyboardInterrupt (the run stops its nodes and exits 130).
+
+    Set for SIGINT too: Python keeps an inherited SIG_IGN (a script's background job, `cmd &`), and
+    run_graph then played to the end and exited 0 on Ctrl-C; the nodes set theirs (node_util.run).
+    """
+    def on_stop(_signum, _frame):
+        raise KeyboardInterrupt
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_stop)
 
 
 def main(argv=None):
@@ -249,9 +281,7 @@ def main(argv=None):
     if not args.horizon_s > args.control_horizon_s > 0:
         parser.error(f'need horizon > control horizon > 0, got {args.horizon_s} and {args.control_horizon_s}')
 
-    def on_term(_signum, _frame):
-        raise KeyboardInterrupt
-    signal.signal(signal.SIGTERM, on_term)
+    install_stop_handlers()
     try:
         summary = run_graph(args)
     except (GraphError, ValueError) as exc:
