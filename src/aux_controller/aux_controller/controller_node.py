@@ -196,13 +196,18 @@ class ControllerNode(Node):
         if not (math.isfinite(msg.coolant_temp_degc) and math.isfinite(msg.soc)):
             return self.reject('plant state', 'coolant_temp_degc or soc is not finite')
         self.gate.release()      # a newer state: the one waiting for its prediction goes ahead
-        if self.t0_ns is None:
+        first_state = self.t0_ns is None
+        if first_state:
             self.t0_ns = stamp
         # Lockstep: the predictor is not paced by the player, so wait (bounded) for the latest prediction
-        # it publishes at or before this stamp, before solving or judging the prediction stale.
+        # it publishes at or before this stamp, before solving or judging the prediction stale. The first
+        # state waits even before discovery shows the predictor's publisher (it lagged the first state by a
+        # second once, and that run did not repeat its twin: doc/testing.md 4); later ones only while a
+        # predictor publishes, so a graph without one does not wait at every step.
         if (self.ctrl.uses_prediction and self.get_parameter('lockstep').value
                 and (self.prediction_ns is None or self.prediction_ns < self.expected_prediction_ns(stamp))
-                and self.count_publishers('predictor/prediction') > 0):
+                and (self.count_publishers('predictor/prediction') > 0
+                     or (first_state and self.first_prediction_ns is None))):
             self.gate.hold((msg, stamp), self.get_parameter('lockstep_wait_s').value)
             return
         self._process(msg, stamp)
