@@ -221,9 +221,17 @@ def _receding_solves(solver: NlpSolver, route, n_solves: int, shift: int, fallba
         walls.append(r.solve_time_s)
         iters.append(r.iterations)
         results.append(r)
-        stats = solver._solver('fatrop_warm').stats() if solver.hard else {}
-        fn_cpus.append(sum(v for k, v in stats.items() if k.startswith('t_proc_nlp')))
+        fn_cpus.append(_function_cpu_s(solver))
     return np.array(walls), np.array(cpus), np.array(iters), results, np.array(fn_cpus)
+
+
+def _function_cpu_s(solver: NlpSolver) -> float:
+    """CPU time [s] of the hard warm fatrop instance's last solve in the NLP's functions; nan without one."""
+    try:
+        stats = solver._solver('fatrop_warm').stats() if solver.hard else {}
+    except RuntimeError:    # the warm instance has not solved yet: every solve of this size was a cold one
+        return float('nan')
+    return sum(v for k, v in stats.items() if k.startswith('t_proc_nlp'))
 
 
 def bench_controller_compiled(n_solves: int = 30, shift_s: float = 10.0) -> dict:
