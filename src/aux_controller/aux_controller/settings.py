@@ -145,13 +145,10 @@ class ProblemSettings:
             _bad('electrical_regularisation', self.electrical_regularisation, 'must be >= 0')
         if not 0 < self.generator_efficiency <= 1:
             _bad('generator_efficiency', self.generator_efficiency, 'must be in (0, 1]')
-        ratio = self.horizon_s / self.step_s
-        if abs(ratio - round(ratio)) > 1e-9:
-            _bad('horizon_s', self.horizon_s, f'must be a whole number of grid steps ({self.step_s} s)')
-        ratio = self.terminal_lookahead_s / self.step_s
-        if abs(ratio - round(ratio)) > 1e-9:
-            _bad('terminal_lookahead_s', self.terminal_lookahead_s,
-                 f'must be a whole number of grid steps ({self.step_s} s)')
+        for name in ('horizon_s', 'terminal_lookahead_s'):
+            ratio = getattr(self, name) / self.step_s
+            if abs(ratio - round(ratio)) > 1e-9:
+                _bad(name, getattr(self, name), f'must be a whole number of grid steps ({self.step_s} s)')
         for name in ('grid_fine_s', 'grid_max_step_s'):
             ratio = getattr(self, name) / self.step_s
             if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9:
