@@ -446,18 +446,17 @@ class NlpSolver:
         With 'lookahead' the samples past N (up to terminal_lookahead_s) set the charge's terminal price; fewer
         than that: the price from what there is (``extra['lookahead_short_s']``, the seconds missing).
         """
+        bounds = state_bounds(self.settings, data.ambient_degc)
         price = None
         if self.lookahead:
             p = self.settings.problem
             held = min(max(len(data) - self.n, 0), p.lookahead_steps)
             tail = data.window(self.n, held) if held > 0 else data.window(0, 0)
-            b = state_bounds(self.settings, data.ambient_degc)
-            price = lookahead_price(self.settings, self.params, self.rating, tail, b.x2_min, b.x2_max)
+            price = lookahead_price(self.settings, self.params, self.rating, tail, bounds.x2_min, bounds.x2_max)
         if len(data) < self.n:
             data = data.window(0, self.n)
         data = data.window(0, self.n) if len(data) > self.n else data
         x0 = np.asarray(x0, dtype=float)
-        bounds = state_bounds(self.settings, data.ambient_degc)
         backend = backend or self.backend
         # On the stages: the mean external variables, the fuelled fraction, the least generator bound
         # and the mean pump floor of each (StageGrid); the same per-step values on the uniform grid.
