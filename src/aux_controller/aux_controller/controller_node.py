@@ -204,10 +204,8 @@ class ControllerNode(Node):
         # state waits even before discovery shows the predictor's publisher (it lagged the first state by a
         # second once, and that run did not repeat its twin: doc/testing.md 4); later ones only while a
         # predictor publishes, so a graph without one does not wait at every step.
-        if (self.ctrl.uses_prediction and self.get_parameter('lockstep').value
-                and (self.prediction_ns is None or self.prediction_ns < self.expected_prediction_ns(stamp))
-                and (self.count_publishers('predictor/prediction') > 0
-                     or (first_state and self.first_prediction_ns is None))):
+        if self.awaits_prediction(stamp) and (self.count_publishers('predictor/prediction') > 0
+                                              or (first_state and self.first_prediction_ns is None)):
             self.gate.hold((msg, stamp), self.get_parameter('lockstep_wait_s').value)
             return
         self._process(msg, stamp)
@@ -216,6 +214,11 @@ class ControllerNode(Node):
         """The newest prediction stamped at or before t_s (within a microsecond), or None."""
         valid = [p for p in self.predictions if p.stamp_s <= t_s + 1e-6]
         return max(valid, key=lambda p: p.stamp_s) if valid else None
+
+    def awaits_prediction(self, stamp_ns) -> bool:
+        """Lockstep: the prediction the predictor publishes at or before stamp_ns has not come yet."""
+        return (self.ctrl.uses_prediction and self.get_parameter('lockstep').value
+                and (self.prediction_ns is None or self.prediction_ns < self.expected_prediction_ns(stamp_ns)))
 
     def expected_prediction_ns(self, stamp_ns):
         """Stamp of the latest prediction the predictor publishes at or before stamp_ns (its grid)."""
@@ -230,8 +233,7 @@ class ControllerNode(Node):
         t = self.rel_s(stamp)
         load = msg.electrical_load_w if math.isfinite(msg.electrical_load_w) else 1200.0
         snap = PlantSnapshot(t, float(msg.coolant_temp_degc), float(msg.soc), self.ambient_degc, float(load))
-        if (self.ctrl.uses_prediction and self.get_parameter('lockstep').value
-                and (self.prediction_ns is None or self.prediction_ns < self.expected_prediction_ns(stamp))):
+        if self.awaits_prediction(stamp):
             # run_graph counts these lines: a lockstep run that has one may not repeat
             self.get_logger().warning(f'{LOCKSTEP_WENT_ON} the prediction for t={t:.0f} s')
         n_solves = len(self.ctrl.solve_times_s)
