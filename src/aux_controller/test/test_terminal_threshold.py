@@ -11,21 +11,17 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
+from support.terminal_cases import AMBIENT_DEGC, BARE, LOAD_W, P, solve_held, tail, X_MAX, X_MIN
 
-from aux_common.signals import ExternalSeries, N_X
+from aux_common.signals import N_X
 from aux_controller import instances
 from aux_controller.lookahead import lookahead_price, overflow_threshold
-from aux_controller.model import ControlModelParams, f1, psi_c
+from aux_controller.model import psi_c
 from aux_controller.nlp import NlpSolver, soc_threshold_value
 from aux_controller.problem import state_bounds
 from aux_controller.settings import ControllerSettings, SettingsError
 
-AMBIENT_DEGC = 20.0
 S0 = ControllerSettings().replace(horizon_s=3.0, control_horizon_s=1.0, terminal_soc_value='threshold')
-# c8 = 10 kW over 1 kWh: 1/360 SOC per second at u3 = 1 (360 s per unit of SOC); c9 v4 = 1/3600 per second at 1 kW
-BARE = ControlModelParams(c7=0.0, c10=0.0, c11=0.0)
-P = ControlModelParams()
-X_MIN, X_MAX = 0.2, 0.9   # the default band, soc_margin 0
 
 
 @pytest.fixture(autouse=True)
@@ -33,13 +29,6 @@ def new_instances():
     instances.clear()
     yield
     instances.clear()
-
-
-def tail(delta, load_w=0.0):
-    delta = np.asarray(delta, dtype=float)
-    v = np.tile([0.0, 0.0, 20.0, 0.0], (len(delta), 1))
-    v[:, 3] = load_w
-    return ExternalSeries(v, delta, AMBIENT_DEGC, None)
 
 
 def threshold(series, params=BARE):
@@ -116,19 +105,8 @@ def test_a_surplus_credit_is_refused_with_threshold():
     assert S0.problem.prediction_horizon_s == 603.0 and S0.problem.lookahead_steps == 600
 
 
-V2_W, V3_M_PER_S, LOAD_W = 5e3, 20.0, 1e3
-
-
 def solve(after):
-    """From mid-band, fuel injected over the 3 stages, the coolant held, 1 kW of load; ``after``: delta past them."""
-    s = S0.replace(solver_tolerance=1e-8)
-    b = state_bounds(s, AMBIENT_DEGC)
-    heat_w = -f1(b.x_mid[0], s.problem.pump_min, s.problem.fan_min, 0.0, V2_W, V3_M_PER_S, P) / P.c1
-    delta = np.r_[np.ones(3), np.asarray(after, dtype=float)]
-    v = np.tile([heat_w, V2_W, V3_M_PER_S, LOAD_W], (len(delta), 1))
-    r = NlpSolver(s, P, state_constraints='hard').solve(b.x_mid, ExternalSeries(v, delta, AMBIENT_DEGC, None))
-    assert r.success
-    return r, b.x_mid
+    return solve_held(S0, after)
 
 
 def test_the_plan_keeps_the_charge_below_the_threshold():
