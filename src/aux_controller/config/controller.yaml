@@ -50,6 +50,6 @@ controller:
     electrical_regularisation: 0.001
     generator_max_power_w: 18000.0  # [W] u3 = 1 without a variant; a variant sets it (its largest rating)
     electrical: 48v_bsg_li_ion  # electrical variant (aux_plant config/electrical_*.yaml; doc/controller.md, section 13)
-    generator_efficiency: 0.7   # [-] VECTO ALT-Tech (doc/sources.md)
+    generator_efficiency: 0.7   # [-] VECTO ALT-Tech (doc/sources.md); only without a variant: a variant takes its map at cruise speed and half its cruise command
     free_energy: paper          # paper: free whenever delta = 0 | braking: free up to the predicted braking (doc/controller.md, 13)
     cold_running: true          # the engine's extra friction below 84 degC in the cost (measured: doc/controller.md 18)
