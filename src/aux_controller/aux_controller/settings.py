@@ -357,6 +357,11 @@ PARAMETER_INFO: dict[str, tuple[str, str, Any]] = {
 RUNTIME_PARAMETERS = frozenset(name for name, (group, _) in PARAMETERS.items() if group == 'supervision')
 
 
+# The problem settings solver pmp runs with whatever is set, and why (ControllerSettings.not_as_set names them).
+PMP_FIXED = {'grid': ('uniform', 'solver pmp solves on the step_s grid'),
+             'terminal_soc_value': ('band_l1', 'solver pmp ends every horizon at mid-band SOC')}
+
+
 @dataclasses.dataclass(frozen=True)
 class ControllerSettings:
     problem: ProblemSettings = dataclasses.field(default_factory=ProblemSettings)
@@ -364,12 +369,10 @@ class ControllerSettings:
     supervision: SupervisionSettings = dataclasses.field(default_factory=SupervisionSettings)
 
     def __post_init__(self):
-        if self.solver.method == 'pmp' and self.problem.grid != 'uniform':
-            # The paper's method works on the step_s grid only: with it the grid is uniform, whatever was set.
-            object.__setattr__(self, 'problem', dataclasses.replace(self.problem, grid='uniform'))
-        if self.solver.method == 'pmp' and self.problem.terminal_soc_value != 'band_l1':
-            # It meets the terminal condition itself (SOC at mid-band), no terminal term: band_l1, whatever was set.
-            object.__setattr__(self, 'problem', dataclasses.replace(self.problem, terminal_soc_value='band_l1'))
+        if self.solver.method == 'pmp':
+            # The paper's method runs its own problem settings, whatever was set (PMP_FIXED).
+            fixed = {name: value for name, (value, _) in PMP_FIXED.items()}
+            object.__setattr__(self, 'problem', dataclasses.replace(self.problem, **fixed))
         p, v = self.problem, self.supervision
         if v.control_horizon_s > p.horizon_s:
             _bad('control_horizon_s', v.control_horizon_s,
@@ -391,8 +394,7 @@ class ControllerSettings:
     def not_as_set(self, requested: dict[str, Any]) -> list[str]:
         """One line per setting of ``requested`` (flat names) that these settings run with another value."""
         running = self.parameters()
-        why = {'grid': 'solver pmp solves on the step_s grid',
-               'terminal_soc_value': 'solver pmp ends every horizon at mid-band SOC'}
+        why = {name: reason for name, (_, reason) in PMP_FIXED.items()}
         return [f'{name} {value!r} not applied: {running[name]!r} runs ({why.get(name, "adjusted")})'
                 for name, value in requested.items() if name in running and running[name] != value]
 
