@@ -53,10 +53,19 @@ def bench_in_process(route: str = 'koblenz_trier') -> dict:
     """
     Wall time of the in-process closed loop, and how much of it the solves took.
     run_route's loop (truth plant, optimal nlp, oracle) with the controller's construction; and the
-    same loop with rule_based and traditional.
+    same loop with rule_based and traditional. The modules the loop imports are imported first and
+    timed apart (``in_process_imports_s``, in none of the three walls), as a process pays them once.
     """
+    t0 = time.perf_counter()
     from aux_bringup.closed_loop import read_road, run_closed_loop
+    # What run_closed_loop imports on its first call, here, so that the first controller timed does not pay it alone.
+    import aux_bringup.results  # noqa: F401
+    import aux_controller.factory  # noqa: F401
+    import aux_plant.plant  # noqa: F401
+    import aux_plant.plant_params  # noqa: F401
+    import aux_truck.cold_running  # noqa: F401
     from aux_controller.settings import ControllerSettings, default_config_path
+    imports_s = time.perf_counter() - t0
     settings = ControllerSettings.from_yaml(default_config_path()).replace(time_budget_s=30.0)
     road = read_road(_bag(route), settings.problem.step_s)
     t0 = time.perf_counter()
@@ -70,7 +79,8 @@ def bench_in_process(route: str = 'koblenz_trier') -> dict:
            'in_process_speedup_met': ratio >= 2000.0,
            'in_process_solves': len(solves), 'in_process_solve_total_s': solve_total_s,
            'in_process_wall_without_solves_s': wall - solve_total_s,
-           'energy_from_engine_kwh': run['summary']['energy_from_engine_kwh']}
+           'energy_from_engine_kwh': run['summary']['energy_from_engine_kwh'],
+           'in_process_imports_s': imports_s}
     # The same loop with the baselines, which solve nothing: what the plant and the loop cost alone.
     for name in ('rule_based', 'traditional'):
         t0 = time.perf_counter()
