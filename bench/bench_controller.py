@@ -170,7 +170,11 @@ def bench_controller(n_solves: int = 50, n_opti_solves: int = 5, shift_s: float 
         'nlp_state_constraints': settings.solver.state_constraints, 'nlp_fatrop_soft_state_solves': int(soft),
         'opti_ipopt_mx_median_ms': float(np.median(ot)), 'opti_ipopt_mx_solves': len(ot),
         'ratio_opti_over_nlp_median': float(np.median(ot) / np.median(t)),
-        'targets': {'median_ms': 20.0, 'p99_ms': 100.0, 'ratio': 10.0},
+        # issue 17's targets for the warm solve of the 600 s horizon
+        'nlp_fatrop_median_ms_target': 5.0, 'nlp_fatrop_median_ms_met': bool(np.median(t) <= 5.0),
+        'nlp_fatrop_p99_ms_target': 20.0, 'nlp_fatrop_p99_ms_met': bool(np.percentile(t, 99) <= 20.0),
+        'ratio_opti_over_nlp_median_target': 100.0,
+        'ratio_opti_over_nlp_median_met': bool(np.median(ot) / np.median(t) >= 100.0),
         'nlp_fatrop_cpu_median_ms': float(np.median([q[1] for q in rows['']]) * 1e3),
     }
     if graded:
@@ -477,7 +481,13 @@ def bench_controller_grid(n_solves: int = 20, shift_s: float = 10.0, variants=GR
             if label == variants[0][0] and r.success:
                 x_next = r.x[shift]   # the 1 s grid's plan: where every grid starts the next solve
         x = x_next
-    return _grid_figures(out, rows, variants[0][0])
+    out = _grid_figures(out, rows, variants[0][0])
+    default = 'graded_200s_10s'   # the shipped grid: issue 17's targets for the warm solve of the 600 s horizon
+    if f'{default}_median_ms' in out:
+        out[f'{default}_median_ms_target'], out[f'{default}_p99_ms_target'] = 5.0, 20.0
+        out[f'{default}_median_ms_met'] = out[f'{default}_median_ms'] <= 5.0
+        out[f'{default}_p99_ms_met'] = out[f'{default}_p99_ms'] <= 20.0
+    return out
 
 
 def _grid_figures(out: dict, rows: dict, ref: str) -> dict:

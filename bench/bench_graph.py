@@ -6,6 +6,8 @@ import pathlib
 import tempfile
 import time
 
+import numpy as np
+
 
 def _bag(name):
     root = pathlib.Path(__file__).resolve()
@@ -79,6 +81,9 @@ def bench_in_process(route: str = 'koblenz_trier') -> dict:
            'in_process_speedup_met': ratio >= 2000.0,
            'in_process_solves': len(solves), 'in_process_solve_total_s': solve_total_s,
            'in_process_wall_without_solves_s': wall - solve_total_s,
+           # issue 17's targets for the warm solve of the 600 s horizon, here in the closed loop
+           'in_process_solve_median_ms': float(np.median(solves) * 1e3), 'in_process_solve_median_ms_target': 5.0,
+           'in_process_solve_p99_ms': float(np.percentile(solves, 99) * 1e3), 'in_process_solve_p99_ms_target': 20.0,
            'energy_from_engine_kwh': run['summary']['energy_from_engine_kwh'],
            'in_process_imports_s': imports_s}
     # The same loop with the baselines, which solve nothing: what the plant and the loop cost alone.

@@ -126,7 +126,7 @@ def bench_pmp(n_solves: int = 12, shift_s: float = 10.0, horizon_s: float = 600.
     rows = _interleaved(pmp, nlps, [(shift, x0, states[0][2])] + states[1:],
                         follow=lambda r, x: r.x[shift] if r.success else x)
     out = {'stages': pmp.n, 'nlp_graded_stages': nlps['nlp_graded'].n_stages, 'solves': len(rows['pmp']),
-           **_figures(rows), 'targets': {'ratio_pmp_over_nlp_uniform_median': 5.0}}
+           **_figures(rows), 'ratio_pmp_over_nlp_uniform_median_target': 5.0}
     out['ratio_pmp_over_nlp_uniform_median_met'] = out['ratio_pmp_over_nlp_uniform_median'] <= 5.0
     return out
 
