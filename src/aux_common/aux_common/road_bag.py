@@ -24,6 +24,7 @@ import dataclasses
 import pathlib
 
 import numpy as np
+from scipy.integrate import cumulative_trapezoid
 
 from aux_common.bagio import BagError, BagWriter, check_finite_columns, make_header, read_messages, stamp_ns
 from aux_common.signals import external_variables, Route, route_at, TRACE_FIELDS, VehicleTrace
@@ -45,7 +46,6 @@ def route_coordinates(route: Route) -> tuple[np.ndarray, np.ndarray]:
         return np.asarray(route.latitude_deg, dtype=float), np.asarray(route.longitude_deg, dtype=float)
     s = route.distance_m
     heading = np.deg2rad(90.0 + 30.0 * np.sin(2.0 * np.pi * s / 40_000.0))
-    from scipy.integrate import cumulative_trapezoid   # here: scipy.integrate takes 0.5 s to import
     north = cumulative_trapezoid(np.cos(heading), s, initial=0.0)
     east = cumulative_trapezoid(np.sin(heading), s, initial=0.0)
     lat0, lon0 = SYNTHETIC_ORIGIN_DEG

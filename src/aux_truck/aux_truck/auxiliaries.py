@@ -34,6 +34,7 @@ import math
 import pathlib
 
 import numpy as np
+from scipy.signal import lfilter
 
 from aux_common.config import package_file, read_yaml
 from aux_common.signals import VehicleTrace
@@ -229,7 +230,6 @@ def coolant_temperature_proxy_degc(trace: VehicleTrace, proxy: dict) -> np.ndarr
     """
     q_in = trace.engine_heat_to_coolant_w + trace.retarder_heat_w
     a = math.exp(-trace.dt_s / proxy['heat_lag_s'])
-    from scipy.signal import lfilter   # imported here: scipy.signal costs about 1 s to import (doc/architecture.md)
     q_lag = lfilter([1.0 - a], [1.0, -a], q_in, zi=[a * q_in[0]])[0]
     ua = proxy['ram_ua_w_per_k'] * (np.maximum(trace.speed_mps, 0.0) / proxy['ram_ref_speed_mps']) ** 0.8
     q_ram = ua * (proxy['regulating_temp_degc'] - trace.ambient_temp_degc) - trace.charge_air_heat_w
@@ -241,7 +241,6 @@ def fan_engagement(trace: VehicleTrace, clutch: ViscousClutch, sensed_temp_degc:
     target = clutch.target_engagement(sensed_temp_degc)
     a = math.exp(-trace.dt_s / clutch.time_constant_s)
     # e[k+1] = target[k] + (e[k] - target[k]) a  ->  linear filter on the target, started at target[0].
-    from scipy.signal import lfilter
     e_next = lfilter([1.0 - a], [1.0, -a], target, zi=[a * target[0]])[0]
     return np.concatenate([[target[0]], e_next[:-1]])
 
