@@ -24,7 +24,6 @@ import dataclasses
 import pathlib
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 from aux_common.bagio import BagError, BagWriter, check_finite_columns, make_header, read_messages, stamp_ns
 from aux_common.signals import external_variables, Route, route_at, TRACE_FIELDS, VehicleTrace
@@ -44,6 +43,7 @@ def route_coordinates(route: Route) -> tuple[np.ndarray, np.ndarray]:
     """
     if route.latitude_deg is not None and route.longitude_deg is not None:
         return np.asarray(route.latitude_deg, dtype=float), np.asarray(route.longitude_deg, dtype=float)
+    from scipy.integrate import cumulative_trapezoid   # here: the bag readers (nodes) need no scipy
     s = route.distance_m
     heading = np.deg2rad(90.0 + 30.0 * np.sin(2.0 * np.pi * s / 40_000.0))
     north = cumulative_trapezoid(np.cos(heading), s, initial=0.0)

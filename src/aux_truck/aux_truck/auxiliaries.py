@@ -34,7 +34,6 @@ import math
 import pathlib
 
 import numpy as np
-from scipy.signal import lfilter
 
 from aux_common.config import package_file, read_yaml
 from aux_common.signals import VehicleTrace
@@ -228,6 +227,7 @@ def coolant_temperature_proxy_degc(trace: VehicleTrace, proxy: dict) -> np.ndarr
     exponent), minus the charge-air-cooler heat that pre-heats the radiator air.
     T = T_reg + max(0, Q_lagged - Q_ram) / excess_w_per_k.
     """
+    from scipy.signal import lfilter   # here, not at the top: the plant node imports this module (1 s of CPU)
     q_in = trace.engine_heat_to_coolant_w + trace.retarder_heat_w
     a = math.exp(-trace.dt_s / proxy['heat_lag_s'])
     q_lag = lfilter([1.0 - a], [1.0, -a], q_in, zi=[a * q_in[0]])[0]
@@ -238,6 +238,7 @@ def coolant_temperature_proxy_degc(trace: VehicleTrace, proxy: dict) -> np.ndarr
 
 def fan_engagement(trace: VehicleTrace, clutch: ViscousClutch, sensed_temp_degc: np.ndarray) -> np.ndarray:
     """Clutch engagement per step from the sensed temperature (exact first-order lag per step)."""
+    from scipy.signal import lfilter
     target = clutch.target_engagement(sensed_temp_degc)
     a = math.exp(-trace.dt_s / clutch.time_constant_s)
     # e[k+1] = target[k] + (e[k] - target[k]) a  ->  linear filter on the target, started at target[0].
