@@ -216,15 +216,17 @@ def read_vehicle_topics(path, topics=None) -> tuple[list, dict[int, float], list
     return states, loads, fixes, profile
 
 
-def read_road_bag(path, require_route: bool = False) -> RoadBag:
+def read_road_bag(path, require_route: bool = False, with_fixes: bool = True) -> RoadBag:
     """
     The route profile, vehicle states (+ v4 from the external variables) and GPS fixes of a road bag.
 
     Raises BagError naming the bag and the problem: not a bag, no vehicle/state, stamps that do not
     increase, a NaN or infinite field, no route/profile when ``require_route``, a bad profile.
+    ``with_fixes=False`` leaves gps/fix unread (empty fix arrays): a third less to decode.
     """
     path = pathlib.Path(path)
-    states, loads, fixes, profile = read_vehicle_topics(path)
+    topics = None if with_fixes else ['vehicle/state', 'vehicle/external_variables', 'route/profile']
+    states, loads, fixes, profile = read_vehicle_topics(path, topics)
     if not states:
         raise BagError(f'{path}: no messages on vehicle/state (is this a road bag?)')
     if profile is None and require_route:

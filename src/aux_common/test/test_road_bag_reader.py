@@ -57,3 +57,16 @@ def test_bag_without_route_profile_is_refused(tmp_path):
         read_road_bag(tmp_path / 'bag', require_route=True)
     bag = read_road_bag(tmp_path / 'bag')          # the vehicle part alone (calibration recordings)
     assert bag.route is None and len(bag.trace) == 20
+
+
+def test_read_road_bag_without_fixes_has_the_same_trace_and_route(tmp_path):
+    route = synthetic.straight_route(length_m=5000.0)
+    write_bag(tmp_path / 'bag', route)
+    full = read_road_bag(tmp_path / 'bag', require_route=True)
+    bag = read_road_bag(tmp_path / 'bag', require_route=True, with_fixes=False)
+    for field in ('time_s', 'distance_m', 'speed_mps', 'fuel_injected', 'electrical_load_w',
+                  'engine_heat_to_coolant_w'):
+        assert np.array_equal(getattr(bag.trace, field), getattr(full.trace, field)), field
+    assert np.array_equal(bag.stamps_ns, full.stamps_ns) and bag.stamp_offset_s == full.stamp_offset_s
+    assert np.array_equal(bag.route.distance_m, route.distance_m)
+    assert len(full.fix_time_s) == 19 and len(bag.fix_time_s) == 0 and len(bag.fix_latitude_deg) == 0

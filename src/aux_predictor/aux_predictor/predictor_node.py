@@ -160,7 +160,7 @@ class PredictorNode(Node):
             self.get_logger().fatal('oracle mode needs the road_bag parameter')
             raise SystemExit(2)
         try:
-            trace = read_road_bag(road_bag, require_route=True).trace
+            trace = read_road_bag(road_bag, require_route=True, with_fixes=False).trace
         except BagError as exc:
             self.get_logger().fatal(str(exc))
             raise SystemExit(2)
