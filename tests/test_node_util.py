@@ -117,3 +117,15 @@ def test_executor_choice(monkeypatch):
     monkeypatch.setenv('AUX_EXECUTOR', 'multi')
     with pytest.raises(ParameterError, match="AUX_EXECUTOR='multi': must be events or single"):
         executor_choice()
+
+
+def test_startup_mark_prints_only_with_the_variable(monkeypatch, capsys):
+    from aux_common.node_util import startup_mark
+    monkeypatch.delenv('AUX_STARTUP_TRACE', raising=False)
+    startup_mark('imported')
+    assert capsys.readouterr().err == ''
+    monkeypatch.setenv('AUX_STARTUP_TRACE', '1')
+    before = time.time()
+    startup_mark('matched')
+    label, wall_s = capsys.readouterr().err.split()[1:]
+    assert label == 'matched' and before - 0.001 <= float(wall_s) <= time.time() + 0.001

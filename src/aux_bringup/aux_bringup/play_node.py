@@ -13,7 +13,7 @@ import rclpy
 from rclpy.node import Node
 
 from aux_common import bagio
-from aux_common.node_util import GRAPH_TOPICS, msg_class, QOS_LATCHED, QOS_STREAM, stamp_from_cdr
+from aux_common.node_util import GRAPH_TOPICS, msg_class, QOS_LATCHED, QOS_STREAM, stamp_from_cdr, startup_mark
 from aux_common.topics import relative
 
 # Types of the topics a lockstep step can wait for: the graph's, and the progress headers of the
@@ -151,6 +151,7 @@ class Player(Node):
             if time.monotonic() > deadline:
                 return False
             executor.spin_once(timeout_sec=0.05)
+        startup_mark('matched')
         if self.lockstep:
             for topic in self.answered:
                 while self.count_publishers(topic) < 1:
@@ -235,12 +236,14 @@ def main(argv=None):
     if not args.lockstep and not args.rate > 0:
         parser.error(f'--rate must be > 0, got {args.rate}')
     from aux_common.node_util import executor_choice, install_hop_trace, make_executor, ParameterError
+    startup_mark('imported')
     try:
         wait = wait_counts(args.wait_topics, args.wait_subscribers)
     except ParameterError as exc:
         parser.error(str(exc))
     try:
         steps, types = load_steps(args.bag, args.topics)
+        startup_mark('loaded')
     except PlayError as exc:
         print(f'play: {exc}', file=sys.stderr)
         return 2
@@ -255,6 +258,7 @@ def main(argv=None):
     try:
         node = Player(steps, types, args.rate, args.lockstep, args.answer_topics, wait, args.wait_timeout_s,
                       args.answer_timeout_s, args.lagging_topics, max(args.max_lag_steps, 0))
+        startup_mark('constructed')
         node.hop_trace = install_hop_trace(node)
         executor = make_executor()
         executor.add_node(node)

@@ -216,6 +216,18 @@ def install_hop_trace(node):
     return buf
 
 
+def startup_mark(label: str) -> None:
+    """
+    With AUX_STARTUP_TRACE set: one line '[startup] LABEL WALL_S' on stderr (bench/graph_startup.py reads them).
+
+    The wall time (time.time(), as the ROS log stamps), so the marks of all processes compare.
+    """
+    import os
+    if os.environ.get('AUX_STARTUP_TRACE'):
+        import time
+        print(f'[startup] {label} {time.time():.4f}', file=sys.stderr, flush=True)
+
+
 def executor_choice() -> str:
     """AUX_EXECUTOR: 'events' (the default) or 'single'; another value is a ParameterError."""
     import os
@@ -258,6 +270,7 @@ def run(node_factory, args=None) -> int:
     import os
     import signal
     from rclpy.signals import SignalHandlerOptions
+    startup_mark('imported')
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop_requests: list[int] = []
 
@@ -273,6 +286,7 @@ def run(node_factory, args=None) -> int:
     try:
         try:
             node = node_factory()
+            startup_mark('constructed')
             declare_startup_parameters(node)
             check_parameter_names(node)
             executor = make_executor()
@@ -280,6 +294,7 @@ def run(node_factory, args=None) -> int:
                                    f'{node.get_name()}: parameter wait_for_subscribers')
             wait_for_readers(node, wanted, node.get_parameter('wait_for_subscribers_timeout_s').value,
                              stop=lambda: bool(stop_requests))
+            startup_mark('matched')
         except ParameterError as exc:
             print(str(exc), file=sys.stderr, flush=True)
             return 2
