@@ -368,76 +368,116 @@ class SegmentedBagWriter:
         self._segment_index += 1
         self._write_metadata()
 
-    def _write_metadata(self) -> None:
+    def _merged_info(self) -> dict:
+        """The bag's metadata over every closed segment (rosbag2's fields; each segment's as rosbags wrote them)."""
         if not self._closed:
-            info = {'version': 9, 'storage_identifier': 'mcap', 'duration': {'nanoseconds': 0},
+            return {'version': 9, 'storage_identifier': 'mcap', 'duration': {'nanoseconds': 0},
                     'starting_time': {'nanoseconds_since_epoch': 0}, 'message_count': 0,
                     'topics_with_message_count': [], 'compression_format': '', 'compression_mode': '',
                     'relative_file_paths': [], 'files': [], 'custom_data': {}, 'ros_distro': 'jazzy'}
-        else:
-            first = self._closed[0]
-            info = dict(first.items())
-            start = min(m['starting_time']['nanoseconds_since_epoch'] for m in self._closed)
-            end = max(m['starting_time']['nanoseconds_since_epoch'] + m['duration']['nanoseconds']
-                      for m in self._closed)
-            info['starting_time'] = {'nanoseconds_since_epoch': start}
-            info['duration'] = {'nanoseconds': end - start}
-            info['message_count'] = sum(m['message_count'] for m in self._closed)
-            topics = {}
-            for m in self._closed:
-                for t in m['topics_with_message_count']:
-                    key = t['topic_metadata']['name']
-                    if key in topics:
-                        topics[key]['message_count'] += t['message_count']
-                    else:
-                        topics[key] = {'topic_metadata': t['topic_metadata'], 'message_count': t['message_count']}
-            info['topics_with_message_count'] = list(topics.values())
-            info['relative_file_paths'] = [p for m in self._closed for p in m['relative_file_paths']]
-            info['files'] = [f for m in self._closed for f in m.get('files', [])]
+        first = self._closed[0]
+        info = dict(first.items())
+        start = min(m['starting_time']['nanoseconds_since_epoch'] for m in self._closed)
+        end = max(m['starting_time']['nanoseconds_since_epoch'] + m['duration']['nanoseconds']
+                  for m in self._closed)
+        info['starting_time'] = {'nanoseconds_since_epoch': start}
+        info['duration'] = {'nanoseconds': end - start}
+        info['message_count'] = sum(m['message_count'] for m in self._closed)
+        topics = {}
+        for m in self._closed:
+            for t in m['topics_with_message_count']:
+                key = t['topic_metadata']['name']
+                if key in topics:
+                    topics[key]['message_count'] += t['message_count']
+                else:
+                    topics[key] = {'topic_metadata': t['topic_metadata'], 'message_count': t['message_count']}
+        info['topics_with_message_count'] = list(topics.values())
+        info['relative_file_paths'] = [p for m in self._closed for p in m['relative_file_paths']]
+        info['files'] = [f for m in self._closed for f in m.get('files', [])]
+        return info
+
+    def _write_metadata(self) -> None:
         tmp = self.path / '.metadata.yaml.tmp'
         # JSON is YAML (1.2), and json's C encoder keeps this cheap although it runs every flush and
-        # lists every closed segment; the consolidated bag gets rosbags' own metadata.yaml at close.
+        # lists every closed segment; the closed bag gets YAML as rosbag2 writes it.
         import json
-        tmp.write_text(json.dumps({'rosbag2_bagfile_information': info}, indent=1))
+        tmp.write_text(json.dumps({'rosbag2_bagfile_information': self._merged_info()}, indent=1))
         tmp.replace(self.path / 'metadata.yaml')
 
     def close(self, consolidate: bool = True) -> None:
         """
-        Close the bag; with ``consolidate`` the segments are merged into one .mcap file.
+        Close the bag; with ``consolidate`` the segments are merged into one .mcap file with zstd chunks.
         PlotJuggler opens single files; the merged file is written beside them and swapped in atomically.
         """
         self.flush()
-        if consolidate and len(self._closed) > 1:
-            self._consolidate()
         if consolidate and self._closed:
-            finish_bag(self.path)
+            self._consolidate()
 
     def _consolidate(self) -> None:
+        """
+        The closed segments as one file, as rosbag2 writes it with its zstd storage preset, in one pass.
+
+        Messages in log-time order (ties: segment, then position in it), every topic's channel and
+        schema once (the first segment's that has it), the file's `rosbag2` metadata record and
+        metadata.yaml (ros_distro jazzy) for the one file, through the ``mcap`` library.
+        """
+        import heapq
         import shutil
-        from rosbags.rosbag2 import Reader
+        import yaml
+        from mcap.reader import make_reader
+        from mcap.writer import CompressionType, Writer as McapWriter
         tmp = self.path / '.consolidated'
         if tmp.exists():
             shutil.rmtree(tmp)
-        with Reader(self.path) as reader, Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP) as out:
-            conns = {}
-            for conn in reader.connections:
-                if conn.topic not in conns:
-                    conns[conn.topic] = out.add_connection(conn.topic, conn.msgtype, msgdef=conn.msgdef.data,
-                                                           rihs01=conn.digest,
-                                                           offered_qos_profiles=conn.ext.offered_qos_profiles)
-            for conn, timestamp, raw in reader.messages():
-                out.write(conns[conn.topic], timestamp, raw)
-        old = [self.path / p for m in self._closed for p in m['relative_file_paths']]
-        (name,) = [p.name for p in tmp.glob('*.mcap')]
+        tmp.mkdir()
         final = f'{self.path.name}_0.mcap'
-        text = (tmp / 'metadata.yaml').read_text().replace(name, final)
-        for path in old:
+        merged = self._merged_info()
+        info = {key: merged[key] for key in sorted(merged)}   # rosbags' key order
+        info['relative_file_paths'] = [final]
+        info['files'] = [{'duration': merged['duration'], 'message_count': merged['message_count'], 'path': final,
+                          'starting_time': merged['starting_time']}]
+        info['ros_distro'] = 'jazzy'
+        text = yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False)
+        segments = [self.path / p for p in merged['relative_file_paths']]
+        files = [open(p, 'rb') for p in segments]
+        try:
+            readers = [make_reader(f) for f in files]
+            with open(tmp / final, 'wb') as fout:
+                out = McapWriter(fout, compression=CompressionType.ZSTD)
+                header = readers[0].get_header()
+                out.start(profile=header.profile, library=header.library)
+                schema_ids, channel_ids, by_topic = {}, {}, {}
+                for k, reader in enumerate(readers):
+                    summary = reader.get_summary()
+                    for cid, ch in sorted(summary.channels.items()):
+                        if ch.topic not in by_topic:
+                            schema = summary.schemas.get(ch.schema_id)
+                            sid = 0
+                            if schema is not None:
+                                key = (schema.name, schema.encoding, schema.data)
+                                if key not in schema_ids:
+                                    schema_ids[key] = out.register_schema(*key)
+                                sid = schema_ids[key]
+                            by_topic[ch.topic] = out.register_channel(ch.topic, ch.message_encoding, sid,
+                                                                      dict(ch.metadata))
+                        channel_ids[k, cid] = by_topic[ch.topic]
+                out.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(info, sort_keys=False)})
+
+                def stream(k, reader):
+                    for n, (_schema, channel, message) in enumerate(reader.iter_messages(log_time_order=True)):
+                        yield message.log_time, k, n, channel_ids[k, channel.id], message
+                for _t, _k, _n, cid, m in heapq.merge(*(stream(k, r) for k, r in enumerate(readers))):
+                    out.add_message(cid, m.log_time, m.data, m.publish_time, m.sequence)
+                out.finish()
+        finally:
+            for f in files:
+                f.close()
+        for path in segments:
             path.unlink()
-        (tmp / name).rename(self.path / final)
+        (tmp / final).rename(self.path / final)
         tmp_meta = self.path / '.metadata.yaml.tmp'
         tmp_meta.write_text(text)
         tmp_meta.replace(self.path / 'metadata.yaml')
-        (tmp / 'metadata.yaml').unlink()
         tmp.rmdir()
 
     def __enter__(self):

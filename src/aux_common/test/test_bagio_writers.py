@@ -279,3 +279,30 @@ def test_the_message_files_are_found_without_the_ament_index(monkeypatch, tmp_pa
     in_src = tmp_path / 'ws' / 'lib' / 'aux_common' / 'src' / 'aux_msgs' / 'msg'
     in_src.mkdir(parents=True)
     assert bagio.aux_msgs_dir() == in_src   # the nearer parent first
+
+
+def test_the_merge_orders_by_log_time_across_segments_and_keeps_arrival_order_in_ties(tmp_path):
+    """A lagging node's messages arrive after later stamps and land in a later segment; equal stamps keep arrival."""
+    path = tmp_path / 'lag'
+    w = bagio.SegmentedBagWriter(path, flush_interval_s=1e6)
+    w.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    w.add_topic('/late', 'rosgraph_msgs/msg/Clock')
+    arrivals = [('/clock', 3, 0), ('/clock', 5, 1), 'flush', ('/late', 1, 2), ('/clock', 5, 3), ('/late', 5, 4),
+                'flush', ('/late', 3, 5), ('/clock', 2, 6)]
+    for item in arrivals:
+        if item == 'flush':
+            w.flush()
+        else:
+            w.write_raw(item[0], item[1], clock_cdr(item[2]))
+    w.close()
+    expected = [('/late', 1, 2), ('/clock', 2, 6), ('/clock', 3, 0), ('/late', 3, 5), ('/clock', 5, 1),
+                ('/clock', 5, 3), ('/late', 5, 4)]
+    assert messages(path) == [(t, s, clock_cdr(k)) for t, s, k in expected]
+    info = meta(path)
+    assert info['files'] == [{'duration': {'nanoseconds': 4}, 'message_count': 7, 'path': 'lag_0.mcap',
+                              'starting_time': {'nanoseconds_since_epoch': 1}}]
+    with open(path / 'lag_0.mcap', 'rb') as f:
+        reader = make_reader(f)
+        (record,) = list(reader.iter_metadata())   # the file's own rosbag2 record names the file itself
+        assert yaml.safe_load(record.metadata['serialized_metadata'])['relative_file_paths'] == ['lag_0.mcap']
+        assert sorted(ch.topic for ch in reader.get_summary().channels.values()) == ['/clock', '/late']
