@@ -29,7 +29,7 @@ IMPORT = re.compile(r'^import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)')
 
 
 def _cpu_s(pid: int) -> float:
-    """utime + stime [s] of a process and its live children (the stand-in's node interpreter)."""
+    """CPU time [s] (utime + stime) of a process and its live children (the stand-in's node interpreter)."""
     tck = os.sysconf('SC_CLK_TCK')
     total = 0.0
     try:
@@ -99,7 +99,7 @@ def main(argv=None) -> int:
     parser.add_argument('--bag', default='bags/koblenz_trier', help='road bag')
     parser.add_argument('--controller', choices=['optimal', 'rule_based', 'traditional'], default='rule_based')
     parser.add_argument('--repeats', type=int, default=1, help='runs')
-    parser.add_argument('--import-times', action='store_true', help='also each process\'s -X importtime')
+    parser.add_argument('--import-times', action='store_true', help="also each process's -X importtime")
     parser.add_argument('--output', default='results/graph_startup', help='directory for the logs')
     args = parser.parse_args(argv)
     if not (pathlib.Path(args.bag) / 'metadata.yaml').is_file():

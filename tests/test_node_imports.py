@@ -16,4 +16,3 @@ def test_node_modules_do_not_import_unused_scipy_packages(unused):
             f'print(sorted(m for m in sys.modules if m == {unused!r} or m.startswith({unused + "."!r})))')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == '[]', f'{unused} imported by the node modules: {out.strip()}'
-
