@@ -1,12 +1,12 @@
 """
 Where the graph's start-up goes: per process, from its spawn to its "ready" line and to the first step.
 
-Starts the five processes as run_graph does (`ros2 run`, a private ROS domain, the same command
-lines) with AUX_STARTUP_TRACE set, records the wall time of each spawn, and reads back each process's
-marks (aux_common.node_util.startup_mark: imports done, node constructed - the player: bag loaded,
-node constructed - and its readers matched), the player's first step, and each process's CPU time
-(the `ros2 run` stand-in and the node's interpreter, from /proc) when the first step is played. Then
-stops the graph as run_graph does. Times in seconds after the first spawn.
+Starts the five processes as run_graph does (`ros2 run`, the same command lines and environment,
+aux_bringup.graph.graph_env) with AUX_STARTUP_TRACE set, records the wall time of each spawn, and
+reads back each process's marks (aux_common.node_util.startup_mark: imports done, node constructed -
+the player: bag loaded, node constructed - and its readers matched), the player's first step, and
+each process's CPU time (the `ros2 run` stand-in and the node's interpreter, from /proc) when the
+first step is played. Then stops the graph as run_graph does. Times in seconds after the first spawn.
 With --import-times each interpreter also writes `-X importtime` to its log, and the table gives each
 process's import total and its largest top-level imports (the import times then include the tracing).
 
@@ -53,7 +53,7 @@ def _imports(log_text: str) -> tuple[float, list[tuple[str, float]]]:
 
 def one_run(bag, controller, out: pathlib.Path, import_times: bool) -> dict:
     from domain_coordinator import domain_id
-    from aux_bringup.graph import LOCKSTEP_WAIT_S, node_commands, stop
+    from aux_bringup.graph import graph_env, LOCKSTEP_WAIT_S, node_commands, stop
     ns = argparse.Namespace(controller=controller, solver='nlp', predictor='oracle', horizon_s=600.0,
                             control_horizon_s=100.0, time_budget_s=None, initial_coolant_temp_degc=85.0,
                             initial_soc=0.55, lockstep_wait_s=LOCKSTEP_WAIT_S, param=None)
@@ -66,8 +66,7 @@ def one_run(bag, controller, out: pathlib.Path, import_times: bool) -> dict:
     procs, spawn = {}, {}
     row = {'load_1min': os.getloadavg()[0]}
     with domain_id() as dom:
-        env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                   AUX_STARTUP_TRACE='1')
+        env = dict(graph_env(dom), AUX_STARTUP_TRACE='1')
         if import_times:
             env['PYTHONPROFILEIMPORTTIME'] = '1'
         try:

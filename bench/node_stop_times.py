@@ -1,7 +1,7 @@
 """
 How long each node of the graph takes to stop on SIGINT, idle and in the middle of a lockstep run.
 
-Starts the graph's processes as run_graph does (`ros2 run`, a private ROS domain; the executor as
+Starts the graph's processes as run_graph does (`ros2 run`, its environment; the executor as
 AUX_EXECUTOR selects, events by default), then sends SIGINT to one node at a time (controller,
 predictor, plant, recorder; run_graph signals the first three together, the recorder after them)
 and times until its process has exited (at most --timeout-s, then
@@ -49,7 +49,7 @@ def _wait_for(predicate, timeout_s):
 
 def one_run(bag: pathlib.Path, out: pathlib.Path, phase: str, steps: int, timeout_s: float) -> dict:
     from domain_coordinator import domain_id
-    from aux_bringup.graph import LOCKSTEP_WAIT_S, node_commands
+    from aux_bringup.graph import graph_env, LOCKSTEP_WAIT_S, node_commands
     ns = argparse.Namespace(controller='rule_based', solver='nlp', predictor='oracle', horizon_s=600.0,
                             control_horizon_s=100.0, time_budget_s=None, initial_coolant_temp_degc=85.0,
                             initial_soc=0.55, lockstep_wait_s=LOCKSTEP_WAIT_S, param=None)
@@ -61,7 +61,7 @@ def one_run(bag: pathlib.Path, out: pathlib.Path, phase: str, steps: int, timeou
     procs: dict[str, subprocess.Popen] = {}
     result = {}
     with domain_id() as dom:
-        env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        env = graph_env(dom)
         try:
             for name in ('recorder', 'plant', 'predictor', 'controller'):
                 procs[name] = subprocess.Popen(cmds[name], env=env, stdout=open(logs[name], 'w'),

@@ -137,6 +137,24 @@ def stop(procs, names, timeout_s=30.0, term_timeout_s=5.0, poll_s=0.01) -> dict[
     return took
 
 
+DDS_PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def graph_env(domain: int, environ=None) -> dict:
+    """
+    The environment of the graph's processes: a private ROS domain on this machine, and the graph's Fast DDS profile.
+
+    The profile (config/fastdds_graph.xml) shortens the participants' announcement period; a profile the
+    user names in FASTRTPS_DEFAULT_PROFILES_FILE or FASTDDS_DEFAULT_PROFILES_FILE is kept instead.
+    """
+    from aux_common.config import package_file
+    env = dict(os.environ if environ is None else environ, ROS_DOMAIN_ID=str(domain),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    if not any(env.get(name) for name in DDS_PROFILE_VARIABLES):
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(package_file('aux_bringup', 'config/fastdds_graph.xml', __file__))
+    return env
+
+
 def run_graph(args) -> dict:
     from domain_coordinator import domain_id
     from aux_bringup.results import summary_from_results
@@ -157,7 +175,7 @@ def run_graph(args) -> dict:
     t_start = time.monotonic()
     t_first_step = t_played = None
     with domain_id() as dom:
-        env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        env = graph_env(dom)
         try:
             for name in ('recorder', 'plant', 'predictor', 'controller'):
                 procs[name] = subprocess.Popen(cmds[name], env=env, stdout=open(logs / f'{name}.log', 'w'),
