@@ -1,10 +1,11 @@
 """
 `ros2 run aux_bringup run_graph`: the whole graph as separate processes over DDS, one route.
 
-Starts the recorder, plant, predictor and controller through `ros2 run` in a private ROS domain,
-then the player in lockstep; shows progress; when the bag has played, stops every process with
-SIGINT (recorder last, so it gets everything) and writes the results bag and a JSON summary with
-the same fields as the in-process `run_route` (aux_bringup.run_route).
+Starts the recorder, plant, predictor and controller through `ros2 run` in a private ROS domain
+(with the graph's Fast DDS profile, graph_env), then the player in lockstep; shows progress; when
+the bag has played, stops every process with SIGINT (recorder last, so it gets everything) and
+writes the results bag and a JSON summary with the same fields as the in-process `run_route`
+(aux_bringup.run_route).
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""run_graph's environment: a private domain on this machine and the graph's Fast DDS profile unless the user names one."""
+"""run_graph's environment: a private domain on this machine, the graph's Fast DDS profile unless the user names one."""
 import pathlib
 import xml.etree.ElementTree as ET
 
