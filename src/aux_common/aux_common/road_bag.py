@@ -24,7 +24,6 @@ import dataclasses
 import pathlib
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 from aux_common.bagio import BagError, BagWriter, check_finite_columns, make_header, read_messages, stamp_ns
 from aux_common.signals import external_variables, Route, route_at, TRACE_FIELDS, VehicleTrace
@@ -44,6 +43,7 @@ def route_coordinates(route: Route) -> tuple[np.ndarray, np.ndarray]:
     """
     if route.latitude_deg is not None and route.longitude_deg is not None:
         return np.asarray(route.latitude_deg, dtype=float), np.asarray(route.longitude_deg, dtype=float)
+    from scipy.integrate import cumulative_trapezoid   # here: the bag readers (nodes) need no scipy
     s = route.distance_m
     heading = np.deg2rad(90.0 + 30.0 * np.sin(2.0 * np.pi * s / 40_000.0))
     north = cumulative_trapezoid(np.cos(heading), s, initial=0.0)
@@ -216,15 +216,17 @@ def read_vehicle_topics(path, topics=None) -> tuple[list, dict[int, float], list
     return states, loads, fixes, profile
 
 
-def read_road_bag(path, require_route: bool = False) -> RoadBag:
+def read_road_bag(path, require_route: bool = False, with_fixes: bool = True) -> RoadBag:
     """
     The route profile, vehicle states (+ v4 from the external variables) and GPS fixes of a road bag.
 
     Raises BagError naming the bag and the problem: not a bag, no vehicle/state, stamps that do not
     increase, a NaN or infinite field, no route/profile when ``require_route``, a bad profile.
+    ``with_fixes=False`` leaves gps/fix unread (empty fix arrays): a third less to decode.
     """
     path = pathlib.Path(path)
-    states, loads, fixes, profile = read_vehicle_topics(path)
+    topics = None if with_fixes else ['vehicle/state', 'vehicle/external_variables', 'route/profile']
+    states, loads, fixes, profile = read_vehicle_topics(path, topics)
     if not states:
         raise BagError(f'{path}: no messages on vehicle/state (is this a road bag?)')
     if profile is None and require_route:
