@@ -374,7 +374,11 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     else:
         predict = oracle_predictions(road, n_predicted)
     coolant0, soc0 = (85.0, 0.55) if x0 is None else x0
-    run = simulate(road, pl, ctrl, h, predict, prediction_period_s, (coolant0, soc0), record, progress)
+    try:
+        run = simulate(road, pl, ctrl, h, predict, prediction_period_s, (coolant0, soc0), record, progress)
+    finally:
+        if hasattr(ctrl, 'close'):   # a solve started ahead, and its worker thread
+            ctrl.close()
     cols = run['series']
     inputs = {'controller': controller_name, 'solver': s.solver.method if controller_name == 'optimal' else None,
               'predictor': predictor if controller_name == 'optimal' else None,
@@ -405,7 +409,8 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
     return {'summary': summary, 'series': cols, 'modes': run['modes'], 'statuses': run['statuses'],
             'outputs': run['outputs'], 'road': road, 'drive_variant': ctrl.drive_variant,
             'initial_state': (coolant0, soc0), 'solve_times_s': run['solve_times_s'],
-            'bound': getattr(ctrl, 'bound', None)}
+            'bound': getattr(ctrl, 'bound', None),
+            'solves_ahead': (getattr(ctrl, 'ahead_taken', 0), getattr(ctrl, 'ahead_discarded', 0))}
 
 
 def coolant_side_series(outputs: dict, plant) -> dict | None:

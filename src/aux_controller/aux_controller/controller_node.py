@@ -150,6 +150,12 @@ class ControllerNode(Node):
             self.ctrl.change_supervision(self.settings)
             self.get_logger().info('settings changed: ' + ', '.join(f'{k}={v}' for k, v in changes.items()))
 
+    def close(self):
+        """A solve started ahead is waited for and its worker thread ended (node_util.run, at shutdown)."""
+        closer = getattr(getattr(self, 'ctrl', None), 'close', None)
+        if closer is not None:
+            closer()
+
     def _fatal(self, text):
         self.get_logger().fatal(text)
         return 2

@@ -458,6 +458,22 @@ class NlpSolver:
         lam_x_new[self._iw.ravel()] = lam_x[self._iw][idx_w].ravel()
         self._warm = {'w': new, 'lam_g': lam_g_new, 'lam_x': lam_x_new}
 
+    def warm_state(self) -> tuple:
+        """What a solve carries into the next one (warm start, infeasibility flag), this solver's and its twins'."""
+        return (self._warm, self._hard_infeasible,
+                {name: twin.warm_state() for name, twin in (('soft_states', self._soft_states), ('soft', self._soft))
+                 if twin is not None})
+
+    def restore_warm_state(self, state: tuple) -> None:
+        """Back to a ``warm_state()`` (a twin built since then is reset)."""
+        self._warm, self._hard_infeasible, twins = state
+        for name, twin in (('soft_states', self._soft_states), ('soft', self._soft)):
+            if twin is not None:
+                if name in twins:
+                    twin.restore_warm_state(twins[name])
+                else:
+                    twin.reset()
+
     def reset(self) -> None:
         """Forget the warm start and the hard problem's infeasibility, this solver's and its twins'."""
         self._warm = None

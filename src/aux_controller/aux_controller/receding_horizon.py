@@ -16,9 +16,15 @@ Interface shared by all controllers: ``reset()``, ``update(t_s, state, predictio
 time budget): doc/controller.md, section 7. Beyond the prediction's trusted horizon the forecast's
 fuel flag counts as fuel injected (``distrust_beyond``: nothing beyond it is assumed free;
 doc/predictor.md, section 7).
+
+Solving ahead (``solve_ahead_s`` > 0): the next scheduled solve starts that long before it is due, in a
+worker thread, from the plan's predicted state at its time and the prediction in hand; at its time the
+controller waits for it and takes it as if solved then, or discards it (state off the plan, an input
+fault) and solves from the measurement (the advanced-step idea, Zavala and Biegler 2009; doc/controller.md 7).
 """
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import math
 
@@ -65,6 +71,20 @@ class FaultInjection:
         return self.kind != 'none' and self.from_s <= t_s < self.until_s
 
 
+@dataclasses.dataclass
+class _Ahead:
+    """A solve started before its time: due at due_s, from x0 over data; the solver's warm state before it."""
+
+    due_s: float
+    x0: np.ndarray
+    data: ExternalSeries
+    n: int
+    extra: int
+    prediction: Prediction
+    warm: object
+    future: concurrent.futures.Future
+
+
 class OptimalController:
     """Receding-horizon energy-optimal control with the rule-based fallback."""
 
@@ -88,9 +108,14 @@ class OptimalController:
         self.fallback = RuleBasedController(self.settings, self.params)
         self.guard = CoolantGuard(self.settings, self.params)
         self.solve_times_s: list[float] = []
+        self._pool: concurrent.futures.ThreadPoolExecutor | None = None   # the solve-ahead worker (one thread)
+        self._ahead: _Ahead | None = None
+        self.ahead_taken = 0       # solves started ahead and taken at their time
+        self.ahead_discarded = 0   # solves started ahead and discarded (off the plan, an input fault, ...)
         self.reset()
 
     def reset(self) -> None:
+        self._drop_ahead()
         self.solver.reset()
         self.guard.reset()
         self._plan: np.ndarray | None = None
@@ -117,9 +142,18 @@ class OptimalController:
         """
         if settings.problem != self.settings.problem or settings.solver != self.settings.solver:
             raise ValueError('only the supervision settings can change while the controller runs')
+        # A solve started ahead is kept (it uses only the problem and the solver, which do not change); it is
+        # judged at its time by the new settings.
         self.settings = settings
         self.guard.settings = settings
         self.fallback.settings = settings
+
+    def close(self) -> None:
+        """Wait for a solve started ahead (discarded) and end the worker thread."""
+        self._drop_ahead()
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
     def _solver_name(self) -> str:
         return 'pmp' if self.settings.solver.method == 'pmp' else f'nlp/{self.settings.solver.nlp_backend}'
@@ -148,15 +182,31 @@ class OptimalController:
             if not (-s.problem.step_s <= age <= s.supervision.prediction_max_age_s):
                 reason = f'stale prediction ({age:.1f} s old, limit {s.supervision.prediction_max_age_s} s)'
         if reason:
+            self._drop_ahead()
             self._set_fallback(reason)
             self._input_fault = True
             return self._status
         if not self._input_fault and t_s + 1e-9 < self._next_solve_s and not self._off_plan(t_s, state):
+            self._start_ahead(t_s, prediction)
             return self._status
+        ahead = self._take_ahead(t_s, state)
         self._input_fault = False
-        # Solve.
-        shift = int(round((t_s - self._plan_start_s) / s.problem.step_s)) if math.isfinite(self._plan_start_s) else 0
-        self.solver.shift_warm_start(shift)
+        if ahead is not None:
+            result, data, n, extra, prediction = ahead.future.result(), ahead.data, ahead.n, ahead.extra, \
+                ahead.prediction
+        else:
+            # Solve.
+            shift = (int(round((t_s - self._plan_start_s) / s.problem.step_s)) if math.isfinite(self._plan_start_s)
+                     else 0)
+            self.solver.shift_warm_start(shift)
+            data, n, extra = self._window(prediction, age)
+            x0 = np.array([state.coolant_temp_degc - data.ambient_degc, state.soc])
+            result = self.solver.solve_with_fallback(x0, data)
+        return self._finish(t_s, result, data, n, extra, prediction)
+
+    def _window(self, prediction: Prediction, age: float) -> tuple[ExternalSeries, int, int]:
+        """The prediction from age s after its stamp on (the solve's data); the horizon's and look-ahead's steps."""
+        s = self.settings
         offset = int(round(max(age, 0.0) / s.problem.step_s))
         # 'lookahead', 'threshold' (nlp): the prediction past the horizon too, as far as it reaches (never padded:
         # a held sample there could be a fuel cut that is not predicted)
@@ -164,8 +214,69 @@ class OptimalController:
         length = n + min(extra, max(len(prediction.data) - offset - n, 0))
         data = distrust_beyond(prediction.data.window(offset, length),
                                prediction.trusted_horizon_s - max(age, 0.0), s.problem.step_s)
-        x0 = np.array([state.coolant_temp_degc - data.ambient_degc, state.soc])
-        result = self.solver.solve_with_fallback(x0, data)
+        return data, n, extra
+
+    def _start_ahead(self, t_s: float, prediction: Prediction) -> None:
+        """
+        Start the next scheduled solve now in the worker thread, if it is time and it can start ahead.
+
+        Only while a valid plan is followed, from the plan's predicted state at the solve's time, with the
+        prediction in hand if it is fresh then and covers the horizon from then on; otherwise the solve is made
+        at its time as without solving ahead. The warm start is shifted to the solve's time first.
+        """
+        s = self.settings
+        lead, due = s.supervision.solve_ahead_s, self._next_solve_s
+        if (lead <= 0.0 or self._ahead is not None or self._plan is None or self._plan_x is None
+                or self._status.fallback_active or not math.isfinite(due) or t_s + 1e-9 < due - lead
+                or not hasattr(self.solver, 'warm_state')):
+            return
+        k = int(round((due - self._plan_start_s) / s.problem.step_s))
+        age = due - prediction.stamp_s
+        if (not 0 < k < len(self._plan_x) or not -s.problem.step_s <= age <= s.supervision.prediction_max_age_s
+                or int(round(max(age, 0.0) / s.problem.step_s)) + s.problem.n_steps > len(prediction.data)):
+            return
+        warm = self.solver.warm_state()
+        self.solver.shift_warm_start(k)
+        data, n, extra = self._window(prediction, age)
+        # the plan's x1 is the coolant over the plan's ambient; the solve's over its prediction's
+        x0 = np.array([self._plan_x[k, 0] + self._plan_ambient_degc - data.ambient_degc, self._plan_x[k, 1]])
+        if self._pool is None:
+            self._pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix='solve-ahead')
+        future = self._pool.submit(self.solver.solve_with_fallback, x0, data)
+        self._ahead = _Ahead(due, x0, data, n, extra, prediction, warm, future)
+
+    def _take_ahead(self, t_s: float, state: PlantSnapshot) -> _Ahead | None:
+        """
+        At a solve: the solve started ahead if it is the one due now (its time, no input fault, state on the plan).
+
+        Otherwise it is waited for and discarded, the solver's warm state as before it, and None returned.
+        """
+        ahead = self._ahead
+        if ahead is None:
+            return None
+        if (not self._input_fault and abs(t_s - ahead.due_s) < 0.5 * self.settings.problem.step_s
+                and not self._off_plan(t_s, state)):
+            concurrent.futures.wait([ahead.future])
+            self._ahead = None
+            self.ahead_taken += 1
+            return ahead
+        self._drop_ahead()
+        return None
+
+    def _drop_ahead(self) -> None:
+        """Wait for a solve started ahead, if any, and discard it: the solver's warm state as before it."""
+        ahead = getattr(self, '_ahead', None)
+        if ahead is None:
+            return
+        concurrent.futures.wait([ahead.future])
+        self._ahead = None
+        self.ahead_discarded += 1
+        self.solver.restore_warm_state(ahead.warm)
+
+    def _finish(self, t_s: float, result: OcpResult, data: ExternalSeries, n: int, extra: int,
+                prediction: Prediction) -> ControllerStatus:
+        """Take a solve made for t_s: its status, the time budget, the plan or the fallback."""
+        s = self.settings
         elapsed = result.solve_time_s
         if self.fault.active(t_s):
             if self.fault.kind == 'fail':

@@ -254,12 +254,15 @@ class SupervisionSettings:
     guard_release_per_s: float = 0.1        # [1/s] release rate of an engaged guard blend (chosen on koblenz_trier)
     guard_slew_zone_k: float = 3.0          # [K] this close to a limit pump and fan are rate-limited (0: never)
     guard_slew_per_s: float = 0.1           # [1/s] their largest change per second there (chosen on koblenz_trier)
+    solve_ahead_s: float = 0.0              # [s] start the next scheduled solve this long before it is due (0: off)
 
     def __post_init__(self):
         _check_numbers(self, ('control_horizon_s', 'time_budget_s', 'prediction_max_age_s', 'guard_band_k',
-                              'guard_release_per_s', 'guard_slew_zone_k', 'guard_slew_per_s'),
+                              'guard_release_per_s', 'guard_slew_zone_k', 'guard_slew_per_s', 'solve_ahead_s'),
                        positive=('control_horizon_s', 'time_budget_s', 'prediction_max_age_s', 'guard_release_per_s',
                                  'guard_slew_per_s'))
+        if self.solve_ahead_s < 0:
+            _bad('solve_ahead_s', self.solve_ahead_s, 'must be >= 0 (0: off)')
         for name in ('resolve_coolant_error_k', 'resolve_soc_error'):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) or value <= 0:
@@ -351,6 +354,8 @@ PARAMETER_INFO: dict[str, tuple[str, str, Any]] = {
     'guard_release_per_s': ('1/s', 'release rate of an engaged guard blend', (1e-6, 100.0)),
     'guard_slew_zone_k': ('K', 'pump and fan are rate-limited this close to a limit (0: never)', (0.0, 50.0)),
     'guard_slew_per_s': ('1/s', 'largest change of pump and fan per second in the slew zone', (1e-6, 100.0)),
+    'solve_ahead_s': ('s', "start the next scheduled solve this long before it is due, from the plan's predicted "
+                      'state, in a worker thread (0: off)', (0.0, 3600.0)),
 }
 # Read at every step or solve, so a change takes effect at once (the node's set-parameters callback);
 # the others are built into the problem and the solver at start.

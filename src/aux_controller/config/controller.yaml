@@ -37,6 +37,7 @@ controller:
     guard_slew_per_s: 0.1       # [1/s] (chosen on koblenz_trier)
     resolve_coolant_error_k: 1.5  # [K] re-solve before tc this far off the plan (measured, doc/controller.md)
     resolve_soc_error: 0.02     # [-] the same for the state of charge
+    solve_ahead_s: 0.0          # [s] start the next scheduled solve this long before it is due, from the plan's state (0: off; doc/controller.md 7)
     barrier_init: 1.0e-3        # [-] fatrop's mu_init (measured, doc/controller.md)
     soft_barrier_init: 0.1      # [-] the same for the soft problem (measured, doc/controller.md 5)
     warm_max_iterations: 60     # warm fatrop and hard-problem solves; past it: cold, then soft (measured)

@@ -91,3 +91,21 @@ def test_a_changed_structure_gets_new_instances(monkeypatch):
     new = NlpSolver(s, p, state_constraints='hard').solve(x0, climb)
     assert (after.status, after.iterations, after.objective) == (new.status, new.iterations, new.objective)
     np.testing.assert_array_equal(after.u, new.u)
+
+
+def test_a_restored_warm_state_solves_as_if_the_solves_since_it_were_not_made():
+    """Solving ahead discards a solve by restoring the warm state before it: the next solve is the undisturbed one's."""
+    x0, data = scenario('climb', horizon_s=S.problem.horizon_s)
+    a, b = NlpSolver(S, P), NlpSolver(S, P)
+    for solver in (a, b):
+        assert solver.solve_with_fallback(x0, data).success
+    saved = a.warm_state()
+    a.shift_warm_start(10)
+    assert a.solve_with_fallback(np.array([x0[0] + 3.0, x0[1] - 0.05]), data.window(10, len(data))).success
+    assert a._warm is not saved[0]
+    a.restore_warm_state(saved)
+    a.shift_warm_start(4)
+    b.shift_warm_start(4)
+    ra, rb = (solver.solve_with_fallback(x0, data.window(4, len(data))) for solver in (a, b))
+    assert ra.success and (ra.solver, ra.iterations) == (rb.solver, rb.iterations)
+    np.testing.assert_array_equal(ra.u, rb.u)
