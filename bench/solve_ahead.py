@@ -30,27 +30,34 @@ def in_process(route: str, lead_s: float) -> dict:
     s = run['summary']
     return {'mode': 'in_process', 'route': route, 'solve_ahead_s': lead_s, 'wall_s': round(wall, 2),
             'solves': len(run['solve_times_s']), 'taken_ahead': run['solves_ahead'][0],
-            'discarded_ahead': run['solves_ahead'][1], 'solve_total_s': round(float(sum(run['solve_times_s'])), 2),
+            'discarded_ahead': run['solves_ahead'][1], 'waited_at_due_s': round(run['solves_ahead'][2], 2),
+            'solve_total_s': round(float(sum(run['solve_times_s'])), 2),
             'energy_from_engine_kwh': s['energy_from_engine_kwh'], 'energy_headline_kwh': s.get('energy_headline_kwh'),
             'load': f'{load:.1f} -> {os.getloadavg()[0]:.1f}'}
 
 
-def graph(route: str, lead_s: float) -> dict:
+def graph(route: str, lead_s: float, output: str) -> dict:
     import argparse as ap
-    import tempfile
+    import pathlib
+    import re
+    import shutil
     from aux_bringup.graph import LOCKSTEP_WAIT_S, run_graph
     from bench_graph import _bag
     load = os.getloadavg()[0]
-    with tempfile.TemporaryDirectory() as tmp:
-        args = ap.Namespace(bag=str(_bag(route)), controller='optimal', solver='nlp', predictor='oracle',
-                            horizon_s=600.0, control_horizon_s=100.0, output=tmp, no_progress=True,
-                            initial_coolant_temp_degc=85.0, initial_soc=0.55, time_budget_s=None,
-                            lockstep_wait_s=LOCKSTEP_WAIT_S, param=[f'controller:solve_ahead_s:={lead_s}'], json=None)
-        summary = run_graph(args)
+    shutil.rmtree(output, ignore_errors=True)
+    args = ap.Namespace(bag=str(_bag(route)), controller='optimal', solver='nlp', predictor='oracle',
+                        horizon_s=600.0, control_horizon_s=100.0, output=output, no_progress=True,
+                        initial_coolant_temp_degc=85.0, initial_soc=0.55, time_budget_s=None,
+                        lockstep_wait_s=LOCKSTEP_WAIT_S, param=[f'controller:solve_ahead_s:={lead_s}'], json=None)
+    summary = run_graph(args)
     phases = summary.get('wall_phases_s', {})
+    logs = '\n'.join(p.read_text(errors='replace') for p in pathlib.Path(output).rglob('controller.log'))
+    ahead = re.search(r'solves started ahead: (\d+) taken, (\d+) discarded, ([0-9.]+) s waited', logs)
     return {'mode': 'graph', 'route': route, 'solve_ahead_s': lead_s, 'wall_s': round(summary['wall_s'], 2),
             **{f'{k}_s': round(v, 2) for k, v in phases.items()},
             'x_real_time': round(summary['duration_s'] / summary['wall_s'], 1),
+            'taken_discarded_waited_s': ahead.groups() if ahead else None,
+            'late_solves': logs.count('solve late'),
             'energy_from_engine_kwh': summary['energy_from_engine_kwh'],
             'load': f'{load:.1f} -> {os.getloadavg()[0]:.1f}'}
 
@@ -61,10 +68,13 @@ def main(argv=None) -> int:
     ap.add_argument('--leads', type=float, nargs='+', default=[0.0, 30.0])
     ap.add_argument('--graph', action='store_true', help='the lockstep graph instead of the in-process loop')
     ap.add_argument('--repeat', type=int, default=1, help='the leads in turn this many times')
+    ap.add_argument('--output', default='results/solve_ahead', help='graph: the results bags and logs go here')
     args = ap.parse_args(argv)
-    for _ in range(args.repeat):
+    for i in range(args.repeat):
         for lead in args.leads:
-            print(json.dumps((graph if args.graph else in_process)(args.route, lead)), flush=True)
+            row = (graph(args.route, lead, f'{args.output}/graph_{args.route}_{lead:g}_{i}') if args.graph
+                   else in_process(args.route, lead))
+            print(json.dumps(row), flush=True)
     return 0
 
 

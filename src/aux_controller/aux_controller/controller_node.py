@@ -152,9 +152,13 @@ class ControllerNode(Node):
 
     def close(self):
         """A solve started ahead is waited for and its worker thread ended (node_util.run, at shutdown)."""
-        closer = getattr(getattr(self, 'ctrl', None), 'close', None)
+        ctrl = getattr(self, 'ctrl', None)
+        closer = getattr(ctrl, 'close', None)
         if closer is not None:
             closer()
+        if getattr(ctrl, 'ahead_taken', 0) or getattr(ctrl, 'ahead_discarded', 0):
+            self.get_logger().info(f'solves started ahead: {ctrl.ahead_taken} taken, {ctrl.ahead_discarded} discarded, '
+                                   f'{ctrl.ahead_wait_s:.2f} s waited for them at their time')
 
     def _fatal(self, text):
         self.get_logger().fatal(text)

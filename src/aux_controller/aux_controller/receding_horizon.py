@@ -27,6 +27,7 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import math
+import time
 
 import numpy as np
 
@@ -112,6 +113,7 @@ class OptimalController:
         self._ahead: _Ahead | None = None
         self.ahead_taken = 0       # solves started ahead and taken at their time
         self.ahead_discarded = 0   # solves started ahead and discarded (off the plan, an input fault, ...)
+        self.ahead_wait_s = 0.0    # [s] wall time spent waiting at their time for solves started ahead
         self.reset()
 
     def reset(self) -> None:
@@ -256,7 +258,9 @@ class OptimalController:
             return None
         if (not self._input_fault and abs(t_s - ahead.due_s) < 0.5 * self.settings.problem.step_s
                 and not self._off_plan(t_s, state)):
+            t0 = time.perf_counter()
             concurrent.futures.wait([ahead.future])
+            self.ahead_wait_s += time.perf_counter() - t0
             self._ahead = None
             self.ahead_taken += 1
             return ahead
