@@ -3,6 +3,7 @@ Solving ahead (`solve_ahead_s`, doc/controller.md section 7): the in-process loo
 
     python bench/solve_ahead.py --route koblenz_trier --leads 0 10 30 60              # in-process, one line a lead
     python bench/solve_ahead.py --route koblenz_trier --graph --leads 0 30 --repeat 2   # the graph, alternating
+    python bench/solve_ahead.py --compare results/solve_ahead/route   # run_route summaries, off against on
 
 Each line: the lead, wall time, the solves (taken ahead, discarded), their total time, the energy, the load.
 """
@@ -62,6 +63,32 @@ def graph(route: str, lead_s: float, output: str) -> dict:
             'load': f'{load:.1f} -> {os.getloadavg()[0]:.1f}'}
 
 
+def compare(directory: str) -> None:
+    """A markdown table of the run_route summaries <bag>_<variant>_off.json against _on.json in directory."""
+    import glob
+    print('| bag | variant | headline off kWh | on kWh | on - off % | outside s off / on | rise max K | '
+          'flow min kg/s | gen max / rated W | buffer min / max W (limits) | buffer at limit s off / on | fallback s off / on |')
+    print('|---|---|---:|---:|---:|---|---:|---:|---|---|---|---|')
+    for off_path in sorted(glob.glob(os.path.join(directory, '*_off.json'))):
+        on_path = off_path[:-len('_off.json')] + '_on.json'
+        if not os.path.exists(on_path):
+            print(f'| {os.path.basename(off_path)} | (no run with it) |')
+            continue
+        off, on = (json.load(open(p)) for p in (off_path, on_path))
+        e, c = on['electrical'], on['coolant_side']
+        variant = e['variant']
+        bag = os.path.basename(off_path)[:-len('_off.json')].replace('_' + variant, '')
+        change = 100.0 * (on['energy_headline_kwh'] - off['energy_headline_kwh']) / off['energy_headline_kwh']
+        print(f"| {bag} | {variant} | {off['energy_headline_kwh']:.4f} | {on['energy_headline_kwh']:.4f} | "
+              f"{change:+.3f} | {off['constraint_violation_s']:g} / {on['constraint_violation_s']:g} | "
+              f"{c['rise_k']['max']:.2f} | {c['flow_kg_per_s']['min']:.2f} | "
+              f"{e['generator_power_w']['max']:.0f} / {e['generator_max_power_w']:.0f} | "
+              f"{e['buffer_power_w']['min']:.0f} / {e['buffer_power_w']['max']:.0f} "
+              f"({e['buffer_power_w']['discharge_limit']:.0f} / {e['buffer_power_w']['charge_limit']:.0f}) | "
+              f"{off['electrical']['buffer_at_power_limit_s']:g} / {e['buffer_at_power_limit_s']:g} | "
+              f"{off['fallback_s']:g} / {on['fallback_s']:g} |")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--route', default='koblenz_trier')
@@ -69,7 +96,11 @@ def main(argv=None) -> int:
     ap.add_argument('--graph', action='store_true', help='the lockstep graph instead of the in-process loop')
     ap.add_argument('--repeat', type=int, default=1, help='the leads in turn this many times')
     ap.add_argument('--output', default='results/solve_ahead', help='graph: the results bags and logs go here')
+    ap.add_argument('--compare', metavar='DIR', help='tabulate run_route summaries *_off.json against *_on.json')
     args = ap.parse_args(argv)
+    if args.compare:
+        compare(args.compare)
+        return 0
     for i in range(args.repeat):
         for lead in args.leads:
             row = (graph(args.route, lead, f'{args.output}/graph_{args.route}_{lead:g}_{i}') if args.graph
