@@ -67,7 +67,8 @@ def compare(directory: str) -> None:
     """A markdown table of the run_route summaries <bag>_<variant>_off.json against _on.json in directory."""
     import glob
     print('| bag | variant | headline off kWh | on kWh | on - off % | outside s off / on | rise max K | '
-          'flow min kg/s | gen max / rated W | buffer min / max W (limits) | buffer at limit s off / on | fallback s off / on |')
+          'flow min kg/s | gen max / rated W | buffer min / max W (limits) | buffer at limit s off / on | '
+          'fallback s off / on |')
     print('|---|---|---:|---:|---:|---|---:|---:|---|---|---|---|')
     for off_path in sorted(glob.glob(os.path.join(directory, '*_off.json'))):
         on_path = off_path[:-len('_off.json')] + '_on.json'
