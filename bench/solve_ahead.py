@@ -32,6 +32,7 @@ def in_process(route: str, lead_s: float) -> dict:
     return {'mode': 'in_process', 'route': route, 'solve_ahead_s': lead_s, 'wall_s': round(wall, 2),
             'solves': len(run['solve_times_s']), 'taken_ahead': run['solves_ahead'][0],
             'discarded_ahead': run['solves_ahead'][1], 'waited_at_due_s': round(run['solves_ahead'][2], 2),
+            'solving_ahead_s': round(run['solves_ahead'][3], 2),
             'solve_total_s': round(float(sum(run['solve_times_s'])), 2),
             'energy_from_engine_kwh': s['energy_from_engine_kwh'], 'energy_headline_kwh': s.get('energy_headline_kwh'),
             'load': f'{load:.1f} -> {os.getloadavg()[0]:.1f}'}
@@ -53,11 +54,12 @@ def graph(route: str, lead_s: float, output: str) -> dict:
     summary = run_graph(args)
     phases = summary.get('wall_phases_s', {})
     logs = '\n'.join(p.read_text(errors='replace') for p in pathlib.Path(output).rglob('controller.log'))
-    ahead = re.search(r'solves started ahead: (\d+) taken, (\d+) discarded, ([0-9.]+) s waited', logs)
+    ahead = re.search(r'solves started ahead: (\d+) taken, (\d+) discarded, ([0-9.]+) s waited[^,]*'
+                      r'(?:, ([0-9.]+) s of)?', logs)
     return {'mode': 'graph', 'route': route, 'solve_ahead_s': lead_s, 'wall_s': round(summary['wall_s'], 2),
             **{f'{k}_s': round(v, 2) for k, v in phases.items()},
             'x_real_time': round(summary['duration_s'] / summary['wall_s'], 1),
-            'taken_discarded_waited_s': ahead.groups() if ahead else None,
+            'taken_discarded_waited_s_solving_s': ahead.groups() if ahead else None,
             'late_solves': logs.count('solve late'),
             'energy_from_engine_kwh': summary['energy_from_engine_kwh'],
             'load': f'{load:.1f} -> {os.getloadavg()[0]:.1f}'}

@@ -281,3 +281,20 @@ def test_help_lists_every_parameter_with_its_default():
     assert 'command_timeout_s (default 1.5; a floating-point number (with a decimal point) in [0.1, 600.0] s)' \
         in proc.stdout
     assert "drive_variant (default 'electric'; one of electric, mechanical, read-only)" in proc.stdout
+
+
+def test_solving_ahead_sets_the_thread_switch_interval_and_the_node_closes_its_worker(ros_context):
+    import sys
+    was = sys.getswitchinterval()
+    try:
+        sys.setswitchinterval(0.005)
+        c = controller(ros_context)   # solve_ahead_s 0 (controller.yaml): the interpreter's interval stays
+        assert sys.getswitchinterval() == pytest.approx(0.005)
+        assert c.set_parameters([Parameter('solve_ahead_s', value=30.0)])[0].successful
+        assert c.ctrl.settings.supervision.solve_ahead_s == 30.0
+        assert sys.getswitchinterval() == pytest.approx(0.0005)
+        c.close()
+        assert c.ctrl._pool is None and c.ctrl._ahead is None
+        c.destroy_node()
+    finally:
+        sys.setswitchinterval(was)

@@ -411,7 +411,7 @@ def run_closed_loop(road: RoadData, controller_name: str, settings: ControllerSe
             'initial_state': (coolant0, soc0), 'solve_times_s': run['solve_times_s'],
             'bound': getattr(ctrl, 'bound', None),
             'solves_ahead': (getattr(ctrl, 'ahead_taken', 0), getattr(ctrl, 'ahead_discarded', 0),
-                             getattr(ctrl, 'ahead_wait_s', 0.0))}
+                             getattr(ctrl, 'ahead_wait_s', 0.0), getattr(ctrl, 'ahead_solve_s', 0.0))}
 
 
 def coolant_side_series(outputs: dict, plant) -> dict | None:

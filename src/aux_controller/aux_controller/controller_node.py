@@ -40,6 +40,9 @@ NODE_PARAMETERS = (
               'latest expected prediction)', 's', (0.1, 3600.0)),
     ParamSpec('plan_ahead_s', 10.0, 'length of the plan sent with each command, so the plant bridges lost commands '
               '(0: no plan)', 's', (0.0, 600.0)),
+    ParamSpec('solve_ahead_switch_interval_s', 0.0005, "with solve_ahead_s > 0: the interpreter's thread switch "
+              'interval (sys.setswitchinterval; Python: 0.005), the longest a callback waits for the solve thread '
+              '(measured: doc/controller.md 7)', 's', (1e-6, 0.1), read_only=True),
     ParamSpec('fault_kind', 'none', 'fault injection for tests: solves fail or are late',
               choices=('none', 'fail', 'slow'), read_only=True),
     ParamSpec('fault_from_s', 0.0, 'route time the injected fault starts', 's', read_only=True),
@@ -118,6 +121,7 @@ class ControllerNode(Node):
         self.ambient_degc = 20.0   # PlantSnapshot's ambient until the first prediction
         # (state msg, stamp) of a due solve waiting for its prediction (lockstep)
         self.gate = LockstepGate(self, self._process)
+        self._switch_interval()
         on_parameter_change(self, NODE_PARAMETERS + self.setting_specs, self._check_change, self._apply_change)
         for line in self.settings_not_as_set:
             self.get_logger().warning(f'parameter {line}')
@@ -148,7 +152,13 @@ class ControllerNode(Node):
             self.settings = self.settings.replace(**{k: v for k, v in changes.items()
                                                      if k in {s.name for s in self.setting_specs}})
             self.ctrl.change_supervision(self.settings)
+            self._switch_interval()
             self.get_logger().info('settings changed: ' + ', '.join(f'{k}={v}' for k, v in changes.items()))
+
+    def _switch_interval(self):
+        """Solving ahead: a short thread switch interval, so the solve thread's Python holds up no callback long."""
+        if self.kind == 'optimal' and self.settings.supervision.solve_ahead_s > 0:
+            sys.setswitchinterval(self.get_parameter('solve_ahead_switch_interval_s').value)
 
     def close(self):
         """A solve started ahead is waited for and its worker thread ended (node_util.run, at shutdown)."""
@@ -158,7 +168,8 @@ class ControllerNode(Node):
             closer()
         if getattr(ctrl, 'ahead_taken', 0) or getattr(ctrl, 'ahead_discarded', 0):
             self.get_logger().info(f'solves started ahead: {ctrl.ahead_taken} taken, {ctrl.ahead_discarded} discarded, '
-                                   f'{ctrl.ahead_wait_s:.2f} s waited for them at their time')
+                                   f'{ctrl.ahead_wait_s:.2f} s waited for them at their time, '
+                                   f'{ctrl.ahead_solve_s:.2f} s of solving')
 
     def _fatal(self, text):
         self.get_logger().fatal(text)

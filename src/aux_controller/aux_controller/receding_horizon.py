@@ -114,6 +114,7 @@ class OptimalController:
         self.ahead_taken = 0       # solves started ahead and taken at their time
         self.ahead_discarded = 0   # solves started ahead and discarded (off the plan, an input fault, ...)
         self.ahead_wait_s = 0.0    # [s] wall time spent waiting at their time for solves started ahead
+        self.ahead_solve_s = 0.0   # [s] the solve time of those taken (what waiting for each at its time would cost)
         self.reset()
 
     def reset(self) -> None:
@@ -261,6 +262,7 @@ class OptimalController:
             t0 = time.perf_counter()
             concurrent.futures.wait([ahead.future])
             self.ahead_wait_s += time.perf_counter() - t0
+            self.ahead_solve_s += ahead.future.result().solve_time_s
             self._ahead = None
             self.ahead_taken += 1
             return ahead

@@ -123,6 +123,7 @@ def test_the_solve_starts_lead_seconds_ahead_from_the_plans_state_and_is_taken_a
     ctrl.update(30.0, _snap(30.0, *_on_plan(ctrl, 30.0)), _pred(30.0, ambient_degc=20.0))
     assert len(solver.solves) == 2 and len(ctrl.solve_times_s) == 2   # taken, not solved again
     assert ctrl._plan_start_s == 30.0 and ctrl.ahead_taken == 1 and ctrl.ahead_discarded == 0
+    assert ctrl.ahead_solve_s == pytest.approx(1e-3)   # the solve's own time, counted as taken
     np.testing.assert_array_equal(ctrl._plan_x, ctrl.last_result.x)
     assert ctrl._next_solve_s == 50.0
 
