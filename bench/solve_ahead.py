@@ -38,7 +38,7 @@ def in_process(route: str, lead_s: float) -> dict:
             'load': f'{load:.1f} -> {os.getloadavg()[0]:.1f}'}
 
 
-def graph(route: str, lead_s: float, output: str) -> dict:
+def graph(route: str, lead_s: float, output: str, switch_interval_s: float | None = None) -> dict:
     import argparse as ap
     import pathlib
     import re
@@ -51,6 +51,8 @@ def graph(route: str, lead_s: float, output: str) -> dict:
                         horizon_s=600.0, control_horizon_s=100.0, output=output, no_progress=True,
                         initial_coolant_temp_degc=85.0, initial_soc=0.55, time_budget_s=None,
                         lockstep_wait_s=LOCKSTEP_WAIT_S, param=[f'controller:solve_ahead_s:={lead_s}'], json=None)
+    if switch_interval_s is not None:
+        args.param.append(f'controller:solve_ahead_switch_interval_s:={switch_interval_s}')
     summary = run_graph(args)
     phases = summary.get('wall_phases_s', {})
     logs = '\n'.join(p.read_text(errors='replace') for p in pathlib.Path(output).rglob('controller.log'))
@@ -99,6 +101,8 @@ def main(argv=None) -> int:
     ap.add_argument('--graph', action='store_true', help='the lockstep graph instead of the in-process loop')
     ap.add_argument('--repeat', type=int, default=1, help='the leads in turn this many times')
     ap.add_argument('--output', default='results/solve_ahead', help='graph: the results bags and logs go here')
+    ap.add_argument('--switch-interval-s', type=float, default=None,
+                    help="graph: the controller node's solve_ahead_switch_interval_s (default: the node's)")
     ap.add_argument('--compare', metavar='DIR', help='tabulate run_route summaries *_off.json against *_on.json')
     args = ap.parse_args(argv)
     if args.compare:
@@ -106,7 +110,8 @@ def main(argv=None) -> int:
         return 0
     for i in range(args.repeat):
         for lead in args.leads:
-            row = (graph(args.route, lead, f'{args.output}/graph_{args.route}_{lead:g}_{i}') if args.graph
+            row = (graph(args.route, lead, f'{args.output}/graph_{args.route}_{lead:g}_{i}', args.switch_interval_s)
+                   if args.graph
                    else in_process(args.route, lead))
             print(json.dumps(row), flush=True)
     return 0
