@@ -1,6 +1,8 @@
 """
 Road and results bags: rosbag2 MCAP (metadata version 9) through the rosbags library.
 
+The results writer's segments and its merged file go through the ``mcap`` library.
+
 The aux_msgs types are registered from the interface package's own ``.msg`` files, so bags and
 interfaces cannot drift. Pure Python: no rclpy.
 """
@@ -269,6 +271,32 @@ def aux_command(store, header, pump_speed: float, fan_speed: float, generator_po
         plan_generator_power=u[:, 2].copy())
 
 
+def _qos_text(dumped) -> str:
+    """Offered QoS profiles (as dump_qos_v9 gives them) as a channel's metadata text, as rosbags writes it."""
+    from io import StringIO
+    if isinstance(dumped, str):
+        return dumped
+    from ruamel.yaml import YAML
+    stream, yaml = StringIO(), YAML(typ='safe')
+    yaml.default_flow_style = False
+    yaml.dump(dumped, stream)
+    return stream.getvalue().strip()
+
+
+def _sorted_keys(value):
+    """Mappings with their keys in sorted order, at every depth (the order rosbags' YAML has)."""
+    if isinstance(value, dict):
+        return {key: _sorted_keys(value[key]) for key in sorted(value)}
+    if isinstance(value, list):
+        return [_sorted_keys(v) for v in value]
+    return value
+
+
+def _library() -> str:
+    from importlib.metadata import version
+    return f'aux_common.bagio, mcap-{version("mcap")}'
+
+
 class SegmentedBagWriter:
     """
     A rosbag2 MCAP bag written as a series of closed files, so a crash loses little.
@@ -277,8 +305,11 @@ class SegmentedBagWriter:
     ``flush()``) the segment is closed, its ``.mcap`` moved into the bag directory and the bag's
     ``metadata.yaml`` rewritten to list every closed file (a split bag, as rosbag2 writes with
     ``--max-bag-duration``). After a clean ``close()`` everything is in the bag; after SIGKILL,
-    every closed segment is readable and at most one flush interval of messages is lost.
-    Raw CDR bytes are written as received (no re-encoding).
+    every closed segment is readable and at most one flush interval of messages is lost (the open one is
+    a ``.NAME_K.mcap.part`` file, left behind). Raw CDR bytes are written as received (no re-encoding).
+    Segments are written with the ``mcap`` library, with what rosbags' rosbag2 Writer puts in a file
+    (schemas, channels with their offered QoS, the rosbag2 record, metadata); rosbags' Writer spent most
+    of a flush in YAML (doc/architecture.md, "The recorder's flushes").
     """
 
     def __init__(self, path: str | os.PathLike, flush_interval_s: float = 1.0, overwrite: bool = False):
@@ -298,7 +329,9 @@ class SegmentedBagWriter:
         self._topics: dict[str, tuple[str, bool]] = {}
         self._closed: list[dict] = []
         self._writer = None
-        self._conns: dict[str, object] = {}
+        self._conns: dict[str, int] = {}
+        self._records: dict[str, dict] = {}
+        self._file = None
         self._segment_index = 0
         self._segment_count = 0
         self._last_flush = time.monotonic()
@@ -312,31 +345,53 @@ class SegmentedBagWriter:
             self._topics[topic] = (msgtype, latched, msgdef)
             self.counts[topic] = 0
 
+    def _topic_record(self, topic: str) -> dict:
+        """What a segment records of a topic, worked out once per bag (rosbags' add_connection does it per file)."""
+        record = self._records.get(topic)
+        if record is None:
+            from rosbags.rosbag2.metadata import dump_qos_v9
+            msgtype, latched, msgdef = self._topics[topic]
+            if msgdef is None:
+                text, _ = self.store.generate_msgdef(msgtype, ros_version=2)
+                msgdef = (text, self.store.hash_rihs01(msgtype))
+            record = {'msgtype': msgtype, 'msgdef': msgdef[0], 'rihs01': msgdef[1],
+                      'encoding': 'ros2idl' if msgdef[0].startswith('=' * 80 + '\nIDL: ') else 'ros2msg',
+                      'qos_profiles': dump_qos_v9(list(offered_qos(topic, latched)))}
+            record['qos'] = _qos_text(record['qos_profiles'])
+            self._records[topic] = record
+        return record
+
     def _open_segment(self):
-        seg_dir = self.path / f'.segment_{self._segment_index:05d}'
-        self._writer = Writer(seg_dir, version=9, storage_plugin=StoragePlugin.MCAP)
-        self._writer.open()
-        self._conns = {}
+        from mcap.writer import CompressionType, Writer as McapWriter
+        self._file = open(self.path / f'.{self.path.name}_{self._segment_index}.mcap.part', 'xb')
+        self._writer = McapWriter(self._file, compression=CompressionType.NONE)
+        self._writer.start(profile='ros2', library=_library())
+        self._conns, self._schemas, self._seg_counts = {}, {}, {}
+        self._seg_start, self._seg_end = 2 ** 63 - 1, 0
         self._segment_count = 0
 
     def _conn(self, topic):
         conn = self._conns.get(topic)
         if conn is None:
-            msgtype, latched, msgdef = self._topics[topic]
-            qos = offered_qos(topic, latched)
-            if msgdef is not None:
-                conn = self._writer.add_connection(topic, msgtype, msgdef=msgdef[0], rihs01=msgdef[1],
-                                                   offered_qos_profiles=qos)
-            else:
-                conn = self._writer.add_connection(topic, msgtype, typestore=self.store, offered_qos_profiles=qos)
-            self._conns[topic] = conn
+            record = self._topic_record(topic)
+            sid = self._schemas.get(record['msgtype'])
+            if sid is None:
+                sid = self._schemas[record['msgtype']] = self._writer.register_schema(
+                    record['msgtype'], record['encoding'], record['msgdef'].encode())
+            conn = self._conns[topic] = self._writer.register_channel(
+                topic, 'cdr', sid, {'offered_qos_profiles': record['qos']})
+            self._seg_counts[topic] = 0
         return conn
 
     def write_raw(self, topic: str, stamp_ns: int, data: bytes) -> None:
         topic = qualified(topic)
         if self._writer is None:
             self._open_segment()
-        self._writer.write(self._conn(topic), int(stamp_ns), data)
+        stamp_ns = int(stamp_ns)
+        self._writer.add_message(self._conn(topic), stamp_ns, data, stamp_ns, 0)
+        self._seg_counts[topic] += 1
+        self._seg_start = min(self._seg_start, stamp_ns)
+        self._seg_end = max(self._seg_end, stamp_ns)
         self.counts[topic] += 1
         self._segment_count += 1
         if self._time.monotonic() - self._last_flush >= self.flush_interval_s:
@@ -351,20 +406,30 @@ class SegmentedBagWriter:
         self._last_flush = self._time.monotonic()
         if self._writer is None:
             return
-        self._writer.close()
-        self._writer = None
-        seg_dir = self.path / f'.segment_{self._segment_index:05d}'
-        loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
-        meta = yaml.load((seg_dir / 'metadata.yaml').read_text(), Loader=loader)['rosbag2_bagfile_information']
-        (src,) = meta['relative_file_paths']
         name = f'{self.path.name}_{self._segment_index}.mcap'
-        (seg_dir / src).rename(self.path / name)
-        (seg_dir / 'metadata.yaml').unlink()
-        seg_dir.rmdir()
-        meta['relative_file_paths'] = [name]
-        for entry in meta.get('files', []):
-            entry['path'] = name
-        self._closed.append(meta)
+        duration, count = max(0, self._seg_end - self._seg_start), self._segment_count
+        # The segment's rosbag2 metadata, field for field as rosbags' Writer.close writes it.
+        info = {'version': 9, 'storage_identifier': 'mcap', 'relative_file_paths': [name],
+                'duration': {'nanoseconds': duration}, 'starting_time': {'nanoseconds_since_epoch': self._seg_start},
+                'message_count': count,
+                'topics_with_message_count': [
+                    {'topic_metadata': {'name': topic, 'type': self._records[topic]['msgtype'],
+                                        'serialization_format': 'cdr',
+                                        'offered_qos_profiles': self._records[topic]['qos_profiles'],
+                                        'type_description_hash': self._records[topic]['rihs01']},
+                     'message_count': n} for topic, n in self._seg_counts.items()],
+                'compression_format': '', 'compression_mode': '',
+                'files': [{'path': name, 'starting_time': {'nanoseconds_since_epoch': self._seg_start},
+                           'duration': {'nanoseconds': duration}, 'message_count': count}],
+                'custom_data': None, 'ros_distro': 'rosbags'}
+        info = _sorted_keys(info)
+        dumper = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
+        self._writer.add_metadata('rosbag2', {'serialized_metadata': yaml.dump(info, Dumper=dumper).strip()})
+        self._writer.finish()
+        self._file.close()
+        pathlib.Path(self._file.name).rename(self.path / name)
+        self._writer = self._file = None
+        self._closed.append(info)
         self._segment_index += 1
         self._write_metadata()
 

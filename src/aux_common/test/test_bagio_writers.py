@@ -104,7 +104,7 @@ def test_without_consolidation_the_segments_stay_and_the_metadata_lists_them_all
     # 1000 ns (the first message) to 5000 ns (the last)
     assert info['starting_time']['nanoseconds_since_epoch'] == 1_000 and info['duration']['nanoseconds'] == 4_000
     assert len(messages(path)) == 7
-    assert chunk_compressions(path / 'run_0.mcap') != {'zstd'}   # not finished: rosbags' own chunks
+    assert chunk_compressions(path / 'run_0.mcap') != {'zstd'}   # not finished: the segment's uncompressed chunks
 
 
 def test_one_segment_is_finished_but_not_merged_and_an_empty_bag_has_empty_metadata(tmp_path):
@@ -306,3 +306,69 @@ def test_the_merge_orders_by_log_time_across_segments_and_keeps_arrival_order_in
         (record,) = list(reader.iter_metadata())   # the file's own rosbag2 record names the file itself
         assert yaml.safe_load(record.metadata['serialized_metadata'])['relative_file_paths'] == ['lag_0.mcap']
         assert sorted(ch.topic for ch in reader.get_summary().channels.values()) == ['/clock', '/late']
+
+
+def _mcap_content(path):
+    """A file's header profile, schemas, channels, metadata records and messages, by value (not by id)."""
+    with open(path, 'rb') as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        schemas = sorted((s.name, s.encoding, bytes(s.data)) for s in summary.schemas.values())
+        channels = sorted((c.topic, c.message_encoding, summary.schemas[c.schema_id].name,
+                           tuple(sorted(c.metadata.items()))) for c in summary.channels.values())
+        records = {r.name: dict(r.metadata) for r in reader.iter_metadata()}
+        msgs = [(c.topic, m.log_time, m.publish_time, m.sequence, bytes(m.data))
+                for _, c, m in reader.iter_messages(log_time_order=False)]
+        return reader.get_header().profile, schemas, channels, records, msgs
+
+
+def test_a_segment_holds_what_rosbags_own_writer_writes_for_the_same_messages(tmp_path):
+    """
+    A segment carries what rosbags' Writer writes for the same messages.
+
+    The segments are written with the mcap library (rosbags' Writer spends most of a flush in YAML); each must
+    carry what rosbags' rosbag2 Writer writes: its metadata (counts, times, every topic's QoS and hash), the
+    schemas, the channels with their offered QoS text, the messages with their times, and its rosbag2 record.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    mine = tmp_path / 'mine'
+    w = bagio.SegmentedBagWriter(mine)
+    w.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
+    w.add_topic('test/text', 'std_msgs/msg/String')
+    w.add_topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', latched=True)
+    texts = [bytes(STORE.serialize_cdr(STORE.types['std_msgs/msg/String'](data=f't{k}'), 'std_msgs/msg/String'))
+             for k in range(3)]
+    sent = [('/clock', 2_000, clock_cdr(2)), ('/test/text', 500, texts[0]), ('/clock', 1_000, clock_cdr(1)),
+            ('/test/text', 3_000, texts[1]), ('/clock', 3_000, clock_cdr(3)), ('/test/text', 9_000, texts[2])]
+    for topic, t, raw in sent:
+        w.write_raw(topic, t, raw)
+    w.close(consolidate=False)
+    theirs = tmp_path / 'theirs'
+    with Writer(theirs, version=9, storage_plugin=StoragePlugin.MCAP) as ref:
+        conns = {}
+        for topic, t, raw in sent:
+            if topic not in conns:
+                msgtype = {'/clock': 'rosgraph_msgs/msg/Clock', '/test/text': 'std_msgs/msg/String'}[topic]
+                conns[topic] = ref.add_connection(topic, msgtype, typestore=STORE,
+                                                  offered_qos_profiles=bagio.offered_qos(topic))
+            ref.write(conns[topic], t, raw)
+    a, b = meta(mine), meta(theirs)
+    assert a['relative_file_paths'] == ['mine_0.mcap'] and b['relative_file_paths'] == ['theirs.mcap']
+    for info in (a, b):
+        info.pop('relative_file_paths')
+        for f in info['files']:
+            f.pop('path')
+    a.pop('ros_distro')
+    b.pop('ros_distro')
+    assert a == b
+    assert a['message_count'] == 6 and a['starting_time']['nanoseconds_since_epoch'] == 500
+    assert a['duration']['nanoseconds'] == 8_500
+    mine_file, theirs_file = _mcap_content(mine / 'mine_0.mcap'), _mcap_content(theirs / 'theirs.mcap')
+    assert mine_file[:3] == theirs_file[:3] and mine_file[4] == theirs_file[4]
+    ours, rosbags_record = (yaml.safe_load(c[3]['rosbag2']['serialized_metadata']) for c in (mine_file, theirs_file))
+    for info in (ours, rosbags_record):
+        info.pop('relative_file_paths')
+        for f in info['files']:
+            f.pop('path')
+    assert ours == rosbags_record
+    assert not list(mine.glob('.*'))   # no temporary left after a flush
