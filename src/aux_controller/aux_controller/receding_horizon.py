@@ -271,7 +271,7 @@ class OptimalController:
 
     def _drop_ahead(self) -> None:
         """Wait for a solve started ahead, if any, and discard it: the solver's warm state as before it."""
-        ahead = getattr(self, '_ahead', None)
+        ahead = self._ahead
         if ahead is None:
             return
         concurrent.futures.wait([ahead.future])
