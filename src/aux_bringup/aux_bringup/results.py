@@ -199,8 +199,8 @@ def software_version() -> str:
 def run_provenance(road_bag=None, route=None) -> dict:
     """What a summary names besides the figures: the route (name, length), the software version."""
     if route is None and road_bag is not None:
-        from aux_common.road_bag import read_road_bag
-        route = read_road_bag(road_bag).route
+        from aux_common.road_bag import read_route_profile
+        route = read_route_profile(road_bag)
     out = {'software_version': software_version()}
     if route is not None:
         out.update(route=route.name, route_length_km=float(route.distance_m[-1] - route.distance_m[0]) / 1e3)

@@ -216,6 +216,29 @@ def read_vehicle_topics(path, topics=None) -> tuple[list, dict[int, float], list
     return states, loads, fixes, profile
 
 
+def _route(path, profile):
+    """The route of a route/profile message (None for None); BagError naming the bag for a bad profile."""
+    if profile is None:
+        return None
+    try:
+        return route_from_profile(profile.name, profile.distance_m, profile.altitude_m, profile.grade,
+                                  profile.speed_limit_mps, profile.stop_duration_s, profile.latitude_deg,
+                                  profile.longitude_deg)
+    except RouteProfileError as exc:
+        raise BagError(f'{path}: {exc}') from None
+
+
+def read_route_profile(path):
+    """
+    The route of a road bag's route/profile message, read alone (None when the bag has none).
+
+    The same route as ``read_road_bag(path).route``, without decoding the vehicle states and fixes; BagError
+    for a bag that cannot be read or a bad profile.
+    """
+    path = pathlib.Path(path)
+    return _route(path, read_vehicle_topics(path, ['route/profile'])[3])
+
+
 def read_road_bag(path, require_route: bool = False, with_fixes: bool = True) -> RoadBag:
     """
     The route profile, vehicle states (+ v4 from the external variables) and GPS fixes of a road bag.
@@ -243,14 +266,7 @@ def read_road_bag(path, require_route: bool = False, with_fixes: bool = True) ->
             cols[field] = np.array([getattr(m, field) for m in states], dtype=float)
     cols['electrical_load_w'] = np.array([loads.get(int(s), np.nan) for s in stamps], dtype=float)
     check_finite_columns(path, 'vehicle/state', cols, allow_nan=UNKNOWN_ALLOWED)
-    route = None
-    if profile is not None:
-        try:
-            route = route_from_profile(profile.name, profile.distance_m, profile.altitude_m, profile.grade,
-                                       profile.speed_limit_mps, profile.stop_duration_s, profile.latitude_deg,
-                                       profile.longitude_deg)
-        except RouteProfileError as exc:
-            raise BagError(f'{path}: {exc}') from None
+    route = _route(path, profile)
     name = route.name if route is not None and route.name else path.name
     trace = VehicleTrace(route_name=name, brake_power_w=np.full(len(states), np.nan), **cols)
     offset = float(np.median(stamps * 1e-9 - cols['time_s'])) if len(stamps) else 0.0

@@ -70,3 +70,17 @@ def test_read_road_bag_without_fixes_has_the_same_trace_and_route(tmp_path):
     assert np.array_equal(bag.stamps_ns, full.stamps_ns) and bag.stamp_offset_s == full.stamp_offset_s
     assert np.array_equal(bag.route.distance_m, route.distance_m)
     assert len(full.fix_time_s) == 19 and len(bag.fix_time_s) == 0 and len(bag.fix_latitude_deg) == 0
+
+
+def test_the_route_profile_read_alone_is_the_route_of_the_whole_bag(tmp_path):
+    from aux_common.road_bag import read_route_profile
+    route = synthetic.straight_route(length_m=5000.0)
+    write_bag(tmp_path / 'bag', route)
+    alone, full = read_route_profile(tmp_path / 'bag'), read_road_bag(tmp_path / 'bag').route
+    assert alone.name == full.name == 'straight'
+    for field in ('distance_m', 'altitude_m', 'grade', 'speed_limit_mps', 'latitude_deg', 'longitude_deg'):
+        assert np.array_equal(getattr(alone, field), getattr(full, field)), field
+    write_bag(tmp_path / 'bare', route, with_profile=False)
+    assert read_route_profile(tmp_path / 'bare') is None
+    with pytest.raises(BagError, match='not a rosbag2 bag'):
+        read_route_profile(tmp_path / 'nothing')
