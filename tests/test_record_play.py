@@ -170,3 +170,31 @@ def test_signals_during_flushes_never_break_the_bag(tmp_path):
         reported = text.split('[record] ')[-1]
         assert f"/vehicle/state={len(got['vehicle/state'])}" in reported, (reported, {t: len(v) for t,
                                                                                       v in got.items()})
+
+
+@pytest.mark.parametrize('lagging_period_s, late', [(5.0, 0), (0.0, 1)], ids=['player knows the period', 'not'])
+def test_a_recorder_reporting_every_5_s_paces_a_lockstep_player(tmp_path, lagging_period_s, late):
+    """
+    With --progress-period-s 5 the recorder reports its progress once per 5 s of the states' time (80 states: at
+    0, 5, ..., 75 s), which paces a lockstep player that lets it lag; at the end the player waits for the last
+    step less the period it is told (79 - 5 s: in time), and without it for 79 s, which never comes (one late
+    answer after its timeout). Every message is recorded either way.
+    """
+    src = tmp_path / 'road'
+    counts = write_plumbing_bag(src, n_steps=80)['messages']
+    rec = start_recorder(tmp_path / 'rec', '--progress-period-s', '5')
+    try:
+        play = subprocess.run(['ros2', 'run', 'aux_bringup', 'play', str(src), '--lockstep',
+                               '--answer-topics', 'recorder/progress', '--lagging-topics', 'recorder/progress',
+                               '--max-lag-steps', '20', '--lagging-period-s', str(lagging_period_s),
+                               '--answer-timeout-s', '0.3', '--wait-topics', *TOPICS, '--wait-subscribers', '1'],
+                              capture_output=True, text=True, timeout=90)
+        assert play.returncode == 0, play.stderr
+        assert f', {late} late answers' in play.stdout, play.stdout
+        time.sleep(0.5)
+    finally:
+        rec.send_signal(signal.SIGINT)
+        out, _ = rec.communicate(timeout=20)
+    assert rec.returncode == 0, out
+    got = raw_messages(tmp_path / 'rec')
+    assert {t: len(got.get(t, [])) for t in TOPICS} == {t: counts[t] for t in TOPICS}

@@ -29,6 +29,7 @@ class GraphError(Exception):
 
 
 LOCKSTEP_WAIT_S = 10.0
+PROGRESS_PERIOD_S = 10.0   # [s of the route] how often the nodes off the critical path report their progress
 
 
 def controller_changes(args) -> dict:
@@ -89,12 +90,15 @@ def node_commands(args, bag, out_bag):
                   '-p', 'wait_for_subscribers:=[controller/command=3,controller/status=1]']
     if args.time_budget_s is not None:
         controller += ['-p', f'time_budget_s:={float(args.time_budget_s)}']
+    # The recorder is off the critical path: it tells the player its progress once per PROGRESS_PERIOD_S of
+    # the route, not every step (messages cost CPU the two cores share; doc/architecture.md, "Where the cores go").
     recorder = ['ros2', 'run', 'aux_bringup', 'record', '--output', str(out_bag), '--topics', *RESULT_TOPICS,
-                *ros]
+                '--progress-period-s', str(PROGRESS_PERIOD_S), *ros]
     player = ['ros2', 'run', 'aux_bringup', 'play', str(bag), '--lockstep', '--progress',
               '--answer-timeout-s', str(3.0 * wait_s),
               '--answer-topics', 'plant/state', 'controller/command',
               '--lagging-topics', 'predictor/progress', 'recorder/progress', '--max-lag-steps', '200',
+              '--lagging-period-s', str(PROGRESS_PERIOD_S),
               '--wait-topics', 'vehicle/state=3', 'gps/fix=1', '--wait-timeout-s', '120']
     out = {'recorder': recorder, 'plant': plant, 'predictor': predictor, 'controller': controller, 'player': player}
     for spec in getattr(args, 'param', None) or []:

@@ -103,7 +103,7 @@ def wait_counts(wait_topics, wait_count: int) -> dict[str, int]:
 
 class Player(Node):
     def __init__(self, steps, types, rate, lockstep, answer_topics, wait: dict[str, int], wait_timeout_s,
-                 answer_timeout_s, lagging_topics=(), max_lag_steps=0, **kwargs):
+                 answer_timeout_s, lagging_topics=(), max_lag_steps=0, lagging_period_s=0.0, **kwargs):
         super().__init__('player', **kwargs)
         from rosgraph_msgs.msg import Clock
         self._Clock = Clock
@@ -119,6 +119,9 @@ class Player(Node):
         # Topics off the critical path (the recorder, the predictor between the controller's solves) may
         # answer up to max_lag_steps behind; their queues (depth 10000) hold the difference.
         self.lag = {t: int(max_lag_steps) for t in lagging_topics}
+        # They may answer only once per lagging_period_s of the bag's time: at the end they are waited for up
+        # to the last step less that.
+        self.lagging_period_ns = int(round(lagging_period_s * 1e9))
         self._subs = []
         if lockstep:
             for topic in list(answer_topics) + [t for t in lagging_topics if t not in answer_topics]:
@@ -187,8 +190,10 @@ class Player(Node):
                 trace.add('step', '', t_ns, t_step, trace.clock())
             if progress is not None:
                 progress(i + 1, len(self.steps), t_ns - t0)
-        if self.lockstep and self.lag:   # the lagging topics catch up with the last step
-            self._await(executor, {k: self.steps[-1][0] for k in self.answered}, 10.0 * self.answer_timeout_s)
+        if self.lockstep and self.lag:   # the lagging topics catch up with the last step (less their period)
+            last = self.steps[-1][0]
+            self._await(executor, {k: last - (self.lagging_period_ns if k in self.lag else 0) for k in self.answered},
+                        10.0 * self.answer_timeout_s)
         self.spin_for(executor, 0.2)
 
     def _await(self, executor, due_ns: dict, timeout_s: float | None = None):
@@ -231,10 +236,15 @@ def main(argv=None):
                              '(e.g. recorder/progress)')
     parser.add_argument('--max-lag-steps', type=int, default=200,
                         help='lockstep: how many steps the --lagging-topics may fall behind (default 200)')
+    parser.add_argument('--lagging-period-s', type=float, default=0.0,
+                        help='lockstep: the --lagging-topics answer at least once per this much bag time; the '
+                             'last step waits for them up to its stamp less this [s] (default 0)')
     parser.add_argument('--progress', action='store_true', help='print progress lines')
     args = parser.parse_args(argv)
     if not args.lockstep and not args.rate > 0:
         parser.error(f'--rate must be > 0, got {args.rate}')
+    if not 0.0 <= args.lagging_period_s < float('inf'):
+        parser.error(f'--lagging-period-s must be a finite number >= 0, got {args.lagging_period_s}')
     from aux_common.node_util import executor_choice, install_hop_trace, make_executor, ParameterError
     startup_mark('imported')
     try:
@@ -257,7 +267,7 @@ def main(argv=None):
     rc = 0
     try:
         node = Player(steps, types, args.rate, args.lockstep, args.answer_topics, wait, args.wait_timeout_s,
-                      args.answer_timeout_s, args.lagging_topics, max(args.max_lag_steps, 0))
+                      args.answer_timeout_s, args.lagging_topics, max(args.max_lag_steps, 0), args.lagging_period_s)
         startup_mark('constructed')
         node.hop_trace = install_hop_trace(node)
         executor = make_executor()

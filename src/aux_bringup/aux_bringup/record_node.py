@@ -20,7 +20,8 @@ DEFAULT_TOPICS = [t for t in GRAPH_TOPICS if t != '/clock']
 
 class Recorder(Node):
 
-    def __init__(self, output: str, topics: list[str], flush_interval_s: float, overwrite: bool, **kwargs):
+    def __init__(self, output: str, topics: list[str], flush_interval_s: float, overwrite: bool,
+                 progress_period_s: float = 0.0, **kwargs):
         super().__init__('recorder', **kwargs)
         self.writer = bagio.SegmentedBagWriter(output, flush_interval_s=flush_interval_s, overwrite=overwrite)
         self._subs = []
@@ -37,9 +38,12 @@ class Recorder(Node):
         from rclpy.clock import Clock, ClockType
         self._flusher = self.create_timer(flush_interval_s, self.writer.flush,
                                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        # Lockstep progress: the stamp of the last vehicle state written (the player can wait for it).
+        # Lockstep progress: the stamp of the last vehicle state written (the player can wait for it), once
+        # every progress_period_s of the states' time (0: every state; doc/architecture.md, "Where the cores go").
         from std_msgs.msg import Header
         self._Header = Header
+        self._progress_period_ns = int(round(progress_period_s * 1e9))
+        self._last_progress_ns = None
         self.progress_pub = self.create_publisher(Header, 'recorder/progress', QOS_STREAM)
         self.get_logger().info(f'recording {len(topics)} topics into {output}')
 
@@ -53,7 +57,9 @@ class Recorder(Node):
             if t_ns is None:
                 t_ns = self.get_clock().now().nanoseconds
             self.writer.write_raw(_topic, t_ns, raw)
-            if _topic == '/vehicle/state':
+            if _topic == '/vehicle/state' and (self._last_progress_ns is None
+                                               or t_ns - self._last_progress_ns >= self._progress_period_ns):
+                self._last_progress_ns = t_ns
                 self.progress_pub.publish(self._Header(stamp=rclpy.time.Time(nanoseconds=t_ns).to_msg()))
 
         qos = QOS_LATCHED if latched else QOS_PREDICTION if msgtype == 'aux_msgs/msg/Prediction' else QOS_STREAM
@@ -84,11 +90,17 @@ def main(argv=None):
     parser.add_argument('--flush-interval-s', type=float, default=1.0,
                         help='wall time between flushes; the most a SIGKILL can lose [s] (default 1.0)')
     parser.add_argument('--overwrite', action='store_true', help='replace an existing output bag')
+    parser.add_argument('--progress-period-s', type=float, default=0.0,
+                        help='publish recorder/progress once per this much time of the vehicle states [s] '
+                             '(default 0: after every vehicle state)')
     args = parser.parse_args(argv)
     if not args.flush_interval_s > 0:
         parser.error(f'--flush-interval-s must be > 0, got {args.flush_interval_s}')
+    if not 0.0 <= args.progress_period_s < float('inf'):
+        parser.error(f'--progress-period-s must be a finite number >= 0, got {args.progress_period_s}')
     try:
-        return run(lambda: Recorder(args.output, args.topics, args.flush_interval_s, args.overwrite))
+        return run(lambda: Recorder(args.output, args.topics, args.flush_interval_s, args.overwrite,
+                                    args.progress_period_s))
     except bagio.BagError as exc:
         print(f'record: {exc}', file=sys.stderr)
         return 2
