@@ -175,7 +175,9 @@ def test_signals_during_flushes_never_break_the_bag(tmp_path):
 @pytest.mark.parametrize('lagging_period_s, late', [(5.0, 0), (0.0, 1)], ids=['player knows the period', 'not'])
 def test_a_recorder_reporting_every_5_s_paces_a_lockstep_player(tmp_path, lagging_period_s, late):
     """
-    With --progress-period-s 5 the recorder reports its progress once per 5 s of the states' time (80 states: at
+    A recorder that reports its progress once per 5 s paces a lockstep player told so.
+
+    With --progress-period-s 5 the recorder reports once per 5 s of the states' time (80 states: at
     0, 5, ..., 75 s), which paces a lockstep player that lets it lag; at the end the player waits for the last
     step less the period it is told (79 - 5 s: in time), and without it for 79 s, which never comes (one late
     answer after its timeout). Every message is recorded either way.
