@@ -92,8 +92,10 @@ def node_commands(args, bag, out_bag):
         controller += ['-p', f'time_budget_s:={float(args.time_budget_s)}']
     # The recorder is off the critical path: it tells the player its progress once per PROGRESS_PERIOD_S of
     # the route, not every step (messages cost CPU the two cores share; doc/architecture.md, "Where the cores go").
+    # Every result topic is stamped, so the recorder never reads its clock: it runs without sim time and
+    # takes no /clock (one message and callback less per step).
     recorder = ['ros2', 'run', 'aux_bringup', 'record', '--output', str(out_bag), '--topics', *RESULT_TOPICS,
-                '--progress-period-s', str(PROGRESS_PERIOD_S), *ros]
+                '--progress-period-s', str(PROGRESS_PERIOD_S)]
     player = ['ros2', 'run', 'aux_bringup', 'play', str(bag), '--lockstep', '--progress',
               '--answer-timeout-s', str(3.0 * wait_s),
               '--answer-topics', 'plant/state', 'controller/command',
