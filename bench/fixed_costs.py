@@ -6,13 +6,17 @@ The graph's fixed costs, one at a time in one process (doc/architecture.md, "the
     python bench/fixed_costs.py discovery --tries 10       # two DDS participants: time until matched
     python bench/fixed_costs.py discovery --tries 10 --lease-announcement-s 0.25
     python bench/fixed_costs.py plant-step --steps 3000    # Plant.step and the PlantState fill
+    python bench/fixed_costs.py plant-node results/DIR/rule_based_oracle --split   # the plant node per message
 
 `construct`: rclpy.init, then the node module's import and its constructor with the graph's parameters
 (plant, predictor with the oracle of --bag, controller rule_based or optimal, recorder, player: the bag
 read). `close`: the messages of a results bag written again through SegmentedBagWriter in --segments
 segments, closed; with --reference (a bagio.py of another version, e.g. `git show
 2fc921a:src/aux_common/aux_common/bagio.py > results/bagio_2fc921a.py`) closed by both and compared:
-metadata.yaml, channels, messages in file and log-time order. `discovery`: a participant with a
+metadata.yaml, channels, messages in file and log-time order. `plant-node`: a results bag's
+vehicle/state and controller/command messages, in the order a lockstep run delivers them, through the
+plant node's own callbacks (a node built in process, its publishers replaced by no-ops); CPU per step,
+with --split also per part (those functions timed by wrappers, a second pass). `discovery`: a participant with a
 publisher, then a second one with a subscription, in one process; how long until DDS matched them.
 """
 from __future__ import annotations
@@ -180,6 +184,133 @@ def plant_step(bag: str, steps: int) -> None:
           f'ms each, load {os.getloadavg()[0]:.1f}')
 
 
+class _PartTimer:
+    """Wraps functions so that each call's CPU time is summed under a part's name."""
+
+    def __init__(self):
+        self.cpu_s, self.calls = {}, {}
+
+    def wrap(self, name, func):
+        clock = time.process_time
+        self.cpu_s.setdefault(name, 0.0)
+        self.calls.setdefault(name, 0)
+
+        def timed(*args, **kwargs):
+            t0 = clock()
+            try:
+                return func(*args, **kwargs)
+            finally:
+                self.cpu_s[name] += clock() - t0
+                self.calls[name] += 1
+        return timed
+
+    def patch(self, owner, attr, name):
+        if hasattr(owner, attr):
+            setattr(owner, attr, self.wrap(name, getattr(owner, attr)))
+
+
+def _node_messages(results_bag: str, steps: int):
+    """(vehicle/state, controller/command) message pairs of a results bag, as rclpy messages, by stamp."""
+    from rclpy.serialization import deserialize_message
+    from rosbags.rosbag2 import Reader
+    from aux_msgs.msg import AuxCommand, VehicleState
+    types = {'/vehicle/state': VehicleState, '/controller/command': AuxCommand}
+    by_topic = {t: [] for t in types}
+    with Reader(pathlib.Path(results_bag)) as r:
+        conns = [c for c in r.connections if c.topic in types]
+        for c, _, raw in r.messages(connections=conns):
+            by_topic[c.topic].append(deserialize_message(bytes(raw), types[c.topic]))
+    stamp = lambda m: m.header.stamp.sec * 10**9 + m.header.stamp.nanosec  # noqa: E731
+    commands = {stamp(m): m for m in by_topic['/controller/command']}
+    states = sorted(by_topic['/vehicle/state'], key=stamp)[:steps]
+    # lockstep: the vehicle state of t_k, then the command the controller sent for t_k
+    return [(m, commands.get(stamp(m))) for m in states]
+
+
+def _dump_messages(published, dump: str, against: str | None) -> None:
+    """
+    The CDR bytes of every plant/state and plant/external_variables message, in order, pickled to dump.
+    Serialized by rclpy, then read and written again by rosbags: the padding bytes rclpy leaves as they
+    were in memory are zero, every field's bytes as rclpy wrote them. With against: compared with its.
+    """
+    import pickle
+    from rclpy.serialization import serialize_message
+    from aux_common.bagio import typestore
+    store = typestore()
+    kinds = {'PlantState': 'aux_msgs/msg/PlantState', 'ExternalVariables': 'aux_msgs/msg/ExternalVariables'}
+    canonical = []
+    for m in published:
+        kind = kinds[type(m).__name__]
+        canonical.append((kind, bytes(store.serialize_cdr(store.deserialize_cdr(serialize_message(m), kind), kind))))
+    with open(dump, 'wb') as f:
+        pickle.dump(canonical, f)
+    print(f'{len(canonical)} messages written to {dump}')
+    if against:
+        with open(against, 'rb') as f:
+            other = pickle.load(f)
+        differ = sum(a != b for a, b in zip(canonical, other)) + abs(len(canonical) - len(other))
+        print(f'against {against} ({len(other)} messages): {differ} differ')
+
+
+def plant_node(results_bag: str, steps: int, passes: int, split: bool, dump: str | None,
+               against: str | None) -> None:
+    import rclpy
+    from rclpy.parameter import Parameter
+    from aux_plant import plant_node as node_module
+    pairs = _node_messages(results_bag, steps)
+    timer = _PartTimer()
+    rclpy.init()
+
+    published = []
+
+    def one_pass(split_pass, keep=False):
+        node = node_module.PlantNode(parameter_overrides=[Parameter('drive_variant', value='electric'),
+                                                          Parameter('lockstep', value=True),
+                                                          Parameter('initial_coolant_temp_degc', value=85.0),
+                                                          Parameter('initial_soc', value=0.55)])
+        for pub in (node.state_pub, node.ext_pub, node.diag_pub):
+            pub.publish = lambda _msg: None
+        if keep:
+            node.state_pub.publish = node.ext_pub.publish = published.append
+        node.count_publishers = lambda _topic: 0     # no controller to wait for: every step goes ahead
+        if split_pass:
+            node._check_command = timer.wrap('command checks (check_command)', node._check_command)
+            timer.patch(node.plant, 'step', 'Plant.step (all of it, with one check_command)')
+            timer.patch(node.plant.cooling, 'step_with_outputs', '  CasADi step with outputs')
+            timer.patch(node.plant.electrical, 'step', '  electrical step')
+            timer.patch(node.plant, '_output', '  PlantOutput')
+            timer.patch(node_module, 'vehicle_sample', 'vehicle sample from the message')
+            timer.patch(node_module, 'fill_plant_state', 'PlantState fill')
+            if hasattr(node, '_node_step'):
+                timer.patch(node._node_step, 'plant_state_values', 'PlantState values')
+        c0 = time.process_time()
+        for vehicle, command in pairs:
+            node.on_vehicle(vehicle)
+            if command is not None:
+                node.on_command(command)
+        cpu = time.process_time() - c0
+        node.destroy_node()
+        return cpu
+
+    try:
+        for k in range(passes):
+            cpu = one_pass(False)
+            print(f'pass {k}: {len(pairs)} vehicle states and commands through the plant node: '
+                  f'{cpu / len(pairs) * 1e3:.4f} ms of CPU per step, load {os.getloadavg()[0]:.2f}')
+        if dump:
+            one_pass(False, keep=True)
+            _dump_messages(published, dump, against)
+        if split:   # last: the module's functions stay wrapped
+            cpu = one_pass(True)
+            print(f'with the parts timed (wrappers add to it): {cpu / len(pairs) * 1e3:.4f} ms per step')
+            for name, cpu_s in timer.cpu_s.items():
+                if timer.calls[name]:
+                    print(f'  {name:50s} {cpu_s / len(pairs) * 1e3:.4f} ms per step, '
+                          f'{timer.calls[name] / len(pairs):.1f} calls per step')
+    finally:
+        rclpy.try_shutdown()
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     sub = parser.add_subparsers(dest='what', required=True)
@@ -199,6 +330,13 @@ def main(argv=None) -> int:
     p = sub.add_parser('plant-step')
     p.add_argument('--bag', default='bags/koblenz_trier')
     p.add_argument('--steps', type=int, default=3000)
+    p = sub.add_parser('plant-node')
+    p.add_argument('bag', help='a results bag of a lockstep run (its vehicle/state and controller/command)')
+    p.add_argument('--steps', type=int, default=100000)
+    p.add_argument('--passes', type=int, default=1, help='passes over the messages, each with a new node')
+    p.add_argument('--split', action='store_true', help='then one pass with the parts timed')
+    p.add_argument('--dump', help='then one pass that writes the published messages (CDR, pickled) to this file')
+    p.add_argument('--against', help='with --dump: an earlier dump to compare the messages with')
     args = parser.parse_args(argv)
     bag = getattr(args, 'bag', None)
     if bag is not None and not (pathlib.Path(bag) / 'metadata.yaml').is_file():
@@ -217,6 +355,12 @@ def main(argv=None) -> int:
                   file=sys.stderr)
             return 2
         discovery(args.tries, args.domain, args.lease_announcement_s)
+    elif args.what == 'plant-node':
+        if args.steps < 1 or args.passes < 1:
+            print(f'fixed_costs: --steps and --passes must be at least 1, got {args.steps} and {args.passes}',
+                  file=sys.stderr)
+            return 2
+        plant_node(args.bag, args.steps, args.passes, args.split, args.dump, args.against)
     else:
         plant_step(args.bag, args.steps)
     return 0
