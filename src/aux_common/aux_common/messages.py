@@ -24,9 +24,16 @@ class MessageError(ValueError):
 
 def non_finite_fields(msg, names) -> list[str]:
     """Names of the given float fields (or float sequences) of msg that hold a NaN or an infinity."""
+    return _non_finite((name, getattr(msg, name)) for name in names)
+
+
+def _non_finite(named_values) -> list[str]:
     bad = []
-    for name in names:
-        value = getattr(msg, name)
+    for name, value in named_values:
+        if type(value) is float:      # a scalar field: the common case
+            if not math.isfinite(value):
+                bad.append(name)
+            continue
         try:
             values = list(value) if hasattr(value, '__len__') else [value]
         except TypeError:
@@ -39,21 +46,30 @@ def non_finite_fields(msg, names) -> list[str]:
 def vehicle_sample(msg, field_types: dict[str, str]) -> VehicleSample:
     """The plant's input from an aux_msgs/VehicleState (``field_types``: the message's field -> type)."""
     floats = [f for f, t in field_types.items() if t in ('double', 'float') and f not in VEHICLE_STATE_UNKNOWN_ALLOWED]
-    bad = non_finite_fields(msg, floats)
+    values = {f: getattr(msg, f) for f in field_types if f != 'header'}
+    bad = _non_finite((f, values[f]) for f in floats)
     if bad:
         raise MessageError(f'non-finite field(s) {", ".join(bad)}')
-    values = {f: getattr(msg, f) for f in field_types if f != 'header'}
     try:
         return VehicleSample.from_mapping(values)
     except PlantInputError as exc:
         raise MessageError(str(exc)) from None
 
 
+def plant_state_values(out: PlantOutput) -> dict:
+    """The aux_msgs/PlantState fields (header excepted) of a plant output, as the message takes them."""
+    fields = vars(out)           # a dataclass instance's fields
+    values = {}
+    for field in PLANT_STATE_FIELDS:
+        value = fields[field]
+        values[field] = value if isinstance(value, (str, bool)) else float(value)
+    return values
+
+
 def fill_plant_state(msg, out: PlantOutput):
     """Set the aux_msgs/PlantState fields of msg from a plant output; returns msg."""
-    for field in PLANT_STATE_FIELDS:
-        value = getattr(out, field)
-        setattr(msg, field, value if isinstance(value, (str, bool)) else float(value))
+    for field, value in plant_state_values(out).items():
+        setattr(msg, field, value)
     return msg
 
 

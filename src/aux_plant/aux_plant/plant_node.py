@@ -16,13 +16,13 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
-from aux_common.messages import fill_plant_state, MessageError, vehicle_sample
+from aux_common.messages import MessageError, vehicle_sample
 from aux_common.node_util import (declare_fault_parameters, declare_parameters, diagnostic_array, LOCKSTEP_WENT_ON,
                                   LockstepGate, lossy, on_parameter_change, ParameterError, ParamSpec, QOS_STATUS,
                                   QOS_STREAM, time_to_ns)
 from aux_msgs.msg import AuxCommand, ExternalVariables, PlantState, VehicleState
 
-PLANT_STATE_FIELDS = [f for f in PlantState.get_fields_and_field_types() if f != 'header']
+VEHICLE_STATE_FIELD_TYPES = VehicleState.get_fields_and_field_types()
 
 # The node's parameters (config/plant.yaml lists them with these defaults). Changeable at run time:
 # command_timeout_s and command_wait_s (read at every step); the rest is built into the plant at start.
@@ -53,7 +53,8 @@ class PlantNode(Node):
         super().__init__('plant', **kwargs)
         from aux_plant.plant import Plant, command_for_step
         from aux_common.interfaces import PlantInputError, VehicleSample, check_command
-        self._command_for_step = command_for_step
+        from aux_plant import node_step
+        self._command_for_step, self._node_step = command_for_step, node_step
         from aux_plant.plant_params import load_plant_params
         self._VehicleSample, self._check_command, self._InputError = VehicleSample, check_command, PlantInputError
         declare_parameters(self, PARAMETERS)
@@ -82,6 +83,7 @@ class PlantNode(Node):
         self.plant = Plant(params)
         self._initial = (self.get_parameter('initial_coolant_temp_degc').value, self.get_parameter('initial_soc').value)
         self.variant = variant
+        self.lockstep = gp('lockstep')          # read-only
         self.last_stamp_ns = None
         self.command = None            # (u1, u2, u3) or None
         self.command_stamp_ns = None
@@ -145,20 +147,11 @@ class PlantNode(Node):
 
     def _check_plan(self, msg):
         """The command's plan ahead as (step_s, [(u1, u2, u3), ...]), None without one, False if rejected."""
-        arrays = (msg.plan_pump_speed, msg.plan_fan_speed, msg.plan_generator_power)
-        n = len(arrays[0])
-        if n == 0 and len(arrays[1]) == 0 and len(arrays[2]) == 0:
-            return None
-        if not (math.isfinite(msg.plan_step_s) and msg.plan_step_s > 0) or any(len(a) != n for a in arrays):
-            self.reject('command', f'plan with step {msg.plan_step_s!r} s and lengths {[len(a) for a in arrays]}: '
-                                   'needs a positive step and three arrays of equal length')
-            return False
         try:
-            plan = [self._check_command(u) for u in zip(*arrays)]
+            return self._node_step.command_plan(msg)
         except self._InputError as exc:
-            self.reject('command', f'plan: {exc}')
+            self.reject('command', str(exc))
             return False
-        return float(msg.plan_step_s), plan
 
     def current_command(self, now_ns):
         """
@@ -177,7 +170,7 @@ class PlantNode(Node):
     def on_vehicle(self, msg: VehicleState):
         stamp = time_to_ns(msg.header.stamp)
         try:
-            sample = vehicle_sample(msg, VehicleState.get_fields_and_field_types())
+            sample = vehicle_sample(msg, VEHICLE_STATE_FIELD_TYPES)
         except MessageError as exc:
             self.reject('vehicle state', str(exc))
             return
@@ -193,7 +186,7 @@ class PlantNode(Node):
             self.reject('vehicle state',
                         f'stamp {stamp / 1e9:.3f} s not after the previous {self.last_stamp_ns / 1e9:.3f} s')
             return
-        if (self.variant == 'electric' and self.get_parameter('lockstep').value
+        if (self.variant == 'electric' and self.lockstep
                 and (self.command_stamp_ns is None or self.command_stamp_ns < self.last_stamp_ns)
                 and self.count_publishers('controller/command') > 0):
             # The command for this step's start is on its way (or queued behind this message): wait for it.
@@ -206,44 +199,26 @@ class PlantNode(Node):
         if self.variant == 'mechanical':
             command, reason = None, ''
         else:
-            if self.get_parameter('lockstep').value and (self.command_stamp_ns is None
-                                                         or self.command_stamp_ns < self.last_stamp_ns):
+            if self.lockstep and (self.command_stamp_ns is None or self.command_stamp_ns < self.last_stamp_ns):
                 # run_graph counts these lines: a lockstep run that has one may not repeat
                 self.get_logger().warning(f'{LOCKSTEP_WENT_ON} the command stamped {self.last_stamp_ns / 1e9:.1f} s')
             command, reason = self.current_command(self.last_stamp_ns)
         # The previous sample holds over the step (a road profile's row holds until the next), as in
         # the in-process closed loop; the command is the one valid at the step's start.
-        out = self.plant.step(dt_s, self.last_sample, command, fallback_reason=reason)
+        out, state, external = self._node_step.step_messages(self.plant, dt_s, self.last_sample, sample, command,
+                                                             reason, header)
         self.last_stamp_ns, self.last_sample = stamp, sample
-        self.publish(out, sample, header)
+        self.publish(out, state, external, stamp)
 
     def publish_initial(self, sample, header):
         """The state at the first sample, before any step: temperatures and SOC; flows and powers NaN."""
-        state = PlantState(header=header, drive_variant=self.variant)
-        for field in PLANT_STATE_FIELDS:
-            if PlantState.get_fields_and_field_types()[field] == 'double':
-                setattr(state, field, math.nan)
-        state.coolant_temp_degc = float(self.plant.x[0])
-        state.soc = float(self.plant.soc)
-        state.energy_from_engine_j = 0.0
-        state.fallback_active = self.variant == 'electric'
-        state.fallback_reason = 'no command received yet' if self.variant == 'electric' else ''
+        state, external = self._node_step.initial_messages(self.plant, sample, header)
         self.state_pub.publish(state)
-        self.publish_external(sample, header, self.plant.other_load_w(sample))
+        self.ext_pub.publish(external)
 
-    def publish_external(self, sample, header, electrical_load_w):
-        """The external variables as measured at this sample (v1..v4, delta)."""
-        self.ext_pub.publish(ExternalVariables(
-            header=header, v1_heat_to_coolant_w=float(sample.engine_heat_to_coolant_w + sample.retarder_heat_w),
-            v2_charge_air_heat_w=float(sample.charge_air_heat_w), v3_vehicle_speed_mps=float(sample.speed_mps),
-            v4_electrical_load_w=float(electrical_load_w), fuel_injected=bool(sample.fuel_injected),
-            ambient_temp_degc=float(sample.ambient_temp_degc)))
-
-    def publish(self, out, sample, header):
-        state = fill_plant_state(PlantState(header=header), out)
+    def publish(self, out, state, external, stamp):
         self.state_pub.publish(state)
-        self.publish_external(sample, header, out.electrical_load_w)
-        stamp = time_to_ns(header.stamp)
+        self.ext_pub.publish(external)
         changed = out.fallback_active != self._last_fallback
         if changed or self._last_diag_ns is None or stamp - self._last_diag_ns >= 10_000_000_000:
             self._last_diag_ns, self._last_fallback = stamp, out.fallback_active
