@@ -109,6 +109,11 @@ def check_command(command) -> tuple[float, float, float] | None:
     """Validate a (u1, u2, u3) command; None passes through (reference behaviour)."""
     if command is None:
         return None
+    if type(command) is tuple and len(command) == 3:   # the usual case, already checked: as it is
+        a, b, c = command
+        if type(a) is float and type(b) is float and type(c) is float and \
+                0.0 <= a <= 1.0 and 0.0 <= b <= 1.0 and 0.0 <= c <= 1.0:
+            return command
     try:
         u = tuple(float(c) for c in command)
     except (TypeError, ValueError):
