@@ -109,6 +109,7 @@ class CoolingModel:
         self.outputs = ca.Function('cooling_outputs', [x, u], [outputs])
         self._integrators: dict[int, ca.Function] = {}
         self._step_outputs: dict[int, ca.Function] = {}
+        self._step_buffers: dict[int, tuple] = {}   # n -> (evaluate, x, u, dt, x_end, outputs, buffer)
         self._accumulators: dict[tuple[int, int], tuple[ca.Function, ca.Function]] = {}
 
     # ----------------------------------------------------------------------------------------
@@ -335,13 +336,34 @@ class CoolingModel:
         if n > 8:
             x_new = self.step(x, u, dt_s)
             return x_new, np.asarray(self.outputs(x_new, u), dtype=float).ravel()
+        if n not in self._step_buffers:
+            self._step_buffers[n] = self._step_buffer(n)
+        evaluate, xa, ua, dta, xf, out, _ = self._step_buffers[n]
+        xa[:] = x
+        ua[:] = u
+        dta[0] = dt_s
+        evaluate()     # the same compiled function as step_outputs(n), called on preallocated arrays
+        return xf.copy(), out.copy()
+
+    def step_outputs(self, n: int) -> ca.Function:
+        """F(x, u, dt) -> (x after dt with u held, outputs there): n sub-steps of the 'rk' integrator."""
         if n not in self._step_outputs:
             f = self.integrator(n)
             xs, us, dts = ca.MX.sym('x', N_STATE + N_ENERGY), ca.MX.sym('u', N_INPUT), ca.MX.sym('dt')
             xf = f(xs, us, dts)
             self._step_outputs[n] = ca.Function('cooling_step_outputs', [xs, us, dts], [xf, self.outputs(xf, us)])
-        xf, out = self._step_outputs[n](x, u, dt_s)
-        return np.asarray(xf, dtype=float).ravel(), np.asarray(out, dtype=float).ravel()
+        return self._step_outputs[n]
+
+    def _step_buffer(self, n: int) -> tuple:
+        """step_outputs(n) bound to its own argument and result arrays (CasADi's Function.buffer)."""
+        buf, evaluate = self.step_outputs(n).buffer()
+        arrays = (np.zeros(N_STATE + N_ENERGY), np.zeros(N_INPUT), np.zeros(1), np.zeros(N_STATE + N_ENERGY),
+                  np.zeros(len(OUTPUT_NAMES)))
+        for i, a in enumerate(arrays[:3]):
+            buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(arrays[3:]):
+            buf.set_res(i, memoryview(a))
+        return (evaluate, *arrays, buf)   # buf: kept alive with the arrays it points to
 
     def simulate(self, x0: np.ndarray, inputs: np.ndarray, dt_s: float):
         """
