@@ -51,6 +51,8 @@ class Generator:
         self._rated_power_w = np.minimum(np.asarray(v['generator.rated_power_w']), self.max_power_w)
         self._speeds_rpm = np.asarray(v['generator.efficiency_speed_rpm'])
         self._fractions = np.asarray(v['generator.efficiency_power_fraction'])
+        self._speed_lo_rpm, self._speed_hi_rpm = float(self._speeds_rpm[0]), float(self._speeds_rpm[-1])
+        self._fraction_lo, self._fraction_hi = float(self._fractions[0]), float(self._fractions[-1])
         self._map = RectBivariateSpline(self._speeds_rpm, self._fractions,
                                         np.asarray(v['generator.efficiency'], dtype=float), kx=1, ky=1, s=0)
 
@@ -71,6 +73,22 @@ class Generator:
         """Mechanical power [W] taken from the engine for an electrical output."""
         p = np.asarray(power_w, dtype=float)
         return np.where(p > 0.0, p / self.efficiency(p, engine_speed_rad_per_s), 0.0)
+
+    # One operating point as floats: the same operations as the array methods above, without their
+    # array set-up (a plant step calls them once each).
+    def available_power_scalar_w(self, engine_speed_rad_per_s: float) -> float:
+        """available_power_w of one engine speed [rad/s]."""
+        if not engine_speed_rad_per_s >= self.min_engine_speed_rad_per_s:
+            return 0.0
+        return float(np.interp(engine_speed_rad_per_s, self._rated_speeds_rad_per_s, self._rated_power_w))
+
+    def input_power_scalar_w(self, power_w: float, engine_speed_rad_per_s: float) -> float:
+        """input_power_w of one operating point."""
+        if not power_w > 0.0:
+            return 0.0
+        rpm = min(max(engine_speed_rad_per_s / RPM, self._speed_lo_rpm), self._speed_hi_rpm)
+        frac = min(max(power_w / self.max_power_w, self._fraction_lo), self._fraction_hi)
+        return float(power_w / self._map.ev(rpm, frac))
 
 
 class EnergyBuffer:
@@ -128,7 +146,8 @@ class ElectricalSystem:
     def step(self, soc: float, dt_s: float, load_w: float, engine_speed_rad_per_s: float,
              generator_command: float | None, with_efficiency: bool = True) -> BusStep:
         """One step: load_w is everything on the bus (v4 + electric pump and fan) [W]."""
-        available = float(self.generator.available_power_w(engine_speed_rad_per_s))
+        engine_speed_rad_per_s = float(engine_speed_rad_per_s)
+        available = self.generator.available_power_scalar_w(engine_speed_rad_per_s)
         if generator_command is None:
             requested = self.regulator_power_w(soc, load_w)
         else:
@@ -149,10 +168,12 @@ class ElectricalSystem:
             if terminal < p_min:
                 unserved = p_min - terminal
                 terminal = p_min
-        rate = float(self.buffer.stored_rate_w(terminal))
+        terminal = float(terminal)
+        rate = terminal - self.buffer.k_per_w * (terminal * terminal)   # stored_rate_w (NumPy squares by x * x)
         new_soc = soc + rate * dt_s / self.buffer.capacity_j
         new_soc = min(max(new_soc, self.buffer.soc_min), self.buffer.soc_max)  # round-off only
-        gen_in = float(self.generator.input_power_w(gen, engine_speed_rad_per_s)) if with_efficiency else math.nan
+        gen_in = (self.generator.input_power_scalar_w(float(gen), engine_speed_rad_per_s) if with_efficiency
+                  else math.nan)
         return BusStep(soc=new_soc, generator_power_w=gen, generator_input_power_w=gen_in,
                        buffer_power_w=terminal, buffer_loss_w=terminal - rate,
                        unserved_power_w=unserved, generator_overridden=overridden)

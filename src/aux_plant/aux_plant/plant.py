@@ -138,7 +138,8 @@ class Plant:
         command = check_command(command)
         u = self.cooling_inputs(sample, command)
         x_new, out = self.cooling.step_with_outputs(self.x, u, float(dt_s))
-        d_energy = x_new[6:] - self.x[6:]
+        # as floats: the same subtractions and divisions as on the arrays, without NumPy scalars
+        d_energy = [b - a for a, b in zip(self.x[6:].tolist(), x_new[6:].tolist())]
         pump_w = d_energy[2] / dt_s
         fan_w = d_energy[3] / dt_s
         v4 = self.other_load_w(sample)
@@ -157,8 +158,10 @@ class Plant:
                             fallback, (fallback_reason or 'no command: mechanical reference behaviour')
                             if fallback else '')
 
-    def _output(self, x, out, sample, pump_w, fan_w, rad_w, heat_in_w, v4, bus, aux_w, fallback,
+    def _output(self, x_array, out_array, sample, pump_w, fan_w, rad_w, heat_in_w, v4, bus, aux_w, fallback,
                 reason) -> PlantOutput:
+        x, out = x_array.tolist(), out_array.tolist()     # Python floats: float() of each element
+        stored_heat_j = float((x_array[None, :4] @ self.cooling.capacities_j_per_k)[0])   # stored_heat_j(x)[0]
         return PlantOutput(
             time_s=self.time_s, drive_variant=self.variant,
             coolant_temp_degc=float(x[0]), soc=self.soc, engine_block_temp_degc=float(x[1]),
@@ -179,7 +182,7 @@ class Plant:
             heat_input_w=heat_in_w,
             unserved_power_w=bus.unserved_power_w, buffer_loss_w=bus.buffer_loss_w,
             heat_in_j=float(x[IDX['heat_in_j']]), heat_rejected_j=float(x[IDX['heat_rejected_j']]),
-            stored_heat_change_j=float(self.cooling.stored_heat_j(x)[0]) - self._stored0,
+            stored_heat_change_j=stored_heat_j - self._stored0,
             generator_overridden=bus.generator_overridden,
             generator_command=bus.generator_power_w / self.generator_max_power_w,
             **{name: float(out[OUT[name]]) for name in COOLANT_SIDE_OUTPUTS})
