@@ -6,6 +6,10 @@ Per topic the count and how many messages differ in their log time or any field'
 in log-time order.
 
     python bench/compare_results.py results/a/rule_based_oracle results/b/rule_based_oracle
+    python bench/compare_results.py A B --cdr plant/state --cdr plant/external_variables
+
+`--cdr TOPIC`: also that topic's CDR bytes, message by message in log-time order, as stored and as
+rosbags writes the message again (the same bytes with the alignment padding zero).
 """
 from __future__ import annotations
 
@@ -60,10 +64,27 @@ def compare(a, b) -> list[tuple[str, int, int, int]]:
     return rows
 
 
+def cdr_bytes(path, topic: str) -> list[tuple[int, bytes, bytes]]:
+    """(log time, stored CDR bytes, the same message serialized again by rosbags) of a topic, by log time."""
+    from rosbags.rosbag2 import Reader
+    from aux_common.bagio import typestore
+    from aux_common.topics import relative
+    store = typestore()
+    out = []
+    with Reader(pathlib.Path(path)) as reader:
+        conns = [c for c in reader.connections if relative(c.topic) == relative(topic)]
+        for c, t_ns, raw in reader.messages(connections=conns):
+            raw = bytes(raw)
+            out.append((t_ns, raw, bytes(store.serialize_cdr(store.deserialize_cdr(raw, c.msgtype), c.msgtype))))
+    return sorted(out)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('a')
     parser.add_argument('b')
+    parser.add_argument('--cdr', action='append', default=[], metavar='TOPIC',
+                        help="also compare this topic's CDR bytes (repeatable)")
     args = parser.parse_args(argv)
     for path in (args.a, args.b):
         if not (pathlib.Path(path) / 'metadata.yaml').is_file():
@@ -72,11 +93,22 @@ def main(argv=None) -> int:
     rows = compare(args.a, args.b)
     for topic, na, nb, differ in rows:
         print(f'{topic:<28} {na:>6} {nb:>6}  {"identical" if differ == 0 else f"{differ} differ"}')
+    cdr_same = True
+    for topic in args.cdr:
+        xa, xb = cdr_bytes(args.a, topic), cdr_bytes(args.b, topic)
+        if not xa:
+            print(f'compare_results: {args.a}: no messages on {topic}', file=sys.stderr)
+            return 2
+        stored = sum(p[0] != q[0] or p[1] != q[1] for p, q in zip(xa, xb)) + abs(len(xa) - len(xb))
+        rewritten = sum(p[0] != q[0] or p[2] != q[2] for p, q in zip(xa, xb)) + abs(len(xa) - len(xb))
+        print(f'{topic:<28} {len(xa):>6} {len(xb):>6}  CDR bytes: {stored} differ as stored, '
+              f'{rewritten} with the padding zero')
+        cdr_same = cdr_same and rewritten == 0
     from aux_bringup.results import summary_from_results
     for path in (args.a, args.b):
         s = summary_from_results(path)
         print(f'{path}: energy from engine {s["energy_from_engine_kwh"]!r} kWh')
-    return 0 if all(r[3] == 0 for r in rows) else 1
+    return 0 if cdr_same and all(r[3] == 0 for r in rows) else 1
 
 
 if __name__ == '__main__':
