@@ -73,6 +73,8 @@ def cdr_bytes(path, topic: str) -> list[tuple[int, bytes, bytes]]:
     out = []
     with Reader(pathlib.Path(path)) as reader:
         conns = [c for c in reader.connections if relative(c.topic) == relative(topic)]
+        if not conns:          # (no connections given: the reader yields every topic's messages)
+            return []
         for c, t_ns, raw in reader.messages(connections=conns):
             raw = bytes(raw)
             out.append((t_ns, raw, bytes(store.serialize_cdr(store.deserialize_cdr(raw, c.msgtype), c.msgtype))))

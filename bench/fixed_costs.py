@@ -214,15 +214,20 @@ def _node_messages(results_bag: str, steps: int):
     from rclpy.serialization import deserialize_message
     from rosbags.rosbag2 import Reader
     from aux_msgs.msg import AuxCommand, VehicleState
-    types = {'/vehicle/state': VehicleState, '/controller/command': AuxCommand}
+    from aux_common.topics import relative
+    types = {'vehicle/state': VehicleState, 'controller/command': AuxCommand}
     by_topic = {t: [] for t in types}
     with Reader(pathlib.Path(results_bag)) as r:
-        conns = [c for c in r.connections if c.topic in types]
+        conns = [c for c in r.connections if relative(c.topic) in types]
+        missing = sorted(set(types) - {relative(c.topic) for c in conns})
+        if missing:
+            raise SystemExit(f'fixed_costs: {results_bag}: no {" or ".join(missing)} messages (a results bag of '
+                             'a lockstep run has both)')
         for c, _, raw in r.messages(connections=conns):
-            by_topic[c.topic].append(deserialize_message(bytes(raw), types[c.topic]))
+            by_topic[relative(c.topic)].append(deserialize_message(bytes(raw), types[relative(c.topic)]))
     stamp = lambda m: m.header.stamp.sec * 10**9 + m.header.stamp.nanosec  # noqa: E731
-    commands = {stamp(m): m for m in by_topic['/controller/command']}
-    states = sorted(by_topic['/vehicle/state'], key=stamp)[:steps]
+    commands = {stamp(m): m for m in by_topic['controller/command']}
+    states = sorted(by_topic['vehicle/state'], key=stamp)[:steps]
     # lockstep: the vehicle state of t_k, then the command the controller sent for t_k
     return [(m, commands.get(stamp(m))) for m in states]
 

@@ -47,3 +47,19 @@ def test_compare_two_bags(tmp_path):
     assert compare(tmp_path / 'a', tmp_path / 'b') == [
         ('/controller/command', 3, 3, 0), ('/diagnostics controller', 1, 1, 0), ('/diagnostics plant', 1, 1, 0)]
     assert compare(tmp_path / 'a', tmp_path / 'c')[0] == ('/controller/command', 3, 4, 2)
+
+
+def test_cdr_bytes_are_the_stored_bytes_and_the_messages_written_again(tmp_path):
+    cdr_bytes = load('compare_results').cdr_bytes
+    _bag(tmp_path / 'a', ['plant'], [0.5, 0.6, 0.7])
+    _bag(tmp_path / 'c', ['plant'], [0.5, -0.0, 0.7])
+    a = cdr_bytes(tmp_path / 'a', 'controller/command')
+    assert [t for t, _, _ in a] == [0, 10**9, 2 * 10**9]
+    # written by rosbags, so the stored bytes are the bytes rosbags writes again
+    assert all(raw == again for _, raw, again in a)
+    c = cdr_bytes(tmp_path / 'c', '/controller/command')     # either spelling of the topic
+    assert [p[1] == q[1] for p, q in zip(a, c)] == [True, False, True]
+    assert cdr_bytes(tmp_path / 'a', 'plant/state') == []
+    zero = cdr_bytes(tmp_path / 'c', 'controller/command')[1][1]
+    positive_zero = cdr_bytes(tmp_path / 'a', 'controller/command')[0][1]
+    assert zero != positive_zero      # -0.0 against 0.5: bytes tell apart what the values do
