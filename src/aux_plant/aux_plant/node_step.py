@@ -64,8 +64,9 @@ def initial_messages(plant: Plant, sample: VehicleSample, header) -> tuple[Plant
 def step_messages(plant: Plant, dt_s: float, held: VehicleSample, sample: VehicleSample, command, reason: str,
                   header) -> tuple[PlantOutput, PlantState, ExternalVariables]:
     """
-    Step the plant dt_s with the held sample (the previous one) and the command; the output and
-    the messages stamped with header, where ``sample`` (the new one) gives the external variables.
+    Step the plant dt_s with the held sample (the previous one) and the command.
+    Returns the output and the messages stamped with header; ``sample`` (the new one) gives the
+    external variables.
     """
     out = plant.step(dt_s, held, command, fallback_reason=reason)
     return (out, PlantState(header=header, **plant_state_values(out)),

@@ -1,6 +1,6 @@
 """
-The plant step's cheaper paths (doc/plant.md, "CPU per step (issue 17)") give bit for bit what the
-array paths they replace gave: each is compared with that path, kept here as the reference.
+The plant step's cheaper paths give bit for bit what the array paths they replace gave.
+Each is compared with that path, kept here as the reference (doc/plant.md, "CPU per step (issue 17)").
 """
 import math
 import struct
