@@ -330,7 +330,8 @@ class CoolingModel:
     def step_with_outputs(self, x: np.ndarray, u: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
         """
         ``step`` and the algebraic outputs at the end of the step.
-        One CasADi call when the step needs at most 8 sub-steps.
+        One CasADi call when the step needs at most 8 sub-steps, on arrays the model holds: one
+        model is not for steps in several threads at once.
         """
         n = self.substeps(dt_s)
         if n > 8:
