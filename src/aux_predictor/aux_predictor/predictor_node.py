@@ -138,10 +138,8 @@ class PredictorNode(Node):
             except ValueError as exc:
                 self.get_logger().fatal(f'route {route!r}: {exc}')
                 raise SystemExit(2)
-        self.pending_fixes = []
-        self.first_stamp_ns = None
-        self.last_pub_ns = None
-        self.last_diag_ns = None
+        from aux_predictor.node_loop import PredictorLoop
+        self.loop = PredictorLoop(self.predictor, self.grid)   # which fixes a state takes in, what is due
         self.pub = self.create_publisher(Prediction, 'predictor/prediction', QOS_PREDICTION)
         from std_msgs.msg import Header
         self.progress_pub = self.create_publisher(Header, 'predictor/progress', QOS_STREAM)  # lockstep pacing
@@ -177,45 +175,28 @@ class PredictorNode(Node):
             self.get_logger().info(f'route map {msg.name!r}: {len(msg.distance_m)} points')
 
     def on_fix(self, msg: NavSatFix):
-        self.pending_fixes.append((time_to_ns(msg.header.stamp), msg))
+        self.loop.add_fix(time_to_ns(msg.header.stamp), msg)
 
     def _problem(self, text):
         self.get_logger().error(text, throttle_duration_sec=5.0)
         self.diag_pub.publish(diagnostic_array(self, 'aux_predictor: predictor', 2, text))
 
     def on_vehicle(self, msg: VehicleState):
-        stamp = time_to_ns(msg.header.stamp)
-        # Fixes stamped before this state, in stamp order; later ones wait for the next state.
-        self.pending_fixes.sort(key=lambda item: item[0])
-        while self.pending_fixes and self.pending_fixes[0][0] < stamp:
-            t_fix, fix = self.pending_fixes.pop(0)
-            result = self.predictor.update_fix(t_fix / 1e9, fix.latitude, fix.longitude, fix.status.status,
-                                               fix.position_covariance, fix.position_covariance_type)
+        step = self.loop.on_vehicle(time_to_ns(msg.header.stamp), msg, self.get_parameter('publish_period_s').value)
+        for t_fix, result in step.fixes:
             if not result.accepted and 'no route' not in result.reason:
                 self.get_logger().warning(f'GPS fix at {t_fix / 1e9:.1f} s rejected: {result.reason}',
                                           throttle_duration_sec=10.0)
-        if not self.predictor.update_vehicle_state(
-                stamp / 1e9, msg.speed_mps, msg.ambient_temp_degc, msg.time_s,
-                acceleration_mps2=msg.acceleration_mps2, grade=msg.grade, gear=msg.gear,
-                drive_power_w=msg.drive_power_w, fuel_injected=msg.fuel_injected,
-                retarder_power_w=msg.retarder_power_w):
-            self._problem(self.predictor.last_error)
+        if step.refused:
+            self._problem(step.refused)
             return
-        if self.first_stamp_ns is None:
-            self.first_stamp_ns = stamp
-        period_ns = int(round(self.get_parameter('publish_period_s').value * 1e9))
-        due = self.last_pub_ns is None or stamp - self.last_pub_ns >= period_ns
-        if due:
-            forecast = self.predictor.predict(stamp / 1e9, self.grid)
-            if forecast is None:
-                self._problem(self.predictor.last_error)
-            else:
-                self.last_pub_ns = stamp
-                self.pub.publish(fill_prediction(Prediction(header=msg.header), forecast))
+        if step.forecast_error:
+            self._problem(step.forecast_error)
+        elif step.forecast is not None:
+            self.pub.publish(fill_prediction(Prediction(header=msg.header), step.forecast))
         self.progress_pub.publish(msg.header)
-        if self.last_diag_ns is None or stamp - self.last_diag_ns >= 5_000_000_000:
-            self.last_diag_ns = stamp
-            st = self.predictor.status(stamp / 1e9)
+        if step.status is not None:
+            st = step.status
             self.diag_pub.publish(diagnostic_array(self, 'aux_predictor: predictor', st.level, st.message,
                                                    dict(st.key_values())))
 
