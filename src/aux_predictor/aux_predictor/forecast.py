@@ -57,45 +57,92 @@ def horizon_s(time_grid_s) -> float:
     return float(_interval_ends(grid)[-1])
 
 
+class Resampler:
+    """
+    ``resample`` of any number of variables sampled at the same times onto the same grid.
+
+    The interval of each grid sample (searches in the trace's times) is found once; each call
+    then costs a cumulative sum and some indexing. Values must have the trace's length.
+    """
+
+    def __init__(self, trace_time_s, grid: np.ndarray, ends: np.ndarray | None = None):
+        t = np.asarray(trace_time_s, dtype=float)
+        ends = _interval_ends(grid) if ends is None else ends
+        self.lo = np.searchsorted(t, grid, side='left')
+        self.hi = np.searchsorted(t, ends, side='left')
+        count = self.hi - self.lo
+        self.divisor = np.maximum(count, 1)
+        self.many, self.one = count > 1, count == 1
+        self.held = np.clip(np.searchsorted(t, grid, side='right') - 1, 0, len(t) - 1)
+        self.single = np.clip(self.lo, 0, len(t) - 1)    # exact (no cumulative-sum rounding) for one sample
+
+    def __call__(self, values) -> np.ndarray:
+        x = np.asarray(values, dtype=float)
+        csum = np.concatenate([[0.0], np.cumsum(x)])
+        mean = (csum[self.hi] - csum[self.lo]) / self.divisor
+        return np.where(self.many, mean, np.where(self.one, x[self.single], x[self.held]))
+
+
 def resample(trace_time_s: np.ndarray, values: np.ndarray, grid: np.ndarray) -> np.ndarray:
     """Mean of the samples (trace_time_s, values) in each grid interval; see the module doc."""
-    t = np.asarray(trace_time_s, dtype=float)
-    x = np.asarray(values, dtype=float)
-    lo = np.searchsorted(t, grid, side='left')
-    hi = np.searchsorted(t, _interval_ends(grid), side='left')
-    csum = np.concatenate([[0.0], np.cumsum(x)])
-    count = hi - lo
-    mean = (csum[hi] - csum[lo]) / np.maximum(count, 1)
-    held = x[np.clip(np.searchsorted(t, grid, side='right') - 1, 0, len(x) - 1)]
-    single = x[np.clip(lo, 0, len(x) - 1)]      # exact (no cumulative-sum rounding) for one sample
-    return np.where(count > 1, mean, np.where(count == 1, single, held))
+    return Resampler(trace_time_s, grid)(values)
 
 
-def forecast_from_trace(source: str, trace: VehicleTrace, t0_s: float, grid: np.ndarray, start: ForecastStart
-                        ) -> Forecast:
-    """Resample a trace from its time t0_s on (time_s - t0_s = 0 at the stamp) onto the grid."""
-    rel = np.asarray(trace.time_s, dtype=float) - t0_s
-    keep = rel >= -1e-9
-    if not keep.any():
-        raise ForecastError(f'the trace ends at {trace.time_s[-1]:.1f} s, before the start {t0_s:.1f} s')
+# The trace's variables a forecast is resampled from, by the Forecast field they fill (v1 is a sum: below).
+_FIELDS = {'v2_charge_air_heat_w': 'charge_air_heat_w', 'v3_vehicle_speed_mps': 'speed_mps',
+           'v4_electrical_load_w': 'electrical_load_w', 'drive_power_w': 'drive_power_w',
+           'retarder_power_w': 'retarder_power_w', 'engine_speed_rad_per_s': 'engine_speed_rad_per_s',
+           'fuel_injected': 'fuel_injected'}
+
+
+class TraceColumns:
+    """A trace's time and forecast variables as float arrays (built once for a trace read many times)."""
+
+    def __init__(self, trace: VehicleTrace):
+        self.time_s = np.asarray(trace.time_s, dtype=float)
+        self.last_time_s = trace.time_s[-1] if len(trace.time_s) else math.nan
+        self.values = {name: np.asarray(getattr(trace, name), dtype=float) for name in _FIELDS.values()}
+        self.values['distance_m'] = np.asarray(trace.distance_m, dtype=float)
+        self.values['v1'] = (np.asarray(trace.engine_heat_to_coolant_w, dtype=float)
+                             + np.asarray(trace.retarder_heat_w, dtype=float))
+        # time not decreasing: the samples from a start on are a suffix, and a horizon's a slice
+        self.ordered = bool(len(self.time_s) and np.all(self.time_s[1:] >= self.time_s[:-1]))
+
+
+def forecast_from_trace(source: str, trace: VehicleTrace, t0_s: float, grid: np.ndarray, start: ForecastStart,
+                        columns: TraceColumns | None = None) -> Forecast:
+    """
+    Resample a trace from its time t0_s on (time_s - t0_s = 0 at the stamp) onto the grid.
+
+    ``columns``: the trace's TraceColumns when kept (the oracle's). Only the samples up to the
+    first at or past the horizon's end are read; they give the same result as the whole trace.
+    """
+    cols = TraceColumns(trace) if columns is None else columns
+    rel = cols.time_s - t0_s
+    ends = _interval_ends(grid)
+    if cols.ordered:
+        k0 = int(np.searchsorted(rel, -1e-9, side='left'))      # the first sample with rel >= -1e-9
+        if k0 == len(rel):
+            raise ForecastError(f'the trace ends at {cols.last_time_s:.1f} s, before the start {t0_s:.1f} s')
+        last = rel[-1]
+        k1 = min(len(rel), k0 + int(np.searchsorted(rel[k0:], ends[-1], side='left')) + 1)
+        keep = slice(k0, k1)
+    else:
+        keep = rel >= -1e-9
+        if not keep.any():
+            raise ForecastError(f'the trace ends at {cols.last_time_s:.1f} s, before the start {t0_s:.1f} s')
+        last = rel[keep][-1]
     rel = rel[keep]
-
-    def field(name):
-        return resample(rel, np.asarray(getattr(trace, name), dtype=float)[keep], grid)
-    v1 = resample(rel, (np.asarray(trace.engine_heat_to_coolant_w, dtype=float)
-                        + np.asarray(trace.retarder_heat_w, dtype=float))[keep], grid)
-    distance = np.interp(grid, rel, np.asarray(trace.distance_m, dtype=float)[keep])
+    field = Resampler(rel, grid, ends)
+    out = {name: field(cols.values[column][keep]) for name, column in _FIELDS.items()}
+    distance = np.interp(grid, rel, cols.values['distance_m'][keep])
     # Past the end of the trace fuel is taken as injected (delta = 1), as the in-process closed loop's
     # oracle does (aux_bringup.closed_loop): the controller must not bank on free charging after arrival.
-    delta = (field('fuel_injected') >= 0.5) | (grid > rel[-1] + 1e-9)
+    out['fuel_injected'] = (out['fuel_injected'] >= 0.5) | (grid > last + 1e-9)
     return Forecast(
         source=source, stamp_s=float(start.stamp_s), confidence=float(start.confidence),
         distance_m=float(start.distance_m), time_from_stamp_s=grid.copy(), distance_ahead_m=distance,
-        v1_heat_to_coolant_w=v1, v2_charge_air_heat_w=field('charge_air_heat_w'),
-        v3_vehicle_speed_mps=field('speed_mps'), v4_electrical_load_w=field('electrical_load_w'),
-        fuel_injected=delta, ambient_temp_degc=float(start.ambient_temp_degc),
-        drive_power_w=field('drive_power_w'), retarder_power_w=field('retarder_power_w'),
-        engine_speed_rad_per_s=field('engine_speed_rad_per_s'))
+        v1_heat_to_coolant_w=field(cols.values['v1'][keep]), ambient_temp_degc=float(start.ambient_temp_degc), **out)
 
 
 def _check_start(start: ForecastStart, route_length_m: float | None = None) -> None:
@@ -318,6 +365,7 @@ class OracleForecaster:
         if len(trace) < 1:
             raise ForecastError('the oracle needs a trace with at least one sample')
         self.trace = trace
+        self._columns = TraceColumns(trace)
 
     def forecast(self, time_grid_s, start: ForecastStart) -> Forecast:
         grid = validate_grid(time_grid_s)
@@ -338,4 +386,4 @@ class OracleForecaster:
         true_start = dataclasses.replace(start, confidence=1.0, distance_m=float(self.trace.distance_m[k0]),
                                          speed_mps=float(self.trace.speed_mps[k0]),
                                          ambient_temp_degc=float(self.trace.ambient_temp_degc[k0]), time_s=t0)
-        return forecast_from_trace(self.source, self.trace, t0, grid, true_start)
+        return forecast_from_trace(self.source, self.trace, t0, grid, true_start, self._columns)
