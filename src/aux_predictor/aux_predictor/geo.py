@@ -16,6 +16,7 @@ made with (aux_common.road_bag.route_coordinates), so the GPS fixes in the bags 
 """
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 
@@ -182,6 +183,11 @@ class RouteGeometry:
         # cosine); a map whose coordinates are coarser than its distances stretches the GPS noise.
         ground_m = np.sqrt(np.where(self.zero_length, 1.0, length2))
         self.stretch = np.where(self.zero_length, 1.0, self.seg_dd / ground_m)
+        # The same as Python lists, for the few segments of a search window (project_window, segment_range).
+        self._ecef_rows = self.ecef.tolist()
+        self._distance_list = self.distance_m.tolist()
+        self._zero_list = self.zero_length.tolist()
+        self.length_m = float(self.distance_m[-1])
 
     def local_xy(self, lat_deg: float, lon_deg: float, i0: int = 0, i1: int | None = None) -> np.ndarray:
         """East/north [m] of the vertices i0..i1 (inclusive of the segment ends) in the tangent plane at the fix."""
@@ -213,13 +219,43 @@ class RouteGeometry:
         cross = np.hypot(offset[:, 0], offset[:, 1])
         return self.seg_d0[i0:i1] + t * self.seg_dd[i0:i1], cross
 
-    @property
-    def length_m(self) -> float:
-        return float(self.distance_m[-1])
+    def project_window(self, lat_deg: float, lon_deg: float, i0: int, i1: int) -> tuple[list, list]:
+        """
+        ``project`` for the segments [i0, i1) of a search window, as lists: the same arithmetic in the
+        same order on Python floats (a window holds a few segments, where NumPy's per-call cost dominates).
+        """
+        import pymap3d
+        lat0, lon0 = math.radians(lat_deg), math.radians(lon_deg)
+        ox, oy, oz = (float(c) for c in pymap3d.geodetic2ecef(lat_deg, lon_deg, 0.0))
+        sl, cl, so, co = math.sin(lat0), math.cos(lat0), math.sin(lon0), math.cos(lon0)
+        msl_co, sl_so = -sl * co, sl * so
+        east, north = [], []
+        for x, y, z in self._ecef_rows[i0:i1 + 1]:
+            rx, ry, rz = x - ox, y - oy, z - oz
+            east.append(-so * rx + co * ry)
+            north.append(msl_co * rx - sl_so * ry + cl * rz)
+        ts, offset_e, offset_n = [], [], []
+        for k in range(i1 - i0):
+            e0, n0 = east[k], north[k]
+            de, dn = east[k + 1] - e0, north[k + 1] - n0
+            if self._zero_list[i0 + k]:
+                t = 0.0
+            else:
+                t = -(e0 * de + n0 * dn) / (de * de + dn * dn)
+                t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+            ts.append(t)
+            offset_e.append(e0 + t * de)
+            offset_n.append(n0 + t * dn)
+        d = self._distance_list
+        cand = [d[i0 + k] + t * (d[i0 + k + 1] - d[i0 + k]) for k, t in enumerate(ts)]
+        return cand, np.hypot(offset_e, offset_n).tolist()
 
     def segment_range(self, lo_m: float, hi_m: float) -> tuple[int, int]:
         """Indices [i0, i1) of the segments overlapping [lo_m, hi_m]."""
         n_seg = len(self.seg_d0)
-        i0 = int(np.clip(np.searchsorted(self.distance_m, lo_m, side='right') - 1, 0, n_seg - 1))
-        i1 = int(np.clip(np.searchsorted(self.distance_m, hi_m, side='left'), i0 + 1, n_seg))
+        if not (lo_m == lo_m and hi_m == hi_m):    # NaN: as NumPy sorts it (after everything)
+            i0 = int(np.clip(np.searchsorted(self.distance_m, lo_m, side='right') - 1, 0, n_seg - 1))
+            return i0, int(np.clip(np.searchsorted(self.distance_m, hi_m, side='left'), i0 + 1, n_seg))
+        i0 = min(max(bisect.bisect_right(self._distance_list, lo_m) - 1, 0), n_seg - 1)
+        i1 = min(max(bisect.bisect_left(self._distance_list, hi_m), i0 + 1), n_seg)
         return i0, i1

@@ -29,6 +29,12 @@ LOST = 'lost'
 ACQUIRING = 'acquiring'
 LOCKED = 'locked'
 
+# Measurement rows of the filter (H) and the identity, built once.
+_H_DISTANCE = np.array([1.0, 0.0, 0.0])
+_H_SPEED = np.array([0.0, 1.0, 1.0])
+_H_STANDSTILL = np.array([0.0, 1.0, 0.0])
+_EYE3 = np.eye(3)
+
 
 @dataclasses.dataclass(frozen=True)
 class MatcherConfig:
@@ -105,6 +111,7 @@ class MapMatcher:
     def __init__(self, route: Route, config: MatcherConfig | None = None):
         self.config = config or MatcherConfig()
         self.geometry = RouteGeometry(route)
+        self._fq_dt, self._fq = math.nan, None
         self.reset()
 
     def reset(self) -> None:
@@ -126,15 +133,22 @@ class MapMatcher:
         self.n_rejected = 0
 
     # -- Kalman filter -------------------------------------------------------------------------
+    def _transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(F, Q) over dt; the last pair is kept (the steps are nearly all the same)."""
+        if dt != self._fq_dt:
+            f = np.array([[1.0, dt, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+            qa = self.config.accel_sigma_mps2 ** 2
+            q = np.array([[qa * dt ** 3 / 3.0, qa * dt ** 2 / 2.0, 0.0],
+                          [qa * dt ** 2 / 2.0, qa * dt, 0.0],
+                          [0.0, 0.0, self.config.speed_bias_drift_mps ** 2 * dt]])
+            self._fq_dt, self._fq = dt, (f, f.T, q)
+        return self._fq
+
     def _predicted(self, stamp_s: float) -> tuple[np.ndarray, np.ndarray]:
         dt = max(0.0, stamp_s - self._t_s) if math.isfinite(self._t_s) else 0.0
-        f = np.array([[1.0, dt, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-        qa = self.config.accel_sigma_mps2 ** 2
-        q = np.array([[qa * dt ** 3 / 3.0, qa * dt ** 2 / 2.0, 0.0],
-                      [qa * dt ** 2 / 2.0, qa * dt, 0.0],
-                      [0.0, 0.0, self.config.speed_bias_drift_mps ** 2 * dt]])
+        f, f_t, q = self._transition(dt)
         x = f @ self._x
-        p = f @ self._p @ f.T + q
+        p = f @ self._p @ f_t + q
         x[0] = min(max(x[0], 0.0), self.geometry.length_m)
         x[1] = max(x[1], 0.0)
         return x, p
@@ -155,8 +169,8 @@ class MapMatcher:
         k = self._p @ h / s
         self._x = self._x + k * (z - float(h @ self._x))
         # Joseph form keeps P symmetric positive semi-definite.
-        a = np.eye(3) - np.outer(k, h)
-        self._p = a @ self._p @ a.T + r * np.outer(k, k)
+        a = _EYE3 - k[:, None] * h          # np.outer(k, h), without its per-call cost
+        self._p = a @ self._p @ a.T + r * (k[:, None] * k)
         self._x[0] = min(max(self._x[0], 0.0), self.geometry.length_m)
         self._x[1] = max(self._x[1], 0.0)
 
@@ -179,9 +193,9 @@ class MapMatcher:
         self._advance(stamp_s)
         if self._state != UNINITIALISED:  # also when lost: the dead-reckoned estimate is kept
             if speed_mps < self.config.standstill_mps:
-                self._update(0.0, np.array([0.0, 1.0, 0.0]), (0.1 * self.config.standstill_mps) ** 2)
+                self._update(0.0, _H_STANDSTILL, (0.1 * self.config.standstill_mps) ** 2)
             else:
-                self._update(speed_mps, np.array([0.0, 1.0, 1.0]), self.config.speed_sigma_mps ** 2)
+                self._update(speed_mps, _H_SPEED, self.config.speed_sigma_mps ** 2)
         return True
 
     def record_rejection(self, reason: str) -> FixResult:
@@ -223,17 +237,17 @@ class MapMatcher:
         s_pred, p_ss = float(self._x[0]), float(self._p[0, 0])
         half = max(cfg.window_m, cfg.window_sigmas * math.sqrt(p_ss))
         i0, i1 = self.geometry.segment_range(s_pred - half, s_pred + half)
-        cand, cross = self.geometry.project(lat, lon, i0, i1)
-        padded = np.concatenate([[np.inf], cross, [np.inf]])
-        local_min = (cross <= padded[:-2]) & (cross <= padded[2:])
-        near = local_min & (cross <= cfg.max_cross_track_m)
-        if near.any():
-            # Among the local minima of the distance to the road (each a branch of the road passing
-            # the fix) within reach, the one most consistent with the prediction.
-            best = int(np.flatnonzero(near)[np.argmin(np.abs(cand[near] - s_pred))])
+        cand, cross = self.geometry.project_window(lat, lon, i0, i1)
+        padded = [math.inf] + cross + [math.inf]
+        # Among the local minima of the distance to the road (each a branch of the road passing the
+        # fix) within reach, the one most consistent with the prediction; else the nearest point.
+        near = [k for k, c in enumerate(cross)
+                if c <= padded[k] and c <= padded[k + 2] and c <= cfg.max_cross_track_m]
+        if near:
+            best = min(near, key=lambda k: abs(cand[k] - s_pred))
         else:
-            best = int(np.argmin(cross))
-        z, d_cross = float(cand[best]), float(cross[best])
+            best = min(range(len(cross)), key=cross.__getitem__)
+        z, d_cross = cand[best], cross[best]
         r_s = r * float(self.geometry.stretch[i0 + best]) ** 2      # along-route noise in route metres
         s_innov = p_ss + r_s
         innov2 = (z - s_pred) ** 2 / s_innov
@@ -250,7 +264,7 @@ class MapMatcher:
             if self._rejected_in_row >= limit:
                 self._state = LOST
             return self._reject(reason, z, d_cross)
-        self._update(z, np.array([1.0, 0.0, 0.0]), r_s)
+        self._update(z, _H_DISTANCE, r_s)
         return self._accept(stamp_s, z, d_cross)
 
     def _accept(self, stamp_s: float, z: float, cross: float) -> FixResult:
