@@ -100,6 +100,21 @@ class MatchEstimate:
     last_rejection: str                # reason of the last rejected fix ('' if none yet)
 
 
+def window_choice(cand: list, cross: list, s_pred: float, max_cross_track_m: float) -> int:
+    """
+    The candidate a fix is matched to among a search window's segments (lists as project_window gives).
+
+    Among the local minima of the distance to the road (each a branch of the road passing the fix)
+    within max_cross_track_m, the one closest to the prediction s_pred; without one, the nearest
+    point. Ties go to the first, as NumPy's argmin.
+    """
+    padded = [math.inf] + cross + [math.inf]
+    near = [k for k, c in enumerate(cross) if c <= padded[k] and c <= padded[k + 2] and c <= max_cross_track_m]
+    if near:
+        return min(near, key=lambda k: abs(cand[k] - s_pred))
+    return min(range(len(cross)), key=cross.__getitem__)
+
+
 class MapMatcher:
     """
     Position along the route from GPS fixes and vehicle speed; see the module doc.
@@ -238,15 +253,7 @@ class MapMatcher:
         half = max(cfg.window_m, cfg.window_sigmas * math.sqrt(p_ss))
         i0, i1 = self.geometry.segment_range(s_pred - half, s_pred + half)
         cand, cross = self.geometry.project_window(lat, lon, i0, i1)
-        padded = [math.inf] + cross + [math.inf]
-        # Among the local minima of the distance to the road (each a branch of the road passing the
-        # fix) within reach, the one most consistent with the prediction; else the nearest point.
-        near = [k for k, c in enumerate(cross)
-                if c <= padded[k] and c <= padded[k + 2] and c <= cfg.max_cross_track_m]
-        if near:
-            best = min(near, key=lambda k: abs(cand[k] - s_pred))
-        else:
-            best = min(range(len(cross)), key=cross.__getitem__)
+        best = window_choice(cand, cross, s_pred, cfg.max_cross_track_m)
         z, d_cross = cand[best], cross[best]
         r_s = r * float(self.geometry.stretch[i0 + best]) ** 2      # along-route noise in route metres
         s_innov = p_ss + r_s
