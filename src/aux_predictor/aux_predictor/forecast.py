@@ -61,8 +61,9 @@ class Resampler:
     """
     ``resample`` of any number of variables sampled at the same times onto the same grid.
 
-    The interval of each grid sample (searches in the trace's times) is found once; each call
-    then costs a cumulative sum and some indexing. Values must have the trace's length.
+    The interval of each grid sample (searches in the trace's times) is found once; a call takes
+    one variable or several as the rows of a 2-D array (samples along the last axis). Without an
+    interval of two or more samples (a grid as fine as the trace) no cumulative sum is needed.
     """
 
     def __init__(self, trace_time_s, grid: np.ndarray, ends: np.ndarray | None = None):
@@ -73,14 +74,20 @@ class Resampler:
         count = self.hi - self.lo
         self.divisor = np.maximum(count, 1)
         self.many, self.one = count > 1, count == 1
+        self.any_many, self.all_one = bool(self.many.any()), bool(self.one.all())
         self.held = np.clip(np.searchsorted(t, grid, side='right') - 1, 0, len(t) - 1)
         self.single = np.clip(self.lo, 0, len(t) - 1)    # exact (no cumulative-sum rounding) for one sample
 
     def __call__(self, values) -> np.ndarray:
         x = np.asarray(values, dtype=float)
-        csum = np.concatenate([[0.0], np.cumsum(x)])
-        mean = (csum[self.hi] - csum[self.lo]) / self.divisor
-        return np.where(self.many, mean, np.where(self.one, x[self.single], x[self.held]))
+        if self.all_one:
+            return x[..., self.single]
+        picked = np.where(self.one, x[..., self.single], x[..., self.held])
+        if not self.any_many:
+            return picked
+        csum = np.concatenate([np.zeros(x.shape[:-1] + (1,)), np.cumsum(x, axis=-1)], axis=-1)
+        mean = (csum[..., self.hi] - csum[..., self.lo]) / self.divisor
+        return np.where(self.many, mean, picked)
 
 
 def resample(trace_time_s: np.ndarray, values: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -93,18 +100,19 @@ _FIELDS = {'v2_charge_air_heat_w': 'charge_air_heat_w', 'v3_vehicle_speed_mps': 
            'v4_electrical_load_w': 'electrical_load_w', 'drive_power_w': 'drive_power_w',
            'retarder_power_w': 'retarder_power_w', 'engine_speed_rad_per_s': 'engine_speed_rad_per_s',
            'fuel_injected': 'fuel_injected'}
+_ROWS = ('v1_heat_to_coolant_w',) + tuple(_FIELDS)      # TraceColumns.block's rows
 
 
 class TraceColumns:
-    """A trace's time and forecast variables as float arrays (built once for a trace read many times)."""
+    """A trace's time, distance and forecast variables as float arrays (built once for a trace read many times)."""
 
     def __init__(self, trace: VehicleTrace):
         self.time_s = np.asarray(trace.time_s, dtype=float)
         self.last_time_s = trace.time_s[-1] if len(trace.time_s) else math.nan
-        self.values = {name: np.asarray(getattr(trace, name), dtype=float) for name in _FIELDS.values()}
-        self.values['distance_m'] = np.asarray(trace.distance_m, dtype=float)
-        self.values['v1'] = (np.asarray(trace.engine_heat_to_coolant_w, dtype=float)
-                             + np.asarray(trace.retarder_heat_w, dtype=float))
+        self.distance_m = np.asarray(trace.distance_m, dtype=float)
+        v1 = np.asarray(trace.engine_heat_to_coolant_w, dtype=float) + np.asarray(trace.retarder_heat_w, dtype=float)
+        # one row per forecast variable (_ROWS), resampled together
+        self.block = np.array([v1] + [np.asarray(getattr(trace, name), dtype=float) for name in _FIELDS.values()])
         # time not decreasing: the samples from a start on are a suffix, and a horizon's a slice
         self.ordered = bool(len(self.time_s) and np.all(self.time_s[1:] >= self.time_s[:-1]))
 
@@ -133,16 +141,15 @@ def forecast_from_trace(source: str, trace: VehicleTrace, t0_s: float, grid: np.
             raise ForecastError(f'the trace ends at {cols.last_time_s:.1f} s, before the start {t0_s:.1f} s')
         last = rel[keep][-1]
     rel = rel[keep]
-    field = Resampler(rel, grid, ends)
-    out = {name: field(cols.values[column][keep]) for name, column in _FIELDS.items()}
-    distance = np.interp(grid, rel, cols.values['distance_m'][keep])
+    out = dict(zip(_ROWS, Resampler(rel, grid, ends)(cols.block[:, keep])))
+    distance = np.interp(grid, rel, cols.distance_m[keep])
     # Past the end of the trace fuel is taken as injected (delta = 1), as the in-process closed loop's
     # oracle does (aux_bringup.closed_loop): the controller must not bank on free charging after arrival.
     out['fuel_injected'] = (out['fuel_injected'] >= 0.5) | (grid > last + 1e-9)
     return Forecast(
         source=source, stamp_s=float(start.stamp_s), confidence=float(start.confidence),
         distance_m=float(start.distance_m), time_from_stamp_s=grid.copy(), distance_ahead_m=distance,
-        v1_heat_to_coolant_w=field(cols.values['v1'][keep]), ambient_temp_degc=float(start.ambient_temp_degc), **out)
+        ambient_temp_degc=float(start.ambient_temp_degc), **out)
 
 
 def _check_start(start: ForecastStart, route_length_m: float | None = None) -> None:
