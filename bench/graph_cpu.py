@@ -76,6 +76,8 @@ def main(argv=None) -> int:
     parser.add_argument('--bag', default='bags/koblenz_trier')
     parser.add_argument('--controller', choices=['optimal', 'rule_based', 'traditional'], default='rule_based')
     parser.add_argument('--param', action='append', default=[], help='NODE:NAME:=VALUE, as run_graph takes it')
+    parser.add_argument('--output', help="keep the run's results bag and logs in this directory (default: a "
+                                         'temporary one, removed)')
     args = parser.parse_args(argv)
     from aux_bringup.graph import LOCKSTEP_WAIT_S, run_graph
     readings: dict = {}
@@ -88,7 +90,8 @@ def main(argv=None) -> int:
     thread = threading.Thread(target=sampler, daemon=True)
     with tempfile.TemporaryDirectory() as tmp:
         ns = argparse.Namespace(bag=str(pathlib.Path(args.bag)), controller=args.controller, solver='nlp',
-                                predictor='oracle', horizon_s=600.0, control_horizon_s=100.0, output=tmp,
+                                predictor='oracle', horizon_s=600.0, control_horizon_s=100.0,
+                                output=args.output or tmp,
                                 no_progress=True, initial_coolant_temp_degc=85.0, initial_soc=0.55,
                                 time_budget_s=None, lockstep_wait_s=LOCKSTEP_WAIT_S, param=args.param, json=None)
         thread.start()
