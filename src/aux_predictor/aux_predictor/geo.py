@@ -221,8 +221,10 @@ class RouteGeometry:
 
     def project_window(self, lat_deg: float, lon_deg: float, i0: int, i1: int) -> tuple[list, list]:
         """
-        ``project`` for the segments [i0, i1) of a search window, as lists: the same arithmetic in the
-        same order on Python floats (a window holds a few segments, where NumPy's per-call cost dominates).
+        ``project`` for the segments [i0, i1) of a search window, as lists.
+
+        The same arithmetic in the same order on Python floats: a window holds a few segments, where
+        NumPy's per-call cost dominates.
         """
         import pymap3d
         lat0, lon0 = math.radians(lat_deg), math.radians(lon_deg)

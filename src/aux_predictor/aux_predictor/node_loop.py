@@ -1,6 +1,7 @@
 """
-The predictor node's per-message logic without ROS: which fixes a vehicle state takes in, when a
-prediction and a status are due.
+The predictor node's per-message logic without ROS.
+
+Which fixes a vehicle state takes in, when a prediction and a status are due.
 
 ``PredictorLoop`` holds the fixes waiting for their vehicle state and the publishing clock; the
 node (predictor_node.py) converts messages, calls ``add_fix`` / ``on_vehicle`` and publishes what

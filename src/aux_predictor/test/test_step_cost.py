@@ -297,6 +297,8 @@ def test_matcher_is_the_old_filter_and_window_choice_bit_for_bit(make):
 
 
 class _Msg:
+    """A message: its fields as attributes."""
+
     def __init__(self, **kw):
         self.__dict__.update(kw)
 
@@ -324,7 +326,8 @@ def test_loop_takes_the_fixes_stamped_before_a_state_and_publishes_on_the_node_p
         stamp = 1_000_000_000 * k
         s = 20.0 * k
         # this step's fix arrives before its state but is stamped the same: it waits for the next state
-        loop.add_fix(stamp, _fix(float(np.interp(s, route.distance_m, lat)), float(np.interp(s, route.distance_m, lon))))
+        loop.add_fix(stamp, _fix(float(np.interp(s, route.distance_m, lat)),
+                                 float(np.interp(s, route.distance_m, lon))))
         step = loop.on_vehicle(stamp, _state(float(k), 20.0), 10.0)
         assert [t for t, _ in step.fixes] == ([] if k == 0 else [stamp - 1_000_000_000])
         assert all(r.accepted for _, r in step.fixes)
