@@ -41,7 +41,6 @@ class PredictorLoop:
         self.predictor = predictor
         self.grid = time_grid_s
         self.pending_fixes: list[tuple[int, object]] = []
-        self.first_stamp_ns: int | None = None
         self.last_pub_ns: int | None = None
         self.last_diag_ns: int | None = None
 
@@ -64,10 +63,8 @@ class PredictorLoop:
                 acceleration_mps2=state.acceleration_mps2, grade=state.grade, gear=state.gear,
                 drive_power_w=state.drive_power_w, fuel_injected=state.fuel_injected,
                 retarder_power_w=state.retarder_power_w):
-            out.refused = p.last_error
+            out.refused = p.last_error or 'vehicle state refused'
             return out
-        if self.first_stamp_ns is None:
-            self.first_stamp_ns = stamp_ns
         period_ns = int(round(publish_period_s * 1e9))
         if self.last_pub_ns is None or stamp_ns - self.last_pub_ns >= period_ns:
             forecast = p.predict(stamp_ns / 1e9, self.grid)

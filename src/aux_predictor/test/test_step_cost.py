@@ -337,3 +337,17 @@ def test_loop_takes_the_fixes_stamped_before_a_state_and_publishes_on_the_node_p
             statuses.append(k)
     assert predicted == [0, 10, 20] and statuses == [0, 5, 10, 15, 20, 25]
     assert p.matcher.n_accepted == 29
+
+
+def test_loop_reports_a_refused_state_and_a_failed_prediction():
+    route = synthetic.straight_route()
+    loop = PredictorLoop(Predictor(PredictorConfig(mode='oracle'), route=route), np.arange(0.0, 30.0))
+    step = loop.on_vehicle(0, _state(0.0, math.nan), 10.0)
+    assert 'speed_mps nan is not a speed' in step.refused
+    assert step.forecast is None and step.status is None and not step.forecast_error
+    step = loop.on_vehicle(1_000_000_000, _state(1.0, 20.0), 10.0)     # oracle mode without a trace
+    assert not step.refused and step.forecast is None
+    assert step.forecast_error == 'no prediction: oracle mode without a recorded trace'
+    assert step.status is not None and step.status.level == 2
+    # the failed prediction is due again at the next state
+    assert loop.on_vehicle(2_000_000_000, _state(2.0, 20.0), 10.0).forecast_error
