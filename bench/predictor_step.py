@@ -179,7 +179,7 @@ def compare(new: dict, ref: dict) -> list[str]:
                 lines.append(f'{key}: {int(differ.sum())} of {a.size} differ (NaN/inf pattern changed: '
                              f'{int((differ & ~both).sum())}); largest |diff| {diff.max():.3g}, relative '
                              f'{rel.max():.3g}; first at index {k}' if differ.any()
-                             else f'{key}: equal values, different bits (signed zeros)')
+                             else f'{key}: equal values, different bits (signed zeros or NaN payloads)')
         elif not np.array_equal(a, b):
             differ = a != b
             k = int(np.flatnonzero(differ)[0])
