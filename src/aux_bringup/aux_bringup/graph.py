@@ -81,7 +81,7 @@ def node_commands(args, bag, out_bag):
              '-p', 'wait_for_subscribers:=[plant/state=3,plant/external_variables=1]']
     predictor = ['ros2', 'run', 'aux_predictor', 'predictor', *ros, '-p', f'mode:={args.predictor}',
                  '-p', f'road_bag:={bag}', '-p', f'horizon_s:={prediction_horizon_s(args)}',
-                 '-p', 'publish_period_s:=10.0',
+                 '-p', 'publish_period_s:=10.0', '-p', f'progress_period_s:={PROGRESS_PERIOD_S}',
                  '-p', 'wait_for_subscribers:=[predictor/prediction=2,predictor/progress=1]']
     controller = ['ros2', 'run', 'aux_controller', 'controller', *ros, '-p', f'controller:={args.controller}',
                   '-p', f'solver:={args.solver}', '-p', f'horizon_s:={float(args.horizon_s)}',
@@ -90,8 +90,9 @@ def node_commands(args, bag, out_bag):
                   '-p', 'wait_for_subscribers:=[controller/command=3,controller/status=1]']
     if args.time_budget_s is not None:
         controller += ['-p', f'time_budget_s:={float(args.time_budget_s)}']
-    # The recorder is off the critical path: it tells the player its progress once per PROGRESS_PERIOD_S of
-    # the route, not every step (messages cost CPU the two cores share; doc/architecture.md, "Where the cores go").
+    # The recorder (and the predictor, above) are off the critical path: they tell the player their progress
+    # once per PROGRESS_PERIOD_S of the route, not every step (messages cost CPU the two cores share;
+    # doc/architecture.md, "Where the cores go").
     # Every result topic is stamped, so the recorder never reads its clock: it runs without sim time and
     # takes no /clock (one message and callback less per step).
     recorder = ['ros2', 'run', 'aux_bringup', 'record', '--output', str(out_bag), '--topics', *RESULT_TOPICS,

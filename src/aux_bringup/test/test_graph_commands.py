@@ -23,10 +23,14 @@ def test_the_recorder_runs_without_sim_time_since_every_result_topic_is_stamped(
         assert 'use_sim_time:=true' in cmds[node], node
 
 
-def test_the_player_is_told_the_period_the_recorder_reports_at():
+def test_the_player_is_told_the_period_the_recorder_and_the_predictor_report_at():
     cmds = commands()
     rec, play = cmds['recorder'], cmds['player']
     assert float(rec[rec.index('--progress-period-s') + 1]) == PROGRESS_PERIOD_S > 0
     assert float(play[play.index('--lagging-period-s') + 1]) == PROGRESS_PERIOD_S
     lagging = play[play.index('--lagging-topics') + 1:play.index('--max-lag-steps')]
-    assert 'recorder/progress' in lagging
+    assert 'recorder/progress' in lagging and 'predictor/progress' in lagging
+    pred = cmds['predictor']
+    assert f'progress_period_s:={PROGRESS_PERIOD_S}' in pred
+    answers = play[play.index('--answer-topics') + 1:play.index('--lagging-topics')]
+    assert not {'recorder/progress', 'predictor/progress'} & set(answers)   # never waited for at every step
