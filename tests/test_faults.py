@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from support.graph_harness import Graph, graph_args, wait_until
 
+from aux_bringup.graph import PROGRESS_PERIOD_S
 from aux_bringup.results import load_results
 
 pytestmark = [pytest.mark.slow, pytest.mark.processes]
@@ -109,7 +110,9 @@ def test_silent_predictor_makes_the_controller_fall_back_to_rule_based(short_hil
     # prediction_max_age_s 15 s: a short test
     g = Graph(short_hill_bag, tmp_path, graph_args(param=['controller:prediction_max_age_s:=15.0']),
               player_args=['--lockstep', '--progress', '--answer-topics', 'plant/state', 'controller/command',
-                           '--wait-topics', 'vehicle/state', '--wait-subscribers', '2', '--wait-timeout-s', '120',
+                           # all three readers of vehicle/state (plant, predictor, recorder): with two, a slow
+                           # predictor could miss the states until it was stopped, and publish nothing
+                           '--wait-topics', 'vehicle/state', '--wait-subscribers', '3', '--wait-timeout-s', '120',
                            '--answer-timeout-s', '10'])
     try:
         g.start('recorder', 'plant', 'predictor', 'controller')
@@ -150,7 +153,8 @@ def _lockstep(tmp, bag, extra_params, answer_timeout_s=0.15):
     g = Graph(bag, tmp, graph_args(param=extra_params),
               player_args=['--lockstep', '--answer-topics', 'plant/state', 'controller/command', '--wait-topics',
                            'vehicle/state', '--wait-subscribers', '2', '--wait-timeout-s', '120',
-                           '--answer-timeout-s', str(answer_timeout_s), '--lagging-topics', 'recorder/progress'])
+                           '--answer-timeout-s', str(answer_timeout_s), '--lagging-topics', 'recorder/progress',
+                           '--lagging-period-s', str(PROGRESS_PERIOD_S)])   # as the graph's recorder reports
     try:
         g.start('recorder', 'plant', 'predictor', 'controller')
         g.start('player')
