@@ -1,7 +1,7 @@
 """
 The predictor node's per-message logic without ROS.
 
-Which fixes a vehicle state takes in, when a prediction and a status are due.
+Which fixes a vehicle state takes in, when a prediction, a status and a progress message are due.
 
 ``PredictorLoop`` holds the fixes waiting for their vehicle state and the publishing clock; the
 node (predictor_node.py) converts messages, calls ``add_fix`` / ``on_vehicle`` and publishes what
@@ -32,10 +32,15 @@ class LoopStep:
     forecast: Forecast | None = None          # a prediction to publish
     forecast_error: str = ''                  # a prediction was due but could not be made
     status: PredictorStatus | None = None     # a status to publish
+    progress: bool = False                    # the lockstep progress (predictor/progress) is due
 
 
 class PredictorLoop:
-    """The node's sequence: fixes stamped before a state, the state, a prediction when due, a status every 5 s."""
+    """
+    The node's sequence: fixes stamped before a state, the state, a prediction when due, a status every 5 s.
+
+    The progress once per ``progress_period_s`` (0: after every accepted state).
+    """
 
     def __init__(self, predictor: Predictor, time_grid_s: np.ndarray):
         self.predictor = predictor
@@ -43,12 +48,13 @@ class PredictorLoop:
         self.pending_fixes: list[tuple[int, object]] = []
         self.last_pub_ns: int | None = None
         self.last_diag_ns: int | None = None
+        self.last_progress_ns: int | None = None
 
     def add_fix(self, stamp_ns: int, fix) -> None:
         """A NavSatFix (or anything with its fields) stamped stamp_ns; taken in by the next later state."""
         self.pending_fixes.append((stamp_ns, fix))
 
-    def on_vehicle(self, stamp_ns: int, state, publish_period_s: float) -> LoopStep:
+    def on_vehicle(self, stamp_ns: int, state, publish_period_s: float, progress_period_s: float = 0.0) -> LoopStep:
         """A VehicleState (or anything with its fields) stamped stamp_ns."""
         p = self.predictor
         # Fixes stamped before this state, in stamp order; later ones wait for the next state.
@@ -76,4 +82,7 @@ class PredictorLoop:
         if self.last_diag_ns is None or stamp_ns - self.last_diag_ns >= STATUS_PERIOD_NS:
             self.last_diag_ns = stamp_ns
             out.status = p.status(stamp_ns / 1e9)
+        if self.last_progress_ns is None or stamp_ns - self.last_progress_ns >= progress_period_s * 1e9:
+            self.last_progress_ns = stamp_ns
+            out.progress = True
         return out

@@ -142,7 +142,6 @@ class PredictorNode(Node):
                 raise SystemExit(2)
         from aux_predictor.node_loop import PredictorLoop
         self.loop = PredictorLoop(self.predictor, self.grid)   # which fixes a state takes in, what is due
-        self.last_progress_ns = None
         self.pub = self.create_publisher(Prediction, 'predictor/prediction', QOS_PREDICTION)
         from std_msgs.msg import Header
         self.progress_pub = self.create_publisher(Header, 'predictor/progress', QOS_STREAM)  # lockstep pacing
@@ -185,8 +184,8 @@ class PredictorNode(Node):
         self.diag_pub.publish(diagnostic_array(self, 'aux_predictor: predictor', 2, text))
 
     def on_vehicle(self, msg: VehicleState):
-        stamp_ns = time_to_ns(msg.header.stamp)
-        step = self.loop.on_vehicle(stamp_ns, msg, self.get_parameter('publish_period_s').value)
+        step = self.loop.on_vehicle(time_to_ns(msg.header.stamp), msg, self.get_parameter('publish_period_s').value,
+                                    self.get_parameter('progress_period_s').value)
         for t_fix, result in step.fixes:
             if not result.accepted and 'no route' not in result.reason:
                 self.get_logger().warning(f'GPS fix at {t_fix / 1e9:.1f} s rejected: {result.reason}',
@@ -198,10 +197,7 @@ class PredictorNode(Node):
             self._problem(step.forecast_error)
         elif step.forecast is not None:
             self.pub.publish(fill_prediction(Prediction(header=msg.header), step.forecast))
-        # Lockstep pacing, once per progress_period_s (run_graph: 10 s; doc/architecture.md, "Where the cores go").
-        if self.last_progress_ns is None or \
-                stamp_ns - self.last_progress_ns >= self.get_parameter('progress_period_s').value * 1e9:
-            self.last_progress_ns = stamp_ns
+        if step.progress:   # lockstep pacing (run_graph: every 10 s; doc/architecture.md, "Where the cores go")
             self.progress_pub.publish(msg.header)
         if step.status is not None:
             st = step.status

@@ -321,21 +321,24 @@ def test_loop_takes_the_fixes_stamped_before_a_state_and_publishes_on_the_node_p
     p = Predictor(PredictorConfig(mode='oracle'), route=route, oracle_trace=trace)
     loop = PredictorLoop(p, np.arange(0.0, 30.0))
     lat, lon = route.latitude_deg, route.longitude_deg
-    predicted, statuses = [], []
+    predicted, statuses, progress = [], [], []
     for k in range(30):
         stamp = 1_000_000_000 * k
         s = 20.0 * k
         # this step's fix arrives before its state but is stamped the same: it waits for the next state
         loop.add_fix(stamp, _fix(float(np.interp(s, route.distance_m, lat)),
                                  float(np.interp(s, route.distance_m, lon))))
-        step = loop.on_vehicle(stamp, _state(float(k), 20.0), 10.0)
+        step = loop.on_vehicle(stamp, _state(float(k), 20.0), 10.0, progress_period_s=7.0)
         assert [t for t, _ in step.fixes] == ([] if k == 0 else [stamp - 1_000_000_000])
         assert all(r.accepted for _, r in step.fixes)
         if step.forecast is not None:
             predicted.append(k)
         if step.status is not None:
             statuses.append(k)
+        if step.progress:
+            progress.append(k)
     assert predicted == [0, 10, 20] and statuses == [0, 5, 10, 15, 20, 25]
+    assert progress == [0, 7, 14, 21, 28]
     assert p.matcher.n_accepted == 29
 
 
@@ -344,10 +347,11 @@ def test_loop_reports_a_refused_state_and_a_failed_prediction():
     loop = PredictorLoop(Predictor(PredictorConfig(mode='oracle'), route=route), np.arange(0.0, 30.0))
     step = loop.on_vehicle(0, _state(0.0, math.nan), 10.0)
     assert 'speed_mps nan is not a speed' in step.refused
-    assert step.forecast is None and step.status is None and not step.forecast_error
+    assert step.forecast is None and step.status is None and not step.forecast_error and not step.progress
     step = loop.on_vehicle(1_000_000_000, _state(1.0, 20.0), 10.0)     # oracle mode without a trace
     assert not step.refused and step.forecast is None
     assert step.forecast_error == 'no prediction: oracle mode without a recorded trace'
     assert step.status is not None and step.status.level == 2
+    assert step.progress   # the default period: after every accepted state
     # the failed prediction is due again at the next state
     assert loop.on_vehicle(2_000_000_000, _state(2.0, 20.0), 10.0).forecast_error
