@@ -1,5 +1,5 @@
 """run_graph's node commands: what runs on sim time, and how often the nodes off the critical path report progress."""
-import argparse
+from support.graph_harness import graph_args
 
 from aux_bringup.graph import node_commands, PROGRESS_PERIOD_S, RESULT_TOPICS
 from aux_common.node_util import GRAPH_TOPICS, STAMPED_TYPES
@@ -7,10 +7,7 @@ from aux_common.topics import relative
 
 
 def commands():
-    args = argparse.Namespace(controller='rule_based', solver='nlp', predictor='oracle', horizon_s=600.0,
-                              control_horizon_s=100.0, time_budget_s=None, initial_coolant_temp_degc=85.0,
-                              initial_soc=0.55, lockstep_wait_s=10.0, param=[])
-    return node_commands(args, 'bags/koblenz_trier', 'out')
+    return node_commands(graph_args(controller='rule_based', time_budget_s=None), 'bags/koblenz_trier', 'out')
 
 
 def test_the_recorder_runs_without_sim_time_since_every_result_topic_is_stamped():
