@@ -18,47 +18,28 @@ import sys
 import tempfile
 import threading
 
-CLK_TCK = os.sysconf('SC_CLK_TCK')
+from node_cpu import family, process_stats, read_stat   # bench/node_cpu.py
+
 NODES = ('aux_bringup/play', 'aux_plant/plant', 'aux_controller/controller', 'aux_predictor/predictor',
          'aux_bringup/record')
 
 
-def _descendants(root: int) -> list[int]:
-    children: dict[int, list[int]] = {}
-    for entry in os.listdir('/proc'):
-        if entry.isdigit():
-            try:
-                with open(f'/proc/{entry}/stat') as f:
-                    ppid = int(f.read().rsplit(')', 1)[1].split()[1])
-            except (OSError, IndexError, ValueError):
-                continue
-            children.setdefault(ppid, []).append(int(entry))
-    out, todo = [], [root]
-    while todo:
-        pid = todo.pop()
-        for child in children.get(pid, []):
-            out.append(child)
-            todo.append(child)
-    return out
-
-
 def _sample(readings: dict) -> None:
-    for pid in _descendants(os.getpid()):
+    for pid in family(os.getpid(), process_stats()) - {os.getpid()}:
         try:
             with open(f'/proc/{pid}/cmdline', 'rb') as f:
                 cmd = f.read().replace(b'\0', b' ').decode(errors='replace')
-            node = next((n.split('/')[1] for n in NODES if f'lib/{n} ' in cmd or cmd.rstrip().endswith(f'lib/{n}')),
-                        None)
-            if node is None:
-                continue
-            for tid in os.listdir(f'/proc/{pid}/task'):
-                with open(f'/proc/{pid}/task/{tid}/stat') as f:
-                    head, tail = f.read().rsplit(')', 1)
-                fields = tail.split()
-                name = head.split('(', 1)[1]
-                readings[node, pid, int(tid)] = (name, (int(fields[11]) + int(fields[12])) / CLK_TCK)
-        except (OSError, IndexError, ValueError):
+            tids = os.listdir(f'/proc/{pid}/task')
+        except OSError:
             continue   # gone between the listing and the read: its last reading stays
+        node = next((n.split('/')[1] for n in NODES if f'lib/{n} ' in cmd or cmd.rstrip().endswith(f'lib/{n}')),
+                    None)
+        if node is None:
+            continue
+        for tid in tids:
+            st = read_stat(f'/proc/{pid}/task/{tid}/stat')
+            if st is not None:
+                readings[node, pid, int(tid)] = (st[0], st[2])
 
 
 def table(readings: dict) -> list[tuple[str, float, float, float]]:

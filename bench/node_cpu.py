@@ -19,14 +19,38 @@ import time
 TICK_S = 1.0 / os.sysconf('SC_CLK_TCK')
 
 
-def _read_stat(pid: int):
-    """(ppid, user + system CPU [s]) of a process, or None once it is gone."""
+def read_stat(path):
+    """(name, ppid, user + system CPU [s]) from a /proc/PID/stat or /proc/PID/task/TID/stat file; None once gone."""
     try:
-        with open(f'/proc/{pid}/stat') as f:
-            fields = f.read().rsplit(')', 1)[1].split()
-    except (OSError, IndexError):
+        with open(path) as f:
+            head, tail = f.read().rsplit(')', 1)
+        fields = tail.split()
+        return head.split('(', 1)[1], int(fields[1]), (int(fields[11]) + int(fields[12])) * TICK_S
+    except (OSError, IndexError, ValueError):
         return None
-    return int(fields[1]), (int(fields[11]) + int(fields[12])) * TICK_S
+
+
+def process_stats() -> dict:
+    """read_stat of every process now running, by pid."""
+    stats = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            st = read_stat(f'/proc/{entry}/stat')
+            if st is not None:
+                stats[int(entry)] = st
+    return stats
+
+
+def family(root: int, stats: dict) -> set[int]:
+    """The root pid and every descendant of it among ``stats`` (process_stats)."""
+    out, grew = {root}, True
+    while grew:
+        grew = False
+        for pid, (_, ppid, _) in stats.items():
+            if ppid in out and pid not in out:
+                out.add(pid)
+                grew = True
+    return out
 
 
 def _name(pid: int) -> str:
@@ -58,25 +82,12 @@ def main(argv=None) -> int:
     proc = subprocess.Popen(command)
     seen: dict[int, list] = {}          # pid -> [name, cpu_s]
     while proc.poll() is None:
-        stats = {}
-        for entry in os.listdir('/proc'):
-            if entry.isdigit():
-                st = _read_stat(int(entry))
-                if st is not None:
-                    stats[int(entry)] = st
-        family = {proc.pid}
-        grew = True
-        while grew:
-            grew = False
-            for pid, (ppid, _) in stats.items():
-                if ppid in family and pid not in family:
-                    family.add(pid)
-                    grew = True
-        for pid in family:
+        stats = process_stats()
+        for pid in family(proc.pid, stats):
             if pid in stats:
                 if pid not in seen:
                     seen[pid] = [_name(pid), 0.0]
-                seen[pid][1] = stats[pid][1]
+                seen[pid][1] = stats[pid][2]
         time.sleep(args.interval_s)
     wall = time.monotonic() - t0
     for pid, (name, cpu_s) in sorted(seen.items(), key=lambda kv: -kv[1][1]):
